@@ -1,0 +1,90 @@
+//! Hertz normal spring with δ^{1/4} damping (Tsuji et al. 1992 form; physics.md §3.2).
+//!
+//! F_n = K_h δ^{3/2} + η₀ δ^{1/4} v_n, K_h = (4/3) E* √R*, η₀ = α(e) √(m* K_h).
+
+use super::NormalLaw;
+
+/// Elastic Hertz collision time: t_c = C_T (m*/K_h)^{2/5} v^{-1/5}, with
+/// C_T = 2 (2/5) B(2/5, 1/2) (5/4)^{2/5} from integrating the undamped motion
+/// (Johnson 1985); physics.md rounds it to 3.2145.
+pub const HERTZ_TIME_CONSTANT: f64 = 3.218_065_459_719_043_5;
+
+/// Hertz spring with Tsuji-form damping.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hertz {
+    /// Effective modulus E* = [(1-ν_i²)/E_i + (1-ν_j²)/E_j]^{-1} [Pa].
+    pub modulus_eff: f64,
+    /// Dimensionless damping α (see `damping`).
+    pub alpha: f64,
+}
+
+impl Hertz {
+    /// Same material on both sides: E* = E / (2 (1 - ν²)).
+    #[must_use]
+    pub fn same_material(youngs_modulus: f64, poisson_ratio: f64, alpha: f64) -> Self {
+        Self { modulus_eff: youngs_modulus / (2.0 * (1.0 - poisson_ratio * poisson_ratio)), alpha }
+    }
+
+    /// K_h = (4/3) E* √R* [N/m^{3/2}].
+    #[inline(always)]
+    #[must_use]
+    pub fn stiffness(&self, radius_eff: f64) -> f64 {
+        (4.0 / 3.0) * self.modulus_eff * radius_eff.sqrt()
+    }
+
+    /// Largest overlap of an elastic collision at `speed`: (5 m* v² / (4 K_h))^{2/5} [m].
+    #[must_use]
+    pub fn max_overlap(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        (5.0 * mass_eff * speed * speed / (4.0 * self.stiffness(radius_eff))).powf(0.4)
+    }
+}
+
+impl NormalLaw for Hertz {
+    #[inline(always)]
+    fn force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        let k = self.stiffness(radius_eff);
+        let eta = self.alpha * (mass_eff * k).sqrt();
+        let root = overlap.sqrt();
+        k * overlap * root + eta * root.sqrt() * normal_speed
+    }
+
+    fn elastic_energy(&self, overlap: f64, radius_eff: f64) -> f64 {
+        0.4 * self.stiffness(radius_eff) * overlap * overlap * overlap.sqrt()
+    }
+
+    fn elastic_collision_time(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        HERTZ_TIME_CONSTANT * (mass_eff / self.stiffness(radius_eff)).powf(0.4) * speed.powf(-0.2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// physics.md §9: d = 69 µm, ρ = 2500, E = 10 MPa, ν = 0.22.
+    fn paper() -> (Hertz, f64, f64) {
+        let d = 69e-6;
+        let m = 2500.0 * std::f64::consts::PI / 6.0 * d * d * d;
+        (Hertz::same_material(1e7, 0.22, 0.0), d / 4.0, m / 2.0)
+    }
+
+    #[test]
+    fn stiffness_and_collision_time_match_physics_md() {
+        let (h, r, m) = paper();
+        assert!((h.modulus_eff / 5.2543e6 - 1.0).abs() < 1e-4);
+        assert!((h.stiffness(r) / 2.9097e4 - 1.0).abs() < 1e-4);
+        let t = h.elastic_collision_time(0.05, r, m);
+        assert!((t / 13.01e-6 - 1.0).abs() < 2e-3, "{t}");
+    }
+
+    #[test]
+    fn force_is_minus_derivative_of_energy() {
+        let (h, r, m) = paper();
+        for &delta in &[1e-9, 3e-8, 1e-6, 5e-6] {
+            let step = delta * 1e-5;
+            let de = (h.elastic_energy(delta + step, r) - h.elastic_energy(delta - step, r)) / (2.0 * step);
+            let f = h.force(delta, 0.0, r, m);
+            assert!((de / f - 1.0).abs() < 1e-8, "{delta}: {de} vs {f}");
+        }
+    }
+}

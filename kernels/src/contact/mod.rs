@@ -1,0 +1,79 @@
+//! Normal contact laws for frictionless spheres, composed from a spring-dashpot part
+//! and a cohesion part. A law is a small `Copy` parameter struct plus pure functions;
+//! the pair loop (`crate::pair`) is generic over [`ContactLaw`], so a run without
+//! cohesion compiles no cohesion term.
+
+pub mod cohesion;
+pub mod damping;
+pub mod hertz;
+pub mod linear;
+
+pub use cohesion::{Cohesion, NoCohesion, SquareForce};
+pub use damping::DampingCalibration;
+pub use hertz::Hertz;
+pub use linear::LinearSpringDashpot;
+
+/// The repulsive part of a normal contact law: spring plus dashpot.
+pub trait NormalLaw: Copy + Send + Sync {
+    /// Repulsive normal force magnitude [N] (negative = net pull from the dashpot) at
+    /// `overlap` > 0 [m] and approach speed `normal_speed` [m/s] (positive when closing),
+    /// for a pair of effective radius `radius_eff` [m] and effective mass `mass_eff` [kg].
+    fn force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64;
+
+    /// Potential energy stored in the spring [J] at `overlap` > 0.
+    fn elastic_energy(&self, overlap: f64, radius_eff: f64) -> f64;
+
+    /// Duration of an elastic (undamped, cohesionless) head-on collision at impact
+    /// speed `speed` [s].
+    fn elastic_collision_time(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64;
+}
+
+/// A complete normal law: spring-dashpot `N` plus cohesion `C`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactLaw<N, C> {
+    pub normal: N,
+    pub cohesion: C,
+}
+
+impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
+    /// Net repulsive normal force [N] while in contact (`overlap` > 0).
+    ///
+    /// F_i = -[K(δ) δ + η(δ) v_n - F_c] n with n from i to j (physics.md §3.2, §4.2).
+    #[inline(always)]
+    pub fn normal_force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        let mut f = self.normal.force(overlap, normal_speed, radius_eff, mass_eff);
+        if C::ACTIVE {
+            f -= self.cohesion.force_in_contact();
+        }
+        f
+    }
+
+    /// Largest centre distance at which a pair of radii `ri`, `rj` can interact [m].
+    #[inline]
+    pub fn reach(&self, ri: f64, rj: f64) -> f64 {
+        ri + rj + self.cohesion.range()
+    }
+
+    /// Mechanical energy of the relative normal motion while in contact [J]: relative
+    /// kinetic energy plus spring energy minus the work of cohesion. Negative means the
+    /// pair can never separate again (only the dashpot changes it, and it only removes).
+    pub fn contact_energy(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        let kinetic = 0.5 * mass_eff * normal_speed * normal_speed;
+        let cohesive = if C::ACTIVE { self.cohesion.force_in_contact() * overlap } else { 0.0 };
+        kinetic + self.normal.elastic_energy(overlap, radius_eff) - cohesive
+    }
+}
+
+/// Effective radius R* = R_i R_j / (R_i + R_j) (physics.md §3.1).
+#[inline(always)]
+#[must_use]
+pub fn effective_radius(ri: f64, rj: f64) -> f64 {
+    ri * rj / (ri + rj)
+}
+
+/// Effective mass m* = 1 / (1/m_i + 1/m_j), from inverse masses.
+#[inline(always)]
+#[must_use]
+pub fn effective_mass(inv_mi: f64, inv_mj: f64) -> f64 {
+    1.0 / (inv_mi + inv_mj)
+}

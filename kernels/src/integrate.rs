@@ -1,0 +1,183 @@
+//! Symplectic (semi-implicit) Euler: v += a dt, then x += v dt, then wrap.
+//!
+//! Kick-then-drift is leapfrog with velocities at half steps: symplectic, one force
+//! evaluation per step, and it needs no stored previous acceleration, so the state to
+//! checkpoint is just positions and velocities.
+//!
+//! The kick is split in two passes to keep memory traffic low, since at solid fraction
+//! 0.01 the step is bound by streaming the columns: `contact_kick` visits only the
+//! particles that have candidate pairs (gathering their force and kicking them), and
+//! `drift` streams every particle once (uniform kick from gravity, drift, wrap, and the
+//! displacement for the skin trigger).
+
+use crate::cells::{NeighbourList, IN_CONTACT};
+use crate::split::{split_reduce, Split, PAIR_GRAIN, STREAM_GRAIN};
+use crate::{Particles, PeriodicBox};
+
+/// The columns a contact kick writes, from slot `base` on, and the slots with pairs
+/// that fall in them.
+struct Kicked<'a> {
+    touched: &'a [u32],
+    base: usize,
+    f: [&'a mut [f64]; 3],
+    v: [&'a mut [f64]; 3],
+}
+
+impl Split for Kicked<'_> {
+    fn len(&self) -> usize {
+        self.touched.len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        // `touched` is ascending, so its first `mid` slots all lie before this cut.
+        let cut = self.touched[mid] as usize - self.base;
+        let (ta, tb) = self.touched.split_at(mid);
+        let [fx, fy, fz] = self.f.map(|c| c.split_at_mut(cut));
+        let [vx, vy, vz] = self.v.map(|c| c.split_at_mut(cut));
+        (
+            Self { touched: ta, base: self.base, f: [fx.0, fy.0, fz.0], v: [vx.0, vy.0, vz.0] },
+            Self { touched: tb, base: self.base + cut, f: [fx.1, fy.1, fz.1], v: [vx.1, vy.1, vz.1] },
+        )
+    }
+}
+
+/// For every particle with candidate pairs: sets its force to the sum of its contact
+/// forces (in the order of its partners' ids, so the sum does not depend on storage
+/// order) and kicks its velocity by f dt / m. Particles with no candidate pair keep the
+/// zero force the rebuild gave them.
+pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
+    let whole = Kicked {
+        touched: &list.touched,
+        base: 0,
+        f: [&mut p.fx, &mut p.fy, &mut p.fz],
+        v: [&mut p.vx, &mut p.vy, &mut p.vz],
+    };
+    let inv_mass = &p.inv_mass;
+    split_reduce(
+        whole,
+        PAIR_GRAIN,
+        &|_, part: Kicked<'_>| {
+            let Kicked { touched, base, f: [fx, fy, fz], v: [vx, vy, vz] } = part;
+            for &slot in touched {
+                let slot = slot as usize;
+                let (first, last) = (list.ref_start[slot] as usize, list.ref_start[slot + 1] as usize);
+                let mut sum = [0.0f64; 3];
+                for &r in &list.refs[first..last] {
+                    let pair = (r >> 1) as usize;
+                    if list.contact[pair] & IN_CONTACT != 0 {
+                        let g = list.pair_force[pair].force;
+                        if r & 1 == 1 {
+                            sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
+                        } else {
+                            sum = [sum[0] - g[0], sum[1] - g[1], sum[2] - g[2]];
+                        }
+                    }
+                }
+                let w = inv_mass[slot] * dt;
+                let k = slot - base;
+                fx[k] = sum[0];
+                fy[k] = sum[1];
+                fz[k] = sum[2];
+                vx[k] += sum[0] * w;
+                vy[k] += sum[1] * w;
+                vz[k] += sum[2] * w;
+            }
+        },
+        &|(), ()| (),
+    );
+}
+
+/// What a drift pass saw.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Drift {
+    /// Some particle has moved more than the trigger distance since the last rebuild.
+    pub beyond_trigger: bool,
+    /// Some position is NaN or infinite.
+    pub non_finite: bool,
+}
+
+impl Drift {
+    fn merge(a: Self, b: Self) -> Self {
+        Self { beyond_trigger: a.beyond_trigger | b.beyond_trigger, non_finite: a.non_finite | b.non_finite }
+    }
+}
+
+struct Moving<'a> {
+    x: [&'a mut [f64]; 3],
+    v: [&'a mut [f64]; 3],
+}
+
+impl Split for Moving<'_> {
+    fn len(&self) -> usize {
+        self.x[0].len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let [x, y, z] = self.x.map(|c| c.split_at_mut(mid));
+        let [vx, vy, vz] = self.v.map(|c| c.split_at_mut(mid));
+        (Self { x: [x.0, y.0, z.0], v: [vx.0, vy.0, vz.0] }, Self { x: [x.1, y.1, z.1], v: [vx.1, vy.1, vz.1] })
+    }
+}
+
+/// Kicks every particle by `gravity` when `GRAVITY` is set, drifts it by `dt`, wraps it
+/// into `bx`, and reports whether any particle is now farther than `trigger` [m] from
+/// where it was at the last rebuild.
+pub fn drift<const GRAVITY: bool>(
+    p: &mut Particles,
+    list: &NeighbourList,
+    bx: &PeriodicBox,
+    dt: f64,
+    gravity: [f64; 3],
+    trigger: f64,
+) -> Drift {
+    let whole = Moving { x: [&mut p.x, &mut p.y, &mut p.z], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
+    split_reduce(
+        whole,
+        STREAM_GRAIN,
+        &|offset, part: Moving<'_>| {
+            let span = offset..offset + part.len();
+            let reference = [&list.ref_x[span.clone()], &list.ref_y[span.clone()], &list.ref_z[span]];
+            drift_leaf::<GRAVITY>(part, reference, bx, dt, gravity.map(|a| a * dt), trigger * trigger)
+        },
+        &Drift::merge,
+    )
+}
+
+/// One leaf of `drift`; its own function so that profiles show it by name.
+#[inline(never)]
+fn drift_leaf<const GRAVITY: bool>(
+    part: Moving<'_>,
+    reference: [&[f32]; 3],
+    bx: &PeriodicBox,
+    dt: f64,
+    gravity_kick: [f64; 3],
+    trigger_sq: f64,
+) -> Drift {
+    let Moving { x: [x, y, z], v: [vx, vy, vz] } = part;
+    // Every slice re-cut to one length, so the loop runs without bounds checks.
+    let len = x.len();
+    let (y, z, vx, vy, vz) = (&mut y[..len], &mut z[..len], &mut vx[..len], &mut vy[..len], &mut vz[..len]);
+    let (ref_x, ref_y, ref_z) = (&reference[0][..len], &reference[1][..len], &reference[2][..len]);
+    let [lx, ly, lz] = bx.length;
+    let [hx, hy, hz] = bx.half;
+    // Integer OR reductions vectorise (a float max or sum would be a serial chain).
+    let (mut beyond, mut non_finite) = (0u64, 0u64);
+    for k in 0..len {
+        if GRAVITY {
+            vx[k] += gravity_kick[0];
+            vy[k] += gravity_kick[1];
+            vz[k] += gravity_kick[2];
+        }
+        let px = PeriodicBox::wrap(x[k] + vx[k] * dt, lx);
+        let py = PeriodicBox::wrap(y[k] + vy[k] * dt, ly);
+        let pz = PeriodicBox::wrap(z[k] + vz[k] * dt, lz);
+        x[k] = px;
+        y[k] = py;
+        z[k] = pz;
+        let dx = PeriodicBox::minimum_image(px - f64::from(ref_x[k]), lx, hx);
+        let dy = PeriodicBox::minimum_image(py - f64::from(ref_y[k]), ly, hy);
+        let dz = PeriodicBox::minimum_image(pz - f64::from(ref_z[k]), lz, hz);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        beyond |= u64::from(d2 > trigger_sq);
+        non_finite |= u64::from(!(d2 < f64::INFINITY));
+    }
+    Drift { beyond_trigger: beyond != 0, non_finite: non_finite != 0 }
+}

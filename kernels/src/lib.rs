@@ -1,0 +1,18 @@
+//! riser-kernels: the hot numerics of riser.
+//!
+//! Everything here is a plain data column or a pure function over slices of columns:
+//! no I/O, no logging, and no allocation inside a step once the scratch buffers have
+//! grown to the run's size. Models are chosen once, outside the loops, by matching a
+//! scene enum into a generic kernel, so an absent model compiles to nothing.
+
+pub mod cells;
+pub mod contact;
+pub mod integrate;
+pub mod pair;
+pub mod particles;
+pub mod periodic;
+pub mod split;
+
+pub use cells::{CellGrid, NeighbourList};
+pub use particles::Particles;
+pub use periodic::PeriodicBox;

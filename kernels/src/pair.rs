@@ -1,0 +1,153 @@
+//! The pair kernel: one loop over the Verlet list, generic over the contact law.
+//!
+//! Each pair's force is computed once and stored as the force on its `j`; the
+//! integrator gives `i` exactly its negation, so Newton's third law holds to the bit.
+
+use crate::cells::{NeighbourList, PairForce, IN_CONTACT, WAS_IN_CONTACT};
+use crate::contact::{effective_mass, effective_radius, Cohesion, ContactLaw, NormalLaw};
+use crate::split::{split_reduce, Split, PAIR_GRAIN};
+use crate::{Particles, PeriodicBox};
+
+/// What one force evaluation saw, reduced over all pairs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairSummary {
+    /// Largest overlap over the sum of radii among pairs in contact.
+    pub max_overlap_ratio: f64,
+    /// Pair index where it occurred (first on ties).
+    pub max_overlap_pair: u32,
+    /// Pairs that came into or left contact in this evaluation.
+    pub changes: u32,
+    /// Pairs in contact.
+    pub contacts: u32,
+}
+
+impl PairSummary {
+    fn merge(a: Self, b: Self) -> Self {
+        let (max_overlap_ratio, max_overlap_pair) = if b.max_overlap_ratio > a.max_overlap_ratio {
+            (b.max_overlap_ratio, b.max_overlap_pair)
+        } else {
+            (a.max_overlap_ratio, a.max_overlap_pair)
+        };
+        Self { max_overlap_ratio, max_overlap_pair, changes: a.changes + b.changes, contacts: a.contacts + b.contacts }
+    }
+}
+
+/// The geometry and kinematics of one pair, as the kernel sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairState {
+    /// Unit normal from i to j.
+    pub normal: [f64; 3],
+    /// Overlap δ = R_i + R_j - s [m] (positive in contact).
+    pub overlap: f64,
+    /// (v_i - v_j)·n [m/s].
+    pub normal_speed: f64,
+}
+
+/// Geometry of slots `i`, `j`: minimum-image normal, overlap and approach speed.
+///
+/// Coincident centres (s = 0) have no direction; the normal is then +x from the lower
+/// id to the higher, which does not depend on storage order.
+#[inline(always)]
+#[must_use]
+pub fn pair_state(p: &Particles, bx: &PeriodicBox, i: usize, j: usize) -> PairState {
+    let [lx, ly, lz] = bx.length;
+    let [hx, hy, hz] = bx.half;
+    let dx = PeriodicBox::minimum_image(p.x[j] - p.x[i], lx, hx);
+    let dy = PeriodicBox::minimum_image(p.y[j] - p.y[i], ly, hy);
+    let dz = PeriodicBox::minimum_image(p.z[j] - p.z[i], lz, hz);
+    let s2 = dx * dx + dy * dy + dz * dz;
+    let reach = p.radius[i] + p.radius[j];
+    let (normal, s) = if s2 > 0.0 {
+        let s = s2.sqrt();
+        let inv = 1.0 / s;
+        ([dx * inv, dy * inv, dz * inv], s)
+    } else {
+        ([if p.id[i] < p.id[j] { 1.0 } else { -1.0 }, 0.0, 0.0], 0.0)
+    };
+    let normal_speed =
+        (p.vx[i] - p.vx[j]) * normal[0] + (p.vy[i] - p.vy[j]) * normal[1] + (p.vz[i] - p.vz[j]) * normal[2];
+    PairState { normal, overlap: reach - s, normal_speed }
+}
+
+struct PairOut<'a> {
+    pair_i: &'a [u32],
+    pair_j: &'a [u32],
+    contact: &'a mut [u8],
+    force: &'a mut [PairForce],
+}
+
+impl Split for PairOut<'_> {
+    fn len(&self) -> usize {
+        self.pair_i.len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (ia, ib) = self.pair_i.split_at(mid);
+        let (ja, jb) = self.pair_j.split_at(mid);
+        let (ca, cb) = self.contact.split_at_mut(mid);
+        let (fa, fb) = self.force.split_at_mut(mid);
+        (
+            Self { pair_i: ia, pair_j: ja, contact: ca, force: fa },
+            Self { pair_i: ib, pair_j: jb, contact: cb, force: fb },
+        )
+    }
+}
+
+/// Evaluates every candidate pair: contact state bits shift by one evaluation, and
+/// pairs in contact get their force. Pairs out of contact keep a stale force that the
+/// integrator ignores.
+pub fn pair_forces<N: NormalLaw, C: Cohesion>(
+    law: &ContactLaw<N, C>,
+    bx: &PeriodicBox,
+    p: &Particles,
+    list: &mut NeighbourList,
+) -> PairSummary {
+    let whole =
+        PairOut { pair_i: &list.pair_i, pair_j: &list.pair_j, contact: &mut list.contact, force: &mut list.pair_force };
+    split_reduce(
+        whole,
+        PAIR_GRAIN,
+        &|offset, part: PairOut<'_>| {
+            let mut summary = PairSummary::default();
+            for k in 0..part.pair_i.len() {
+                let (i, j) = (part.pair_i[k] as usize, part.pair_j[k] as usize);
+                let state = pair_state(p, bx, i, j);
+                let was = (part.contact[k] & IN_CONTACT) << 1;
+                let now = if state.overlap > 0.0 {
+                    let r_eff = effective_radius(p.radius[i], p.radius[j]);
+                    let m_eff = effective_mass(p.inv_mass[i], p.inv_mass[j]);
+                    let fn_ = law.normal_force(state.overlap, state.normal_speed, r_eff, m_eff);
+                    let n = state.normal;
+                    part.force[k] =
+                        PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed: state.normal_speed };
+                    let ratio = state.overlap / (p.radius[i] + p.radius[j]);
+                    if ratio > summary.max_overlap_ratio {
+                        summary.max_overlap_ratio = ratio;
+                        summary.max_overlap_pair = (offset + k) as u32;
+                    }
+                    summary.contacts += 1;
+                    IN_CONTACT
+                } else {
+                    0
+                };
+                summary.changes += u32::from((now << 1) != was);
+                part.contact[k] = was | now;
+            }
+            summary
+        },
+        &PairSummary::merge,
+    )
+}
+
+/// True when a pair's contact began at the last evaluation.
+#[inline]
+#[must_use]
+pub fn contact_began(state: u8) -> bool {
+    state == IN_CONTACT
+}
+
+/// True when a pair's contact ended at the last evaluation.
+#[inline]
+#[must_use]
+pub fn contact_ended(state: u8) -> bool {
+    state == WAS_IN_CONTACT
+}

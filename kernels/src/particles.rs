@@ -1,0 +1,177 @@
+//! Structure-of-arrays particle columns.
+
+/// The particles, one `Vec` per quantity, all of the same length.
+///
+/// Storage order is the cell-sort order of the last neighbour rebuild and carries no
+/// meaning; `id` is the particle's stable name (assigned 0..N at creation, never
+/// changed) and is what anything that lives across steps refers to.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Particles {
+    /// Position [m], in [0, L] of the periodic box.
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub z: Vec<f64>,
+    /// Velocity [m/s].
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub vz: Vec<f64>,
+    /// Net contact force of the last force evaluation [N].
+    pub fx: Vec<f64>,
+    pub fy: Vec<f64>,
+    pub fz: Vec<f64>,
+    /// Radius [m].
+    pub radius: Vec<f64>,
+    /// 1 / mass [1/kg].
+    pub inv_mass: Vec<f64>,
+    /// Stable identity, 0..N.
+    pub id: Vec<u64>,
+}
+
+impl Particles {
+    /// Empty columns with room for `n` particles.
+    #[must_use]
+    pub fn with_capacity(n: usize) -> Self {
+        let col = || Vec::with_capacity(n);
+        Self {
+            x: col(),
+            y: col(),
+            z: col(),
+            vx: col(),
+            vy: col(),
+            vz: col(),
+            fx: col(),
+            fy: col(),
+            fz: col(),
+            radius: col(),
+            inv_mass: col(),
+            id: Vec::with_capacity(n),
+        }
+    }
+
+    /// Number of particles.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// True when there are no particles.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Appends one particle at rest with zero force.
+    pub fn push(&mut self, id: u64, position: [f64; 3], velocity: [f64; 3], radius: f64, mass: f64) {
+        self.x.push(position[0]);
+        self.y.push(position[1]);
+        self.z.push(position[2]);
+        self.vx.push(velocity[0]);
+        self.vy.push(velocity[1]);
+        self.vz.push(velocity[2]);
+        self.fx.push(0.0);
+        self.fy.push(0.0);
+        self.fz.push(0.0);
+        self.radius.push(radius);
+        self.inv_mass.push(1.0 / mass);
+        self.id.push(id);
+    }
+
+    /// Every f64 column, so that code which must touch all of them (permute, checks)
+    /// cannot forget one.
+    pub fn f64_columns_mut(&mut self) -> [&mut Vec<f64>; 11] {
+        [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.vz,
+            &mut self.fx,
+            &mut self.fy,
+            &mut self.fz,
+            &mut self.radius,
+            &mut self.inv_mass,
+        ]
+    }
+
+    /// Reorders every column so that new slot `k` holds old slot `order[k]`.
+    ///
+    /// `order` must be a permutation of 0..N. `scratch` is reused between calls so a
+    /// rebuild does not allocate once it has grown to N.
+    pub fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
+        assert_eq!(order.len(), self.len(), "permutation length must equal particle count");
+        scratch.resize(order.len(), 0.0);
+        for column in self.f64_columns_mut() {
+            for (dst, &src) in scratch.iter_mut().zip(order) {
+                *dst = column[src as usize];
+            }
+            std::mem::swap(column, scratch);
+        }
+        let ids: Vec<u64> = order.iter().map(|&src| self.id[src as usize]).collect();
+        self.id = ids;
+    }
+
+    /// Total momentum [kg m/s], summed in the given slot order (pass an id-ordered
+    /// index for a result that does not depend on storage order).
+    #[must_use]
+    pub fn momentum_in_order(&self, slots: &[u32]) -> [f64; 3] {
+        let mut p = [0.0; 3];
+        for &k in slots {
+            let k = k as usize;
+            let m = 1.0 / self.inv_mass[k];
+            p[0] += m * self.vx[k];
+            p[1] += m * self.vy[k];
+            p[2] += m * self.vz[k];
+        }
+        p
+    }
+
+    /// Kinetic energy per direction [J], summed in the given slot order.
+    #[must_use]
+    pub fn kinetic_energy_in_order(&self, slots: &[u32]) -> [f64; 3] {
+        let mut e = [0.0; 3];
+        for &k in slots {
+            let k = k as usize;
+            let half_m = 0.5 / self.inv_mass[k];
+            e[0] += half_m * self.vx[k] * self.vx[k];
+            e[1] += half_m * self.vy[k] * self.vy[k];
+            e[2] += half_m * self.vz[k] * self.vz[k];
+        }
+        e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Particles;
+
+    #[test]
+    fn permute_moves_every_column_together() {
+        let mut p = Particles::with_capacity(4);
+        for i in 0..4u64 {
+            let f = i as f64;
+            p.push(i, [f, 10.0 + f, 20.0 + f], [30.0 + f, 40.0 + f, 50.0 + f], 60.0 + f, 1.0 / (70.0 + f));
+        }
+        for (k, c) in p.f64_columns_mut().into_iter().enumerate().skip(6).take(3) {
+            for (i, v) in c.iter_mut().enumerate() {
+                *v = 100.0 * k as f64 + i as f64;
+            }
+        }
+        let before = p.clone();
+        let order = [2u32, 0, 3, 1];
+        let mut scratch = Vec::new();
+        p.permute(&order, &mut scratch);
+        let mut b = before.clone();
+        let (after_cols, before_cols) = (p.clone(), &mut b);
+        let before_f64: Vec<Vec<f64>> = before_cols.f64_columns_mut().iter().map(|c| c.to_vec()).collect();
+        let mut after = after_cols;
+        for (col_after, col_before) in after.f64_columns_mut().iter().zip(&before_f64) {
+            for (k, &src) in order.iter().enumerate() {
+                assert_eq!(col_after[k], col_before[src as usize]);
+            }
+        }
+        for (k, &src) in order.iter().enumerate() {
+            assert_eq!(p.id[k], before.id[src as usize]);
+        }
+    }
+}

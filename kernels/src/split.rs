@@ -1,0 +1,87 @@
+//! Deterministic fork-join over column slices.
+//!
+//! Work is split by halving at fixed points that depend only on the length, never on
+//! how many threads run or who steals what, so even a floating-point sum combined up
+//! this tree gives the same bits for 1 or N threads.
+
+/// A bundle of equally long slices that can be cut in two at the same index.
+pub trait Split: Sized + Send {
+    /// Number of items (all slices agree).
+    fn len(&self) -> usize;
+    /// The first `mid` items and the rest.
+    fn split_at(self, mid: usize) -> (Self, Self);
+}
+
+/// Leaf size for streaming loops over particles (a few ns per item).
+pub const STREAM_GRAIN: usize = 2048;
+/// Leaf size for loops over pairs or contact particles (tens of ns per item).
+pub const PAIR_GRAIN: usize = 256;
+
+/// Runs `leaf(offset, part)` on every leaf of the fixed halving tree (leaves of at most
+/// `grain` items) and folds the results with `combine` up the same tree. `offset` is
+/// the leaf's first index within the whole.
+pub fn split_reduce<S, R, L, C>(whole: S, grain: usize, leaf: &L, combine: &C) -> R
+where
+    S: Split,
+    R: Send,
+    L: Fn(usize, S) -> R + Sync,
+    C: Fn(R, R) -> R + Sync,
+{
+    let parallel = rayon::current_num_threads() > 1;
+    recurse(whole, 0, grain.max(1), parallel, leaf, combine)
+}
+
+fn recurse<S, R, L, C>(part: S, offset: usize, grain: usize, parallel: bool, leaf: &L, combine: &C) -> R
+where
+    S: Split,
+    R: Send,
+    L: Fn(usize, S) -> R + Sync,
+    C: Fn(R, R) -> R + Sync,
+{
+    let len = part.len();
+    if len <= grain {
+        return leaf(offset, part);
+    }
+    let mid = len / 2;
+    let (left, right) = part.split_at(mid);
+    let (a, b) = if parallel {
+        rayon::join(
+            || recurse(left, offset, grain, parallel, leaf, combine),
+            || recurse(right, offset + mid, grain, parallel, leaf, combine),
+        )
+    } else {
+        (
+            recurse(left, offset, grain, parallel, leaf, combine),
+            recurse(right, offset + mid, grain, parallel, leaf, combine),
+        )
+    };
+    combine(a, b)
+}
+
+impl<T: Send> Split for &mut [T] {
+    fn len(&self) -> usize {
+        <[T]>::len(self)
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        self.split_at_mut(mid)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sum_is_identical_for_any_thread_count() {
+        let values: Vec<f64> = (0..100_000).map(|i| 1.0 / (1.0 + i as f64).powf(1.3)).collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut v = values.clone();
+            pool.install(|| {
+                split_reduce(v.as_mut_slice(), 1000, &|_, s: &mut [f64]| s.iter().sum::<f64>(), &|a, b| a + b)
+            })
+        };
+        assert_eq!(run(1).to_bits(), run(2).to_bits());
+        assert_eq!(run(1).to_bits(), run(3).to_bits());
+    }
+}

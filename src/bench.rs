@@ -1,0 +1,82 @@
+//! `riser bench`: particle-steps per second and where a step's time goes.
+
+use crate::sim::{SimError, Simulation, StageTimers};
+use std::time::{Duration, Instant};
+
+/// One benchmark's measurements.
+#[derive(Clone, Copy, Debug)]
+pub struct BenchReport {
+    pub particles: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub wall: Duration,
+    pub timers: StageTimers,
+    pub particle_steps_per_second: f64,
+    pub candidate_pairs: usize,
+    pub contacts: usize,
+    pub heap_bytes: usize,
+}
+
+/// Runs `warmup` steps untimed, then `steps` timed steps.
+pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchReport, SimError> {
+    for _ in 0..warmup {
+        sim.step()?;
+    }
+    sim.timers = StageTimers::default();
+    let start = Instant::now();
+    for _ in 0..steps {
+        sim.step()?;
+    }
+    let wall = start.elapsed();
+    Ok(BenchReport {
+        particles: sim.particles.len(),
+        steps,
+        threads: rayon::current_num_threads(),
+        wall,
+        timers: sim.timers,
+        particle_steps_per_second: steps as f64 * sim.particles.len() as f64 / wall.as_secs_f64().max(1e-12),
+        candidate_pairs: sim.neighbour_pairs(),
+        contacts: sim.history.active_count(),
+        heap_bytes: sim.heap_bytes(),
+    })
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let total = self.wall.as_secs_f64();
+        let share = |d: Duration| 100.0 * d.as_secs_f64() / total;
+        let per_step = |d: Duration| 1e6 * d.as_secs_f64() / self.steps as f64;
+        writeln!(f, "particles            {}", self.particles)?;
+        writeln!(f, "threads              {}", self.threads)?;
+        writeln!(f, "steps                {} in {:.3} s", self.steps, total)?;
+        writeln!(f, "particle-steps/s     {:.4e}", self.particle_steps_per_second)?;
+        writeln!(f, "ns per particle-step {:.3}", 1e9 * total / (self.steps as f64 * self.particles as f64))?;
+        writeln!(f, "stage                 us/step   share")?;
+        for (name, d) in [
+            ("cell rebuild", self.timers.rebuild),
+            ("pair forces", self.timers.pair_forces),
+            ("contact history", self.timers.history),
+            ("integration", self.timers.integrate),
+        ] {
+            writeln!(f, "  {name:<18} {:>8.3} {:>6.1}%", per_step(d), share(d))?;
+        }
+        writeln!(
+            f,
+            "rebuilds             {} (every {:.0} steps)",
+            self.timers.rebuilds,
+            self.steps as f64 / self.timers.rebuilds.max(1) as f64
+        )?;
+        writeln!(
+            f,
+            "candidate pairs      {} ({:.3} per particle)",
+            self.candidate_pairs,
+            self.candidate_pairs as f64 / self.particles.max(1) as f64
+        )?;
+        writeln!(f, "contacts             {}", self.contacts)?;
+        write!(
+            f,
+            "memory               {:.1} bytes per particle (state, cell list, pair list, history)",
+            self.heap_bytes as f64 / self.particles.max(1) as f64
+        )
+    }
+}

@@ -1,0 +1,101 @@
+//! Contact history keyed by particle ids (physics.md §10.2): every pair in contact has
+//! a record with its onset and impact speed; when it separates, its duration is known.
+//! A `BTreeMap` keeps iteration in key order, so nothing downstream depends on hashing
+//! or on storage order.
+
+use std::collections::BTreeMap;
+
+/// A pair key: (lower id, higher id).
+pub type PairKey = (u64, u64);
+
+/// The key of the pair of ids `a`, `b`.
+#[must_use]
+pub fn pair_key(a: u64, b: u64) -> PairKey {
+    if a < b {
+        (a, b)
+    } else {
+        (b, a)
+    }
+}
+
+/// What is known about a contact while it lasts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactRecord {
+    /// Step of the first force evaluation with overlap > 0.
+    pub onset_step: u64,
+    /// Simulated time of that evaluation [s].
+    pub onset_time: f64,
+    /// Normal approach speed (v_i - v_j)·n at that evaluation [m/s].
+    pub impact_speed: f64,
+}
+
+/// A contact that has just ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EndedContact {
+    pub pair: PairKey,
+    pub record: ContactRecord,
+    /// From onset to the first evaluation without overlap [s].
+    pub duration: f64,
+}
+
+/// Active contacts plus running totals; part of the simulation state.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactHistory {
+    active: BTreeMap<PairKey, ContactRecord>,
+    /// Collisions (contact onsets) since the run began.
+    pub collisions: u64,
+}
+
+/// Contacts that began and ended in the last step, in key order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepEvents {
+    pub began: Vec<(PairKey, ContactRecord)>,
+    pub ended: Vec<EndedContact>,
+}
+
+impl StepEvents {
+    /// Forgets the previous step's events, keeping the buffers.
+    pub fn clear(&mut self) {
+        self.began.clear();
+        self.ended.clear();
+    }
+}
+
+impl ContactHistory {
+    /// Pairs in contact.
+    #[must_use]
+    pub fn active_count(&self) -> usize {
+        self.active.len()
+    }
+
+    /// The record of a pair in contact.
+    #[must_use]
+    pub fn get(&self, pair: PairKey) -> Option<&ContactRecord> {
+        self.active.get(&pair)
+    }
+
+    /// Active contacts in key order.
+    pub fn iter(&self) -> impl Iterator<Item = (&PairKey, &ContactRecord)> {
+        self.active.iter()
+    }
+
+    /// Records a contact onset.
+    pub fn begin(&mut self, pair: PairKey, record: ContactRecord, events: &mut StepEvents) {
+        self.collisions += 1;
+        self.active.insert(pair, record);
+        events.began.push((pair, record));
+    }
+
+    /// Closes a contact at simulated time `time`.
+    pub fn end(&mut self, pair: PairKey, time: f64, events: &mut StepEvents) {
+        if let Some(record) = self.active.remove(&pair) {
+            events.ended.push(EndedContact { pair, record, duration: time - record.onset_time });
+        }
+    }
+
+    /// Approximate heap bytes (B-tree nodes hold up to 11 entries plus links).
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        self.active.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<ContactRecord>()) * 3 / 2
+    }
+}

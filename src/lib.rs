@@ -1,0 +1,22 @@
+//! riser: a CFD-DEM engine for dilute, gravity-driven gas-solid flows of cohesive grains.
+//!
+//! This crate holds everything that is not a hot kernel: scenes, the simulation driver,
+//! contact history, initial states, output and the command-line tools' logic. The
+//! kernels live in `riser-kernels`.
+
+pub mod collision;
+pub mod history;
+pub mod init;
+pub mod output;
+pub mod rng;
+pub mod scene;
+pub mod sim;
+
+pub use scene::Scene;
+pub use sim::Simulation;
+pub mod bench;
+pub mod check;
+pub mod run;
+
+/// The built-in default scene of `riser run` (the paper's W = 30 d box, DEM only).
+pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");

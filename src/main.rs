@@ -1,0 +1,248 @@
+//! The `riser` command line: parses arguments and dispatches; the work is in the library.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use riser::collision::{binary_collision, capture_speed, capture_speed_formula, Outcome};
+use riser::scene::{NormalLawSpec, Scene, MIN_STEPS_PER_COLLISION};
+use riser::Simulation;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "riser", version, about = "CFD-DEM for dilute gravity-driven gas-solid flows of cohesive grains")]
+struct Cli {
+    /// Worker threads (default: all cores; results are identical for any count).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (default: the built-in W = 30 d paper box) and write its time series.
+    Run {
+        /// Scene file (TOML). Omit for the built-in default scene.
+        scene: Option<PathBuf>,
+        /// Output directory (default: runs/<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run even if the time step resolves a 1 m/s collision in fewer than 10 steps.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Validate a scene and print its derived numbers.
+    Check {
+        scene: Option<PathBuf>,
+        /// Accept a time step that resolves a 1 m/s collision in fewer than 10 steps.
+        #[arg(long)]
+        force: bool,
+    },
+    /// One head-on binary collision of the scene's material: stuck or rebound.
+    Collide {
+        /// Impact (relative normal) speed [m/s].
+        #[arg(long)]
+        speed: f64,
+        #[command(flatten)]
+        material: MaterialArgs,
+    },
+    /// Find the capture speed v_a,crit by bisection with the engine itself.
+    Threshold {
+        #[command(flatten)]
+        material: MaterialArgs,
+        /// Relative width at which the bisection stops.
+        #[arg(long, default_value_t = 1e-4)]
+        tolerance: f64,
+    },
+    /// Measure particle-steps per second and the per-stage breakdown.
+    Bench {
+        /// Scene file (default: the built-in scene).
+        scene: Option<PathBuf>,
+        /// Timed steps.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        /// Untimed steps before timing.
+        #[arg(long, default_value_t = 200)]
+        warmup: u64,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum LawArg {
+    Hertz,
+    Linear,
+}
+
+#[derive(clap::Args)]
+struct MaterialArgs {
+    /// Scene whose material to use (default: the built-in scene, the paper's material).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Cohesive force F_c [N] (0 for none).
+    #[arg(long)]
+    fc: Option<f64>,
+    /// Coefficient of restitution.
+    #[arg(long)]
+    e: Option<f64>,
+    /// Normal contact law; `linear` matches Hertz's collision time at 1 m/s.
+    #[arg(long, value_enum)]
+    law: Option<LawArg>,
+}
+
+fn load(scene: Option<&PathBuf>) -> Result<Scene, String> {
+    match scene {
+        Some(path) => Scene::load(path).map_err(|e| e.to_string()),
+        None => Scene::parse(riser::DEFAULT_SCENE).map_err(|e| format!("built-in scene: {e}")),
+    }
+}
+
+fn material(args: &MaterialArgs) -> Result<Scene, String> {
+    let mut scene = load(args.scene.as_ref())?;
+    if let Some(e) = args.e {
+        if !(e > 0.0 && e <= 1.0) {
+            return Err(format!("--e {e} is invalid: the restitution must be in (0, 1]"));
+        }
+        scene.restitution = e;
+    }
+    if let Some(fc) = args.fc {
+        if !(fc.is_finite() && fc >= 0.0) {
+            return Err(format!("--fc {fc} is invalid: the cohesive force must be a finite force >= 0 N"));
+        }
+        scene.cohesion_force = (fc > 0.0).then_some(fc);
+    }
+    if let Some(LawArg::Linear) = args.law {
+        let t = scene.collision_time(1.0);
+        let k = riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(
+            t,
+            scene.particle_mass() / 2.0,
+            1.0,
+        );
+        scene.normal_law = NormalLawSpec::Linear { stiffness: k };
+    }
+    Ok(scene)
+}
+
+fn refuse_coarse_dt(scene: &Scene, force: bool) -> Result<(), String> {
+    let steps = scene.steps_per_fast_collision();
+    if steps < MIN_STEPS_PER_COLLISION && !force {
+        return Err(format!(
+            "time.dt = {:e} s resolves a 1 m/s collision ({:.3e} s) in {steps:.1} steps, fewer than {MIN_STEPS_PER_COLLISION}: \
+             reduce time.dt, or pass --force to run anyway",
+            scene.dt,
+            scene.collision_time(1.0)
+        ));
+    }
+    Ok(())
+}
+
+fn execute(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Run { scene, out, force } => {
+            let scene = load(scene.as_ref())?;
+            refuse_coarse_dt(&scene, force)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
+            let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+            eprintln!(
+                "riser run: {} ({} particles, {} steps of {:e} s) -> {}",
+                sim.scene.name,
+                sim.particles.len(),
+                (sim.scene.duration / sim.scene.dt).round(),
+                sim.scene.dt,
+                out.display()
+            );
+            let summary = riser::run::run(&mut sim, &out, std::io::IsTerminal::is_terminal(&std::io::stderr()))
+                .map_err(|e| e.to_string())?;
+            let ke: f64 = summary.kinetic_energy.iter().sum();
+            println!("simulated            {:.6} s in {} steps", summary.simulated, summary.steps);
+            println!(
+                "wall time            {:.2} s ({:.3e} particle-steps/s, {} threads)",
+                summary.wall.as_secs_f64(),
+                summary.particle_steps_per_second,
+                rayon::current_num_threads()
+            );
+            println!("kinetic energy       {ke:.6e} J");
+            println!(
+                "total momentum       [{:.3e}, {:.3e}, {:.3e}] kg m/s",
+                summary.momentum[0], summary.momentum[1], summary.momentum[2]
+            );
+            println!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
+            println!("neighbour rebuilds   {}", summary.rebuilds);
+            println!("time series          {}", out.join("timeseries.csv").display());
+        }
+        Command::Check { scene, force } => {
+            let scene = load(scene.as_ref())?;
+            println!("{}", riser::check::report(&scene));
+            refuse_coarse_dt(&scene, force)?;
+            println!("ok: the scene is valid");
+        }
+        Command::Collide { speed, material: args } => {
+            if !(speed.is_finite() && speed > 0.0) {
+                return Err(format!("--speed {speed} is invalid: give a positive impact speed in m/s"));
+            }
+            let scene = material(&args)?;
+            let c = binary_collision(&scene, speed, [1.0, 0.0, 0.0], 0.5).map_err(|e| e.to_string())?;
+            println!("impact speed         {speed} m/s");
+            match c.outcome {
+                Outcome::Rebound { restitution, contact_duration } => {
+                    println!("outcome              rebound");
+                    println!("restitution          {restitution:.6}");
+                    println!("contact duration     {contact_duration:.4e} s");
+                }
+                Outcome::Stuck => {
+                    println!(
+                        "outcome              stuck (still in contact {} s after impact)",
+                        riser::collision::STUCK_AFTER
+                    );
+                }
+            }
+            println!("max overlap          {:.4e} m ({:.3e} d)", c.max_overlap, c.max_overlap / scene.diameter);
+        }
+        Command::Threshold { material: args, tolerance } => {
+            let scene = material(&args)?;
+            if scene.cohesion_force.is_none() {
+                return Err("no cohesion: every impact rebounds, so there is no capture speed (give --fc)".into());
+            }
+            let v = capture_speed(&scene, tolerance).map_err(|e| e.to_string())?;
+            println!("v_a,crit (engine)    {:.5} cm/s (dt = {:e} s)", 100.0 * v, scene.dt);
+            match capture_speed_formula(&scene) {
+                Some(f) => {
+                    println!("c(e) implied         {:.4}", v / f.scale);
+                    println!("v_a,crit (formula)   {:.5} cm/s, c = {:.4}", 100.0 * f.speed, f.c);
+                    println!("engine / formula     {:.5}", v / f.speed);
+                }
+                None => println!("(the closed formula is for the Hertz law only)"),
+            }
+        }
+        Command::Bench { scene, steps, warmup } => {
+            let scene = load(scene.as_ref())?;
+            let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+            let report = riser::bench::bench(&mut sim, warmup, steps).map_err(|e| e.to_string())?;
+            println!("scene                {}", sim.scene.name);
+            println!("{report}");
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if cli.threads == Some(0) {
+        eprintln!("error: --threads 0 is invalid: give at least 1");
+        return ExitCode::from(2);
+    }
+    // Everything runs inside the pool, so the serial stages run on a worker and no
+    // extra thread competes with the workers for the cores.
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(cli.threads.unwrap_or(0)).build() {
+        Ok(pool) => pool,
+        Err(e) => {
+            eprintln!("error: cannot start the thread pool: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match pool.install(|| execute(cli)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,567 @@
+//! Scene files: TOML -> validated [`Scene`] in SI units.
+//!
+//! Parsing is two-stage: serde reads the file into `raw` structs that reject unknown
+//! keys, then [`Scene::from_raw`] checks every value and converts lengths given in
+//! particle diameters ("30 d") to metres, once. Every error names the field, the value
+//! and what would be valid.
+
+use serde::Deserialize;
+use std::fmt;
+use std::path::Path;
+
+/// The scene format this riser reads.
+pub const SCENE_FORMAT: u32 = 1;
+
+/// A scene that failed to load: which field, what it held, what would be valid.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneError {
+    /// The file could not be read.
+    Io { path: String, message: String },
+    /// TOML syntax, an unknown key, or a value of the wrong type (toml's own message,
+    /// which names the key and its line).
+    Parse(String),
+    /// A value outside its valid range.
+    Invalid { field: &'static str, value: String, valid: String },
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Io { path, message } => write!(f, "cannot read scene {path}: {message}"),
+            Self::Parse(message) => write!(f, "scene is not valid: {}", message.trim_end()),
+            Self::Invalid { field, value, valid } => write!(f, "scene field `{field}` = {value} is invalid: {valid}"),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+fn invalid(field: &'static str, value: impl fmt::Display, valid: impl Into<String>) -> SceneError {
+    SceneError::Invalid { field, value: value.to_string(), valid: valid.into() }
+}
+
+/// A length as written in a scene: metres as a number, or a string "<x> d" (particle
+/// diameters), "<x> m", "<x> mm" or "<x> um".
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum Length {
+    Metres(f64),
+    Text(String),
+}
+
+impl Length {
+    fn to_metres(&self, field: &'static str, diameter: Option<f64>) -> Result<f64, SceneError> {
+        let valid =
+            "a length: metres as a number, or a string such as \"30 d\" (particle diameters), \"2 mm\", \"69 um\"";
+        let value = match self {
+            Self::Metres(v) => *v,
+            Self::Text(text) => {
+                let t = text.trim();
+                let split = t.find(|c: char| c.is_ascii_alphabetic() && c != 'e' && c != 'E').unwrap_or(t.len());
+                let (number, unit) = (t[..split].trim(), t[split..].trim());
+                let x: f64 = number.parse().map_err(|_| invalid(field, format!("{text:?}"), valid))?;
+                match unit {
+                    "d" => match diameter {
+                        Some(d) => x * d,
+                        None => {
+                            return Err(invalid(
+                                field,
+                                format!("{text:?}"),
+                                "a length in metres (this field sets the diameter itself)",
+                            ))
+                        }
+                    },
+                    "m" => x,
+                    "mm" => x * 1e-3,
+                    "um" | "µm" => x * 1e-6,
+                    _ => return Err(invalid(field, format!("{text:?}"), valid)),
+                }
+            }
+        };
+        Ok(value)
+    }
+}
+
+impl fmt::Display for Length {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Metres(v) => write!(f, "{v}"),
+            Self::Text(t) => write!(f, "{t:?}"),
+        }
+    }
+}
+
+/// The file as written, before validation.
+pub mod raw {
+    use super::Length;
+    use serde::Deserialize;
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct SceneFile {
+        pub format: u32,
+        pub name: Option<String>,
+        #[serde(default = "default_seed")]
+        pub seed: u64,
+        pub particles: Particles,
+        #[serde(rename = "box")]
+        pub domain: Domain,
+        pub contact: Contact,
+        pub cohesion: Option<Cohesion>,
+        pub gravity: Option<Gravity>,
+        pub time: Time,
+        #[serde(default)]
+        pub neighbours: Neighbours,
+        #[serde(default)]
+        pub output: Output,
+    }
+
+    fn default_seed() -> u64 {
+        1
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Particles {
+        pub diameter: Length,
+        pub density: f64,
+        pub solid_fraction: Option<f64>,
+        pub count: Option<u64>,
+        pub granular_temperature: Option<f64>,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Domain {
+        pub size: [Length; 3],
+    }
+
+    #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+    #[serde(rename_all = "snake_case")]
+    pub enum NormalModel {
+        Hertz,
+        Linear,
+    }
+
+    #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+    #[serde(rename_all = "snake_case")]
+    pub enum Damping {
+        AntypovElliott,
+        Mfix,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Contact {
+        pub model: NormalModel,
+        pub restitution: f64,
+        pub youngs_modulus: Option<f64>,
+        pub poisson_ratio: Option<f64>,
+        pub damping: Option<Damping>,
+        pub stiffness: Option<f64>,
+        pub collision_time: Option<f64>,
+    }
+
+    #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+    #[serde(rename_all = "snake_case")]
+    pub enum CohesionModel {
+        SquareForce,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Cohesion {
+        pub model: CohesionModel,
+        pub force: f64,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Gravity {
+        pub acceleration: [f64; 3],
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Time {
+        pub duration: f64,
+        pub dt: Option<f64>,
+        pub dt_fraction: Option<f64>,
+        pub reference_speed: Option<f64>,
+    }
+
+    #[derive(Debug, Deserialize, Default)]
+    #[serde(deny_unknown_fields)]
+    pub struct Neighbours {
+        pub skin: Option<Length>,
+    }
+
+    #[derive(Debug, Deserialize, Default)]
+    #[serde(deny_unknown_fields)]
+    pub struct Output {
+        pub interval: Option<f64>,
+    }
+}
+
+/// The normal contact law and its parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NormalLawSpec {
+    /// Hertz spring, δ^{1/4} dashpot.
+    Hertz { youngs_modulus: f64, poisson_ratio: f64, damping: riser_kernels::contact::DampingCalibration },
+    /// Linear spring-dashpot with stiffness [N/m].
+    Linear { stiffness: f64 },
+}
+
+/// How the DEM step was set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TimeStepRule {
+    /// Given in seconds.
+    Absolute,
+    /// dt = fraction × elastic collision time at `reference_speed` [m/s].
+    CollisionFraction { fraction: f64, reference_speed: f64 },
+}
+
+/// A validated scene, SI units throughout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    pub name: String,
+    pub seed: u64,
+    /// Particle diameter [m], density [kg/m³].
+    pub diameter: f64,
+    pub density: f64,
+    pub particle_count: usize,
+    /// Initial granular temperature per component [m²/s²], if any.
+    pub granular_temperature: Option<f64>,
+    /// Box edges [m] (x, y, z; y is vertical).
+    pub box_size: [f64; 3],
+    pub restitution: f64,
+    pub normal_law: NormalLawSpec,
+    /// Square-force cohesion F_c [N], if any.
+    pub cohesion_force: Option<f64>,
+    /// Uniform gravity [m/s²], if any.
+    pub gravity: Option<[f64; 3]>,
+    pub dt: f64,
+    pub dt_rule: TimeStepRule,
+    /// Simulated time to run [s].
+    pub duration: f64,
+    /// Verlet skin [m].
+    pub skin: f64,
+    /// Time between time-series rows [s].
+    pub output_interval: f64,
+}
+
+/// Default skin, in particle diameters: at solid fraction 0.01 and speeds of a few cm/s
+/// this rebuilds every few hundred steps while adding few candidate pairs.
+pub const DEFAULT_SKIN_DIAMETERS: f64 = 0.5;
+
+fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(field, v, format!("must be a positive, finite {what}")))
+    }
+}
+
+impl Scene {
+    /// Reads and validates a scene file.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SceneError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let mut scene = Self::parse(&text)?;
+        if scene.name.is_empty() {
+            scene.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        }
+        Ok(scene)
+    }
+
+    /// Parses and validates scene text.
+    pub fn parse(text: &str) -> Result<Self, SceneError> {
+        let raw: raw::SceneFile = toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))?;
+        Self::from_raw(raw)
+    }
+
+    /// Validates a parsed file and converts it to SI.
+    #[allow(clippy::too_many_lines)]
+    pub fn from_raw(raw: raw::SceneFile) -> Result<Self, SceneError> {
+        if raw.format != SCENE_FORMAT {
+            return Err(invalid("format", raw.format, format!("this riser reads scene format {SCENE_FORMAT}")));
+        }
+        let p = &raw.particles;
+        let diameter = p.diameter.to_metres("particles.diameter", None)?;
+        let diameter = positive("particles.diameter", diameter, "length in metres")
+            .map_err(|_| invalid("particles.diameter", &p.diameter, "must be a positive, finite length in metres"))?;
+        let density = positive("particles.density", p.density, "density in kg/m^3")?;
+
+        let mut box_size = [0.0; 3];
+        for (a, length) in raw.domain.size.iter().enumerate() {
+            let v = length.to_metres("box.size", Some(diameter))?;
+            if !(v.is_finite() && v > diameter) {
+                return Err(invalid(
+                    "box.size",
+                    length,
+                    format!("each edge must be finite and longer than one particle diameter ({diameter:e} m); edge {} is not", ["x", "y", "z"][a]),
+                ));
+            }
+            box_size[a] = v;
+        }
+        let volume = box_size.iter().product::<f64>();
+        let particle_volume = std::f64::consts::PI / 6.0 * diameter.powi(3);
+        let particle_count = match (p.solid_fraction, p.count) {
+            (Some(phi), None) => {
+                if !(phi.is_finite() && phi > 0.0 && phi < 0.6) {
+                    return Err(invalid(
+                        "particles.solid_fraction",
+                        phi,
+                        "must be in (0, 0.6): random placement cannot pack denser",
+                    ));
+                }
+                (phi * volume / particle_volume).floor() as usize
+            }
+            (None, Some(n)) => {
+                let phi = n as f64 * particle_volume / volume;
+                if phi >= 0.6 {
+                    return Err(invalid(
+                        "particles.count",
+                        n,
+                        format!("gives solid fraction {phi:.3}; it must stay below 0.6"),
+                    ));
+                }
+                usize::try_from(n).map_err(|_| invalid("particles.count", n, "too many particles for this machine"))?
+            }
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "particles.count",
+                    "(given with solid_fraction)",
+                    "give either `count` or `solid_fraction`, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(invalid(
+                    "particles",
+                    "(neither count nor solid_fraction)",
+                    "give `count` or `solid_fraction`",
+                ))
+            }
+        };
+        if let Some(t) = p.granular_temperature {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(invalid("particles.granular_temperature", t, "must be >= 0 (m^2/s^2 per component)"));
+            }
+        }
+
+        let c = &raw.contact;
+        let restitution = c.restitution;
+        if !(restitution > 0.0 && restitution <= 1.0) {
+            return Err(invalid("contact.restitution", restitution, "must be in (0, 1]"));
+        }
+        let mass = density * particle_volume;
+        let normal_law = match c.model {
+            raw::NormalModel::Hertz => {
+                for (field, given) in [
+                    ("contact.stiffness", c.stiffness.is_some()),
+                    ("contact.collision_time", c.collision_time.is_some()),
+                ] {
+                    if given {
+                        return Err(invalid(
+                            field,
+                            "(given)",
+                            "is for model = \"linear\"; a Hertz spring is set by youngs_modulus and poisson_ratio",
+                        ));
+                    }
+                }
+                let youngs_modulus = c.youngs_modulus.ok_or_else(|| {
+                    invalid("contact.youngs_modulus", "(missing)", "a Hertz contact needs a Young's modulus in Pa")
+                })?;
+                let youngs_modulus = positive("contact.youngs_modulus", youngs_modulus, "modulus in Pa")?;
+                let poisson_ratio = c.poisson_ratio.unwrap_or(0.22);
+                if !(poisson_ratio > -1.0 && poisson_ratio < 0.5) {
+                    return Err(invalid("contact.poisson_ratio", poisson_ratio, "must be in (-1, 0.5)"));
+                }
+                let damping = match c.damping.unwrap_or(raw::Damping::AntypovElliott) {
+                    raw::Damping::AntypovElliott => riser_kernels::contact::DampingCalibration::AntypovElliott,
+                    raw::Damping::Mfix => riser_kernels::contact::DampingCalibration::Mfix,
+                };
+                NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping }
+            }
+            raw::NormalModel::Linear => {
+                for (field, given) in [
+                    ("contact.youngs_modulus", c.youngs_modulus.is_some()),
+                    ("contact.poisson_ratio", c.poisson_ratio.is_some()),
+                    ("contact.damping", c.damping.is_some()),
+                ] {
+                    if given {
+                        return Err(invalid(
+                            field,
+                            "(given)",
+                            "is for model = \"hertz\"; a linear spring takes `stiffness` or `collision_time`",
+                        ));
+                    }
+                }
+                let stiffness = match (c.stiffness, c.collision_time) {
+                    (Some(k), None) => positive("contact.stiffness", k, "stiffness in N/m")?,
+                    (None, Some(t)) => {
+                        let t = positive("contact.collision_time", t, "time in s")?;
+                        riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(
+                            t,
+                            mass / 2.0,
+                            restitution,
+                        )
+                    }
+                    _ => {
+                        return Err(invalid(
+                            "contact.stiffness",
+                            "(with collision_time, or neither)",
+                            "give exactly one of `stiffness` [N/m] or `collision_time` [s]",
+                        ))
+                    }
+                };
+                NormalLawSpec::Linear { stiffness }
+            }
+        };
+
+        let cohesion_force = match &raw.cohesion {
+            None => None,
+            Some(coh) => {
+                let raw::CohesionModel::SquareForce = coh.model;
+                if !(coh.force.is_finite() && coh.force >= 0.0) {
+                    return Err(invalid("cohesion.force", coh.force, "must be a finite force >= 0 N"));
+                }
+                Some(coh.force)
+            }
+        };
+        let gravity = match &raw.gravity {
+            None => None,
+            Some(g) => {
+                if g.acceleration.iter().any(|a| !a.is_finite()) {
+                    return Err(invalid(
+                        "gravity.acceleration",
+                        format!("{:?}", g.acceleration),
+                        "must be three finite numbers in m/s^2",
+                    ));
+                }
+                Some(g.acceleration)
+            }
+        };
+
+        let t = &raw.time;
+        if !(t.duration.is_finite() && t.duration >= 0.0) {
+            return Err(invalid("time.duration", t.duration, "must be a finite time >= 0 s"));
+        }
+        let mut scene = Self {
+            name: raw.name.clone().unwrap_or_default(),
+            seed: raw.seed,
+            diameter,
+            density,
+            particle_count,
+            granular_temperature: p.granular_temperature,
+            box_size,
+            restitution,
+            normal_law,
+            cohesion_force,
+            gravity,
+            dt: 0.0,
+            dt_rule: TimeStepRule::Absolute,
+            duration: t.duration,
+            skin: 0.0,
+            output_interval: 0.0,
+        };
+        match (t.dt, t.dt_fraction) {
+            (Some(dt), None) => {
+                if t.reference_speed.is_some() {
+                    return Err(invalid(
+                        "time.reference_speed",
+                        "(given with dt)",
+                        "goes with `dt_fraction`, not with an absolute `dt`",
+                    ));
+                }
+                scene.dt = positive("time.dt", dt, "time step in s")?;
+            }
+            (None, Some(fraction)) => {
+                if !(fraction > 0.0 && fraction <= 1.0) {
+                    return Err(invalid(
+                        "time.dt_fraction",
+                        fraction,
+                        "must be in (0, 1]: the fraction of the collision time per step",
+                    ));
+                }
+                let reference_speed =
+                    positive("time.reference_speed", t.reference_speed.unwrap_or(1.0), "speed in m/s")?;
+                scene.dt_rule = TimeStepRule::CollisionFraction { fraction, reference_speed };
+                scene.dt = fraction * scene.collision_time(reference_speed);
+            }
+            _ => {
+                return Err(invalid(
+                    "time.dt",
+                    "(with dt_fraction, or neither)",
+                    "give exactly one of `dt` [s] or `dt_fraction` (of the collision time at `reference_speed`)",
+                ))
+            }
+        }
+
+        let skin = match &raw.neighbours.skin {
+            Some(s) => s.to_metres("neighbours.skin", Some(diameter))?,
+            None => DEFAULT_SKIN_DIAMETERS * diameter,
+        };
+        if !(skin.is_finite() && skin > 0.0) {
+            return Err(invalid("neighbours.skin", skin, "must be a positive length"));
+        }
+        scene.skin = skin;
+        let cutoff = scene.neighbour_cutoff();
+        if let Some(a) = box_size.iter().position(|&l| l < 2.0 * cutoff) {
+            return Err(invalid(
+                "box.size",
+                &raw.domain.size[a],
+                format!("each edge must be at least twice the neighbour cutoff (diameter + skin = {cutoff:e} m), i.e. >= {:e} m, for periodic minimum image", 2.0 * cutoff),
+            ));
+        }
+        let interval = raw.output.interval.unwrap_or(1e-3_f64.min(scene.duration.max(scene.dt) / 10.0));
+        scene.output_interval = positive("output.interval", interval, "time in s")?;
+        Ok(scene)
+    }
+
+    /// Particle mass [kg].
+    #[must_use]
+    pub fn particle_mass(&self) -> f64 {
+        self.density * std::f64::consts::PI / 6.0 * self.diameter.powi(3)
+    }
+
+    /// Solid fraction of the box.
+    #[must_use]
+    pub fn solid_fraction(&self) -> f64 {
+        self.particle_count as f64 * std::f64::consts::PI / 6.0 * self.diameter.powi(3)
+            / self.box_size.iter().product::<f64>()
+    }
+
+    /// Neighbour cutoff: the contact law's reach (the diameter; square-force cohesion
+    /// acts only in contact) plus the skin.
+    #[must_use]
+    pub fn neighbour_cutoff(&self) -> f64 {
+        self.diameter + self.skin
+    }
+
+    /// Elastic collision time of two scene particles at impact speed `speed` [s].
+    #[must_use]
+    pub fn collision_time(&self, speed: f64) -> f64 {
+        use riser_kernels::contact::NormalLaw;
+        let (r_eff, m_eff) = (self.diameter / 4.0, self.particle_mass() / 2.0);
+        match self.normal_law {
+            NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, .. } => {
+                riser_kernels::contact::Hertz::same_material(youngs_modulus, poisson_ratio, 0.0)
+                    .elastic_collision_time(speed, r_eff, m_eff)
+            }
+            NormalLawSpec::Linear { stiffness } => {
+                riser_kernels::contact::LinearSpringDashpot { stiffness, damping_ratio: 0.0 }
+                    .elastic_collision_time(speed, r_eff, m_eff)
+            }
+        }
+    }
+
+    /// Steps per collision at 1 m/s; below 10 the run is refused without `--force`.
+    #[must_use]
+    pub fn steps_per_fast_collision(&self) -> f64 {
+        self.collision_time(1.0) / self.dt
+    }
+}
+
+/// Fewest DEM steps a 1 m/s collision may take before `check` and `run` refuse the scene.
+pub const MIN_STEPS_PER_COLLISION: f64 = 10.0;

@@ -1,0 +1,393 @@
+//! The simulation driver: state plus the stage order of one step.
+//!
+//! One DEM step, in this order (design.md "One fluid step", DEM part):
+//! 1. rebuild the cell-sorted neighbour list if any particle has moved more than skin/2;
+//! 2. pair forces over the list (law chosen once, at construction);
+//! 3. contact history: onsets and separations, keyed by id;
+//! 4. health check: overlap bound and finite state;
+//! 5. gather each particle's force from its pairs, kick, drift, wrap into the box.
+
+use crate::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
+use crate::init;
+use crate::rng::Rng;
+use crate::scene::{NormalLawSpec, Scene};
+use riser_kernels::cells::{GridError, IN_CONTACT};
+use riser_kernels::contact::{ContactLaw, DampingCalibration, Hertz, LinearSpringDashpot, NoCohesion, SquareForce};
+use riser_kernels::integrate::{contact_kick, drift};
+use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
+use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
+use std::time::{Duration, Instant};
+
+/// The contact law of a run, monomorphised per combination the scene can ask for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Law {
+    Hertz(ContactLaw<Hertz, NoCohesion>),
+    HertzCohesive(ContactLaw<Hertz, SquareForce>),
+    Linear(ContactLaw<LinearSpringDashpot, NoCohesion>),
+    LinearCohesive(ContactLaw<LinearSpringDashpot, SquareForce>),
+}
+
+impl Law {
+    /// The law a scene asks for. A zero cohesion force is kept as cohesion (the scene
+    /// asked for it), so its cost can be measured.
+    #[must_use]
+    pub fn from_scene(scene: &Scene) -> Self {
+        match scene.normal_law {
+            NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } => {
+                let normal = Hertz::same_material(youngs_modulus, poisson_ratio, damping.alpha(scene.restitution));
+                match scene.cohesion_force {
+                    None => Self::Hertz(ContactLaw { normal, cohesion: NoCohesion }),
+                    Some(force) => Self::HertzCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
+                }
+            }
+            NormalLawSpec::Linear { stiffness } => {
+                let normal = LinearSpringDashpot {
+                    stiffness,
+                    damping_ratio: riser_kernels::contact::damping::log_decrement_ratio(scene.restitution),
+                };
+                match scene.cohesion_force {
+                    None => Self::Linear(ContactLaw { normal, cohesion: NoCohesion }),
+                    Some(force) => Self::LinearCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
+                }
+            }
+        }
+    }
+
+    /// Mechanical energy of a pair's normal motion while in contact [J] (see
+    /// `ContactLaw::contact_energy`).
+    #[must_use]
+    pub fn contact_energy(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        match self {
+            Self::Hertz(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
+            Self::HertzCohesive(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
+            Self::Linear(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
+            Self::LinearCohesive(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
+        }
+    }
+
+    /// The Hertz damping calibration, if Hertz.
+    #[must_use]
+    pub fn damping(scene: &Scene) -> Option<DampingCalibration> {
+        match scene.normal_law {
+            NormalLawSpec::Hertz { damping, .. } => Some(damping),
+            NormalLawSpec::Linear { .. } => None,
+        }
+    }
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimError {
+    Grid(GridError),
+    Placement(init::PlacementError),
+    /// Two particles overlap by more than the bound: the step is too coarse for the
+    /// stiffness and speeds.
+    Overlap {
+        step: u64,
+        time: f64,
+        ids: (u64, u64),
+        ratio: f64,
+        dt: f64,
+    },
+    /// A position or velocity became NaN or infinite.
+    NonFinite {
+        step: u64,
+        time: f64,
+    },
+    /// Particle ids must be 0..N exactly once each.
+    BadIds,
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Grid(e) => write!(f, "{e}"),
+            Self::Placement(e) => write!(f, "{e}"),
+            Self::Overlap { step, time, ids, ratio, dt } => write!(
+                f,
+                "step {step} (t = {time:.6e} s): particles {} and {} overlap by {:.1}% of their radius sum, more than the {:.0}% bound; \
+                 the time step dt = {dt:e} s is too large for this stiffness and impact speed: reduce time.dt (or dt_fraction)",
+                ids.0,
+                ids.1,
+                100.0 * ratio,
+                100.0 * MAX_OVERLAP_RATIO
+            ),
+            Self::NonFinite { step, time } => write!(
+                f,
+                "step {step} (t = {time:.6e} s): a position or velocity is no longer finite; the time step is too large \
+                 for the forces in play: reduce time.dt"
+            ),
+            Self::BadIds => write!(f, "particle ids must be 0..N, each once"),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}
+
+/// Overlap above this fraction of the radius sum stops the run.
+pub const MAX_OVERLAP_RATIO: f64 = 0.25;
+
+/// Wall time spent in each stage since the timers were last reset.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimers {
+    pub rebuild: Duration,
+    pub pair_forces: Duration,
+    pub history: Duration,
+    pub integrate: Duration,
+    pub rebuilds: u64,
+    pub steps: u64,
+}
+
+/// The step counter and simulated time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Clock {
+    pub step: u64,
+    pub time: f64,
+}
+
+/// A DEM simulation: particles, neighbour structures, contact history, clock.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    pub scene: Scene,
+    pub particles: Particles,
+    pub bx: PeriodicBox,
+    pub law: Law,
+    pub history: ContactHistory,
+    /// Contacts that began and ended in the last step.
+    pub events: StepEvents,
+    pub clock: Clock,
+    pub timers: StageTimers,
+    /// Pair summary of the last force evaluation.
+    pub last_pairs: PairSummary,
+    grid: CellGrid,
+    neighbours: NeighbourList,
+    needs_rebuild: bool,
+    /// Slot of each id, refreshed at every rebuild.
+    slot_of_id: Vec<u32>,
+    permute_scratch: Vec<f64>,
+    began_scratch: Vec<(PairKey, ContactRecord)>,
+    ended_scratch: Vec<PairKey>,
+}
+
+impl Simulation {
+    /// Builds the scene's initial state: random placement and optional Gaussian
+    /// velocities from the scene's seed.
+    pub fn new(scene: Scene) -> Result<Self, SimError> {
+        let mut rng = Rng::new(scene.seed);
+        let mut particles = init::random_placement(
+            &mut rng,
+            scene.particle_count,
+            scene.diameter,
+            scene.particle_mass(),
+            scene.box_size,
+        )
+        .map_err(SimError::Placement)?;
+        if let Some(t) = scene.granular_temperature {
+            init::gaussian_velocities(&mut rng, &mut particles, t);
+        }
+        Self::from_particles(scene, particles)
+    }
+
+    /// A simulation of given particles (ids 0..N in any storage order).
+    pub fn from_particles(scene: Scene, particles: Particles) -> Result<Self, SimError> {
+        let n = particles.len();
+        let mut seen = vec![false; n];
+        for &id in &particles.id {
+            match usize::try_from(id).ok().filter(|&i| i < n) {
+                Some(i) if !seen[i] => seen[i] = true,
+                _ => return Err(SimError::BadIds),
+            }
+        }
+        let bx = PeriodicBox::new(scene.box_size);
+        let grid = CellGrid::new(&bx, scene.neighbour_cutoff(), n).map_err(SimError::Grid)?;
+        Ok(Self {
+            law: Law::from_scene(&scene),
+            scene,
+            particles,
+            bx,
+            history: ContactHistory::default(),
+            events: StepEvents::default(),
+            clock: Clock::default(),
+            timers: StageTimers::default(),
+            last_pairs: PairSummary::default(),
+            grid,
+            neighbours: NeighbourList::default(),
+            needs_rebuild: true,
+            slot_of_id: vec![0; n],
+            permute_scratch: Vec::new(),
+            began_scratch: Vec::new(),
+            ended_scratch: Vec::new(),
+        })
+    }
+
+    /// Advances one DEM step of `scene.dt`.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let dt = self.scene.dt;
+        self.events.clear();
+
+        let t0 = Instant::now();
+        if self.needs_rebuild {
+            self.rebuild();
+            self.timers.rebuilds += 1;
+        }
+        let t1 = Instant::now();
+
+        let summary = match &self.law {
+            Law::Hertz(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
+            Law::HertzCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
+            Law::Linear(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
+            Law::LinearCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
+        };
+        self.last_pairs = summary;
+        let t2 = Instant::now();
+
+        if summary.changes > 0 {
+            self.update_history();
+        }
+        if summary.max_overlap_ratio > MAX_OVERLAP_RATIO {
+            let k = summary.max_overlap_pair as usize;
+            let (i, j) = (self.neighbours.pair_i[k] as usize, self.neighbours.pair_j[k] as usize);
+            return Err(SimError::Overlap {
+                step: self.clock.step,
+                time: self.clock.time,
+                ids: pair_key(self.particles.id[i], self.particles.id[j]),
+                ratio: summary.max_overlap_ratio,
+                dt,
+            });
+        }
+        let t3 = Instant::now();
+
+        contact_kick(&mut self.particles, &self.neighbours, dt);
+        let trigger = 0.5 * self.scene.skin;
+        let drift = match self.scene.gravity {
+            Some(g) => drift::<true>(&mut self.particles, &self.neighbours, &self.bx, dt, g, trigger),
+            None => drift::<false>(&mut self.particles, &self.neighbours, &self.bx, dt, [0.0; 3], trigger),
+        };
+        if drift.non_finite {
+            return Err(SimError::NonFinite { step: self.clock.step, time: self.clock.time });
+        }
+        self.needs_rebuild = drift.beyond_trigger;
+        self.clock.step += 1;
+        self.clock.time += dt;
+        let t4 = Instant::now();
+
+        self.timers.rebuild += t1 - t0;
+        self.timers.pair_forces += t2 - t1;
+        self.timers.history += t3 - t2;
+        self.timers.integrate += t4 - t3;
+        self.timers.steps += 1;
+        Ok(())
+    }
+
+    /// Sorts, rebuilds the pair list and marks the pairs the history says are in contact.
+    fn rebuild(&mut self) {
+        let cutoff = self.scene.neighbour_cutoff();
+        self.neighbours.rebuild(&mut self.grid, &mut self.particles, &self.bx, cutoff, &mut self.permute_scratch);
+        for (slot, &id) in self.particles.id.iter().enumerate() {
+            self.slot_of_id[id as usize] = slot as u32;
+        }
+        let list = &mut self.neighbours;
+        for (&(a, b), _) in self.history.iter() {
+            let slot = self.slot_of_id[a as usize] as usize;
+            for &r in &list.refs[list.ref_start[slot] as usize..list.ref_start[slot + 1] as usize] {
+                let k = (r >> 1) as usize;
+                let other = if r & 1 == 1 { list.pair_i[k] } else { list.pair_j[k] };
+                if self.particles.id[other as usize] == b {
+                    list.contact[k] = IN_CONTACT;
+                }
+            }
+        }
+        self.needs_rebuild = false;
+    }
+
+    fn update_history(&mut self) {
+        let list = &self.neighbours;
+        let ids = &self.particles.id;
+        self.began_scratch.clear();
+        self.ended_scratch.clear();
+        for k in 0..list.pair_count() {
+            let state = list.contact[k];
+            if contact_began(state) || contact_ended(state) {
+                let key = pair_key(ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
+                if contact_began(state) {
+                    let record = ContactRecord {
+                        onset_step: self.clock.step,
+                        onset_time: self.clock.time,
+                        impact_speed: list.pair_force[k].normal_speed,
+                    };
+                    self.began_scratch.push((key, record));
+                } else {
+                    self.ended_scratch.push(key);
+                }
+            }
+        }
+        // Key order, so the history and the event lists never depend on storage order.
+        self.began_scratch.sort_unstable_by_key(|e| e.0);
+        self.ended_scratch.sort_unstable();
+        for &(key, record) in &self.began_scratch {
+            self.history.begin(key, record, &mut self.events);
+        }
+        for &key in &self.ended_scratch {
+            self.history.end(key, self.clock.time, &mut self.events);
+        }
+    }
+
+    /// Runs until simulated time `until` (or the step after which it is passed).
+    pub fn run_until(&mut self, until: f64) -> Result<(), SimError> {
+        while self.clock.time + 0.5 * self.scene.dt < until {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Slots in id order: iterate this for sums that must not depend on storage order.
+    #[must_use]
+    pub fn slots_by_id(&self) -> std::borrow::Cow<'_, [u32]> {
+        if self.needs_rebuild && self.timers.rebuilds == 0 {
+            // Before the first rebuild the map is not filled yet.
+            let mut slots = vec![0u32; self.particles.len()];
+            for (slot, &id) in self.particles.id.iter().enumerate() {
+                slots[id as usize] = slot as u32;
+            }
+            std::borrow::Cow::Owned(slots)
+        } else {
+            std::borrow::Cow::Borrowed(&self.slot_of_id)
+        }
+    }
+
+    /// Total momentum [kg m/s], summed in id order.
+    #[must_use]
+    pub fn momentum(&self) -> [f64; 3] {
+        self.particles.momentum_in_order(&self.slots_by_id())
+    }
+
+    /// Kinetic energy per direction [J], summed in id order.
+    #[must_use]
+    pub fn kinetic_energy(&self) -> [f64; 3] {
+        self.particles.kinetic_energy_in_order(&self.slots_by_id())
+    }
+
+    /// Candidate pairs in the neighbour list.
+    #[must_use]
+    pub fn neighbour_pairs(&self) -> usize {
+        self.neighbours.pair_count()
+    }
+
+    /// The neighbour list (read-only), for diagnostics and tests.
+    #[must_use]
+    pub fn neighbour_list(&self) -> &NeighbourList {
+        &self.neighbours
+    }
+
+    /// Heap bytes held by the state and its scratch.
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        let p = &self.particles;
+        8 * (p.x.capacity() * 11 + p.id.capacity())
+            + self.grid.heap_bytes()
+            + self.neighbours.heap_bytes()
+            + self.history.heap_bytes()
+            + 4 * self.slot_of_id.capacity()
+            + 8 * self.permute_scratch.capacity()
+    }
+}
