@@ -1,1 +1,144 @@
-fn main() {}
+//! Kernel benchmarks: the pair kernel and the cell-list rebuild, each on a ~16k-particle
+//! state at solid fractions 0.01 and 0.3 (the bench_w60 material, with square-force
+//! cohesion so the Hertz cohesive law is the one measured).
+//!
+//!     cargo bench --bench kernels
+
+use criterion::{black_box, criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
+use riser::sim::Law;
+use riser::{Scene, Simulation};
+use riser_kernels::contact::{Cohesion, ContactLaw, NormalLaw};
+use riser_kernels::pair::pair_forces;
+use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
+use std::time::Duration;
+
+/// Particles per state (about; the count is floor(phi V / v_p)).
+const PARTICLES: f64 = 16_384.0;
+/// Solid fractions measured.
+const SOLID_FRACTIONS: [f64; 2] = [0.01, 0.3];
+/// Steps run before measuring, so the neighbour list is built and contacts exist.
+const SETTLE_STEPS: usize = 10;
+
+/// Box edge W in diameters for `n` particles at solid fraction `phi` in a W x 4W x W box.
+fn box_edge_diameters(n: f64, phi: f64) -> f64 {
+    (n * std::f64::consts::PI / 6.0 / phi / 4.0).cbrt()
+}
+
+/// bench_w60's material (d = 69 um, Hertz e = 0.97, E = 1e7, no gravity, T = 2.5e-3,
+/// dt = 1e-7, skin 0.5 d) plus 680 nN square-force cohesion, at solid fraction `phi`.
+fn scene(phi: f64) -> Scene {
+    let w = box_edge_diameters(PARTICLES, phi);
+    let text = format!(
+        r#"
+format = 1
+name = "bench_kernels_phi{phi}"
+seed = 60
+
+[particles]
+diameter = "69 um"
+density = 2500.0
+solid_fraction = {phi}
+granular_temperature = 2.5e-3
+
+[box]
+size = ["{w:.6} d", "{h:.6} d", "{w:.6} d"]
+
+[contact]
+model = "hertz"
+restitution = 0.97
+youngs_modulus = 1.0e7
+poisson_ratio = 0.22
+
+[cohesion]
+model = "square_force"
+force = 680e-9
+
+[time]
+dt = 1.0e-7
+duration = 0.01
+
+[neighbours]
+skin = "0.5 d"
+"#,
+        h = 4.0 * w
+    );
+    Scene::parse(&text).expect("benchmark scene is valid")
+}
+
+/// A simulation of `scene(phi)` after `SETTLE_STEPS` steps.
+fn settled(phi: f64) -> Simulation {
+    let mut sim = Simulation::new(scene(phi)).expect("benchmark state can be placed");
+    for _ in 0..SETTLE_STEPS {
+        sim.step().expect("benchmark state steps");
+    }
+    sim
+}
+
+fn bench_pair<N: NormalLaw, C: Cohesion>(
+    c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: BenchmarkId,
+    law: &ContactLaw<N, C>,
+    bx: &PeriodicBox,
+    particles: &Particles,
+    list: &NeighbourList,
+    dt: f64,
+) {
+    let mut list = list.clone();
+    c.bench_function(id, |b| b.iter(|| black_box(pair_forces(law, bx, particles, &mut list, dt))));
+}
+
+fn pair_kernel(c: &mut Criterion) {
+    let mut group = c.benchmark_group("pair_kernel");
+    group.measurement_time(Duration::from_secs(3));
+    for phi in SOLID_FRACTIONS {
+        let sim = settled(phi);
+        let list = sim.neighbour_list();
+        let pairs = list.pair_count();
+        eprintln!(
+            "pair_kernel phi={phi}: {} particles, {pairs} candidate pairs ({:.3}/particle), {} contacts",
+            sim.particles.len(),
+            pairs as f64 / sim.particles.len() as f64,
+            sim.last_pairs.contacts
+        );
+        group.throughput(Throughput::Elements(pairs as u64));
+        let (p, bx, dt, g) = (&sim.particles, &sim.bx, sim.scene.dt, &mut group);
+        match &sim.law {
+            Law::HertzCohesive(law) => bench_pair(g, BenchmarkId::new("hertz_cohesive", phi), law, bx, p, list, dt),
+            Law::Hertz(law) => bench_pair(g, BenchmarkId::new("hertz", phi), law, bx, p, list, dt),
+            Law::Linear(law) => bench_pair(g, BenchmarkId::new("linear", phi), law, bx, p, list, dt),
+            Law::LinearCohesive(law) => bench_pair(g, BenchmarkId::new("linear_cohesive", phi), law, bx, p, list, dt),
+        }
+    }
+    group.finish();
+}
+
+fn cell_rebuild(c: &mut Criterion) {
+    let mut group = c.benchmark_group("cell_rebuild");
+    group.measurement_time(Duration::from_secs(3));
+    for phi in SOLID_FRACTIONS {
+        let sim = settled(phi);
+        let n = sim.particles.len();
+        let cutoff = sim.scene.neighbour_cutoff();
+        let bx = sim.bx;
+        // Grid, list and scratch persist across iterations, as in a run (no allocation
+        // once they have grown); only the particles are fresh each time, since the
+        // rebuild permutes them. They start in the order of the simulation's last
+        // rebuild, a few steps back: the steady-state case of a run.
+        let mut grid = CellGrid::new(&bx, cutoff, n).expect("grid fits the box");
+        let mut list = sim.neighbour_list().clone();
+        let mut scratch = Vec::new();
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_function(BenchmarkId::from_parameter(phi), |b| {
+            b.iter_batched_ref(
+                || sim.particles.clone(),
+                |particles| list.rebuild(&mut grid, particles, &bx, cutoff, &mut scratch),
+                BatchSize::LargeInput,
+            );
+        });
+        black_box(list.pair_count());
+    }
+    group.finish();
+}
+
+criterion_group!(benches, pair_kernel, cell_rebuild);
+criterion_main!(benches);

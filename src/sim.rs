@@ -233,10 +233,10 @@ impl Simulation {
         let t1 = Instant::now();
 
         let summary = match &self.law {
-            Law::Hertz(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
-            Law::HertzCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
-            Law::Linear(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
-            Law::LinearCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours),
+            Law::Hertz(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
+            Law::HertzCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
+            Law::Linear(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
+            Law::LinearCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
         };
         self.last_pairs = summary;
         let t2 = Instant::now();

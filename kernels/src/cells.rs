@@ -178,6 +178,9 @@ pub struct PairForce {
 pub const IN_CONTACT: u8 = 1;
 /// Bit 1: in contact at the evaluation before it.
 pub const WAS_IN_CONTACT: u8 = 2;
+/// Bit 2: the pair's force of the last evaluation is to be applied (in contact, or a
+/// jump law's share just before contact).
+pub const HAS_FORCE: u8 = 4;
 
 /// The Verlet list: candidate pairs within the cutoff, their contact state and forces,
 /// and for each particle the pairs it belongs to, ordered by partner id.
@@ -186,9 +189,9 @@ pub struct NeighbourList {
     /// Pair candidates (slot indices, i < j).
     pub pair_i: Vec<u32>,
     pub pair_j: Vec<u32>,
-    /// `IN_CONTACT | WAS_IN_CONTACT` bits per pair.
+    /// `IN_CONTACT | WAS_IN_CONTACT | HAS_FORCE` bits per pair.
     pub contact: Vec<u8>,
-    /// Force and normal speed per pair (valid where `contact & IN_CONTACT`).
+    /// Force and normal speed per pair (valid where `contact & HAS_FORCE`).
     pub pair_force: Vec<PairForce>,
     /// Pairs of particle p are `refs[ref_start[p]..ref_start[p + 1]]`, sorted by the
     /// partner's id so a particle's force sum has the same order whatever the storage

@@ -10,7 +10,7 @@
 //! `drift` streams every particle once (uniform kick from gravity, drift, wrap, and the
 //! displacement for the skin trigger).
 
-use crate::cells::{NeighbourList, IN_CONTACT};
+use crate::cells::{NeighbourList, HAS_FORCE};
 use crate::split::{split_reduce, Split, PAIR_GRAIN, STREAM_GRAIN};
 use crate::{Particles, PeriodicBox};
 
@@ -63,7 +63,7 @@ pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
                 let mut sum = [0.0f64; 3];
                 for &r in &list.refs[first..last] {
                     let pair = (r >> 1) as usize;
-                    if list.contact[pair] & IN_CONTACT != 0 {
+                    if list.contact[pair] & HAS_FORCE != 0 {
                         let g = list.pair_force[pair].force;
                         if r & 1 == 1 {
                             sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];

@@ -3,7 +3,7 @@
 //! Each pair's force is computed once and stored as the force on its `j`; the
 //! integrator gives `i` exactly its negation, so Newton's third law holds to the bit.
 
-use crate::cells::{NeighbourList, PairForce, IN_CONTACT, WAS_IN_CONTACT};
+use crate::cells::{NeighbourList, PairForce, HAS_FORCE, IN_CONTACT, WAS_IN_CONTACT};
 use crate::contact::{effective_mass, effective_radius, Cohesion, ContactLaw, NormalLaw};
 use crate::split::{split_reduce, Split, PAIR_GRAIN};
 use crate::{Particles, PeriodicBox};
@@ -93,14 +93,28 @@ impl Split for PairOut<'_> {
 }
 
 /// Evaluates every candidate pair: contact state bits shift by one evaluation, and
-/// pairs in contact get their force. Pairs out of contact keep a stale force that the
-/// integrator ignores.
+/// pairs in contact get their force. Pairs without force keep a stale value that the
+/// integrator ignores (it reads only pairs with `HAS_FORCE`).
+///
+/// Velocities are held at half steps (see `integrate`), so the dashpot sees the
+/// approach speed moved to the force's time level, v_n ≈ v_{n-1/2} + a_{n-1} dt/2, with
+/// a_{n-1} from the previous contact force in the force columns. Without it the
+/// restitution error is first order in dt; with it, second order.
+///
+/// A law whose force jumps at contact (square-force cohesion, a linear dashpot) has the
+/// jump weighted by the fraction of this kick's interval [t - dt/2, t + dt/2] that the
+/// pair spends in contact, assuming the overlap moves linearly within it: the midpoint
+/// rule for a step function. Without it a jump is felt for a whole step or not at all,
+/// depending on where contact begins within a step, which moved the capture speed by
+/// several percent at dt = t_c/70.
 pub fn pair_forces<N: NormalLaw, C: Cohesion>(
     law: &ContactLaw<N, C>,
     bx: &PeriodicBox,
     p: &Particles,
     list: &mut NeighbourList,
+    dt: f64,
 ) -> PairSummary {
+    let half_dt = 0.5 * dt;
     let whole =
         PairOut { pair_i: &list.pair_i, pair_j: &list.pair_j, contact: &mut list.contact, force: &mut list.pair_force };
     split_reduce(
@@ -112,25 +126,44 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
                 let (i, j) = (part.pair_i[k] as usize, part.pair_j[k] as usize);
                 let state = pair_state(p, bx, i, j);
                 let was = (part.contact[k] & IN_CONTACT) << 1;
-                let now = if state.overlap > 0.0 {
+                let touching = state.overlap > 0.0;
+                // A jump law also acts on a pair about to touch within this kick's interval.
+                let near = ContactLaw::<N, C>::JUMPS && state.overlap > -half_dt * state.normal_speed.abs();
+                let mut bits = 0;
+                if touching || near {
                     let r_eff = effective_radius(p.radius[i], p.radius[j]);
                     let m_eff = effective_mass(p.inv_mass[i], p.inv_mass[j]);
-                    let fn_ = law.normal_force(state.overlap, state.normal_speed, r_eff, m_eff);
                     let n = state.normal;
-                    part.force[k] =
-                        PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed: state.normal_speed };
+                    let (wi, wj) = (p.inv_mass[i], p.inv_mass[j]);
+                    let relative_accel = (p.fx[i] * wi - p.fx[j] * wj) * n[0]
+                        + (p.fy[i] * wi - p.fy[j] * wj) * n[1]
+                        + (p.fz[i] * wi - p.fz[j] * wj) * n[2];
+                    let normal_speed = state.normal_speed + half_dt * relative_accel;
+                    let fn_ = if ContactLaw::<N, C>::JUMPS {
+                        let travel = dt * normal_speed.abs();
+                        let fraction = if travel > 0.0 {
+                            (0.5 + state.overlap / travel).clamp(0.0, 1.0)
+                        } else {
+                            f64::from(u8::from(touching))
+                        };
+                        law.stepped_force(state.overlap, normal_speed, r_eff, m_eff, fraction)
+                    } else {
+                        law.normal_force(state.overlap, normal_speed, r_eff, m_eff)
+                    };
+                    part.force[k] = PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed };
+                    bits = HAS_FORCE;
+                }
+                if touching {
                     let ratio = state.overlap / (p.radius[i] + p.radius[j]);
                     if ratio > summary.max_overlap_ratio {
                         summary.max_overlap_ratio = ratio;
                         summary.max_overlap_pair = (offset + k) as u32;
                     }
                     summary.contacts += 1;
-                    IN_CONTACT
-                } else {
-                    0
-                };
-                summary.changes += u32::from((now << 1) != was);
-                part.contact[k] = was | now;
+                    bits |= IN_CONTACT;
+                }
+                summary.changes += u32::from(((bits & IN_CONTACT) << 1) != was);
+                part.contact[k] = was | bits;
             }
             summary
         },
@@ -142,12 +175,12 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
 #[inline]
 #[must_use]
 pub fn contact_began(state: u8) -> bool {
-    state == IN_CONTACT
+    state & (IN_CONTACT | WAS_IN_CONTACT) == IN_CONTACT
 }
 
 /// True when a pair's contact ended at the last evaluation.
 #[inline]
 #[must_use]
 pub fn contact_ended(state: u8) -> bool {
-    state == WAS_IN_CONTACT
+    state & (IN_CONTACT | WAS_IN_CONTACT) == WAS_IN_CONTACT
 }

@@ -48,6 +48,13 @@ impl NormalLaw for Hertz {
         k * overlap * root + eta * root.sqrt() * normal_speed
     }
 
+    const JUMPS: bool = false;
+
+    #[inline(always)]
+    fn onset_jump(&self, _normal_speed: f64, _radius_eff: f64, _mass_eff: f64) -> f64 {
+        0.0
+    }
+
     fn elastic_energy(&self, overlap: f64, radius_eff: f64) -> f64 {
         0.4 * self.stiffness(radius_eff) * overlap * overlap * overlap.sqrt()
     }

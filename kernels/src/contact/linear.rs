@@ -29,6 +29,13 @@ impl NormalLaw for LinearSpringDashpot {
         self.stiffness * overlap + eta * normal_speed
     }
 
+    const JUMPS: bool = true;
+
+    #[inline(always)]
+    fn onset_jump(&self, normal_speed: f64, _radius_eff: f64, mass_eff: f64) -> f64 {
+        2.0 * self.damping_ratio * (mass_eff * self.stiffness).sqrt() * normal_speed
+    }
+
     fn elastic_energy(&self, overlap: f64, _radius_eff: f64) -> f64 {
         0.5 * self.stiffness * overlap * overlap
     }

@@ -20,6 +20,13 @@ pub trait NormalLaw: Copy + Send + Sync {
     /// for a pair of effective radius `radius_eff` [m] and effective mass `mass_eff` [kg].
     fn force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64;
 
+    /// Whether the force jumps at first contact (a dashpot that does not vanish at
+    /// zero overlap).
+    const JUMPS: bool;
+
+    /// The force's limit as the overlap goes to 0+ [N]: the jump at contact.
+    fn onset_jump(&self, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64;
+
     /// Potential energy stored in the spring [J] at `overlap` > 0.
     fn elastic_energy(&self, overlap: f64, radius_eff: f64) -> f64;
 
@@ -36,6 +43,22 @@ pub struct ContactLaw<N, C> {
 }
 
 impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
+    /// Whether the net force jumps at first contact.
+    pub const JUMPS: bool = N::JUMPS || C::ACTIVE;
+
+    /// The force to apply for a kick interval of which the fraction `fraction` is spent
+    /// in contact: the continuous part where `overlap` > 0, plus `fraction` of the jump.
+    #[inline(always)]
+    pub fn stepped_force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64, fraction: f64) -> f64 {
+        let mut jump = self.normal.onset_jump(normal_speed, radius_eff, mass_eff);
+        if C::ACTIVE {
+            jump -= self.cohesion.force_in_contact();
+        }
+        let continuous =
+            if overlap > 0.0 { self.normal_force(overlap, normal_speed, radius_eff, mass_eff) - jump } else { 0.0 };
+        continuous + fraction * jump
+    }
+
     /// Net repulsive normal force [N] while in contact (`overlap` > 0).
     ///
     /// F_i = -[K(δ) δ + η(δ) v_n - F_c] n with n from i to j (physics.md §3.2, §4.2).

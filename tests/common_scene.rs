@@ -1,0 +1,26 @@
+// Shared helpers for the integration tests (included with `mod common_scene;`).
+#![allow(dead_code)]
+
+use riser::scene::{NormalLawSpec, Scene};
+
+/// The paper's material and box from the built-in default scene.
+pub fn paper_scene() -> Scene {
+    Scene::parse(riser::DEFAULT_SCENE).expect("the built-in scene is valid")
+}
+
+/// The paper's material with restitution `e`, cohesion `fc` and a time step of
+/// t_c(1 m/s) / `steps_per_collision`; `linear` swaps in a linear spring with the same
+/// collision time at 1 m/s.
+pub fn material(e: f64, fc: Option<f64>, linear: bool, steps_per_collision: f64) -> Scene {
+    let mut s = paper_scene();
+    s.restitution = e;
+    s.cohesion_force = fc;
+    if linear {
+        let t = s.collision_time(1.0);
+        let k =
+            riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(t, s.particle_mass() / 2.0, 1.0);
+        s.normal_law = NormalLawSpec::Linear { stiffness: k };
+    }
+    s.dt = s.collision_time(1.0) / steps_per_collision;
+    s
+}
