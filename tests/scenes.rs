@@ -64,6 +64,12 @@ fn bad_scenes_are_refused_with_a_message_naming_field_and_value() {
             Ok(scene) => failures.push(format!("{name}: loaded, but should have been refused (scene: {scene:?})")),
             Err(e) => {
                 let message = e.to_string();
+                println!("{name}: {message}");
+                // toml's parse errors quote the offending source line; when that line is
+                // one of this file's own `# error:` comments (e.g. a missing key reported
+                // at line 1) it would match itself, so drop such quoted lines first.
+                let message: String =
+                    message.lines().filter(|line| !line.contains("# error:")).collect::<Vec<_>>().join("\n");
                 for want in &expected {
                     if !message.contains(want.as_str()) {
                         failures.push(format!("{name}: message does not contain {want:?}\n    message: {message}"));
@@ -123,7 +129,7 @@ fn parse(text: &str) -> Scene {
 #[test]
 fn lengths_convert_to_metres() {
     let d = 69e-6;
-    let scene = parse(&scene_with(r#""69 um""#, r#"["30 d", "2 mm", "1.5e-3"]"#, "dt = 1.0e-7"));
+    let scene = parse(&scene_with(r#""69 um""#, r#"["30 d", "2 mm", 1.5e-3]"#, "dt = 1.0e-7"));
     assert!(relative_metres_eq(scene.diameter, d), "\"69 um\" -> {} m", scene.diameter);
     assert!(relative_metres_eq(scene.box_size[0], 30.0 * d), "\"30 d\" -> {} m, want {}", scene.box_size[0], 30.0 * d);
     assert!(relative_metres_eq(scene.box_size[1], 2e-3), "\"2 mm\" -> {} m", scene.box_size[1]);

@@ -228,9 +228,15 @@ impl NeighbourList {
         self.contact.resize(self.pair_i.len(), 0);
         self.pair_force.clear();
         self.pair_force.resize(self.pair_i.len(), PairForce::default());
-        // Particles outside every pair are skipped by the gather: their force is zero.
-        for f in [&mut particles.fx, &mut particles.fy, &mut particles.fz] {
-            f.fill(0.0);
+        // The contact kick skips particles outside every pair, so their force must read
+        // zero (it already does unless a contact ended farther away than the cutoff).
+        // Particles with pairs keep theirs: the dashpot's velocity predictor uses it.
+        for q in 0..particles.len() {
+            if self.ref_start[q] == self.ref_start[q + 1] {
+                particles.fx[q] = 0.0;
+                particles.fy[q] = 0.0;
+                particles.fz[q] = 0.0;
+            }
         }
         for (r, x) in
             [(&mut self.ref_x, &particles.x), (&mut self.ref_y, &particles.y), (&mut self.ref_z, &particles.z)]

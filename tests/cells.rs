@@ -1,0 +1,121 @@
+//! The sorted cell list finds exactly the pairs an all-pairs search finds, for random
+//! boxes (down to the smallest allowed, two cutoffs across), cutoffs and positions,
+//! including particles on the periodic seam and coincident particles.
+
+use proptest::prelude::*;
+use riser_kernels::cells::GridError;
+use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
+use std::collections::BTreeSet;
+
+fn brute_force(p: &Particles, bx: &PeriodicBox, cutoff: f64) -> BTreeSet<(u64, u64)> {
+    let mut pairs = BTreeSet::new();
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let d = [p.x[j] - p.x[i], p.y[j] - p.y[i], p.z[j] - p.z[i]];
+            let s2: f64 = (0..3).map(|a| PeriodicBox::minimum_image(d[a], bx.length[a], bx.half[a]).powi(2)).sum();
+            if s2 < cutoff * cutoff {
+                pairs.insert((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
+            }
+        }
+    }
+    pairs
+}
+
+/// Positions as fractions of the box: plain uniform, on the seam (0 or exactly L), one
+/// hair inside it, or a copy of an earlier particle (coincident).
+fn coordinate() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        6 => 0.0f64..1.0,
+        1 => Just(0.0),
+        1 => Just(1.0),
+        1 => Just(1.0 - 1e-12),
+        1 => Just(1e-12),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn cell_list_pairs_equal_all_pairs(
+        edges in prop::array::uniform3(2.0f64..9.0),
+        cutoff in 1e-6f64..1e-2,
+        fractions in prop::collection::vec(prop::array::uniform3(coordinate()), 0..300),
+        copies in prop::collection::vec(any::<prop::sample::Index>(), 0..10),
+    ) {
+        let length = edges.map(|e| e * cutoff);
+        let bx = PeriodicBox::new(length);
+        let mut p = Particles::with_capacity(fractions.len() + copies.len());
+        for (id, f) in fractions.iter().enumerate() {
+            p.push(id as u64, [0, 1, 2].map(|a| f[a] * length[a]), [0.0; 3], 0.1 * cutoff, 1.0);
+        }
+        let n = p.len();
+        if n > 0 {
+            for (k, c) in copies.iter().enumerate() {
+                let src = c.index(n);
+                p.push((n + k) as u64, [p.x[src], p.y[src], p.z[src]], [0.0; 3], 0.1 * cutoff, 1.0);
+            }
+        }
+        let expected = brute_force(&p, &bx, cutoff);
+        let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
+        let mut list = NeighbourList::default();
+        let mut scratch = Vec::new();
+        list.rebuild(&mut grid, &mut p, &bx, cutoff, &mut scratch);
+        let found: BTreeSet<(u64, u64)> = (0..list.pair_count())
+            .map(|k| {
+                let (a, b) = (p.id[list.pair_i[k] as usize], p.id[list.pair_j[k] as usize]);
+                (a.min(b), a.max(b))
+            })
+            .collect();
+        prop_assert_eq!(found.len(), list.pair_count(), "a pair was listed twice");
+        prop_assert_eq!(&found, &expected);
+        // Each particle's pairs are indexed by partner id, in order.
+        for q in 0..p.len() {
+            let partners: Vec<u64> = list.refs[list.ref_start[q] as usize..list.ref_start[q + 1] as usize]
+                .iter()
+                .map(|&r| {
+                    let k = (r >> 1) as usize;
+                    p.id[if r & 1 == 1 { list.pair_i[k] } else { list.pair_j[k] } as usize]
+                })
+                .collect();
+            prop_assert!(partners.windows(2).all(|w| w[0] < w[1]));
+        }
+    }
+
+    /// The sort order depends only on positions and ids, never on the order before.
+    #[test]
+    fn sort_order_is_independent_of_storage_order(
+        fractions in prop::collection::vec(prop::array::uniform3(coordinate()), 1..200),
+        seed in any::<u64>(),
+    ) {
+        let length = [1.0, 3.0, 1.5];
+        let bx = PeriodicBox::new(length);
+        let mut p = Particles::with_capacity(fractions.len());
+        for (id, f) in fractions.iter().enumerate() {
+            p.push(id as u64, [0, 1, 2].map(|a| f[a] * length[a]), [id as f64, 0.0, 0.0], 0.01, 1.0);
+        }
+        let mut shuffled = p.clone();
+        let mut order: Vec<u32> = (0..p.len() as u32).collect();
+        let mut rng = riser::rng::Rng::new(seed);
+        for k in (1..order.len()).rev() {
+            order.swap(k, (rng.next_u64() % (k as u64 + 1)) as usize);
+        }
+        let mut scratch = Vec::new();
+        shuffled.permute(&order, &mut scratch);
+        let sorted = |mut q: Particles| {
+            let mut grid = CellGrid::new(&bx, 0.1, q.len()).unwrap();
+            let mut list = NeighbourList::default();
+            list.rebuild(&mut grid, &mut q, &bx, 0.1, &mut Vec::new());
+            q
+        };
+        prop_assert_eq!(sorted(p), sorted(shuffled));
+    }
+}
+
+#[test]
+fn a_box_under_two_cutoffs_is_refused_with_the_numbers() {
+    let err = CellGrid::new(&PeriodicBox::new([1.0, 0.15, 1.0]), 0.1, 10).unwrap_err();
+    assert_eq!(err, GridError::BoxTooSmall { axis: 1, length: 0.15, cutoff: 0.1 });
+    let message = err.to_string();
+    assert!(message.contains("box edge y") && message.contains("2e-1"), "{message}");
+}

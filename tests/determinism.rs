@@ -1,0 +1,111 @@
+//! Bitwise determinism: the same scene and seed give identical trajectories for any
+//! thread count and any initial storage order of the same particles.
+
+mod common_scene;
+
+use riser::history::ContactRecord;
+use riser::rng::Rng;
+use riser::{Scene, Simulation};
+
+/// A cohesive, fairly dense scene with enough particles and pairs that every parallel
+/// loop splits, and a thin skin so the neighbour list is rebuilt often.
+fn busy_scene() -> Scene {
+    let mut s = common_scene::paper_scene();
+    s.box_size = [36.0 * s.diameter; 3];
+    s.particle_count =
+        (0.2 * s.box_size.iter().product::<f64>() / (std::f64::consts::PI / 6.0 * s.diameter.powi(3))) as usize;
+    s.cohesion_force = Some(2720e-9);
+    s.granular_temperature = Some(0.05f64.powi(2));
+    s.skin = 0.1 * s.diameter;
+    s
+}
+
+/// Everything that evolves, in id order, as bits.
+#[derive(Debug, PartialEq)]
+struct Fingerprint {
+    columns: Vec<[u64; 9]>,
+    contacts: Vec<((u64, u64), [u64; 3])>,
+    collisions: u64,
+    energy: [u64; 3],
+}
+
+fn fingerprint(sim: &Simulation) -> Fingerprint {
+    let slots = sim.slots_by_id();
+    let p = &sim.particles;
+    let columns = slots
+        .iter()
+        .map(|&k| {
+            let k = k as usize;
+            [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]].map(f64::to_bits)
+        })
+        .collect();
+    let contacts = sim
+        .history
+        .iter()
+        .map(|(&key, r): (&(u64, u64), &ContactRecord)| {
+            (key, [r.onset_step, r.onset_time.to_bits(), r.impact_speed.to_bits()])
+        })
+        .collect();
+    Fingerprint {
+        columns,
+        contacts,
+        collisions: sim.history.collisions,
+        energy: sim.kinetic_energy().map(f64::to_bits),
+    }
+}
+
+fn run(sim: &mut Simulation, threads: usize, steps: usize) -> Fingerprint {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        for _ in 0..steps {
+            sim.step().unwrap();
+        }
+    });
+    fingerprint(sim)
+}
+
+const STEPS: usize = 3000;
+
+#[test]
+fn identical_for_one_two_and_three_threads() {
+    let base = Simulation::new(busy_scene()).unwrap();
+    assert!(base.particles.len() > 4 * riser_kernels::split::STREAM_GRAIN, "every loop must split");
+    let one = run(&mut base.clone(), 1, STEPS);
+    let mut two_sim = base.clone();
+    let two = run(&mut two_sim, 2, STEPS);
+    assert!(two_sim.timers.rebuilds > 5, "the run must cross several rebuilds");
+    assert!(two_sim.neighbour_pairs() > 4 * riser_kernels::split::PAIR_GRAIN, "the pair loop must split");
+    assert!(one.collisions > 100 && !one.contacts.is_empty(), "collisions {}", one.collisions);
+    assert_eq!(one, two);
+    assert_eq!(one, run(&mut base.clone(), 3, STEPS));
+}
+
+#[test]
+fn identical_for_any_initial_storage_order() {
+    let scene = busy_scene();
+    let reference = Simulation::new(scene.clone()).unwrap();
+    for seed in [1u64, 2, 3] {
+        let mut particles = reference.particles.clone();
+        let mut order: Vec<u32> = (0..particles.len() as u32).collect();
+        let mut rng = Rng::new(seed);
+        for k in (1..order.len()).rev() {
+            order.swap(k, (rng.next_u64() % (k as u64 + 1)) as usize);
+        }
+        particles.permute(&order, &mut Vec::new());
+        let mut shuffled = Simulation::from_particles(scene.clone(), particles).unwrap();
+        assert_eq!(run(&mut reference.clone(), 2, STEPS), run(&mut shuffled, 2, STEPS), "shuffle seed {seed}");
+    }
+}
+
+/// Rebuilding the neighbour list at other moments changes storage order and the pair
+/// list, never the trajectory: a particle's force sum runs in partner-id order and the
+/// contact state is restored from the id-keyed history.
+#[test]
+fn identical_for_any_skin() {
+    let scene = busy_scene();
+    let mut thick = scene.clone();
+    thick.skin = 0.4 * scene.diameter;
+    let a = run(&mut Simulation::new(scene).unwrap(), 2, STEPS);
+    let b = run(&mut Simulation::new(thick).unwrap(), 2, STEPS);
+    assert_eq!(a, b);
+}

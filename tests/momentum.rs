@@ -1,0 +1,131 @@
+//! Total momentum is conserved to round-off without external forces: pair forces are
+//! equal and opposite to the bit, across the periodic seam too.
+
+mod common_scene;
+
+use proptest::prelude::*;
+use riser::rng::Rng;
+use riser::Simulation;
+use riser_kernels::Particles;
+
+/// `n` particles in a cube of `edge` diameters, a tenth of them within one diameter of
+/// a face (so pairs straddle the seam), overlaps up to 5% of d allowed, with Gaussian
+/// velocities of `sigma` per component.
+fn configuration(seed: u64, n: usize, edge: f64, d: f64, mass: f64, sigma: f64) -> Particles {
+    let mut rng = Rng::new(seed);
+    let length = edge * d;
+    let mut p = Particles::with_capacity(n);
+    let mut attempts = 0;
+    while p.len() < n && attempts < 200 * n {
+        attempts += 1;
+        let mut x = [0, 1, 2].map(|_| rng.uniform() * length);
+        if p.len() % 10 == 0 {
+            x[p.len() / 10 % 3] = (rng.uniform() - 0.5) * d;
+            x[p.len() / 10 % 3] = x[p.len() / 10 % 3].rem_euclid(length);
+        }
+        let clear = (0..p.len()).all(|k| {
+            let o = [p.x[k], p.y[k], p.z[k]];
+            let s2: f64 = (0..3)
+                .map(|a| {
+                    let dd = (x[a] - o[a]).abs();
+                    dd.min(length - dd).powi(2)
+                })
+                .sum();
+            s2 > (0.95 * d).powi(2)
+        });
+        if clear {
+            let v = [0, 1, 2].map(|_| sigma * rng.normal());
+            p.push(p.len() as u64, x, v, 0.5 * d, mass);
+        }
+    }
+    p
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    #[test]
+    fn momentum_is_conserved_to_round_off(
+        seed in any::<u64>(),
+        n in 2usize..400,
+        dense in any::<bool>(),
+        cohesion in prop::option::of(340e-9f64..2720e-9),
+        linear in any::<bool>(),
+        e in 0.3f64..1.0,
+        log_sigma in -3.0f64..0.0,
+    ) {
+        let mut scene = common_scene::material(e, cohesion, linear, 71.5);
+        let d = scene.diameter;
+        // Dense: solid fraction ~0.3; dilute: ~0.01.
+        let edge = ((n as f64) * std::f64::consts::PI / 6.0 / if dense { 0.3 } else { 0.01 }).cbrt().max(3.5);
+        scene.box_size = [edge * d; 3];
+        scene.particle_count = n;
+        scene.gravity = None;
+        let p = configuration(seed, n, edge, d, scene.particle_mass(), 10f64.powf(log_sigma));
+        let mut sim = Simulation::from_particles(scene, p).unwrap();
+        let start = sim.momentum();
+        let scale: f64 = (0..sim.particles.len())
+            .map(|k| {
+                let p = &sim.particles;
+                (p.vx[k].powi(2) + p.vy[k].powi(2) + p.vz[k].powi(2)).sqrt() / p.inv_mass[k]
+            })
+            .sum();
+        for _ in 0..1000 {
+            sim.step().unwrap();
+        }
+        let end = sim.momentum();
+        for a in 0..3 {
+            prop_assert!((end[a] - start[a]).abs() <= 1e-12 * scale, "axis {a}: {} -> {} (scale {scale:e})", start[a], end[a]);
+        }
+        prop_assert!(sim.history.collisions > 0 || !dense || n < 50, "a dense run saw no collision");
+    }
+}
+
+/// Two particles overlapping across the x seam push apart with equal and opposite
+/// forces, and their centre of mass does not move.
+#[test]
+fn a_pair_across_the_seam_is_equal_and_opposite() {
+    let mut scene = common_scene::material(0.9, Some(680e-9), false, 71.5);
+    let d = scene.diameter;
+    scene.box_size = [4.0 * d; 3];
+    let mut p = Particles::with_capacity(2);
+    let m = scene.particle_mass();
+    p.push(0, [0.01 * d, 2.0 * d, 2.0 * d], [-0.1, 0.0, 0.0], 0.5 * d, m);
+    p.push(1, [4.0 * d - 0.98 * d, 2.0 * d, 2.0 * d], [0.1, 0.0, 0.0], 0.5 * d, m);
+    let mut sim = Simulation::from_particles(scene, p).unwrap();
+    sim.step().unwrap();
+    assert_eq!(sim.history.active_count(), 1, "the seam pair is in contact");
+    let (f0, f1) = {
+        let s = sim.slots_by_id();
+        let p = &sim.particles;
+        let (a, b) = (s[0] as usize, s[1] as usize);
+        ([p.fx[a], p.fy[a], p.fz[a]], [p.fx[b], p.fy[b], p.fz[b]])
+    };
+    assert!(f0[0] > 0.0, "particle 0 is pushed away from the seam, into +x: {f0:?}");
+    for a in 0..3 {
+        assert_eq!(f0[a], -f1[a], "axis {a}");
+    }
+    assert_eq!(sim.momentum()[0], 0.0);
+}
+
+/// Coincident particles have a finite normal, +x from the lower id to the higher
+/// whatever their storage order, and a run with them stops with a clear message.
+#[test]
+fn coincident_particles_stay_finite() {
+    let mut scene = common_scene::material(0.9, None, false, 71.5);
+    let d = scene.diameter;
+    scene.box_size = [4.0 * d; 3];
+    let m = scene.particle_mass();
+    let mut p = Particles::with_capacity(2);
+    p.push(1, [2.0 * d; 3], [0.0; 3], 0.5 * d, m);
+    p.push(0, [2.0 * d; 3], [0.0; 3], 0.5 * d, m);
+    let bx = riser_kernels::PeriodicBox::new(scene.box_size);
+    let state = riser_kernels::pair::pair_state(&p, &bx, 1, 0);
+    assert_eq!(state.normal, [1.0, 0.0, 0.0]);
+    assert_eq!(riser_kernels::pair::pair_state(&p, &bx, 0, 1).normal, [-1.0, 0.0, 0.0]);
+    assert_eq!(state.overlap, d);
+    let mut sim = Simulation::from_particles(scene, p).unwrap();
+    let err = sim.step().unwrap_err();
+    assert!(err.to_string().contains("overlap by 100.0%"), "{err}");
+    assert!(sim.particles.x.iter().chain(&sim.particles.vx).all(|v| v.is_finite()));
+}
