@@ -40,10 +40,19 @@ fn invalid(field: &'static str, value: impl fmt::Display, valid: impl Into<Strin
     SceneError::Invalid { field, value: value.to_string(), valid: valid.into() }
 }
 
+/// A number as a user would write it: shortest round-trip form, exponent when small.
+struct Number(f64);
+
+impl fmt::Display for Number {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:?}", self.0)
+    }
+}
+
 /// A length as written in a scene: metres as a number, or a string "<x> d" (particle
 /// diameters), "<x> m", "<x> mm" or "<x> um".
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a length: metres as a number, or a string such as \"30 d\", \"2 mm\", \"69 um\"")]
 pub enum Length {
     Metres(f64),
     Text(String),
@@ -258,7 +267,7 @@ fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> 
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(invalid(field, v, format!("must be a positive, finite {what}")))
+        Err(invalid(field, Number(v), format!("must be a positive, finite {what}")))
     }
 }
 
@@ -311,11 +320,19 @@ impl Scene {
                 if !(phi.is_finite() && phi > 0.0 && phi < 0.6) {
                     return Err(invalid(
                         "particles.solid_fraction",
-                        phi,
+                        Number(phi),
                         "must be in (0, 0.6): random placement cannot pack denser",
                     ));
                 }
-                (phi * volume / particle_volume).floor() as usize
+                let count = (phi * volume / particle_volume).floor();
+                if count < 1.0 {
+                    return Err(invalid(
+                        "particles.solid_fraction",
+                        Number(phi),
+                        format!("gives no particle in this box (one particle is solid fraction {:.3e}); use `count = 0` for an empty box", particle_volume / volume),
+                    ));
+                }
+                count as usize
             }
             (None, Some(n)) => {
                 let phi = n as f64 * particle_volume / volume;
@@ -345,14 +362,18 @@ impl Scene {
         };
         if let Some(t) = p.granular_temperature {
             if !(t.is_finite() && t >= 0.0) {
-                return Err(invalid("particles.granular_temperature", t, "must be >= 0 (m^2/s^2 per component)"));
+                return Err(invalid(
+                    "particles.granular_temperature",
+                    Number(t),
+                    "must be >= 0 (m^2/s^2 per component)",
+                ));
             }
         }
 
         let c = &raw.contact;
         let restitution = c.restitution;
         if !(restitution > 0.0 && restitution <= 1.0) {
-            return Err(invalid("contact.restitution", restitution, "must be in (0, 1]"));
+            return Err(invalid("contact.restitution", Number(restitution), "must be in (0, 1]"));
         }
         let mass = density * particle_volume;
         let normal_law = match c.model {
@@ -375,7 +396,7 @@ impl Scene {
                 let youngs_modulus = positive("contact.youngs_modulus", youngs_modulus, "modulus in Pa")?;
                 let poisson_ratio = c.poisson_ratio.unwrap_or(0.22);
                 if !(poisson_ratio > -1.0 && poisson_ratio < 0.5) {
-                    return Err(invalid("contact.poisson_ratio", poisson_ratio, "must be in (-1, 0.5)"));
+                    return Err(invalid("contact.poisson_ratio", Number(poisson_ratio), "must be in (-1, 0.5)"));
                 }
                 let damping = match c.damping.unwrap_or(raw::Damping::AntypovElliott) {
                     raw::Damping::AntypovElliott => riser_kernels::contact::DampingCalibration::AntypovElliott,
@@ -407,12 +428,17 @@ impl Scene {
                             restitution,
                         )
                     }
-                    _ => {
+                    (given, _) => {
+                        let value = if given.is_some() {
+                            "(given with `collision_time`)"
+                        } else {
+                            "(missing, and so is `collision_time`)"
+                        };
                         return Err(invalid(
                             "contact.stiffness",
-                            "(with collision_time, or neither)",
+                            value,
                             "give exactly one of `stiffness` [N/m] or `collision_time` [s]",
-                        ))
+                        ));
                     }
                 };
                 NormalLawSpec::Linear { stiffness }
@@ -424,7 +450,7 @@ impl Scene {
             Some(coh) => {
                 let raw::CohesionModel::SquareForce = coh.model;
                 if !(coh.force.is_finite() && coh.force >= 0.0) {
-                    return Err(invalid("cohesion.force", coh.force, "must be a finite force >= 0 N"));
+                    return Err(invalid("cohesion.force", Number(coh.force), "must be a finite force >= 0 N"));
                 }
                 Some(coh.force)
             }
@@ -445,7 +471,7 @@ impl Scene {
 
         let t = &raw.time;
         if !(t.duration.is_finite() && t.duration >= 0.0) {
-            return Err(invalid("time.duration", t.duration, "must be a finite time >= 0 s"));
+            return Err(invalid("time.duration", Number(t.duration), "must be a finite time >= 0 s"));
         }
         let mut scene = Self {
             name: raw.name.clone().unwrap_or_default(),
@@ -480,7 +506,7 @@ impl Scene {
                 if !(fraction > 0.0 && fraction <= 1.0) {
                     return Err(invalid(
                         "time.dt_fraction",
-                        fraction,
+                        Number(fraction),
                         "must be in (0, 1]: the fraction of the collision time per step",
                     ));
                 }
@@ -489,12 +515,14 @@ impl Scene {
                 scene.dt_rule = TimeStepRule::CollisionFraction { fraction, reference_speed };
                 scene.dt = fraction * scene.collision_time(reference_speed);
             }
-            _ => {
+            (given, _) => {
+                let value =
+                    if given.is_some() { "(given with `dt_fraction`)" } else { "(missing, and so is `dt_fraction`)" };
                 return Err(invalid(
                     "time.dt",
-                    "(with dt_fraction, or neither)",
+                    value,
                     "give exactly one of `dt` [s] or `dt_fraction` (of the collision time at `reference_speed`)",
-                ))
+                ));
             }
         }
 
@@ -503,7 +531,8 @@ impl Scene {
             None => DEFAULT_SKIN_DIAMETERS * diameter,
         };
         if !(skin.is_finite() && skin > 0.0) {
-            return Err(invalid("neighbours.skin", skin, "must be a positive length"));
+            let written = raw.neighbours.skin.as_ref().map_or_else(String::new, ToString::to_string);
+            return Err(invalid("neighbours.skin", format!("{written} (= {skin:e} m)"), "must be a positive length"));
         }
         scene.skin = skin;
         let cutoff = scene.neighbour_cutoff();
@@ -511,7 +540,11 @@ impl Scene {
             return Err(invalid(
                 "box.size",
                 &raw.domain.size[a],
-                format!("each edge must be at least twice the neighbour cutoff (diameter + skin = {cutoff:e} m), i.e. >= {:e} m, for periodic minimum image", 2.0 * cutoff),
+                format!(
+                    "each edge must be at least twice the neighbour cutoff (diameter + skin = {cutoff:.4e} m), i.e. >= {:.4e} m, for periodic minimum image; edge {} is not",
+                    2.0 * cutoff,
+                    ["x", "y", "z"][a]
+                ),
             ));
         }
         let interval = raw.output.interval.unwrap_or(1e-3_f64.min(scene.duration.max(scene.dt) / 10.0));

@@ -1,0 +1,111 @@
+//! The command line as a user meets it: run, check, collide, threshold, bench.
+
+use std::path::Path;
+use std::process::Command;
+
+fn riser(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_riser")).args(args).output().expect("riser runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn scratch_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("riser-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn short_scene(dir: &Path, dt: &str) -> String {
+    let text = riser::DEFAULT_SCENE.replace("duration = 0.25", "duration = 0.002").replace("dt = 1.0e-7", dt);
+    let path = dir.join("short.toml");
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn run_writes_a_time_series_and_a_summary() {
+    let dir = scratch_dir("run");
+    let scene = short_scene(&dir, "dt = 1.0e-7");
+    let out = dir.join("out");
+    let (ok, stdout, stderr) = riser(&["run", &scene, "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("collisions") && stdout.contains("particle-steps/s"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(riser::output::TIME_SERIES_HEADER));
+    // Rows at t = 0, 1 ms and 2 ms.
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(rows[2].starts_with("2.000000000e-3,20000,"), "{}", rows[2]);
+}
+
+#[test]
+fn a_coarse_time_step_is_refused_unless_forced() {
+    let dir = scratch_dir("coarse");
+    let scene = short_scene(&dir, "dt = 2.0e-6");
+    let (ok, _, stderr) = riser(&["check", &scene]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("time.dt = 2e-6 s") && stderr.contains("fewer than 10") && stderr.contains("--force"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = riser(&["run", &scene, "--out", dir.join("o").to_str().unwrap()]);
+    assert!(!ok && stderr.contains("--force"), "{stderr}");
+    let (ok, stdout, _) = riser(&["check", &scene, "--force"]);
+    assert!(ok && stdout.contains("steps per collision"), "{stdout}");
+}
+
+#[test]
+fn check_prints_the_derived_numbers() {
+    let (ok, stdout, stderr) = riser(&["check"]);
+    assert!(ok, "{stderr}");
+    for needle in [
+        "2062",
+        "K_h                   2.90970e4",
+        "v_a,crit (formula)    0.59445 cm/s (c = 1.0421)",
+        "collision time    5 cm/s  1.3039e-5 s",
+        "memory estimate",
+    ] {
+        assert!(stdout.contains(needle), "missing {needle:?} in\n{stdout}");
+    }
+}
+
+#[test]
+fn a_bad_scene_names_the_field() {
+    let dir = scratch_dir("bad");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, riser::DEFAULT_SCENE.replace("restitution = 0.97", "restitution = 1.5")).unwrap();
+    let (ok, _, stderr) = riser(&["run", path.to_str().unwrap()]);
+    assert!(!ok);
+    assert!(stderr.contains("`contact.restitution` = 1.5") && stderr.contains("(0, 1]"), "{stderr}");
+}
+
+#[test]
+fn collide_and_threshold_report_the_outcome() {
+    let (ok, stdout, _) = riser(&["collide", "--speed", "0.004"]);
+    assert!(ok && stdout.contains("stuck"), "{stdout}");
+    let (ok, stdout, _) = riser(&["collide", "--speed", "0.05", "--fc", "0", "--e", "0.9"]);
+    assert!(ok && stdout.contains("rebound") && stdout.contains("restitution          0.899"), "{stdout}");
+    let (ok, stdout, _) = riser(&["threshold", "--tolerance", "1e-3"]);
+    assert!(
+        ok && stdout.contains("v_a,crit (engine)    0.59") && stdout.contains("c(e) implied         1.04"),
+        "{stdout}"
+    );
+    let (ok, _, stderr) = riser(&["threshold", "--fc", "0"]);
+    assert!(!ok && stderr.contains("no cohesion"), "{stderr}");
+}
+
+#[test]
+fn bench_prints_the_stage_breakdown() {
+    let dir = scratch_dir("bench");
+    let scene = short_scene(&dir, "dt = 1.0e-7");
+    let (ok, stdout, stderr) = riser(&["--threads", "1", "bench", &scene, "--steps", "200", "--warmup", "10"]);
+    assert!(ok, "{stderr}");
+    for needle in ["particle-steps/s", "cell rebuild", "pair forces", "integration", "bytes per particle"] {
+        assert!(stdout.contains(needle), "missing {needle:?} in\n{stdout}");
+    }
+}
