@@ -98,7 +98,7 @@ fn dem_step(c: &mut Criterion) {
     for n in SIZES {
         // Few, long samples for the large systems so the run stays within minutes.
         // The neighbour list is rebuilt every ~600-900 steps (the fastest particle
-        // crossing skin/2), and at 1M particles a rebuild costs about a hundred steps,
+        // crossing skin/2), and a rebuild costs some 50-100 steps (5-10% of the total),
         // so the 1M window is long enough (~3000 steps) to hold several rebuilds;
         // otherwise its rate would leave the rebuild out.
         let (samples, seconds) = match n {

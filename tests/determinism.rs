@@ -1,7 +1,7 @@
 //! Bitwise determinism: the same scene and seed give identical trajectories for any
 //! thread count and any initial storage order of the same particles.
 
-mod common_scene;
+mod common;
 
 use riser::history::ContactRecord;
 use riser::rng::Rng;
@@ -10,7 +10,7 @@ use riser::{Scene, Simulation};
 /// A cohesive, fairly dense scene with enough particles and pairs that every parallel
 /// loop splits, and a thin skin so the neighbour list is rebuilt often.
 fn busy_scene() -> Scene {
-    let mut s = common_scene::paper_scene();
+    let mut s = common::paper_scene();
     s.box_size = [36.0 * s.diameter; 3];
     s.particle_count =
         (0.2 * s.box_size.iter().product::<f64>() / (std::f64::consts::PI / 6.0 * s.diameter.powi(3))) as usize;

@@ -6,12 +6,12 @@
 //! largest and free of the phase noise of contact detection; the Hertz law's error at
 //! the paper's dt is below 0.4% (see `laws.rs`), with a floor near 2e-4.
 
-mod common_scene;
+mod common;
 
 use riser::collision::{binary_collision, Outcome};
 
 fn error(steps_per_collision: f64) -> f64 {
-    let scene = common_scene::material(0.3, None, true, steps_per_collision);
+    let scene = common::material(0.3, None, true, steps_per_collision);
     let Outcome::Rebound { restitution, .. } = binary_collision(&scene, 0.1, [1.0, 0.0, 0.0], 0.5).unwrap().outcome
     else {
         panic!("stuck")

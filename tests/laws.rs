@@ -1,9 +1,9 @@
 //! Laws of a binary collision, checked with the engine itself: restitution and the
 //! cohesive capture threshold (physics.md §3, §4, §8.1).
 
-mod common_scene;
+mod common;
 
-use common_scene::material;
+use common::material;
 use proptest::prelude::*;
 use riser::collision::{binary_collision, capture_speed, capture_speed_formula, Outcome};
 
@@ -62,7 +62,7 @@ proptest! {
 /// the engine at the default dt.
 #[test]
 fn engine_threshold_reproduces_paper_c() {
-    let scene = common_scene::paper_scene();
+    let scene = common::paper_scene();
     let formula = capture_speed_formula(&scene).unwrap();
     assert!((formula.c / 1.042 - 1.0).abs() < 1e-3, "formula c = {}", formula.c);
     assert!((formula.speed / 0.594e-2 - 1.0).abs() < 2e-3, "formula v = {}", formula.speed);

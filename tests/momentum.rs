@@ -1,7 +1,7 @@
 //! Total momentum is conserved to round-off without external forces: pair forces are
 //! equal and opposite to the bit, across the periodic seam too.
 
-mod common_scene;
+mod common;
 
 use proptest::prelude::*;
 use riser::rng::Rng;
@@ -54,7 +54,7 @@ proptest! {
         e in 0.3f64..1.0,
         log_sigma in -3.0f64..0.0,
     ) {
-        let mut scene = common_scene::material(e, cohesion, linear, 71.5);
+        let mut scene = common::material(e, cohesion, linear, 71.5);
         let d = scene.diameter;
         // Dense: solid fraction ~0.3; dilute: ~0.01.
         let edge = ((n as f64) * std::f64::consts::PI / 6.0 / if dense { 0.3 } else { 0.01 }).cbrt().max(3.5);
@@ -85,7 +85,7 @@ proptest! {
 /// forces, and their centre of mass does not move.
 #[test]
 fn a_pair_across_the_seam_is_equal_and_opposite() {
-    let mut scene = common_scene::material(0.9, Some(680e-9), false, 71.5);
+    let mut scene = common::material(0.9, Some(680e-9), false, 71.5);
     let d = scene.diameter;
     scene.box_size = [4.0 * d; 3];
     let mut p = Particles::with_capacity(2);
@@ -112,7 +112,7 @@ fn a_pair_across_the_seam_is_equal_and_opposite() {
 /// whatever their storage order, and a run with them stops with a clear message.
 #[test]
 fn coincident_particles_stay_finite() {
-    let mut scene = common_scene::material(0.9, None, false, 71.5);
+    let mut scene = common::material(0.9, None, false, 71.5);
     let d = scene.diameter;
     scene.box_size = [4.0 * d; 3];
     let m = scene.particle_mass();

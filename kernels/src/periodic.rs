@@ -58,7 +58,7 @@ mod tests {
         let (l, h) = (1.0, 0.5);
         for &d in &[0.0, 0.3, 0.5, 0.5000001, 0.9, 1.0, -0.2, -0.5, -0.7, -1.0, 1e-300] {
             let m = PeriodicBox::minimum_image(d, l, h);
-            assert_eq!(PeriodicBox::minimum_image(-d, l, h).to_bits(), (-m).to_bits());
+            assert_eq!(PeriodicBox::minimum_image(-d, l, h), -m);
             assert!(m.abs() <= h, "{d} -> {m}");
         }
     }

@@ -80,8 +80,10 @@ mod tests {
         let (h, r, m) = paper();
         assert!((h.modulus_eff / 5.2543e6 - 1.0).abs() < 1e-4);
         assert!((h.stiffness(r) / 2.9097e4 - 1.0).abs() < 1e-4);
+        // physics.md's 13.01 µs uses the rounded constant 3.2145; Johnson's
+        // 2.868 (m*² / (R* E*² v))^{1/5} gives 13.04 µs, as this does.
         let t = h.elastic_collision_time(0.05, r, m);
-        assert!((t / 13.01e-6 - 1.0).abs() < 2e-3, "{t}");
+        assert!((t / 13.037e-6 - 1.0).abs() < 1e-3, "{t}");
     }
 
     #[test]
