@@ -93,6 +93,12 @@ impl ContactHistory {
         }
     }
 
+    /// A history from saved contacts (in any order) and its collision total.
+    #[must_use]
+    pub fn restored(contacts: impl IntoIterator<Item = (PairKey, ContactRecord)>, collisions: u64) -> Self {
+        Self { active: contacts.into_iter().collect(), collisions }
+    }
+
     /// Approximate heap bytes (B-tree nodes hold up to 11 entries plus links).
     #[must_use]
     pub fn heap_bytes(&self) -> usize {

@@ -7,10 +7,12 @@
 pub mod collision;
 pub mod history;
 pub mod init;
+pub mod inspect;
 pub mod output;
 pub mod rng;
 pub mod scene;
 pub mod sim;
+pub mod state;
 
 pub use scene::Scene;
 pub use sim::Simulation;

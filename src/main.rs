@@ -19,16 +19,36 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene (default: the built-in W = 30 d paper box) and write its time series.
+    /// Run a scene (default: the built-in W = 30 d paper box) into a run directory:
+    /// time series, checkpoints, and the scene itself.
     Run {
         /// Scene file (TOML). Omit for the built-in default scene.
         scene: Option<PathBuf>,
-        /// Output directory (default: runs/<scene name>).
+        /// Run directory (default: runs/<scene name>).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Run even if the time step resolves a 1 m/s collision in fewer than 10 steps.
         #[arg(long)]
         force: bool,
+        #[command(flatten)]
+        control: RunControl,
+    },
+    /// Continue a run from the newest valid checkpoint in its run directory.
+    Resume {
+        /// Run directory written by `riser run`.
+        dir: PathBuf,
+        /// A scene with the same physics whose output settings (duration, intervals,
+        /// checkpoint policy) replace the run's.
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        #[command(flatten)]
+        control: RunControl,
+    },
+    /// Print a checkpoint's step, time, particles, energy, momentum, contacts and scene
+    /// hash, read from the mapped archive without loading the state.
+    Inspect {
+        /// A checkpoint file, or a run directory (its newest checkpoint).
+        path: PathBuf,
     },
     /// Validate a scene and print its derived numbers.
     Check {
@@ -66,6 +86,52 @@ enum Command {
     },
 }
 
+#[derive(clap::Args)]
+struct RunControl {
+    /// Stop at this simulated time [s] instead of the scene's duration.
+    #[arg(long)]
+    until: Option<f64>,
+    /// Write a checkpoint every N steps (replaces the scene's policy).
+    #[arg(long)]
+    checkpoint_every: Option<u64>,
+    /// Write a checkpoint every T seconds of wall time (replaces the scene's policy).
+    #[arg(long)]
+    checkpoint_seconds: Option<f64>,
+    /// Keep the newest K checkpoints.
+    #[arg(long)]
+    keep: Option<usize>,
+}
+
+impl RunControl {
+    fn options(&self, scene: &Scene) -> Result<riser::run::RunOptions, String> {
+        if let Some(t) = self.until {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(format!("--until {t} is invalid: give a simulated time >= 0 s"));
+            }
+        }
+        if self.checkpoint_every == Some(0) || self.keep == Some(0) {
+            return Err("--checkpoint-every and --keep must be at least 1".into());
+        }
+        if self.checkpoint_seconds.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
+            return Err("--checkpoint-seconds must be a positive time".into());
+        }
+        let mut policy = scene.checkpoint;
+        if self.checkpoint_every.is_some() || self.checkpoint_seconds.is_some() {
+            policy.every_steps = self.checkpoint_every;
+            policy.every_seconds = self.checkpoint_seconds;
+        }
+        if let Some(k) = self.keep {
+            policy.keep = k;
+        }
+        Ok(riser::run::RunOptions {
+            until: self.until,
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            checkpoint: Some(policy),
+            notify: |message| eprintln!("riser: {message}"),
+        })
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum LawArg {
     Hertz,
@@ -89,9 +155,50 @@ struct MaterialArgs {
 }
 
 fn load(scene: Option<&PathBuf>) -> Result<Scene, String> {
+    load_with_text(scene).map(|(_, scene)| scene)
+}
+
+/// The scene and the text it was read from (the text is kept in the run directory).
+fn load_with_text(scene: Option<&PathBuf>) -> Result<(String, Scene), String> {
     match scene {
-        Some(path) => Scene::load(path).map_err(|e| e.to_string()),
-        None => Scene::parse(riser::DEFAULT_SCENE).map_err(|e| format!("built-in scene: {e}")),
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).map_err(|e| format!("cannot read scene {}: {e}", path.display()))?;
+            let mut scene = Scene::parse(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            if scene.name.is_empty() {
+                scene.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            }
+            Ok((text, scene))
+        }
+        None => Ok((
+            riser::DEFAULT_SCENE.to_string(),
+            Scene::parse(riser::DEFAULT_SCENE).map_err(|e| format!("built-in scene: {e}"))?,
+        )),
+    }
+}
+
+fn print_summary(summary: &riser::run::RunSummary, dir: &std::path::Path) {
+    let ke: f64 = summary.kinetic_energy.iter().sum();
+    println!("simulated            {:.6} s ({} steps in this invocation)", summary.simulated, summary.steps);
+    println!(
+        "wall time            {:.2} s ({:.3e} particle-steps/s, {} threads)",
+        summary.wall.as_secs_f64(),
+        summary.particle_steps_per_second,
+        rayon::current_num_threads()
+    );
+    println!("kinetic energy       {ke:.6e} J");
+    println!(
+        "total momentum       [{:.3e}, {:.3e}, {:.3e}] kg m/s",
+        summary.momentum[0], summary.momentum[1], summary.momentum[2]
+    );
+    println!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
+    println!("neighbour rebuilds   {}", summary.rebuilds);
+    println!("time series          {}", dir.join(riser::run::SERIES_FILE).display());
+    if let Some(c) = &summary.checkpoint {
+        println!("checkpoint           {}", c.display());
+    }
+    if summary.ending == riser::run::Ending::Interrupted {
+        println!("interrupted: resume with  riser resume {}", dir.display());
     }
 }
 
@@ -134,39 +241,50 @@ fn refuse_coarse_dt(scene: &Scene, force: bool) -> Result<(), String> {
     Ok(())
 }
 
+/// Marks an error return that is a clean SIGINT/SIGTERM stop (exit status 130).
+struct Interrupted;
+
+impl From<Interrupted> for String {
+    fn from(_: Interrupted) -> Self {
+        INTERRUPTED.to_string()
+    }
+}
+
+const INTERRUPTED: &str = "interrupted";
+
 fn execute(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Run { scene, out, force } => {
-            let scene = load(scene.as_ref())?;
+        Command::Run { scene, out, force, control } => {
+            let (text, scene) = load_with_text(scene.as_ref())?;
             refuse_coarse_dt(&scene, force)?;
+            let options = control.options(&scene)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
-            let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
             eprintln!(
-                "riser run: {} ({} particles, {} steps of {:e} s) -> {}",
-                sim.scene.name,
-                sim.particles.len(),
-                (sim.scene.duration / sim.scene.dt).round(),
-                sim.scene.dt,
+                "riser run: {} ({} particles, dt = {:e} s, to t = {} s) -> {}",
+                scene.name,
+                scene.particle_count,
+                scene.dt,
+                options.until.unwrap_or(scene.duration),
                 out.display()
             );
-            let summary = riser::run::run(&mut sim, &out, std::io::IsTerminal::is_terminal(&std::io::stderr()))
-                .map_err(|e| e.to_string())?;
-            let ke: f64 = summary.kinetic_energy.iter().sum();
-            println!("simulated            {:.6} s in {} steps", summary.simulated, summary.steps);
-            println!(
-                "wall time            {:.2} s ({:.3e} particle-steps/s, {} threads)",
-                summary.wall.as_secs_f64(),
-                summary.particle_steps_per_second,
-                rayon::current_num_threads()
-            );
-            println!("kinetic energy       {ke:.6e} J");
-            println!(
-                "total momentum       [{:.3e}, {:.3e}, {:.3e}] kg m/s",
-                summary.momentum[0], summary.momentum[1], summary.momentum[2]
-            );
-            println!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
-            println!("neighbour rebuilds   {}", summary.rebuilds);
-            println!("time series          {}", out.join("timeseries.csv").display());
+            let summary = riser::run::start(&text, scene, &out, &options).map_err(|e| e.to_string())?;
+            print_summary(&summary, &out);
+            if summary.ending == riser::run::Ending::Interrupted {
+                return Err(Interrupted.into());
+            }
+        }
+        Command::Resume { dir, scene, control } => {
+            let original = Scene::load(&dir.join(riser::run::SCENE_FILE)).map_err(|e| e.to_string())?;
+            let scene = scene.map(|p| load(Some(&p))).transpose()?;
+            let options = control.options(scene.as_ref().unwrap_or(&original))?;
+            let summary = riser::run::resume(&dir, scene, &options).map_err(|e| e.to_string())?;
+            print_summary(&summary, &dir);
+            if summary.ending == riser::run::Ending::Interrupted {
+                return Err(Interrupted.into());
+            }
+        }
+        Command::Inspect { path } => {
+            println!("{}", riser::inspect::report(&path).map_err(|e| e.to_string())?);
         }
         Command::Check { scene, force } => {
             let scene = load(scene.as_ref())?;
@@ -240,6 +358,7 @@ fn main() -> ExitCode {
     };
     match pool.install(|| execute(cli)) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(message) if message == INTERRUPTED => ExitCode::from(130),
         Err(message) => {
             eprintln!("error: {message}");
             ExitCode::FAILURE

@@ -1,8 +1,9 @@
 //! Run output: the time-series CSV.
 
 use crate::sim::Simulation;
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use crate::state::SeriesState;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 
 /// Columns of `timeseries.csv`; energies in J, momenta in kg m/s.
@@ -11,7 +12,7 @@ pub const TIME_SERIES_HEADER: &str = "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts
 /// Writes one row per output interval.
 pub struct TimeSeries {
     file: BufWriter<File>,
-    collisions_at_last_row: u64,
+    state: SeriesState,
 }
 
 impl TimeSeries {
@@ -19,15 +20,46 @@ impl TimeSeries {
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let mut file = BufWriter::new(File::create(path)?);
         writeln!(file, "{TIME_SERIES_HEADER}")?;
-        Ok(Self { file, collisions_at_last_row: 0 })
+        Ok(Self { file, state: SeriesState::default() })
+    }
+
+    /// Reopens `path` for a resumed run: keeps the header and the first `state.rows`
+    /// rows (those up to the checkpoint) and drops any written after it, so the series
+    /// continues without duplicated or missing rows.
+    pub fn resume(path: &Path, state: SeriesState) -> std::io::Result<Self> {
+        let mut keep = 0u64;
+        {
+            let mut reader = BufReader::new(File::open(path)?);
+            let mut line = String::new();
+            for _ in 0..=state.rows {
+                line.clear();
+                let n = reader.read_line(&mut line)?;
+                if n == 0 || !line.ends_with('\n') {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidData,
+                        format!("holds fewer rows than the checkpoint's {} (was it edited?)", state.rows),
+                    ));
+                }
+                keep += n as u64;
+            }
+        }
+        let mut file = OpenOptions::new().write(true).open(path)?;
+        file.set_len(keep)?;
+        file.seek(SeekFrom::End(0))?;
+        Ok(Self { file: BufWriter::new(file), state })
+    }
+
+    /// Rows written so far and the collision count at the last one.
+    #[must_use]
+    pub fn state(&self) -> SeriesState {
+        self.state
     }
 
     /// Appends the current state's row.
     pub fn write_row(&mut self, sim: &Simulation) -> std::io::Result<()> {
         let ke = sim.kinetic_energy();
         let p = sim.momentum();
-        let new = sim.history.collisions - self.collisions_at_last_row;
-        self.collisions_at_last_row = sim.history.collisions;
+        let new = sim.history.collisions - self.state.collisions_at_last_row;
         writeln!(
             self.file,
             "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{}",
@@ -41,11 +73,20 @@ impl TimeSeries {
             p[2],
             sim.history.active_count(),
             new
-        )
+        )?;
+        self.state = SeriesState { rows: self.state.rows + 1, collisions_at_last_row: sim.history.collisions };
+        Ok(())
     }
 
-    /// Flushes buffered rows to disk.
+    /// Flushes buffered rows to the operating system.
     pub fn flush(&mut self) -> std::io::Result<()> {
         self.file.flush()
+    }
+
+    /// Flushes and syncs to disk, so a checkpoint written next never refers to rows
+    /// that a crash could lose.
+    pub fn sync(&mut self) -> std::io::Result<()> {
+        self.file.flush()?;
+        self.file.get_ref().sync_data()
     }
 }

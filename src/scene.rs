@@ -123,6 +123,8 @@ pub mod raw {
         pub neighbours: Neighbours,
         #[serde(default)]
         pub output: Output,
+        #[serde(default)]
+        pub checkpoint: Checkpoint,
     }
 
     fn default_seed() -> u64 {
@@ -210,6 +212,14 @@ pub mod raw {
     pub struct Output {
         pub interval: Option<f64>,
     }
+
+    #[derive(Debug, Deserialize, Default)]
+    #[serde(deny_unknown_fields)]
+    pub struct Checkpoint {
+        pub every_steps: Option<u64>,
+        pub every_seconds: Option<f64>,
+        pub keep: Option<u64>,
+    }
 }
 
 /// The normal contact law and its parameters.
@@ -257,6 +267,27 @@ pub struct Scene {
     pub skin: f64,
     /// Time between time-series rows [s].
     pub output_interval: f64,
+    /// When checkpoints are written and how many are kept.
+    pub checkpoint: CheckpointPolicy,
+}
+
+/// When a run writes checkpoints (always also at its end and on SIGINT/SIGTERM).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CheckpointPolicy {
+    /// Every this many steps, if set.
+    pub every_steps: Option<u64>,
+    /// Every this many seconds of wall time, if set.
+    pub every_seconds: Option<f64>,
+    /// Newest checkpoints kept on disk (at least 1).
+    pub keep: usize,
+}
+
+impl Default for CheckpointPolicy {
+    /// Every 10 minutes of wall time, keeping 3: a lost hour of a days-long run costs
+    /// at most 10 minutes, and a corrupt newest file leaves two to fall back to.
+    fn default() -> Self {
+        Self { every_steps: None, every_seconds: Some(600.0), keep: 3 }
+    }
 }
 
 /// Default skin, in particle diameters: at solid fraction 0.01 and speeds of a few cm/s
@@ -490,6 +521,7 @@ impl Scene {
             duration: t.duration,
             skin: 0.0,
             output_interval: 0.0,
+            checkpoint: CheckpointPolicy::default(),
         };
         match (t.dt, t.dt_fraction) {
             (Some(dt), None) => {
@@ -549,6 +581,29 @@ impl Scene {
         }
         let interval = raw.output.interval.unwrap_or(1e-3_f64.min(scene.duration.max(scene.dt) / 10.0));
         scene.output_interval = positive("output.interval", interval, "time in s")?;
+        let c = &raw.checkpoint;
+        let mut policy = CheckpointPolicy::default();
+        if c.every_steps.is_some() || c.every_seconds.is_some() {
+            policy.every_steps = c.every_steps;
+            policy.every_seconds = c.every_seconds;
+        }
+        if policy.every_steps == Some(0) {
+            return Err(invalid("checkpoint.every_steps", 0, "must be at least 1"));
+        }
+        if let Some(t) = policy.every_seconds {
+            positive("checkpoint.every_seconds", t, "wall time in s")?;
+        }
+        if let Some(k) = c.keep {
+            if k == 0 {
+                return Err(invalid(
+                    "checkpoint.keep",
+                    0,
+                    "must be at least 1: the newest valid checkpoint is never deleted",
+                ));
+            }
+            policy.keep = usize::try_from(k).unwrap_or(usize::MAX);
+        }
+        scene.checkpoint = policy;
         Ok(scene)
     }
 
@@ -593,6 +648,60 @@ impl Scene {
     #[must_use]
     pub fn steps_per_fast_collision(&self) -> f64 {
         self.collision_time(1.0) / self.dt
+    }
+}
+
+impl Scene {
+    /// The settings that decide the trajectory, as (field, exact value) pairs. Output
+    /// settings (name, duration, intervals, checkpoint policy) and the skin are left
+    /// out: the trajectory does not depend on them (the skin only changes when the
+    /// neighbour list is rebuilt, which `tests/determinism.rs` shows changes nothing).
+    #[must_use]
+    pub fn physics_fields(&self) -> Vec<(&'static str, String)> {
+        let law = match self.normal_law {
+            NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } => {
+                format!("hertz E={youngs_modulus:?} nu={poisson_ratio:?} damping={damping:?}")
+            }
+            NormalLawSpec::Linear { stiffness } => format!("linear k={stiffness:?}"),
+        };
+        vec![
+            ("seed", self.seed.to_string()),
+            ("particles.diameter", format!("{:?}", self.diameter)),
+            ("particles.density", format!("{:?}", self.density)),
+            ("particles.count", self.particle_count.to_string()),
+            ("particles.granular_temperature", format!("{:?}", self.granular_temperature)),
+            ("box.size", format!("{:?}", self.box_size)),
+            ("contact.restitution", format!("{:?}", self.restitution)),
+            ("contact", law),
+            ("cohesion.force", format!("{:?}", self.cohesion_force)),
+            ("gravity.acceleration", format!("{:?}", self.gravity)),
+            ("time.dt", format!("{:?}", self.dt)),
+        ]
+    }
+
+    /// xxh3 hash of [`Scene::physics_fields`]: what a checkpoint is tied to.
+    #[must_use]
+    pub fn physics_hash(&self) -> u64 {
+        let mut text = String::new();
+        for (field, value) in self.physics_fields() {
+            text.push_str(field);
+            text.push('=');
+            text.push_str(&value);
+            text.push('\n');
+        }
+        xxhash_rust::xxh3::xxh3_64(text.as_bytes())
+    }
+
+    /// The physics fields in which `other` differs from `self`: (field, self's value,
+    /// other's value).
+    #[must_use]
+    pub fn physics_differences(&self, other: &Self) -> Vec<(&'static str, String, String)> {
+        self.physics_fields()
+            .into_iter()
+            .zip(other.physics_fields())
+            .filter(|(a, b)| a.1 != b.1)
+            .map(|(a, b)| (a.0, a.1, b.1))
+            .collect()
     }
 }
 

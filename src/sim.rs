@@ -220,6 +220,15 @@ impl Simulation {
         })
     }
 
+    /// Continues a saved state: the columns, contact history, counters and clock are
+    /// taken from `state`; the neighbour list is rebuilt on the first step.
+    pub fn restore(scene: Scene, state: &crate::state::ArchivedSimState) -> Result<Self, SimError> {
+        let mut sim = Self::from_particles(scene, state.particles())?;
+        sim.history = ContactHistory::restored(state.contacts(), state.collisions.to_native());
+        sim.clock = Clock { step: state.step.to_native(), time: state.time.to_native() };
+        Ok(sim)
+    }
+
     /// Advances one DEM step of `scene.dt`.
     pub fn step(&mut self) -> Result<(), SimError> {
         let dt = self.scene.dt;

@@ -1,0 +1,158 @@
+//! The simulation state as it is checkpointed: an rkyv archive of plain columns in id
+//! order, fixed-width integers only, no scratch. Everything needed to continue bit for
+//! bit is here; the neighbour list is not, because the trajectory does not depend on
+//! when it was built (see `tests/determinism.rs`), so a restart simply rebuilds it.
+
+use crate::history::ContactRecord;
+use crate::sim::Simulation;
+use riser_kernels::Particles;
+use rkyv::{Archive, Deserialize, Serialize};
+
+/// Layout version of [`SimState`]; bump on any change to it.
+pub const STATE_SCHEMA: u32 = 1;
+
+/// One active contact.
+#[derive(Archive, Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct ContactState {
+    pub lower_id: u64,
+    pub higher_id: u64,
+    pub onset_step: u64,
+    pub onset_time: f64,
+    pub impact_speed: f64,
+}
+
+/// Where the run's time series stands.
+#[derive(Archive, Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SeriesState {
+    /// Data rows written up to and including this state's step.
+    pub rows: u64,
+    /// Collision count at the last row (the next row reports the difference).
+    pub collisions_at_last_row: u64,
+}
+
+/// Everything a run needs to continue exactly. Particle columns are indexed by id.
+#[derive(Archive, Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct SimState {
+    pub step: u64,
+    pub time: f64,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub z: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub vz: Vec<f64>,
+    /// Contact force of the last evaluation: the dashpot's velocity predictor uses it.
+    pub fx: Vec<f64>,
+    pub fy: Vec<f64>,
+    pub fz: Vec<f64>,
+    pub radius: Vec<f64>,
+    pub inv_mass: Vec<f64>,
+    /// Active contacts in key order.
+    pub contacts: Vec<ContactState>,
+    /// Collisions since the run began.
+    pub collisions: u64,
+    pub series: SeriesState,
+}
+
+impl SimState {
+    /// The state of `sim`, columns gathered into id order.
+    #[must_use]
+    pub fn capture(sim: &Simulation, series: SeriesState) -> Self {
+        let slots = sim.slots_by_id();
+        let p = &sim.particles;
+        let column = |c: &[f64]| slots.iter().map(|&k| c[k as usize]).collect::<Vec<f64>>();
+        Self {
+            step: sim.clock.step,
+            time: sim.clock.time,
+            x: column(&p.x),
+            y: column(&p.y),
+            z: column(&p.z),
+            vx: column(&p.vx),
+            vy: column(&p.vy),
+            vz: column(&p.vz),
+            fx: column(&p.fx),
+            fy: column(&p.fy),
+            fz: column(&p.fz),
+            radius: column(&p.radius),
+            inv_mass: column(&p.inv_mass),
+            contacts: sim
+                .history
+                .iter()
+                .map(|(&(lower_id, higher_id), r)| ContactState {
+                    lower_id,
+                    higher_id,
+                    onset_step: r.onset_step,
+                    onset_time: r.onset_time,
+                    impact_speed: r.impact_speed,
+                })
+                .collect(),
+            collisions: sim.history.collisions,
+            series,
+        }
+    }
+
+    /// Serialises to rkyv bytes.
+    pub fn to_bytes(&self) -> Result<rkyv::util::AlignedVec, rkyv::rancor::Error> {
+        rkyv::to_bytes::<rkyv::rancor::Error>(self)
+    }
+}
+
+impl ArchivedSimState {
+    /// Number of particles.
+    #[must_use]
+    pub fn particle_count(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Rebuilds the particle columns (id = index) straight from the archive.
+    #[must_use]
+    pub fn particles(&self) -> Particles {
+        let column =
+            |c: &rkyv::vec::ArchivedVec<rkyv::rend::f64_le>| c.iter().map(|v| v.to_native()).collect::<Vec<f64>>();
+        Particles {
+            x: column(&self.x),
+            y: column(&self.y),
+            z: column(&self.z),
+            vx: column(&self.vx),
+            vy: column(&self.vy),
+            vz: column(&self.vz),
+            fx: column(&self.fx),
+            fy: column(&self.fy),
+            fz: column(&self.fz),
+            radius: column(&self.radius),
+            inv_mass: column(&self.inv_mass),
+            id: (0..self.x.len() as u64).collect(),
+        }
+    }
+
+    /// Active contacts, as (key, record).
+    pub fn contacts(&self) -> impl Iterator<Item = ((u64, u64), ContactRecord)> + '_ {
+        self.contacts.iter().map(|c| {
+            (
+                (c.lower_id.to_native(), c.higher_id.to_native()),
+                ContactRecord {
+                    onset_step: c.onset_step.to_native(),
+                    onset_time: c.onset_time.to_native(),
+                    impact_speed: c.impact_speed.to_native(),
+                },
+            )
+        })
+    }
+
+    /// Kinetic energy per direction [J] and total momentum [kg m/s], summed in id order
+    /// from the archived columns.
+    #[must_use]
+    pub fn energy_and_momentum(&self) -> ([f64; 3], [f64; 3]) {
+        let (mut e, mut p) = ([0.0; 3], [0.0; 3]);
+        for k in 0..self.x.len() {
+            let m = 1.0 / self.inv_mass[k].to_native();
+            for (a, v) in
+                [self.vx[k].to_native(), self.vy[k].to_native(), self.vz[k].to_native()].into_iter().enumerate()
+            {
+                e[a] += 0.5 * m * v * v;
+                p[a] += m * v;
+            }
+        }
+        (e, p)
+    }
+}
