@@ -123,7 +123,10 @@ pub fn header(meta: &Meta, payload: &[u8]) -> [u8; HEADER_LEN] {
 pub fn write(path: &Path, meta: &Meta, payload: &[u8]) -> Result<(), CheckpointError> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    // Unique per process and per write, so concurrent writers never share a file.
+    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let serial = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.tmp-{}-{serial}", std::process::id()));
     let result = (|| {
         let mut file = OpenOptions::new().write(true).create(true).truncate(true).open(&tmp).map_err(io(&tmp))?;
         file.write_all(&header(meta, payload)).map_err(io(&tmp))?;
@@ -285,10 +288,10 @@ pub fn rotate(dir: &Path, keep: usize) -> Result<(), CheckpointError> {
         }
     }
     if let Ok(entries) = fs::read_dir(dir) {
-        let own = format!(".tmp-{}", std::process::id());
+        let own = format!(".tmp-{}-", std::process::id());
         for entry in entries.flatten() {
             let name = entry.file_name().to_string_lossy().into_owned();
-            if name.starts_with(".checkpoint-") && name.contains(".tmp-") && !name.ends_with(&own) {
+            if name.starts_with(".checkpoint-") && name.contains(".tmp-") && !name.contains(&own) {
                 let _ = fs::remove_file(entry.path());
             }
         }

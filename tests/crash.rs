@@ -1,0 +1,93 @@
+//! Crash safety: a run killed with SIGKILL at random moments, many times over, always
+//! leaves a newest checkpoint that verifies and resumes, and the run it resumes into
+//! ends exactly where an uninterrupted run ends.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn riser() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_riser"))
+}
+
+fn newest(run: &Path) -> Option<PathBuf> {
+    riser_checkpoints::list(&run.join("checkpoints")).unwrap().pop()
+}
+
+#[test]
+fn sigkill_at_random_moments_never_leaves_a_bad_checkpoint() {
+    let dir = std::env::temp_dir().join(format!("riser-crash-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, riser::DEFAULT_SCENE.replace("duration = 0.25", "duration = 0.02")).unwrap();
+    let (run, straight) = (dir.join("run"), dir.join("straight"));
+    let status = riser()
+        .args(["run", scene.to_str().unwrap(), "--out", straight.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+
+    let mut rng = riser::rng::Rng::new(42);
+    let mut kills = 0;
+    for round in 0..40 {
+        let mut cmd = riser();
+        if round == 0 || newest(&run).is_none() {
+            cmd.args(["run", scene.to_str().unwrap(), "--out", run.to_str().unwrap()]);
+        } else {
+            cmd.args(["resume", run.to_str().unwrap()]);
+        }
+        let mut child = cmd
+            .args(["--checkpoint-every", "300", "--keep", "2"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_micros(20_000 + (rng.uniform() * 150_000.0) as u64));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+        if let Some(path) = newest(&run) {
+            let opened = riser_checkpoints::Checkpoint::open(&path);
+            let c = opened.unwrap_or_else(|e| panic!("after kill {kills}: {e}"));
+            c.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap();
+        }
+    }
+    assert!(kills >= 20, "only {kills} kills landed");
+    let out = riser().args(["resume", run.to_str().unwrap()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read(newest(&run).unwrap()).unwrap(), std::fs::read(newest(&straight).unwrap()).unwrap());
+    assert_eq!(
+        std::fs::read_to_string(run.join("timeseries.csv")).unwrap(),
+        std::fs::read_to_string(straight.join("timeseries.csv")).unwrap()
+    );
+}
+
+/// SIGINT (and SIGTERM alike) finishes the step, writes a checkpoint and exits with
+/// status 130 and a message saying how to resume.
+#[test]
+fn sigint_writes_a_checkpoint_and_says_how_to_resume() {
+    let dir = std::env::temp_dir().join(format!("riser-sigint-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, riser::DEFAULT_SCENE.replace("duration = 0.25", "duration = 1.0")).unwrap();
+    let run = dir.join("run");
+    let child = riser()
+        .args(["run", scene.to_str().unwrap(), "--out", run.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains(&format!("riser resume {}", run.display())), "{stdout}");
+    let c = riser_checkpoints::Checkpoint::open(&newest(&run).unwrap()).unwrap();
+    assert!(c.meta().step > 0 && c.meta().time < 1.0);
+}
