@@ -10,6 +10,7 @@ use riser::sim::StageTimers;
 use riser::{Scene, Simulation};
 use std::time::Duration;
 
+thread_local! { static POOL: rayon::ThreadPool = rayon::ThreadPoolBuilder::new().build().unwrap(); }
 const SIZES: [u64; 4] = [2_000, 16_000, 100_000, 1_000_000];
 const SOLID_FRACTION: f64 = 0.01;
 /// Square-force cohesion of the cohesive variant [N].
@@ -93,6 +94,17 @@ fn report(label: &str, sim: &Simulation, before: &StageTimers) {
     );
 }
 
+/// A simulation of `scene(n, cohesive)` after `WARMUP_STEPS` untimed steps.
+fn warmed_up(n: u64, cohesive: bool) -> Simulation {
+    let s = scene(n, cohesive);
+    assert_eq!(s.particle_count as u64, n);
+    let mut sim = Simulation::new(s).expect("benchmark state can be placed");
+    for _ in 0..WARMUP_STEPS {
+        sim.step().expect("warm-up step");
+    }
+    sim
+}
+
 fn dem_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("dem_step");
     for n in SIZES {
@@ -110,19 +122,26 @@ fn dem_step(c: &mut Criterion) {
         group.measurement_time(Duration::from_secs(seconds));
         group.throughput(Throughput::Elements(n));
         for cohesive in [false, true] {
-            let s = scene(n, cohesive);
-            assert_eq!(s.particle_count as u64, n);
-            let mut sim = Simulation::new(s).expect("benchmark state can be placed");
-            for _ in 0..WARMUP_STEPS {
-                sim.step().expect("warm-up step");
-            }
-            let before = sim.timers;
             let name = if cohesive { "hertz_cohesive" } else { "hertz" };
+            // Built on the first call of the routine (criterion calls it for the warm-up
+            // and again per sample), so a benchmark filtered out costs no setup.
+            let mut state: Option<(Simulation, StageTimers)> = None;
             group.bench_function(BenchmarkId::new(name, n), |b| {
-                b.iter(|| sim.step().expect("benchmark step"));
+                let (sim, _) = state.get_or_insert_with(|| {
+                    let sim = warmed_up(n, cohesive);
+                    let timers = sim.timers;
+                    (sim, timers)
+                });
+                if std::env::var_os("IN_POOL").is_some() {
+                    POOL.with(|pool| pool.install(|| b.iter(|| sim.step().expect("benchmark step"))));
+                } else {
+                    b.iter(|| sim.step().expect("benchmark step"));
+                }
             });
-            report(&format!("dem_step/{name}/{n}"), &sim, &before);
-            black_box(&sim.particles);
+            if let Some((sim, before)) = &state {
+                report(&format!("dem_step/{name}/{n}"), sim, before);
+                black_box(&sim.particles);
+            }
         }
     }
     group.finish();

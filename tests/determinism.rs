@@ -55,6 +55,8 @@ fn fingerprint(sim: &Simulation) -> Fingerprint {
 }
 
 fn run(sim: &mut Simulation, threads: usize, steps: usize) -> Fingerprint {
+    // Small leaves, so every parallel loop splits many times even at this size.
+    riser_kernels::split::set_grains(STREAM_GRAIN, PAIR_GRAIN);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         for _ in 0..steps {
@@ -65,16 +67,18 @@ fn run(sim: &mut Simulation, threads: usize, steps: usize) -> Fingerprint {
 }
 
 const STEPS: usize = 3000;
+const STREAM_GRAIN: usize = 1000;
+const PAIR_GRAIN: usize = 100;
 
 #[test]
 fn identical_for_one_two_and_three_threads() {
     let base = Simulation::new(busy_scene()).unwrap();
-    assert!(base.particles.len() > 4 * riser_kernels::split::STREAM_GRAIN, "every loop must split");
+    assert!(base.particles.len() > 4 * STREAM_GRAIN, "every loop must split");
     let one = run(&mut base.clone(), 1, STEPS);
     let mut two_sim = base.clone();
     let two = run(&mut two_sim, 2, STEPS);
     assert!(two_sim.timers.rebuilds > 5, "the run must cross several rebuilds");
-    assert!(two_sim.neighbour_pairs() > 4 * riser_kernels::split::PAIR_GRAIN, "the pair loop must split");
+    assert!(two_sim.neighbour_pairs() > 4 * PAIR_GRAIN, "the pair loop must split");
     assert!(one.collisions > 100 && !one.contacts.is_empty(), "collisions {}", one.collisions);
     assert_eq!(one, two);
     assert_eq!(one, run(&mut base.clone(), 3, STEPS));

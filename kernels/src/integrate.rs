@@ -11,7 +11,7 @@
 //! displacement for the skin trigger).
 
 use crate::cells::{NeighbourList, HAS_FORCE};
-use crate::split::{split_reduce, Split, PAIR_GRAIN, STREAM_GRAIN};
+use crate::split::{split_reduce, Grain, Split};
 use crate::{Particles, PeriodicBox};
 
 /// The columns a contact kick writes, from slot `base` on, and the slots with pairs
@@ -54,7 +54,7 @@ pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
     let inv_mass = &p.inv_mass;
     split_reduce(
         whole,
-        PAIR_GRAIN,
+        Grain::Pair,
         &|_, part: Kicked<'_>| {
             let Kicked { touched, base, f: [fx, fy, fz], v: [vx, vy, vz] } = part;
             for &slot in touched {
@@ -131,7 +131,7 @@ pub fn drift<const GRAVITY: bool>(
     let whole = Moving { x: [&mut p.x, &mut p.y, &mut p.z], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
     split_reduce(
         whole,
-        STREAM_GRAIN,
+        Grain::Stream,
         &|offset, part: Moving<'_>| {
             let span = offset..offset + part.len();
             let reference = [&list.ref_x[span.clone()], &list.ref_y[span.clone()], &list.ref_z[span]];

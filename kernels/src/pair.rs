@@ -5,7 +5,7 @@
 
 use crate::cells::{NeighbourList, PairForce, HAS_FORCE, IN_CONTACT, WAS_IN_CONTACT};
 use crate::contact::{effective_mass, effective_radius, Cohesion, ContactLaw, NormalLaw};
-use crate::split::{split_reduce, Split, PAIR_GRAIN};
+use crate::split::{split_reduce, Grain, Split};
 use crate::{Particles, PeriodicBox};
 
 /// What one force evaluation saw, reduced over all pairs.
@@ -119,7 +119,7 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
         PairOut { pair_i: &list.pair_i, pair_j: &list.pair_j, contact: &mut list.contact, force: &mut list.pair_force };
     split_reduce(
         whole,
-        PAIR_GRAIN,
+        Grain::Pair,
         &|offset, part: PairOut<'_>| {
             let mut summary = PairSummary::default();
             for k in 0..part.pair_i.len() {

@@ -12,15 +12,47 @@ pub trait Split: Sized + Send {
     fn split_at(self, mid: usize) -> (Self, Self);
 }
 
-/// Leaf size for streaming loops over particles (a few ns per item).
-pub const STREAM_GRAIN: usize = 2048;
-/// Leaf size for loops over pairs or contact particles (tens of ns per item).
-pub const PAIR_GRAIN: usize = 256;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The kinds of loop, each with its own leaf size.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Grain {
+    /// Streaming loops over particles (a few ns per item).
+    Stream,
+    /// Loops over pairs or contact particles (tens of ns per item).
+    Pair,
+}
+
+/// Default leaf sizes: a leaf should take tens of µs, well above what waking a rayon
+/// worker costs on a small VM, so small systems run unsplit.
+pub const DEFAULT_STREAM_GRAIN: usize = 16384;
+pub const DEFAULT_PAIR_GRAIN: usize = 2048;
+
+static STREAM_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_STREAM_GRAIN);
+static PAIR_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_PAIR_GRAIN);
+
+impl Grain {
+    /// The current leaf size.
+    #[must_use]
+    pub fn size(self) -> usize {
+        match self {
+            Self::Stream => STREAM_GRAIN.load(Ordering::Relaxed),
+            Self::Pair => PAIR_GRAIN.load(Ordering::Relaxed),
+        }
+    }
+}
+
+/// Sets the leaf sizes (process-wide). Results never depend on them, since the
+/// reductions are exact or order-free; tests shrink them to make small systems split.
+pub fn set_grains(stream: usize, pair: usize) {
+    STREAM_GRAIN.store(stream.max(1), Ordering::Relaxed);
+    PAIR_GRAIN.store(pair.max(1), Ordering::Relaxed);
+}
 
 /// Runs `leaf(offset, part)` on every leaf of the fixed halving tree (leaves of at most
-/// `grain` items) and folds the results with `combine` up the same tree. `offset` is
+/// `grain.size()` items) and folds the results with `combine` up the same tree. `offset` is
 /// the leaf's first index within the whole.
-pub fn split_reduce<S, R, L, C>(whole: S, grain: usize, leaf: &L, combine: &C) -> R
+pub fn split_reduce<S, R, L, C>(whole: S, grain: Grain, leaf: &L, combine: &C) -> R
 where
     S: Split,
     R: Send,
@@ -28,7 +60,7 @@ where
     C: Fn(R, R) -> R + Sync,
 {
     let parallel = rayon::current_num_threads() > 1;
-    recurse(whole, 0, grain.max(1), parallel, leaf, combine)
+    recurse(whole, 0, grain.size(), parallel, leaf, combine)
 }
 
 fn recurse<S, R, L, C>(part: S, offset: usize, grain: usize, parallel: bool, leaf: &L, combine: &C) -> R
@@ -77,8 +109,9 @@ mod tests {
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let mut v = values.clone();
+            set_grains(1000, 1000);
             pool.install(|| {
-                split_reduce(v.as_mut_slice(), 1000, &|_, s: &mut [f64]| s.iter().sum::<f64>(), &|a, b| a + b)
+                split_reduce(v.as_mut_slice(), Grain::Stream, &|_, s: &mut [f64]| s.iter().sum::<f64>(), &|a, b| a + b)
             })
         };
         assert_eq!(run(1).to_bits(), run(2).to_bits());
