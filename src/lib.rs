@@ -16,6 +16,7 @@ pub mod state;
 
 pub use scene::Scene;
 pub use sim::Simulation;
+pub mod analysis;
 pub mod bench;
 pub mod check;
 pub mod run;

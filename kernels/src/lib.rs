@@ -7,6 +7,8 @@
 
 pub mod cells;
 pub mod contact;
+pub mod drag;
+pub mod gas;
 pub mod integrate;
 pub mod pair;
 pub mod particles;

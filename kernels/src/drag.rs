@@ -1,0 +1,1 @@
+//! Gas-particle drag laws (physics.md §2). Filled in by the gas issue.

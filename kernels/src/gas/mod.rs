@@ -1,0 +1,3 @@
+//! The gas phase on a periodic staggered (MAC) grid (physics.md §7).
+
+pub mod poisson;

@@ -1,0 +1,1 @@
+//! Variable-coefficient periodic Poisson solve: PCG with an FFT preconditioner (physics.md §7.3).

@@ -1,0 +1,1 @@
+//! The paper's diagnostics (physics.md §10). Filled in by the diagnostics issue.
