@@ -4,7 +4,7 @@
 //!
 //!     cargo bench --bench kernels
 
-use criterion::{black_box, criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
+use criterion::{black_box, criterion_group, BatchSize, BenchmarkId, Criterion, Throughput};
 use riser::sim::Law;
 use riser::{Scene, Simulation};
 use riser_kernels::contact::{Cohesion, ContactLaw, NormalLaw};
@@ -141,4 +141,13 @@ fn cell_rebuild(c: &mut Criterion) {
 }
 
 criterion_group!(benches, pair_kernel, cell_rebuild);
-criterion_main!(benches);
+
+/// Runs the benchmarks inside a rayon pool, as `riser` runs its steps (main.rs wraps
+/// everything in `pool.install`): a fork-join entered from outside any pool pays a
+/// cross-thread hand-off per call, which is not part of the cost of a step.
+/// The pool has rayon's default size, so `RAYON_NUM_THREADS` sets it, as for the CLI.
+fn main() {
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("rayon pool");
+    pool.install(benches);
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -5,12 +5,11 @@
 //!
 //!     cargo bench --bench step
 
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{black_box, criterion_group, BenchmarkId, Criterion, Throughput};
 use riser::sim::StageTimers;
 use riser::{Scene, Simulation};
 use std::time::Duration;
 
-thread_local! { static POOL: rayon::ThreadPool = rayon::ThreadPoolBuilder::new().build().unwrap(); }
 const SIZES: [u64; 4] = [2_000, 16_000, 100_000, 1_000_000];
 const SOLID_FRACTION: f64 = 0.01;
 /// Square-force cohesion of the cohesive variant [N].
@@ -132,11 +131,7 @@ fn dem_step(c: &mut Criterion) {
                     let timers = sim.timers;
                     (sim, timers)
                 });
-                if std::env::var_os("IN_POOL").is_some() {
-                    POOL.with(|pool| pool.install(|| b.iter(|| sim.step().expect("benchmark step"))));
-                } else {
-                    b.iter(|| sim.step().expect("benchmark step"));
-                }
+                b.iter(|| sim.step().expect("benchmark step"));
             });
             if let Some((sim, before)) = &state {
                 report(&format!("dem_step/{name}/{n}"), sim, before);
@@ -148,4 +143,13 @@ fn dem_step(c: &mut Criterion) {
 }
 
 criterion_group!(benches, dem_step);
-criterion_main!(benches);
+
+/// Runs the benchmarks inside a rayon pool, as `riser` runs its steps (main.rs wraps
+/// everything in `pool.install`): a fork-join entered from outside any pool pays a
+/// cross-thread hand-off per call, which is not part of the cost of a step.
+/// The pool has rayon's default size, so `RAYON_NUM_THREADS` sets it, as for the CLI.
+fn main() {
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("rayon pool");
+    pool.install(benches);
+    Criterion::default().configure_from_args().final_summary();
+}

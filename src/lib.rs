@@ -5,6 +5,7 @@
 //! kernels live in `riser-kernels`.
 
 pub mod collision;
+pub mod gas;
 pub mod history;
 pub mod init;
 pub mod inspect;

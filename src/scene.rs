@@ -118,6 +118,7 @@ pub mod raw {
         pub contact: Contact,
         pub cohesion: Option<Cohesion>,
         pub gravity: Option<Gravity>,
+        pub gas: Option<Gas>,
         pub time: Time,
         #[serde(default)]
         pub neighbours: Neighbours,
@@ -213,6 +214,34 @@ pub mod raw {
         pub interval: Option<f64>,
     }
 
+    #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+    #[serde(rename_all = "snake_case")]
+    pub enum Drag {
+        Hkl,
+        WenYu,
+        Stokes,
+    }
+
+    #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+    #[serde(rename_all = "snake_case")]
+    pub enum Coupling {
+        ParticleInCell,
+        LinearHat,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Gas {
+        pub density: f64,
+        pub viscosity: f64,
+        pub superficial_velocity: Option<f64>,
+        pub drag: Option<Drag>,
+        pub coupling: Option<Coupling>,
+        pub cell_size: Option<Length>,
+        pub dt: Option<f64>,
+        pub pressure_tolerance: Option<f64>,
+    }
+
     #[derive(Debug, Deserialize, Default)]
     #[serde(deny_unknown_fields)]
     pub struct Checkpoint {
@@ -269,6 +298,35 @@ pub struct Scene {
     pub output_interval: f64,
     /// When checkpoints are written and how many are kept.
     pub checkpoint: CheckpointPolicy,
+    /// The gas phase, if any.
+    pub gas: Option<GasSpec>,
+}
+
+/// The gas phase of a scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GasSpec {
+    /// ρ_g [kg/m³].
+    pub density: f64,
+    /// μ_g [Pa s].
+    pub viscosity: f64,
+    /// Superficial velocity ⟨ε_g v⟩ held in +y [m/s]; `None` holds G = 0 instead.
+    pub superficial_velocity: Option<f64>,
+    pub drag: riser_kernels::drag::DragLaw,
+    pub coupling: riser_kernels::coupling::Scheme,
+    /// Cubic cell width Δ [m].
+    pub cell_size: f64,
+    /// Fluid step [s].
+    pub dt: f64,
+    /// Relative residual of the pressure solves.
+    pub pressure_tolerance: f64,
+}
+
+impl GasSpec {
+    /// Cells along each axis.
+    #[must_use]
+    pub fn cells(&self, box_size: [f64; 3]) -> [usize; 3] {
+        box_size.map(|l| (l / self.cell_size).round() as usize)
+    }
 }
 
 /// When a run writes checkpoints (always also at its end and on SIGINT/SIGTERM).
@@ -522,6 +580,7 @@ impl Scene {
             skin: 0.0,
             output_interval: 0.0,
             checkpoint: CheckpointPolicy::default(),
+            gas: None,
         };
         match (t.dt, t.dt_fraction) {
             (Some(dt), None) => {
@@ -604,6 +663,9 @@ impl Scene {
             policy.keep = usize::try_from(k).unwrap_or(usize::MAX);
         }
         scene.checkpoint = policy;
+        if let Some(g) = &raw.gas {
+            scene.gas = Some(gas_spec(g, &scene)?);
+        }
         Ok(scene)
     }
 
@@ -651,6 +713,75 @@ impl Scene {
     }
 }
 
+/// Default fluid step: physics.md §7.4 recommends 1-2e-5 s for the paper's case.
+pub const DEFAULT_FLUID_DT: f64 = 1e-5;
+
+fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
+    let density = positive("gas.density", g.density, "density in kg/m^3")?;
+    let viscosity = positive("gas.viscosity", g.viscosity, "viscosity in Pa s")?;
+    let superficial_velocity = match g.superficial_velocity {
+        Some(u) if !u.is_finite() => {
+            return Err(invalid("gas.superficial_velocity", Number(u), "must be finite (m/s)"))
+        }
+        other => other,
+    };
+    let cell_size = match &g.cell_size {
+        Some(l) => l.to_metres("gas.cell_size", Some(scene.diameter))?,
+        None => 2.0 * scene.diameter,
+    };
+    let cell_size = positive("gas.cell_size", cell_size, "length")?;
+    if cell_size < scene.diameter {
+        return Err(invalid(
+            "gas.cell_size",
+            Number(cell_size),
+            format!("must be at least one particle diameter ({:e} m)", scene.diameter),
+        ));
+    }
+    for (a, &l) in scene.box_size.iter().enumerate() {
+        let cells = l / cell_size;
+        if (cells - cells.round()).abs() > 1e-6 * cells || cells.round() < 1.0 {
+            return Err(invalid(
+                "gas.cell_size",
+                Number(cell_size),
+                format!(
+                    "box edge {} ({l:e} m) must be a whole number of cells; it is {cells:.4} cells",
+                    ["x", "y", "z"][a]
+                ),
+            ));
+        }
+    }
+    let dt = positive("gas.dt", g.dt.unwrap_or(DEFAULT_FLUID_DT), "fluid time step in s")?;
+    if dt < scene.dt {
+        return Err(invalid("gas.dt", Number(dt), format!("must be at least the DEM step time.dt = {:e} s", scene.dt)));
+    }
+    let pressure_tolerance = g.pressure_tolerance.unwrap_or(1e-10);
+    if !(pressure_tolerance > 0.0 && pressure_tolerance < 1.0) {
+        return Err(invalid(
+            "gas.pressure_tolerance",
+            Number(pressure_tolerance),
+            "must be in (0, 1): a relative residual",
+        ));
+    }
+    use riser_kernels::{coupling::Scheme, drag::DragLaw};
+    Ok(GasSpec {
+        density,
+        viscosity,
+        superficial_velocity,
+        drag: match g.drag.unwrap_or(raw::Drag::Hkl) {
+            raw::Drag::Hkl => DragLaw::Hkl,
+            raw::Drag::WenYu => DragLaw::WenYu,
+            raw::Drag::Stokes => DragLaw::Stokes,
+        },
+        coupling: match g.coupling.unwrap_or(raw::Coupling::ParticleInCell) {
+            raw::Coupling::ParticleInCell => Scheme::ParticleInCell,
+            raw::Coupling::LinearHat => Scheme::LinearHat,
+        },
+        cell_size,
+        dt,
+        pressure_tolerance,
+    })
+}
+
 impl Scene {
     /// The settings that decide the trajectory, as (field, exact value) pairs. Output
     /// settings (name, duration, intervals, checkpoint policy) and the skin are left
@@ -676,6 +807,7 @@ impl Scene {
             ("cohesion.force", format!("{:?}", self.cohesion_force)),
             ("gravity.acceleration", format!("{:?}", self.gravity)),
             ("time.dt", format!("{:?}", self.dt)),
+            ("gas", format!("{:?}", self.gas)),
         ]
     }
 

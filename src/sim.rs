@@ -7,6 +7,7 @@
 //! 4. health check: overlap bound and finite state;
 //! 5. gather each particle's force from its pairs, kick, drift, wrap into the box.
 
+use crate::gas::{GasError, GasPhase};
 use crate::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
 use crate::init;
 use crate::rng::Rng;
@@ -96,6 +97,8 @@ pub enum SimError {
     },
     /// Particle ids must be 0..N exactly once each.
     BadIds,
+    /// The gas phase could not be set up or advanced.
+    Gas(GasError),
 }
 
 impl std::fmt::Display for SimError {
@@ -118,6 +121,7 @@ impl std::fmt::Display for SimError {
                  for the forces in play: reduce time.dt"
             ),
             Self::BadIds => write!(f, "particle ids must be 0..N, each once"),
+            Self::Gas(e) => write!(f, "{e}"),
         }
     }
 }
@@ -145,9 +149,12 @@ pub struct Clock {
     pub time: f64,
 }
 
-/// A DEM simulation: particles, neighbour structures, contact history, clock.
+/// A simulation: particles, neighbour structures, contact history, clock, and the gas
+/// phase when the scene has one.
 #[derive(Clone, Debug)]
 pub struct Simulation {
+    /// The gas phase, when the scene has a `[gas]` section.
+    pub gas: Option<GasPhase>,
     pub scene: Scene,
     pub particles: Particles,
     pub bx: PeriodicBox,
@@ -167,6 +174,7 @@ pub struct Simulation {
     permute_scratch: Vec<f64>,
     began_scratch: Vec<(PairKey, ContactRecord)>,
     ended_scratch: Vec<PairKey>,
+    slot_scratch: Vec<u32>,
 }
 
 impl Simulation {
@@ -200,7 +208,9 @@ impl Simulation {
         }
         let bx = PeriodicBox::new(scene.box_size);
         let grid = CellGrid::new(&bx, scene.neighbour_cutoff(), n).map_err(SimError::Grid)?;
+        let gas = scene.gas.map(|spec| GasPhase::new(&scene, spec)).transpose().map_err(SimError::Gas)?;
         Ok(Self {
+            gas,
             law: Law::from_scene(&scene),
             scene,
             particles,
@@ -217,6 +227,7 @@ impl Simulation {
             permute_scratch: Vec::new(),
             began_scratch: Vec::new(),
             ended_scratch: Vec::new(),
+            slot_scratch: Vec::new(),
         })
     }
 
@@ -229,11 +240,76 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Advances one DEM step of `scene.dt`.
+    /// Advances one step: with gas, one fluid step and its DEM sub-steps; without, one
+    /// DEM step of `scene.dt`. `events` collects the contacts that began and ended in it.
     pub fn step(&mut self) -> Result<(), SimError> {
-        let dt = self.scene.dt;
         self.events.clear();
+        if self.gas.is_some() {
+            self.fluid_step()
+        } else {
+            self.dem_step(self.scene.dt)
+        }
+    }
 
+    /// One fluid step of `gas.dt`: deposit, gas advance, held gas forces, then DEM
+    /// sub-steps of `time.dt` with the last shortened so the clocks agree; the momentum
+    /// ledger of the step is left in `gas.ledger`.
+    fn fluid_step(&mut self) -> Result<(), SimError> {
+        let mut gas = self.gas.take().expect("fluid_step runs with gas");
+        let dt_fluid = gas.spec.dt;
+        let before = self.total_momentum(&gas);
+        let mut slots = std::mem::take(&mut self.slot_scratch);
+        slots.clear();
+        slots.extend_from_slice(&self.slots_by_id());
+        let result = gas.advance(&mut self.particles, &slots, dt_fluid);
+        self.slot_scratch = slots;
+        if let Err(e) = result {
+            self.gas = Some(gas);
+            return Err(SimError::Gas(e));
+        }
+        // Sub-steps: whole DEM steps, the last shortened (never to less than 1e-9 of one).
+        let dt = self.scene.dt;
+        let substeps = ((dt_fluid / dt) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
+        let gravity = self.scene.gravity.unwrap_or([0.0; 3]);
+        let particle_mass: f64 = self.particles.inv_mass.iter().map(|w| 1.0 / w).sum();
+        let weight = gas.weight(gravity);
+        let g = gas.state.mean_gradient;
+        let box_volume = self.bx.volume();
+        self.gas = Some(gas);
+        for k in 0..substeps {
+            let h = if k + 1 == substeps { dt_fluid - (substeps - 1) as f64 * dt } else { dt };
+            self.dem_step(h)?;
+        }
+        let p = self.particles.momentum_in_order(&self.slots_by_id());
+        let gas = self.gas.as_mut().expect("restored above");
+        let q = gas.momentum();
+        let after = [p[0] + q[0], p[1] + q[1], p[2] + q[2]];
+        let external = [0, 1, 2]
+            .map(|a| (weight[a] + particle_mass * gravity[a] + if a == 1 { g * box_volume } else { 0.0 }) * dt_fluid);
+        gas.ledger =
+            crate::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - before.0[a]), external, scale: before.1 };
+        Ok(())
+    }
+
+    /// Gas + particle momentum and the sum of magnitudes of both (the round-off scale).
+    fn total_momentum(&self, gas: &GasPhase) -> ([f64; 3], f64) {
+        let slots = self.slots_by_id();
+        let p = self.particles.momentum_in_order(&slots);
+        let q = gas.momentum();
+        let scale = slots
+            .iter()
+            .map(|&k| {
+                let k = k as usize;
+                let pp = &self.particles;
+                (pp.vx[k].abs() + pp.vy[k].abs() + pp.vz[k].abs()) / pp.inv_mass[k]
+            })
+            .sum::<f64>()
+            + q.iter().map(|v| v.abs()).sum::<f64>();
+        ([p[0] + q[0], p[1] + q[1], p[2] + q[2]], scale)
+    }
+
+    /// One DEM step of `dt`.
+    fn dem_step(&mut self, dt: f64) -> Result<(), SimError> {
         let t0 = Instant::now();
         if self.needs_rebuild {
             self.rebuild();
@@ -268,9 +344,12 @@ impl Simulation {
 
         contact_kick(&mut self.particles, &self.neighbours, dt);
         let trigger = 0.5 * self.scene.skin;
-        let drift = match self.scene.gravity {
-            Some(g) => drift::<true>(&mut self.particles, &self.neighbours, &self.bx, dt, g, trigger),
-            None => drift::<false>(&mut self.particles, &self.neighbours, &self.bx, dt, [0.0; 3], trigger),
+        let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
+        let drift = match (self.scene.gravity, self.gas.is_some()) {
+            (Some(g), true) => drift::<true, true>(p, list, bx, dt, g, trigger),
+            (Some(g), false) => drift::<true, false>(p, list, bx, dt, g, trigger),
+            (None, true) => drift::<false, true>(p, list, bx, dt, [0.0; 3], trigger),
+            (None, false) => drift::<false, false>(p, list, bx, dt, [0.0; 3], trigger),
         };
         if drift.non_finite {
             return Err(SimError::NonFinite { step: self.clock.step, time: self.clock.time });

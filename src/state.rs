@@ -122,6 +122,9 @@ impl ArchivedSimState {
             radius: column(&self.radius),
             inv_mass: column(&self.inv_mass),
             id: (0..self.x.len() as u64).collect(),
+            ax: Vec::new(),
+            ay: Vec::new(),
+            az: Vec::new(),
         }
     }
 

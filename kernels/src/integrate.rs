@@ -117,10 +117,11 @@ impl Split for Moving<'_> {
     }
 }
 
-/// Kicks every particle by `gravity` when `GRAVITY` is set, drifts it by `dt`, wraps it
+/// Kicks every particle by `gravity` when `GRAVITY` is set and by its own held gas
+/// acceleration (`ax`, `ay`, `az`) when `EXTERNAL` is set, drifts it by `dt`, wraps it
 /// into `bx`, and reports whether any particle is now farther than `trigger` [m] from
 /// where it was at the last rebuild.
-pub fn drift<const GRAVITY: bool>(
+pub fn drift<const GRAVITY: bool, const EXTERNAL: bool>(
     p: &mut Particles,
     list: &NeighbourList,
     bx: &PeriodicBox,
@@ -129,13 +130,15 @@ pub fn drift<const GRAVITY: bool>(
     trigger: f64,
 ) -> Drift {
     let whole = Moving { x: [&mut p.x, &mut p.y, &mut p.z], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
+    let external = [&p.ax[..], &p.ay[..], &p.az[..]];
     split_reduce(
         whole,
         Grain::Stream,
         &|offset, part: Moving<'_>| {
             let span = offset..offset + part.len();
-            let reference = [&list.ref_x[span.clone()], &list.ref_y[span.clone()], &list.ref_z[span]];
-            drift_leaf::<GRAVITY>(part, reference, bx, dt, gravity.map(|a| a * dt), trigger * trigger)
+            let reference = [&list.ref_x[span.clone()], &list.ref_y[span.clone()], &list.ref_z[span.clone()]];
+            let kick = if EXTERNAL { external.map(|c| &c[span.clone()]) } else { [&[][..]; 3] };
+            drift_leaf::<GRAVITY, EXTERNAL>(part, reference, kick, bx, dt, gravity.map(|a| a * dt), trigger * trigger)
         },
         &Drift::merge,
     )
@@ -143,9 +146,10 @@ pub fn drift<const GRAVITY: bool>(
 
 /// One leaf of `drift`; its own function so that profiles show it by name.
 #[inline(never)]
-fn drift_leaf<const GRAVITY: bool>(
+fn drift_leaf<const GRAVITY: bool, const EXTERNAL: bool>(
     part: Moving<'_>,
     reference: [&[f32]; 3],
+    external: [&[f64]; 3],
     bx: &PeriodicBox,
     dt: f64,
     gravity_kick: [f64; 3],
@@ -156,6 +160,7 @@ fn drift_leaf<const GRAVITY: bool>(
     let len = x.len();
     let (y, z, vx, vy, vz) = (&mut y[..len], &mut z[..len], &mut vx[..len], &mut vy[..len], &mut vz[..len]);
     let (ref_x, ref_y, ref_z) = (&reference[0][..len], &reference[1][..len], &reference[2][..len]);
+    let external = if EXTERNAL { external.map(|c| &c[..len]) } else { external };
     let [lx, ly, lz] = bx.length;
     let [hx, hy, hz] = bx.half;
     // Integer OR reductions vectorise (a float max or sum would be a serial chain).
@@ -165,6 +170,11 @@ fn drift_leaf<const GRAVITY: bool>(
             vx[k] += gravity_kick[0];
             vy[k] += gravity_kick[1];
             vz[k] += gravity_kick[2];
+        }
+        if EXTERNAL {
+            vx[k] += external[0][k] * dt;
+            vy[k] += external[1][k] * dt;
+            vz[k] += external[2][k] * dt;
         }
         let px = PeriodicBox::wrap(x[k] + vx[k] * dt, lx);
         let py = PeriodicBox::wrap(y[k] + vy[k] * dt, ly);

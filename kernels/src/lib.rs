@@ -7,6 +7,7 @@
 
 pub mod cells;
 pub mod contact;
+pub mod coupling;
 pub mod drag;
 pub mod gas;
 pub mod integrate;

@@ -25,6 +25,10 @@ pub struct Particles {
     pub inv_mass: Vec<f64>,
     /// Stable identity, 0..N.
     pub id: Vec<u64>,
+    /// Acceleration from the gas, held over a fluid step [m/s²]; empty without gas.
+    pub ax: Vec<f64>,
+    pub ay: Vec<f64>,
+    pub az: Vec<f64>,
 }
 
 impl Particles {
@@ -45,6 +49,9 @@ impl Particles {
             radius: col(),
             inv_mass: col(),
             id: Vec::with_capacity(n),
+            ax: Vec::new(),
+            ay: Vec::new(),
+            az: Vec::new(),
         }
     }
 
@@ -101,7 +108,11 @@ impl Particles {
     pub fn permute(&mut self, order: &[u32], scratch: &mut Vec<f64>) {
         assert_eq!(order.len(), self.len(), "permutation length must equal particle count");
         scratch.resize(order.len(), 0.0);
-        for column in self.f64_columns_mut() {
+        let n = order.len();
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id: _, ax, ay, az } = self;
+        let state = [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass];
+        let external = [ax, ay, az].into_iter().filter(|c| c.len() == n);
+        for column in state.into_iter().chain(external) {
             for (dst, &src) in scratch.iter_mut().zip(order) {
                 *dst = column[src as usize];
             }

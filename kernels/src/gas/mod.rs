@@ -1,3 +1,4 @@
 //! The gas phase on a periodic staggered (MAC) grid (physics.md §7).
 
+pub mod flow;
 pub mod poisson;

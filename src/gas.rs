@@ -1,0 +1,225 @@
+//! The gas phase of a simulation and the fluid step that couples it to the particles
+//! (design.md "One fluid step"):
+//!
+//! 1. deposit: particles -> cells: gas fraction ε^n, drag coefficient K, drag-weighted
+//!    particle velocity M (particle state at t^n, gas velocity u^n for the slip);
+//! 2. gas advance: predictor with implicit drag, projection, mean gradient for ⟨ε v⟩ = U;
+//! 3. interpolate: cells -> particles: the drag and pressure-gradient acceleration,
+//!    held over the DEM sub-steps;
+//! 4. DEM sub-steps with the gas frozen, the last shortened to end on the fluid clock.
+//!
+//! Drag per particle uses f̃ = f_gp / (1 + Δt_f f_gp / m) on both sides: backward Euler
+//! of the particle-gas relaxation over the fluid step, stable for any Δt_f. The force
+//! it gives a particle, f̃ (u^{n+1}(x_p) - v_p^n), is exactly what the gas loses, so the
+//! momentum ledger balances to round-off (a deviation from physics.md §6.3's
+//! "current v_p in every sub-step", whose exchange does not balance per fluid step; the
+//! difference is O(Δt_f/τ_p) ≈ 3e-4 here).
+
+use crate::scene::{GasSpec, Scene};
+use riser_kernels::coupling::{cell_gradient, cell_velocity, interpolate, weights, Weights};
+use riser_kernels::drag::{particle_drag_coefficient, GasProperties};
+use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, GasParameters, GasState};
+use riser_kernels::gas::poisson::{PeriodicGrid, SolveError};
+use riser_kernels::Particles;
+
+/// Gas fraction below which a cell is packed beyond what the models cover.
+pub const MIN_GAS_FRACTION: f64 = 0.36;
+
+/// Why a fluid step failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GasError {
+    Solver(SolveError),
+    /// A cell is packed denser than random close packing.
+    Packed {
+        cell: [usize; 3],
+        gas_fraction: f64,
+    },
+}
+
+impl std::fmt::Display for GasError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Solver(e) => write!(f, "gas pressure solve failed: {e}; reduce gas.dt or loosen gas.pressure_tolerance"),
+            Self::Packed { cell, gas_fraction } => write!(
+                f,
+                "gas cell ({}, {}, {}) has gas fraction {gas_fraction:.3} (solid fraction {:.3}), denser than random close \
+                 packing: particles overlap far too much (reduce time.dt) or the cell is smaller than the particles \
+                 allow (increase gas.cell_size)",
+                cell[0],
+                cell[1],
+                cell[2],
+                1.0 - gas_fraction
+            ),
+        }
+    }
+}
+
+impl std::error::Error for GasError {}
+
+/// Momentum of the last fluid step, for the ledger [kg m/s].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Ledger {
+    /// Gas + particle momentum change over the step.
+    pub change: [f64; 3],
+    /// Impulse of the external forces over the step (mean gradient, gravity on both).
+    pub external: [f64; 3],
+    /// Σ |momentum| of gas and particles, the scale of round-off.
+    pub scale: f64,
+}
+
+/// The gas fields, their solver and the coupling scratch.
+pub struct GasPhase {
+    pub spec: GasSpec,
+    pub grid: PeriodicGrid,
+    pub state: GasState,
+    pub flow: Flow,
+    pub params: GasParameters,
+    exchange: Exchange,
+    /// Per id: the particle's drag coefficient f̃ of this step [kg/s].
+    coefficient: Vec<f64>,
+    pub last: Option<FlowReport>,
+    pub ledger: Ledger,
+    pub fluid_steps: u64,
+}
+
+impl Clone for GasPhase {
+    fn clone(&self) -> Self {
+        Self {
+            spec: self.spec,
+            grid: self.grid,
+            state: self.state.clone(),
+            flow: Flow::new(self.grid).expect("the grid was valid when first built"),
+            params: self.params,
+            exchange: self.exchange.clone(),
+            coefficient: self.coefficient.clone(),
+            last: self.last,
+            ledger: self.ledger,
+            fluid_steps: self.fluid_steps,
+        }
+    }
+}
+
+impl std::fmt::Debug for GasPhase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GasPhase").field("spec", &self.spec).field("grid", &self.grid).finish_non_exhaustive()
+    }
+}
+
+impl GasPhase {
+    /// The scene's gas at its initial state: uniform interstitial velocity U/ε̄_g in +y,
+    /// p' = 0, G = 0 (physics.md §1).
+    pub fn new(scene: &Scene, spec: GasSpec) -> Result<Self, GasError> {
+        let [nx, ny, nz] = spec.cells(scene.box_size);
+        let grid = PeriodicGrid::new(nx, ny, nz, spec.cell_size).map_err(GasError::Solver)?;
+        let mean_eps = 1.0 - scene.solid_fraction();
+        let u = spec.superficial_velocity.unwrap_or(0.0) / mean_eps;
+        let state = GasState::uniform(&grid, mean_eps, [0.0, u, 0.0], 0.0);
+        let params = GasParameters {
+            density: spec.density,
+            viscosity: spec.viscosity,
+            gravity: scene.gravity.unwrap_or([0.0; 3]),
+            superficial_velocity: spec.superficial_velocity,
+            tolerance: spec.pressure_tolerance,
+            max_iterations: 1000,
+        };
+        let cells = grid.nx * grid.ny * grid.nz;
+        Ok(Self {
+            spec,
+            grid,
+            state,
+            flow: Flow::new(grid).map_err(GasError::Solver)?,
+            params,
+            exchange: Exchange::empty(cells),
+            coefficient: Vec::new(),
+            last: None,
+            ledger: Ledger::default(),
+            fluid_steps: 0,
+        })
+    }
+
+    fn weights(&self, p: &Particles, k: usize) -> Weights {
+        weights(&self.grid, self.spec.coupling, [p.x[k], p.y[k], p.z[k]])
+    }
+
+    /// Steps 1-3 of a fluid step: deposit, advance the gas by `dt`, and set each
+    /// particle's held acceleration. `slots` lists slots in id order (deposition sums
+    /// run in id order, so they do not depend on storage order).
+    pub fn advance(&mut self, p: &mut Particles, slots: &[u32], dt: f64) -> Result<(), GasError> {
+        let volume = self.grid.dx.powi(3);
+        let gas = GasProperties { density: self.spec.density, viscosity: self.spec.viscosity };
+        let cells = self.exchange.eps.len();
+        // 1. Deposit volume, then drag with the slip against the gas at t^n.
+        let mut solid = vec![0.0; cells];
+        for &k in slots {
+            let k = k as usize;
+            let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
+            for (c, w) in self.weights(p, k).iter() {
+                solid[c] += w * vp;
+            }
+        }
+        for (c, s) in solid.iter().enumerate() {
+            let eps = 1.0 - s / volume;
+            if eps < MIN_GAS_FRACTION {
+                return Err(GasError::Packed { cell: self.grid.cell(c), gas_fraction: eps });
+            }
+            self.exchange.eps[c] = eps;
+        }
+        self.exchange.drag.fill(0.0);
+        for m in &mut self.exchange.drag_velocity {
+            m.fill(0.0);
+        }
+        self.coefficient.resize(p.len(), 0.0);
+        for (id, &k) in slots.iter().enumerate() {
+            let k = k as usize;
+            let w = self.weights(p, k);
+            let eps = interpolate(&w, |c| self.exchange.eps[c]);
+            let ug = [0, 1, 2].map(|a| interpolate(&w, |c| cell_velocity(&self.grid, &self.state.vel, c)[a]));
+            let v = [p.vx[k], p.vy[k], p.vz[k]];
+            let slip = ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2)).sqrt();
+            let f = particle_drag_coefficient(self.spec.drag, &gas, 2.0 * p.radius[k], eps, slip);
+            let f = f / (1.0 + dt * f * p.inv_mass[k]);
+            self.coefficient[id] = f;
+            for (c, weight) in w.iter() {
+                self.exchange.drag[c] += weight * f / volume;
+                for a in 0..3 {
+                    self.exchange.drag_velocity[a][c] += weight * f * v[a] / volume;
+                }
+            }
+        }
+        // 2. The gas.
+        self.last = Some(self.flow.step(&mut self.state, &self.exchange, &self.params, dt).map_err(GasError::Solver)?);
+        self.fluid_steps += 1;
+        // 3. Held accelerations: drag against the new gas velocity, -V_p ∇p' + V_p G ŷ.
+        for c in [&mut p.ax, &mut p.ay, &mut p.az] {
+            c.resize(slots.len(), 0.0);
+        }
+        let g = self.state.mean_gradient;
+        for (id, &k) in slots.iter().enumerate() {
+            let k = k as usize;
+            let w = self.weights(p, k);
+            let ug = [0, 1, 2].map(|a| interpolate(&w, |c| cell_velocity(&self.grid, &self.state.vel, c)[a]));
+            let grad = [0, 1, 2].map(|a| interpolate(&w, |c| cell_gradient(&self.grid, &self.state.pressure, c)[a]));
+            let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
+            let f = self.coefficient[id];
+            let v = [p.vx[k], p.vy[k], p.vz[k]];
+            let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { vp * g } else { 0.0 });
+            p.ax[k] = force[0] * p.inv_mass[k];
+            p.ay[k] = force[1] * p.inv_mass[k];
+            p.az[k] = force[2] * p.inv_mass[k];
+        }
+        Ok(())
+    }
+
+    /// Gas momentum [kg m/s].
+    #[must_use]
+    pub fn momentum(&self) -> [f64; 3] {
+        self.flow.momentum(&self.state, self.spec.density)
+    }
+
+    /// Gas mass [kg] and its weight's impulse rate [N] under `gravity`.
+    #[must_use]
+    pub fn weight(&self, gravity: [f64; 3]) -> [f64; 3] {
+        let mass = self.state.eps.iter().sum::<f64>() * self.grid.dx.powi(3) * self.spec.density;
+        gravity.map(|g| mass * g)
+    }
+}
