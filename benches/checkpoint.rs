@@ -29,6 +29,7 @@ fn state() -> SimState {
             .collect(),
         collisions: 0,
         series: SeriesState::default(),
+        gas: None,
     }
 }
 

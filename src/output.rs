@@ -6,8 +6,9 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 
-/// Columns of `timeseries.csv`; energies in J, momenta in kg m/s.
-pub const TIME_SERIES_HEADER: &str = "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions";
+/// Columns of `timeseries.csv`; energies in J, momenta in kg m/s (particles), the
+/// gas's mean pressure gradient G in Pa/m (0 without gas).
+pub const TIME_SERIES_HEADER: &str = "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions,mean_pressure_gradient";
 
 /// Writes one row per output interval.
 pub struct TimeSeries {
@@ -62,7 +63,7 @@ impl TimeSeries {
         let new = sim.history.collisions - self.state.collisions_at_last_row;
         writeln!(
             self.file,
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{}",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e}",
             sim.clock.time,
             sim.clock.step,
             ke[0],
@@ -72,7 +73,8 @@ impl TimeSeries {
             p[1],
             p[2],
             sim.history.active_count(),
-            new
+            new,
+            sim.gas.as_ref().map_or(0.0, |g| g.state.mean_gradient)
         )?;
         self.state = SeriesState { rows: self.state.rows + 1, collisions_at_last_row: sim.history.collisions };
         Ok(())

@@ -257,6 +257,7 @@ fn drive(
     let start = Instant::now();
     let (mut last_draw, mut last_checkpoint_wall) = (start, start);
     let mut ending = Ending::Finished;
+    let mut last_checkpoint_step = first_step;
     while sim.clock.step < end_step {
         if let Err(error) = sim.step() {
             bar.finish_and_clear();
@@ -264,14 +265,17 @@ fn drive(
             return Err(RunError::Sim { error, last_checkpoint });
         }
         let step = sim.clock.step;
-        if step % row_every == 0 {
+        // Rows on the grid of `row_every` steps; with gas a step call advances a whole
+        // fluid step, so the row falls on the first fluid-step end at or after its mark.
+        if step >= series.state().rows * row_every {
             series.write_row(sim).map_err(io(&series_path))?;
         }
-        let by_steps = policy.every_steps.is_some_and(|k| step % k == 0);
+        let by_steps = policy.every_steps.is_some_and(|k| step >= last_checkpoint_step + k);
         let by_wall = policy.every_seconds.is_some_and(|t| last_checkpoint_wall.elapsed().as_secs_f64() >= t);
         if by_steps || by_wall {
             last_checkpoint = Some(write_checkpoint(sim, &mut series, dir, policy.keep)?);
             last_checkpoint_wall = Instant::now();
+            last_checkpoint_step = step;
         }
         if flag.load(Ordering::Relaxed) {
             ending = Ending::Interrupted;

@@ -99,6 +99,8 @@ pub enum SimError {
     BadIds,
     /// The gas phase could not be set up or advanced.
     Gas(GasError),
+    /// A saved state that does not fit the scene.
+    BadState(String),
 }
 
 impl std::fmt::Display for SimError {
@@ -122,6 +124,7 @@ impl std::fmt::Display for SimError {
             ),
             Self::BadIds => write!(f, "particle ids must be 0..N, each once"),
             Self::Gas(e) => write!(f, "{e}"),
+            Self::BadState(e) => write!(f, "{e}"),
         }
     }
 }
@@ -237,6 +240,19 @@ impl Simulation {
         let mut sim = Self::from_particles(scene, state.particles())?;
         sim.history = ContactHistory::restored(state.contacts(), state.collisions.to_native());
         sim.clock = Clock { step: state.step.to_native(), time: state.time.to_native() };
+        match (sim.gas.as_mut(), state.gas_state()) {
+            (Some(gas), Some((fields, fluid_steps))) => {
+                if fields.pressure.len() != gas.state.pressure.len() {
+                    return Err(SimError::BadState("the checkpoint's gas grid differs from the scene's".into()));
+                }
+                gas.state = fields;
+                gas.fluid_steps = fluid_steps;
+            }
+            (None, None) => {}
+            _ => {
+                return Err(SimError::BadState("the checkpoint and the scene disagree on whether there is gas".into()))
+            }
+        }
         Ok(sim)
     }
 

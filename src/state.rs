@@ -8,8 +8,21 @@ use crate::sim::Simulation;
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};
 
-/// Layout version of [`SimState`]; bump on any change to it.
-pub const STATE_SCHEMA: u32 = 1;
+/// Layout version of [`SimState`]; bump on any change to it. 2: gas fields.
+pub const STATE_SCHEMA: u32 = 2;
+
+/// The gas phase's evolving fields (cell-indexed, see `riser_kernels::gas::flow`).
+#[derive(Archive, Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct GasSnapshot {
+    pub vel_x: Vec<f64>,
+    pub vel_y: Vec<f64>,
+    pub vel_z: Vec<f64>,
+    pub pressure: Vec<f64>,
+    /// Gas fraction the velocities belong to (ε^{n-1} of the next fluid step).
+    pub eps: Vec<f64>,
+    pub mean_gradient: f64,
+    pub fluid_steps: u64,
+}
 
 /// One active contact.
 #[derive(Archive, Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
@@ -52,6 +65,8 @@ pub struct SimState {
     /// Collisions since the run began.
     pub collisions: u64,
     pub series: SeriesState,
+    /// The gas phase, when the scene has one.
+    pub gas: Option<GasSnapshot>,
 }
 
 impl SimState {
@@ -88,6 +103,15 @@ impl SimState {
                 .collect(),
             collisions: sim.history.collisions,
             series,
+            gas: sim.gas.as_ref().map(|g| GasSnapshot {
+                vel_x: g.state.vel[0].clone(),
+                vel_y: g.state.vel[1].clone(),
+                vel_z: g.state.vel[2].clone(),
+                pressure: g.state.pressure.clone(),
+                eps: g.state.eps.clone(),
+                mean_gradient: g.state.mean_gradient,
+                fluid_steps: g.fluid_steps,
+            }),
         }
     }
 
@@ -126,6 +150,23 @@ impl ArchivedSimState {
             ay: Vec::new(),
             az: Vec::new(),
         }
+    }
+
+    /// The gas fields, if any, as plain vectors.
+    #[must_use]
+    pub fn gas_state(&self) -> Option<(riser_kernels::gas::flow::GasState, u64)> {
+        let g = self.gas.as_ref()?;
+        let column =
+            |c: &rkyv::vec::ArchivedVec<rkyv::rend::f64_le>| c.iter().map(|v| v.to_native()).collect::<Vec<f64>>();
+        Some((
+            riser_kernels::gas::flow::GasState {
+                vel: [column(&g.vel_x), column(&g.vel_y), column(&g.vel_z)],
+                pressure: column(&g.pressure),
+                eps: column(&g.eps),
+                mean_gradient: g.mean_gradient.to_native(),
+            },
+            g.fluid_steps.to_native(),
+        ))
     }
 
     /// Active contacts, as (key, record).

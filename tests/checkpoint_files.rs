@@ -52,6 +52,7 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
                         .collect(),
                     collisions,
                     series: SeriesState { rows, collisions_at_last_row: at_last },
+                    gas: None,
                 }
             })
     })

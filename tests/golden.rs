@@ -6,7 +6,7 @@
 use riser::state::{SeriesState, SimState, STATE_SCHEMA};
 use riser::{Scene, Simulation};
 
-const GOLDEN_XXH3: u64 = 0x0501_9ac6_5b34_c175;
+const GOLDEN_XXH3: u64 = 0xcc73_475e_cad5_fc38;
 
 #[test]
 fn tiny_scene_checkpoint_matches_its_golden_digest() {

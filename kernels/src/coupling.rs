@@ -125,6 +125,7 @@ mod tests {
         // At a cell centre the hat puts everything in that cell.
         let w = weights(&grid, Scheme::LinearHat, [0.15, 0.25, 0.05]);
         let (c, x) = w.iter().fold((0, 0.0), |best, (c, x)| if x > best.1 { (c, x) } else { best });
-        assert_eq!((c, x), ((0 * 5 + 2) * 4 + 1, 1.0));
+        assert_eq!(c, (0 * 5 + 2) * 4 + 1);
+        assert!((x - 1.0).abs() < 1e-12, "{x}");
     }
 }

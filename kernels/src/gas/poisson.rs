@@ -320,6 +320,12 @@ impl PoissonSolver {
             q: vec![0.0; n],
             scale: Vec::new(),
         };
+        // Touch every page now (a transform of zeros, whose output the compiler cannot see
+        // through), so the first solve does not pay the page faults of fresh allocations.
+        solver.inverse_laplacian(0.0);
+        solver.r.copy_from_slice(&solver.z);
+        solver.p.copy_from_slice(&solver.z);
+        solver.q.copy_from_slice(&solver.z);
         solver.set_preconditioner(preconditioner);
         Ok(solver)
     }
@@ -328,6 +334,7 @@ impl PoissonSolver {
     pub fn set_preconditioner(&mut self, preconditioner: Preconditioner) {
         if preconditioner == Preconditioner::ScaledFft && self.scale.len() != self.grid.len() {
             self.scale = vec![0.0; self.grid.len()];
+            self.scale.copy_from_slice(&self.z); // touch the pages (z is zero here or irrelevant)
         }
         self.preconditioner = preconditioner;
     }
