@@ -23,11 +23,14 @@ pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchRepor
         sim.step()?;
     }
     sim.timers = StageTimers::default();
+    let first = sim.clock.step;
     let start = Instant::now();
     for _ in 0..steps {
         sim.step()?;
     }
     let wall = start.elapsed();
+    // With gas a step call is a whole fluid step; count DEM steps.
+    let steps = sim.clock.step - first;
     Ok(BenchReport {
         particles: sim.particles.len(),
         steps,
@@ -52,7 +55,10 @@ impl std::fmt::Display for BenchReport {
         writeln!(f, "particle-steps/s     {:.4e}", self.particle_steps_per_second)?;
         writeln!(f, "ns per particle-step {:.3}", 1e9 * total / (self.steps as f64 * self.particles as f64))?;
         writeln!(f, "stage                 us/step   share")?;
+        let dem = self.timers.rebuild + self.timers.pair_forces + self.timers.history + self.timers.integrate;
+        let gas = self.wall.saturating_sub(dem);
         for (name, d) in [
+            ("gas (fluid steps)", gas),
             ("cell rebuild", self.timers.rebuild),
             ("pair forces", self.timers.pair_forces),
             ("contact history", self.timers.history),

@@ -62,6 +62,41 @@ pub fn report(scene: &Scene) -> String {
         }
     }
     let _ = writeln!(s, "gravity               {}", scene.gravity.map_or("none".into(), |g| format!("{g:?} m/s^2")));
+    if let Some(gas) = &scene.gas {
+        let [nx, ny, nz] = gas.cells(scene.box_size);
+        let h = gas.cell_size;
+        let nu = gas.viscosity / gas.density;
+        let eps = 1.0 - scene.solid_fraction();
+        let u = gas.superficial_velocity.unwrap_or(0.0).abs() / eps;
+        let slip = scene.density * 9.8 * scene.diameter.powi(2) / (18.0 * gas.viscosity);
+        let tau = scene.density * scene.diameter.powi(2) / (18.0 * gas.viscosity);
+        let _ = writeln!(
+            s,
+            "gas                   rho_g = {} kg/m^3, mu_g = {:e} Pa s, U = {:?} m/s, drag {:?}, {:?}",
+            gas.density, gas.viscosity, gas.superficial_velocity, gas.drag, gas.coupling
+        );
+        let _ = writeln!(
+            s,
+            "gas grid              {nx} x {ny} x {nz} cells of {h:.4e} m ({:.2} d); cell / particle volume {:.2}",
+            h / scene.diameter,
+            h.powi(3) / (std::f64::consts::PI / 6.0 * scene.diameter.powi(3))
+        );
+        let _ = writeln!(s, "fluid dt              {:.4e} s = {:.1} DEM steps", gas.dt, gas.dt / scene.dt);
+        let _ = writeln!(
+            s,
+            "  CFL limit (0.3)     {:.4e} s at the interstitial |u| + Stokes slip = {:.3} m/s",
+            0.3 * h / (u + slip),
+            u + slip
+        );
+        let _ = writeln!(
+            s,
+            "  viscous limit       {:.4e} s (eps_g rho_g dx^2 / (6 mu_g) at eps_g = 0.4)",
+            0.4 * h * h / (6.0 * nu)
+        );
+        let _ =
+            writeln!(s, "  displacement limit  {:.4e} s (particles move < 0.2 dx at the Stokes slip)", 0.2 * h / slip);
+        let _ = writeln!(s, "coupling interval     dt_f / tau_p = {:.3e} (Stokes tau_p = {:.4} s)", gas.dt / tau, tau);
+    }
     let rule = match scene.dt_rule {
         TimeStepRule::Absolute => "given".to_string(),
         TimeStepRule::CollisionFraction { fraction, reference_speed } => {

@@ -38,6 +38,7 @@ pub fn binary_collision(scene: &Scene, speed: f64, direction: [f64; 3], phase: f
     pair_scene.particle_count = 2;
     pair_scene.box_size = [8.0 * d; 3];
     pair_scene.gravity = None;
+    pair_scene.gas = None;
     pair_scene.granular_temperature = None;
     let gap = speed * scene.dt * (2.0 + phase);
     let centre = [4.0 * d; 3];

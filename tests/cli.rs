@@ -20,7 +20,7 @@ fn scratch_dir(name: &str) -> std::path::PathBuf {
 }
 
 fn short_scene(dir: &Path, dt: &str) -> String {
-    let text = riser::DEFAULT_SCENE.replace("duration = 0.25", "duration = 0.002").replace("dt = 1.0e-7", dt);
+    let text = riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.002").replace("dt = 1.0e-7", dt);
     let path = dir.join("short.toml");
     std::fs::write(&path, text).unwrap();
     path.display().to_string()
@@ -78,7 +78,7 @@ fn check_prints_the_derived_numbers() {
 fn a_bad_scene_names_the_field() {
     let dir = scratch_dir("bad");
     let path = dir.join("bad.toml");
-    std::fs::write(&path, riser::DEFAULT_SCENE.replace("restitution = 0.97", "restitution = 1.5")).unwrap();
+    std::fs::write(&path, riser::COOLING_SCENE.replace("restitution = 0.97", "restitution = 1.5")).unwrap();
     let (ok, _, stderr) = riser(&["run", path.to_str().unwrap()]);
     assert!(!ok);
     assert!(stderr.contains("`contact.restitution` = 1.5") && stderr.contains("(0, 1]"), "{stderr}");

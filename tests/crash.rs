@@ -20,7 +20,7 @@ fn sigkill_at_random_moments_never_leaves_a_bad_checkpoint() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("scene.toml");
-    std::fs::write(&scene, riser::DEFAULT_SCENE.replace("duration = 0.25", "duration = 0.02")).unwrap();
+    std::fs::write(&scene, riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.02")).unwrap();
     let (run, straight) = (dir.join("run"), dir.join("straight"));
     let status = riser()
         .args(["run", scene.to_str().unwrap(), "--out", straight.to_str().unwrap()])
@@ -74,7 +74,7 @@ fn sigint_writes_a_checkpoint_and_says_how_to_resume() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("scene.toml");
-    std::fs::write(&scene, riser::DEFAULT_SCENE.replace("duration = 0.25", "duration = 1.0")).unwrap();
+    std::fs::write(&scene, riser::COOLING_SCENE.replace("duration = 0.25", "duration = 1.0")).unwrap();
     let run = dir.join("run");
     let child = riser()
         .args(["run", scene.to_str().unwrap(), "--out", run.to_str().unwrap()])

@@ -10,7 +10,7 @@ const GOLDEN_XXH3: u64 = 0xcc73_475e_cad5_fc38;
 
 #[test]
 fn tiny_scene_checkpoint_matches_its_golden_digest() {
-    let text = riser::DEFAULT_SCENE
+    let text = riser::COOLING_SCENE
         .replace("solid_fraction = 0.01", "count = 40")
         .replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0e-2")
         .replace(r#"size = ["30 d", "120 d", "30 d"]"#, r#"size = ["8 d", "8 d", "8 d"]"#);

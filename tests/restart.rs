@@ -23,7 +23,7 @@ fn scratch(name: &str) -> PathBuf {
 /// The default scene, cooler (1 cm/s) so that many collisions stick and long-lived
 /// cohesive contacts are open at every restart point, and 4 ms long (40,000 steps).
 fn scene(dir: &Path) -> String {
-    let text = riser::DEFAULT_SCENE
+    let text = riser::COOLING_SCENE
         .replace("duration = 0.25", "duration = 0.004")
         .replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0e-4")
         .replace("interval = 1.0e-3", "interval = 2.0e-4");
@@ -169,7 +169,7 @@ fn inspect_and_resume_reject_bad_files_with_a_clear_error() {
     }
     let empty_run = dir.join("run");
     std::fs::create_dir_all(empty_run.join("checkpoints")).unwrap();
-    std::fs::write(empty_run.join("scene.toml"), riser::DEFAULT_SCENE).unwrap();
+    std::fs::write(empty_run.join("scene.toml"), riser::COOLING_SCENE).unwrap();
     let (ok, _, err) = riser(&["resume", empty_run.to_str().unwrap()]);
     assert!(!ok && err.contains("no valid checkpoint"), "{err}");
 }

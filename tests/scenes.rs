@@ -151,7 +151,7 @@ fn expected_count(w_diameters: f64) -> usize {
 
 #[test]
 fn default_scene_has_2062_particles() {
-    let scene = Scene::parse(riser::DEFAULT_SCENE).unwrap_or_else(|e| panic!("default scene: {e}"));
+    let scene = Scene::parse(riser::COOLING_SCENE).unwrap_or_else(|e| panic!("default scene: {e}"));
     assert_eq!(expected_count(30.0), 2062);
     assert_eq!(scene.particle_count, 2062);
     assert!(relative_metres_eq(scene.diameter, 69e-6));

@@ -5,7 +5,7 @@ use riser::scene::{NormalLawSpec, Scene};
 
 /// The paper's material and box from the built-in default scene.
 pub fn paper_scene() -> Scene {
-    Scene::parse(riser::DEFAULT_SCENE).expect("the built-in scene is valid")
+    Scene::parse(riser::COOLING_SCENE).expect("the built-in scene is valid")
 }
 
 /// The paper's material with restitution `e`, cohesion `fc` and a time step of

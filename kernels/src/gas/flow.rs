@@ -93,24 +93,39 @@ pub struct FlowReport {
     pub continuity_error: f64,
 }
 
-/// Neighbour arithmetic on the periodic grid.
-#[derive(Clone, Copy, Debug)]
+/// Periodic neighbour tables: `plus[a][c]` and `minus[a][c]` are the cells next to c
+/// along axis a (built once; the step reads them instead of dividing indices).
+#[derive(Clone, Debug)]
 struct Index {
-    n: [usize; 3],
+    plus: [Vec<u32>; 3],
+    minus: [Vec<u32>; 3],
 }
 
 impl Index {
-    #[inline]
-    fn coords(&self, c: usize) -> [usize; 3] {
-        [c % self.n[0], (c / self.n[0]) % self.n[1], c / (self.n[0] * self.n[1])]
+    fn new(n: [usize; 3]) -> Self {
+        let cells = n[0] * n[1] * n[2];
+        let table = |a: usize, d: isize| -> Vec<u32> {
+            (0..cells)
+                .map(|c| {
+                    let mut x = [c % n[0], (c / n[0]) % n[1], c / (n[0] * n[1])];
+                    let m = n[a] as isize;
+                    x[a] = ((x[a] as isize + d).rem_euclid(m)) as usize;
+                    ((x[2] * n[1] + x[1]) * n[0] + x[0]) as u32
+                })
+                .collect()
+        };
+        Self { plus: [table(0, 1), table(1, 1), table(2, 1)], minus: [table(0, -1), table(1, -1), table(2, -1)] }
     }
-    /// Cell c moved by `d` cells along axis `a` (periodic).
+
+    /// Cell c moved by `d` ∈ {-1, 1, 2} cells along axis `a` (periodic).
     #[inline]
     fn shift(&self, c: usize, a: usize, d: isize) -> usize {
-        let mut x = self.coords(c);
-        let n = self.n[a] as isize;
-        x[a] = (((x[a] as isize + d) % n + n) % n) as usize;
-        (x[2] * self.n[1] + x[1]) * self.n[0] + x[0]
+        match d {
+            1 => self.plus[a][c] as usize,
+            -1 => self.minus[a][c] as usize,
+            2 => self.plus[a][self.plus[a][c] as usize] as usize,
+            _ => unreachable!("shifts of -1, 1 or 2 cells only"),
+        }
     }
 }
 
@@ -146,7 +161,7 @@ impl Flow {
         let col = || vec![0.0; n];
         Ok(Self {
             solver: PoissonSolver::new(grid)?,
-            idx: Index { n: [grid.nx, grid.ny, grid.nz] },
+            idx: Index::new([grid.nx, grid.ny, grid.nz]),
             grid,
             star: [col(), col(), col()],
             coeff: [col(), col(), col()],
@@ -175,7 +190,7 @@ impl Flow {
         let n = self.cells();
         let h = self.grid.dx;
         let (rho, mu) = (gas.density, gas.viscosity);
-        let idx = self.idx;
+        let idx = &self.idx;
         let face = |f: &[f64], c: usize, a: usize| 0.5 * (f[c] + f[idx.shift(c, a, 1)]);
 
         // Cell divergence of the old velocity, for the viscous term.
@@ -290,7 +305,7 @@ impl Flow {
     /// volume of face (c, a) through its +b side is `flux(a, b, c)` and through its -b
     /// side is `flux(a, b, shift(c, b, -1))`.
     fn flux(&self, s: &GasState, a: usize, b: usize, c: usize, rho: f64) -> f64 {
-        let idx = self.idx;
+        let idx = &self.idx;
         let u = &s.vel[a];
         if a == b {
             // At the centre of cell c + e_a, between faces c and c + e_a.
@@ -312,7 +327,7 @@ impl Flow {
     #[must_use]
     pub fn momentum(&self, state: &GasState, density: f64) -> [f64; 3] {
         let volume = self.grid.dx.powi(3);
-        let idx = self.idx;
+        let idx = &self.idx;
         [0, 1, 2].map(|a| {
             (0..self.cells())
                 .map(|c| 0.5 * (state.eps[c] + state.eps[idx.shift(c, a, 1)]) * state.vel[a][c])
