@@ -22,7 +22,7 @@ pub mod bench;
 pub mod check;
 pub mod run;
 
-/// The built-in default scene of `riser run`: the paper's W = 30 d CFD-DEM case, 40 ms.
+/// The built-in default scene of `riser run`: the paper's W = 30 d CFD-DEM case, 60 ms.
 pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");
 
 /// Cohesive homogeneous cooling in the W = 30 d box, DEM only: the tests' reference scene.

@@ -25,8 +25,8 @@ pub enum Grain {
 
 /// Default leaf sizes: a leaf should take tens of µs, well above what waking a rayon
 /// worker costs on a small VM, so small systems run unsplit.
-pub const DEFAULT_STREAM_GRAIN: usize = 16384;
-pub const DEFAULT_PAIR_GRAIN: usize = 2048;
+pub const DEFAULT_STREAM_GRAIN: usize = 65536;
+pub const DEFAULT_PAIR_GRAIN: usize = 8192;
 
 static STREAM_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_STREAM_GRAIN);
 static PAIR_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_PAIR_GRAIN);
