@@ -172,8 +172,9 @@ pub struct Simulation {
     grid: CellGrid,
     neighbours: NeighbourList,
     needs_rebuild: bool,
-    /// Slot of each id, refreshed at every rebuild.
+    /// Slot of each id, refreshed at every rebuild (valid once one has run).
     slot_of_id: Vec<u32>,
+    slot_map_valid: bool,
     permute_scratch: Vec<f64>,
     began_scratch: Vec<(PairKey, ContactRecord)>,
     ended_scratch: Vec<PairKey>,
@@ -227,6 +228,7 @@ impl Simulation {
             neighbours: NeighbourList::default(),
             needs_rebuild: true,
             slot_of_id: vec![0; n],
+            slot_map_valid: false,
             permute_scratch: Vec::new(),
             began_scratch: Vec::new(),
             ended_scratch: Vec::new(),
@@ -390,6 +392,7 @@ impl Simulation {
         for (slot, &id) in self.particles.id.iter().enumerate() {
             self.slot_of_id[id as usize] = slot as u32;
         }
+        self.slot_map_valid = true;
         let list = &mut self.neighbours;
         for (&(a, b), _) in self.history.iter() {
             let slot = self.slot_of_id[a as usize] as usize;
@@ -447,7 +450,7 @@ impl Simulation {
     /// Slots in id order: iterate this for sums that must not depend on storage order.
     #[must_use]
     pub fn slots_by_id(&self) -> std::borrow::Cow<'_, [u32]> {
-        if self.needs_rebuild && self.timers.rebuilds == 0 {
+        if !self.slot_map_valid {
             // Before the first rebuild the map is not filled yet.
             let mut slots = vec![0u32; self.particles.len()];
             for (slot, &id) in self.particles.id.iter().enumerate() {

@@ -163,22 +163,25 @@ mod tests {
             let f = i as f64;
             p.push(i, [f, 10.0 + f, 20.0 + f], [30.0 + f, 40.0 + f, 50.0 + f], 60.0 + f, 1.0 / (70.0 + f));
         }
-        for (k, c) in p.f64_columns_mut().into_iter().enumerate().skip(6).take(3) {
-            for (i, v) in c.iter_mut().enumerate() {
-                *v = 100.0 * k as f64 + i as f64;
-            }
+        // Give every column, forces and gas accelerations included, distinct values.
+        for (k, column) in p.f64_columns_mut().into_iter().enumerate() {
+            column.iter_mut().enumerate().for_each(|(i, v)| *v = (100 * k + i) as f64);
+        }
+        for (k, column) in [&mut p.ax, &mut p.ay, &mut p.az].into_iter().enumerate() {
+            *column = (0..4).map(|i| (1000 * (k + 1) + i) as f64).collect();
         }
         let before = p.clone();
         let order = [2u32, 0, 3, 1];
-        let mut scratch = Vec::new();
-        p.permute(&order, &mut scratch);
-        let mut b = before.clone();
-        let (after_cols, before_cols) = (p.clone(), &mut b);
-        let before_f64: Vec<Vec<f64>> = before_cols.f64_columns_mut().iter().map(|c| c.to_vec()).collect();
-        let mut after = after_cols;
-        for (col_after, col_before) in after.f64_columns_mut().iter().zip(&before_f64) {
+        p.permute(&order, &mut Vec::new());
+        let mut after = p.clone();
+        let mut reference = before.clone();
+        let pairs = after.f64_columns_mut().into_iter().zip(reference.f64_columns_mut());
+        let external = [(&p.ax, &before.ax), (&p.ay, &before.ay), (&p.az, &before.az)];
+        for (moved, original) in
+            pairs.map(|(a, b)| (a.clone(), b.clone())).chain(external.map(|(a, b)| (a.clone(), b.clone())))
+        {
             for (k, &src) in order.iter().enumerate() {
-                assert_eq!(col_after[k], col_before[src as usize]);
+                assert_eq!(moved[k], original[src as usize]);
             }
         }
         for (k, &src) in order.iter().enumerate() {

@@ -388,6 +388,7 @@ mod tests {
     #[test]
     fn taylor_green_decays_at_the_viscous_rate_with_second_order_error() {
         let errors: Vec<f64> = [8, 16, 32].iter().map(|&n| taylor_green_rate_error(n)).collect();
+        eprintln!("Taylor-Green decay-rate errors at 8, 16, 32 cells: {errors:?}");
         assert!(errors[2] < 0.01, "{errors:?}");
         for w in errors.windows(2) {
             let order = (w[0] / w[1]).log2();
