@@ -118,8 +118,14 @@ impl Particles {
             }
             std::mem::swap(column, scratch);
         }
-        let ids: Vec<u64> = order.iter().map(|&src| self.id[src as usize]).collect();
-        self.id = ids;
+        // Ids go through the same f64 scratch as raw bits (moves only, no arithmetic, so
+        // every bit survives), so a rebuild allocates nothing.
+        for (dst, &src) in scratch.iter_mut().zip(order) {
+            *dst = f64::from_bits(self.id[src as usize]);
+        }
+        for (id, v) in self.id.iter_mut().zip(scratch.iter()) {
+            *id = v.to_bits();
+        }
     }
 
     /// Total momentum [kg m/s], summed in the given slot order (pass an id-ordered
