@@ -13,7 +13,7 @@ use crate::init;
 use crate::rng::Rng;
 use crate::scene::{NormalLawSpec, Scene};
 use riser_kernels::cells::{GridError, IN_CONTACT};
-use riser_kernels::contact::{ContactLaw, DampingCalibration, Hertz, LinearSpringDashpot, NoCohesion, SquareForce};
+use riser_kernels::contact::{ContactLaw, Hertz, LinearSpringDashpot, NoCohesion, SquareForce};
 use riser_kernels::integrate::{contact_kick, drift};
 use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
@@ -53,25 +53,17 @@ impl Law {
             }
         }
     }
+}
 
-    /// Mechanical energy of a pair's normal motion while in contact [J] (see
-    /// `ContactLaw::contact_energy`).
+impl Law {
+    /// Largest centre distance at which two particles of radius `radius` interact [m].
     #[must_use]
-    pub fn contact_energy(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+    pub fn reach(&self, radius: f64) -> f64 {
         match self {
-            Self::Hertz(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
-            Self::HertzCohesive(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
-            Self::Linear(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
-            Self::LinearCohesive(l) => l.contact_energy(overlap, normal_speed, radius_eff, mass_eff),
-        }
-    }
-
-    /// The Hertz damping calibration, if Hertz.
-    #[must_use]
-    pub fn damping(scene: &Scene) -> Option<DampingCalibration> {
-        match scene.normal_law {
-            NormalLawSpec::Hertz { damping, .. } => Some(damping),
-            NormalLawSpec::Linear { .. } => None,
+            Self::Hertz(l) => l.reach(radius, radius),
+            Self::HertzCohesive(l) => l.reach(radius, radius),
+            Self::Linear(l) => l.reach(radius, radius),
+            Self::LinearCohesive(l) => l.reach(radius, radius),
         }
     }
 }
@@ -176,6 +168,8 @@ pub struct Simulation {
     slot_of_id: Vec<u32>,
     slot_map_valid: bool,
     permute_scratch: Vec<f64>,
+    /// Neighbour-list cutoff: the law's reach plus the skin [m].
+    cutoff: f64,
     began_scratch: Vec<(PairKey, ContactRecord)>,
     ended_scratch: Vec<PairKey>,
     slot_scratch: Vec<u32>,
@@ -211,11 +205,16 @@ impl Simulation {
             }
         }
         let bx = PeriodicBox::new(scene.box_size);
-        let grid = CellGrid::new(&bx, scene.neighbour_cutoff(), n).map_err(SimError::Grid)?;
+        // The list must hold every pair the law can reach before the next rebuild.
+        let law = Law::from_scene(&scene);
+        let largest = particles.radius.iter().fold(0.5 * scene.diameter, |a, &r| a.max(r));
+        let cutoff = law.reach(largest) + scene.skin;
+        let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
         let gas = scene.gas.map(|spec| GasPhase::new(&scene, spec)).transpose().map_err(SimError::Gas)?;
         Ok(Self {
             gas,
-            law: Law::from_scene(&scene),
+            law,
+            cutoff,
             scene,
             particles,
             bx,
@@ -387,8 +386,7 @@ impl Simulation {
 
     /// Sorts, rebuilds the pair list and marks the pairs the history says are in contact.
     fn rebuild(&mut self) {
-        let cutoff = self.scene.neighbour_cutoff();
-        self.neighbours.rebuild(&mut self.grid, &mut self.particles, &self.bx, cutoff, &mut self.permute_scratch);
+        self.neighbours.rebuild(&mut self.grid, &mut self.particles, &self.bx, self.cutoff, &mut self.permute_scratch);
         for (slot, &id) in self.particles.id.iter().enumerate() {
             self.slot_of_id[id as usize] = slot as u32;
         }
@@ -437,14 +435,6 @@ impl Simulation {
         for &key in &self.ended_scratch {
             self.history.end(key, self.clock.time, &mut self.events);
         }
-    }
-
-    /// Runs until simulated time `until` (or the step after which it is passed).
-    pub fn run_until(&mut self, until: f64) -> Result<(), SimError> {
-        while self.clock.time + 0.5 * self.scene.dt < until {
-            self.step()?;
-        }
-        Ok(())
     }
 
     /// Slots in id order: iterate this for sums that must not depend on storage order.

@@ -76,15 +76,6 @@ impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
     pub fn reach(&self, ri: f64, rj: f64) -> f64 {
         ri + rj + self.cohesion.range()
     }
-
-    /// Mechanical energy of the relative normal motion while in contact [J]: relative
-    /// kinetic energy plus spring energy minus the work of cohesion. Negative means the
-    /// pair can never separate again (only the dashpot changes it, and it only removes).
-    pub fn contact_energy(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
-        let kinetic = 0.5 * mass_eff * normal_speed * normal_speed;
-        let cohesive = if C::ACTIVE { self.cohesion.force_in_contact() * overlap } else { 0.0 };
-        kinetic + self.normal.elastic_energy(overlap, radius_eff) - cohesive
-    }
 }
 
 /// Effective radius R* = R_i R_j / (R_i + R_j) (physics.md §3.1).
