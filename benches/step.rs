@@ -150,6 +150,10 @@ criterion_group!(benches, dem_step);
 /// The pool has rayon's default size, so `RAYON_NUM_THREADS` sets it, as for the CLI.
 fn main() {
     let pool = rayon::ThreadPoolBuilder::new().build().expect("rayon pool");
-    pool.install(benches);
+    // Keep the other workers awake between stages, as `riser run` and `riser bench` do.
+    pool.install(|| {
+        let _awake = riser_kernels::split::Spinners::start();
+        benches();
+    });
     Criterion::default().configure_from_args().final_summary();
 }

@@ -240,6 +240,7 @@ fn drive(
     mut last_checkpoint: Option<PathBuf>,
 ) -> Result<RunSummary, RunError> {
     let flag = interrupted();
+    let _awake = riser_kernels::split::Spinners::start();
     let policy = options.checkpoint.unwrap_or(sim.scene.checkpoint);
     let dt = sim.scene.dt;
     let end_step = (options.until.unwrap_or(sim.scene.duration) / dt).round() as u64;

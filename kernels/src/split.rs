@@ -23,10 +23,10 @@ pub enum Grain {
     Pair,
 }
 
-/// Default leaf sizes: a leaf should take tens of µs, well above what waking a rayon
-/// worker costs on a small VM, so small systems run unsplit.
-pub const DEFAULT_STREAM_GRAIN: usize = 65536;
-pub const DEFAULT_PAIR_GRAIN: usize = 8192;
+/// Default leaf sizes, a few tens of µs of work each. The drivers keep the workers awake
+/// with [`Spinners`] so a split costs a steal, not a wake-up.
+pub const DEFAULT_STREAM_GRAIN: usize = 8192;
+pub const DEFAULT_PAIR_GRAIN: usize = 1024;
 
 static STREAM_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_STREAM_GRAIN);
 static PAIR_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_PAIR_GRAIN);
@@ -116,5 +116,52 @@ mod tests {
         };
         assert_eq!(run(1).to_bits(), run(2).to_bits());
         assert_eq!(run(1).to_bits(), run(3).to_bits());
+    }
+}
+
+/// Keeps the pool's other workers awake for as long as it lives.
+///
+/// Each of them runs a job that polls for work with `rayon::yield_now` instead of going
+/// to sleep between the parallel stages of a step: on a small VM, waking a sleeping
+/// worker costs more (~100 µs) than half the drift of a 16k-particle step. The cost is
+/// that those cores spin while the step's serial parts run. Results do not change:
+/// the split points are the same with or without it.
+pub struct Spinners {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    running: std::sync::Arc<AtomicUsize>,
+}
+
+impl Spinners {
+    /// Occupies every worker of the current pool but the calling one.
+    #[must_use]
+    pub fn start() -> Self {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let running = std::sync::Arc::new(AtomicUsize::new(0));
+        if rayon::current_thread_index().is_some() {
+            for _ in 1..rayon::current_num_threads() {
+                let (stop, running) = (stop.clone(), running.clone());
+                running.fetch_add(1, Ordering::SeqCst);
+                rayon::spawn(move || {
+                    while !stop.load(Ordering::Relaxed) {
+                        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                            std::hint::spin_loop();
+                        }
+                    }
+                    running.fetch_sub(1, Ordering::SeqCst);
+                });
+            }
+        }
+        Self { stop, running }
+    }
+}
+
+impl Drop for Spinners {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        while self.running.load(Ordering::SeqCst) > 0 {
+            if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                std::hint::spin_loop();
+            }
+        }
     }
 }
