@@ -240,7 +240,7 @@ fn drive(
     mut last_checkpoint: Option<PathBuf>,
 ) -> Result<RunSummary, RunError> {
     let flag = interrupted();
-    let _awake = riser_kernels::split::Spinners::start();
+    let _awake = riser_kernels::split::Spinners::for_items(sim.particles.len());
     let policy = options.checkpoint.unwrap_or(sim.scene.checkpoint);
     let dt = sim.scene.dt;
     let end_step = (options.until.unwrap_or(sim.scene.duration) / dt).round() as u64;

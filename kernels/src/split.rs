@@ -132,6 +132,17 @@ pub struct Spinners {
 }
 
 impl Spinners {
+    /// Occupies every worker of the current pool but the calling one, if `items` (the
+    /// particle count) is large enough for the streaming loops to split at all.
+    #[must_use]
+    pub fn for_items(items: usize) -> Self {
+        if items > Grain::Stream.size() {
+            Self::start()
+        } else {
+            Self { stop: std::sync::Arc::default(), running: std::sync::Arc::default() }
+        }
+    }
+
     /// Occupies every worker of the current pool but the calling one.
     #[must_use]
     pub fn start() -> Self {
