@@ -121,6 +121,11 @@ impl SimState {
     }
 }
 
+/// An archived column copied out as native f64.
+fn native(column: &rkyv::vec::ArchivedVec<rkyv::rend::f64_le>) -> Vec<f64> {
+    column.iter().map(|v| v.to_native()).collect()
+}
+
 impl ArchivedSimState {
     /// Number of particles.
     #[must_use]
