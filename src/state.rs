@@ -136,8 +136,7 @@ impl ArchivedSimState {
     /// Rebuilds the particle columns (id = index) straight from the archive.
     #[must_use]
     pub fn particles(&self) -> Particles {
-        let column =
-            |c: &rkyv::vec::ArchivedVec<rkyv::rend::f64_le>| c.iter().map(|v| v.to_native()).collect::<Vec<f64>>();
+        let column = native;
         Particles {
             x: column(&self.x),
             y: column(&self.y),
@@ -161,8 +160,7 @@ impl ArchivedSimState {
     #[must_use]
     pub fn gas_state(&self) -> Option<(riser_kernels::gas::flow::GasState, u64)> {
         let g = self.gas.as_ref()?;
-        let column =
-            |c: &rkyv::vec::ArchivedVec<rkyv::rend::f64_le>| c.iter().map(|v| v.to_native()).collect::<Vec<f64>>();
+        let column = native;
         Some((
             riser_kernels::gas::flow::GasState {
                 vel: [column(&g.vel_x), column(&g.vel_y), column(&g.vel_z)],
