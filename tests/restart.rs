@@ -173,3 +173,27 @@ fn inspect_and_resume_reject_bad_files_with_a_clear_error() {
     let (ok, _, err) = riser(&["resume", empty_run.to_str().unwrap()]);
     assert!(!ok && err.contains("no valid checkpoint"), "{err}");
 }
+
+/// The default scene is the CFD-DEM case: with the gas fields in the checkpoint, a
+/// restart mid-run still ends byte-identical, across thread counts.
+#[test]
+fn the_default_cfd_dem_scene_restarts_bit_for_bit() {
+    let dir = scratch("gas");
+    let text = riser::DEFAULT_SCENE
+        .replace("duration = 0.06", "duration = 0.0006")
+        .replace("interval = 1.0e-3", "interval = 1.0e-4");
+    let scene = dir.join("gas.toml");
+    std::fs::write(&scene, text).unwrap();
+    let scene = scene.to_str().unwrap();
+    let (straight, split) = (dir.join("straight"), dir.join("split"));
+    assert!(riser(&["--threads", "2", "run", scene, "--out", straight.to_str().unwrap()]).0);
+    let (ok, _, err) = riser(&["--threads", "1", "run", scene, "--out", split.to_str().unwrap(), "--until", "0.00031"]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = riser(&["--threads", "2", "resume", split.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert_eq!(std::fs::read(newest_checkpoint(&split)).unwrap(), std::fs::read(newest_checkpoint(&straight)).unwrap());
+    assert_eq!(
+        std::fs::read_to_string(split.join("timeseries.csv")).unwrap(),
+        std::fs::read_to_string(straight.join("timeseries.csv")).unwrap()
+    );
+}
