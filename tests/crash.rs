@@ -20,7 +20,8 @@ fn sigkill_at_random_moments_never_leaves_a_bad_checkpoint() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("scene.toml");
-    std::fs::write(&scene, riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.02")).unwrap();
+    // Long enough (500k steps) that 40 rounds of at most 170 ms never finish the run.
+    std::fs::write(&scene, riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.05")).unwrap();
     let (run, straight) = (dir.join("run"), dir.join("straight"));
     let status = riser()
         .args(["run", scene.to_str().unwrap(), "--out", straight.to_str().unwrap()])
@@ -56,7 +57,7 @@ fn sigkill_at_random_moments_never_leaves_a_bad_checkpoint() {
             c.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap();
         }
     }
-    assert!(kills >= 20, "only {kills} kills landed");
+    assert!(kills >= 30, "only {kills} kills landed");
     let out = riser().args(["resume", run.to_str().unwrap()]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(std::fs::read(newest(&run).unwrap()).unwrap(), std::fs::read(newest(&straight).unwrap()).unwrap());
