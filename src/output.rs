@@ -1,5 +1,6 @@
 //! Run output: the time-series CSV.
 
+use crate::analysis;
 use crate::sim::Simulation;
 use crate::state::SeriesState;
 use std::fs::{File, OpenOptions};
@@ -7,8 +8,14 @@ use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 
 /// Columns of `timeseries.csv`; energies in J, momenta in kg m/s (particles), the
-/// gas's mean pressure gradient G in Pa/m (0 without gas).
-pub const TIME_SERIES_HEADER: &str = "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions,mean_pressure_gradient";
+/// gas's mean pressure gradient G in Pa/m (0 without gas), then the paper's
+/// instantaneous diagnostics (physics.md §10): heterogeneity index D over 10 d bins
+/// (empty when the box is not a whole number of bins), fraction of particles in
+/// agglomerates A and their mean size a (bonds older than 59 µs), granular temperatures
+/// T_i [m²/s²] about the domain-mean velocity v_i [m/s].
+pub const TIME_SERIES_HEADER: &str =
+    "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions,mean_pressure_gradient,\
+D,A,a,T_x,T_y,T_z,v_x,v_y,v_z";
 
 /// Writes one row per output interval.
 pub struct TimeSeries {
@@ -60,10 +67,18 @@ impl TimeSeries {
     pub fn write_row(&mut self, sim: &Simulation) -> std::io::Result<()> {
         let ke = sim.kinetic_energy();
         let p = sim.momentum();
+        let slots = sim.slots_by_id();
+        let q = &sim.particles;
+        let heterogeneity =
+            analysis::heterogeneity_index((&q.x, &q.y, &q.z), sim.scene.box_size, 10.0 * sim.scene.diameter)
+                .map_or(String::new(), |h| format!("{:.9e}", h.d));
+        let bonds = analysis::bonded_contacts(&sim.history, sim.clock.time, analysis::T_C_CRIT);
+        let agglomerates = analysis::agglomerates(q.len(), bonds);
+        let moments = analysis::velocity_moments(&q.vx, &q.vy, &q.vz, &slots);
         let new = sim.history.collisions - self.state.collisions_at_last_row;
         writeln!(
             self.file,
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e}",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
             sim.clock.time,
             sim.clock.step,
             ke[0],
@@ -74,7 +89,16 @@ impl TimeSeries {
             p[2],
             sim.history.active_count(),
             new,
-            sim.gas.as_ref().map_or(0.0, |g| g.state.mean_gradient)
+            sim.gas.as_ref().map_or(0.0, |g| g.state.mean_gradient),
+            heterogeneity,
+            agglomerates.fraction_in_agglomerates,
+            agglomerates.mean_size,
+            moments.temperature[0],
+            moments.temperature[1],
+            moments.temperature[2],
+            moments.mean[0],
+            moments.mean[1],
+            moments.mean[2],
         )?;
         self.state = SeriesState { rows: self.state.rows + 1, collisions_at_last_row: sim.history.collisions };
         Ok(())
