@@ -7,62 +7,24 @@
 use criterion::{black_box, criterion_group, BatchSize, BenchmarkId, Criterion, Throughput};
 use riser::sim::Law;
 use riser::{Scene, Simulation};
+
+mod common;
+use common::bench_scene;
 use riser_kernels::contact::{Cohesion, ContactLaw, NormalLaw};
 use riser_kernels::pair::pair_forces;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 use std::time::Duration;
 
-/// Particles per state (about; the count is floor(phi V / v_p)).
-const PARTICLES: f64 = 16_384.0;
+/// Particles per state.
+const PARTICLES: usize = 16_384;
 /// Solid fractions measured.
 const SOLID_FRACTIONS: [f64; 2] = [0.01, 0.3];
 /// Steps run before measuring, so the neighbour list is built and contacts exist.
 const SETTLE_STEPS: usize = 10;
 
-/// Box edge W in diameters for `n` particles at solid fraction `phi` in a W x 4W x W box.
-fn box_edge_diameters(n: f64, phi: f64) -> f64 {
-    (n * std::f64::consts::PI / 6.0 / phi / 4.0).cbrt()
-}
-
-/// bench_w60's material (d = 69 um, Hertz e = 0.97, E = 1e7, no gravity, T = 2.5e-3,
-/// dt = 1e-7, skin 0.5 d) plus 680 nN square-force cohesion, at solid fraction `phi`.
+/// bench_w60's material plus 680 nN square-force cohesion, at solid fraction `phi`.
 fn scene(phi: f64) -> Scene {
-    let w = box_edge_diameters(PARTICLES, phi);
-    let text = format!(
-        r#"
-format = 1
-name = "bench_kernels_phi{phi}"
-seed = 60
-
-[particles]
-diameter = "69 um"
-density = 2500.0
-solid_fraction = {phi}
-granular_temperature = 2.5e-3
-
-[box]
-size = ["{w:.6} d", "{h:.6} d", "{w:.6} d"]
-
-[contact]
-model = "hertz"
-restitution = 0.97
-youngs_modulus = 1.0e7
-poisson_ratio = 0.22
-
-[cohesion]
-model = "square_force"
-force = 680e-9
-
-[time]
-dt = 1.0e-7
-duration = 0.01
-
-[neighbours]
-skin = "0.5 d"
-"#,
-        h = 4.0 * w
-    );
-    Scene::parse(&text).expect("benchmark scene is valid")
+    bench_scene(format!("bench_kernels_phi{phi}"), PARTICLES, phi, Some(680e-9))
 }
 
 /// A simulation of `scene(phi)` after `SETTLE_STEPS` steps.

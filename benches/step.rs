@@ -8,6 +8,9 @@
 use criterion::{black_box, criterion_group, BenchmarkId, Criterion, Throughput};
 use riser::sim::StageTimers;
 use riser::{Scene, Simulation};
+
+mod common;
+use common::bench_scene;
 use std::time::Duration;
 
 const SIZES: [u64; 4] = [2_000, 16_000, 100_000, 1_000_000];
@@ -17,50 +20,8 @@ const COHESION_FORCE: f64 = 680e-9;
 /// Untimed steps before measuring: the neighbour list is built on the first.
 const WARMUP_STEPS: usize = 300;
 
-/// Box edge W in diameters for `n` particles at `SOLID_FRACTION` in a W x 4W x W box.
-fn box_edge_diameters(n: u64) -> f64 {
-    (n as f64 * std::f64::consts::PI / 6.0 / SOLID_FRACTION / 4.0).cbrt()
-}
-
 fn scene(n: u64, cohesive: bool) -> Scene {
-    let w = box_edge_diameters(n);
-    let cohesion = if cohesive {
-        format!("[cohesion]\nmodel = \"square_force\"\nforce = {COHESION_FORCE:e}\n")
-    } else {
-        String::new()
-    };
-    let text = format!(
-        r#"
-format = 1
-name = "bench_step_{n}"
-seed = 60
-
-[particles]
-diameter = "69 um"
-density = 2500.0
-count = {n}
-granular_temperature = 2.5e-3
-
-[box]
-size = ["{w:.6} d", "{h:.6} d", "{w:.6} d"]
-
-[contact]
-model = "hertz"
-restitution = 0.97
-youngs_modulus = 1.0e7
-poisson_ratio = 0.22
-
-{cohesion}
-[time]
-dt = 1.0e-7
-duration = 0.01
-
-[neighbours]
-skin = "0.5 d"
-"#,
-        h = 4.0 * w
-    );
-    Scene::parse(&text).expect("benchmark scene is valid")
+    bench_scene(format!("bench_step_{n}"), n as usize, SOLID_FRACTION, cohesive.then_some(COHESION_FORCE))
 }
 
 /// Prints, from the simulation's own stage timers over every step since `before` (the

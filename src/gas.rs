@@ -16,7 +16,7 @@
 //! difference is O(Δt_f/τ_p) ≈ 3e-4 here).
 
 use crate::scene::{GasSpec, Scene};
-use riser_kernels::coupling::{cell_gradient, cell_velocity, interpolate, weights, Weights};
+use riser_kernels::coupling::{cell_gradient, cell_velocity, interpolate, interpolate_vector, weights, Weights};
 use riser_kernels::drag::{particle_drag_coefficient, GasProperties};
 use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, GasParameters, GasState};
 use riser_kernels::gas::poisson::{PeriodicGrid, SolveError};
@@ -173,7 +173,7 @@ impl GasPhase {
             let k = k as usize;
             let w = self.weights(p, k);
             let eps = interpolate(&w, |c| self.exchange.eps[c]);
-            let ug = [0, 1, 2].map(|a| interpolate(&w, |c| cell_velocity(&self.grid, &self.state.vel, c)[a]));
+            let ug = interpolate_vector(&w, |c| cell_velocity(&self.grid, &self.state.vel, c));
             let v = [p.vx[k], p.vy[k], p.vz[k]];
             let slip = ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2)).sqrt();
             let f = particle_drag_coefficient(self.spec.drag, &gas, 2.0 * p.radius[k], eps, slip);
@@ -197,8 +197,8 @@ impl GasPhase {
         for (id, &k) in slots.iter().enumerate() {
             let k = k as usize;
             let w = self.weights(p, k);
-            let ug = [0, 1, 2].map(|a| interpolate(&w, |c| cell_velocity(&self.grid, &self.state.vel, c)[a]));
-            let grad = [0, 1, 2].map(|a| interpolate(&w, |c| cell_gradient(&self.grid, &self.state.pressure, c)[a]));
+            let ug = interpolate_vector(&w, |c| cell_velocity(&self.grid, &self.state.vel, c));
+            let grad = interpolate_vector(&w, |c| cell_gradient(&self.grid, &self.state.pressure, c));
             let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
             let f = self.coefficient[id];
             let v = [p.vx[k], p.vy[k], p.vz[k]];

@@ -297,11 +297,8 @@ fn drive(
     }
     bar.finish_and_clear();
     let wall = start.elapsed();
-    let at_last = last_checkpoint
-        .as_ref()
-        .and_then(|p| Checkpoint::open(p).ok())
-        .is_some_and(|c| c.meta().step == sim.clock.step);
-    if !at_last {
+    // The step of the last checkpoint is known; no need to reopen the file.
+    if last_checkpoint.is_none() || last_checkpoint_step != sim.clock.step {
         last_checkpoint = Some(write_checkpoint(sim, &mut series, dir, policy.keep)?);
     }
     series.flush().map_err(io(&series_path))?;

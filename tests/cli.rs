@@ -1,23 +1,9 @@
 //! The command line as a user meets it: run, check, collide, threshold, bench.
 
+mod common;
+
+use common::{riser, scratch_dir};
 use std::path::Path;
-use std::process::Command;
-
-fn riser(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_riser")).args(args).output().expect("riser runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn scratch_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("riser-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn short_scene(dir: &Path, dt: &str) -> String {
     let text = riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.002").replace("dt = 1.0e-7", dt);

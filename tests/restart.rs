@@ -1,24 +1,10 @@
 //! Bitwise restart through the command line: a run stopped at step M and resumed in a
 //! new process ends in a byte-identical checkpoint and time series to a straight run.
 
+mod common;
+
+use common::{riser, scratch_dir};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn riser(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_riser")).args(args).output().expect("riser runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("riser-restart-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The default scene, cooler (1 cm/s) so that many collisions stick and long-lived
 /// cohesive contacts are open at every restart point, and 4 ms long (40,000 steps).
@@ -38,7 +24,7 @@ fn newest_checkpoint(run: &Path) -> PathBuf {
 
 #[test]
 fn resumed_runs_are_byte_identical_to_a_straight_run() {
-    let dir = scratch("bitwise");
+    let dir = scratch_dir("bitwise");
     let scene = scene(&dir);
     for threads in ["1", "2"] {
         let straight = dir.join(format!("straight-{threads}"));
@@ -87,7 +73,7 @@ fn resumed_runs_are_byte_identical_to_a_straight_run() {
 /// with their onset: the archive holds them, and the resumed run ends identically.
 #[test]
 fn long_lived_cohesive_contacts_cross_the_restart() {
-    let dir = scratch("bonds");
+    let dir = scratch_dir("bonds");
     let scene = scene(&dir);
     let run = dir.join("run");
     let (ok, _, err) = riser(&["run", &scene, "--out", run.to_str().unwrap(), "--until", "0.003"]);
@@ -101,7 +87,7 @@ fn long_lived_cohesive_contacts_cross_the_restart() {
 
 #[test]
 fn resume_falls_back_past_a_corrupt_newest_checkpoint() {
-    let dir = scratch("fallback");
+    let dir = scratch_dir("fallback");
     let scene = scene(&dir);
     let run = dir.join("run");
     let straight = dir.join("straight");
@@ -126,7 +112,7 @@ fn resume_falls_back_past_a_corrupt_newest_checkpoint() {
 
 #[test]
 fn resume_refuses_other_physics_and_accepts_other_output_settings() {
-    let dir = scratch("physics");
+    let dir = scratch_dir("physics");
     let scene = scene(&dir);
     let run = dir.join("run");
     assert!(riser(&["run", &scene, "--out", run.to_str().unwrap(), "--until", "0.001"]).0);
@@ -153,7 +139,7 @@ fn resume_refuses_other_physics_and_accepts_other_output_settings() {
 
 #[test]
 fn inspect_and_resume_reject_bad_files_with_a_clear_error() {
-    let dir = scratch("bad");
+    let dir = scratch_dir("bad");
     let path = dir.join("checkpoint-00000000000000000001.rkyv");
     for (bytes, needle) in [
         (
@@ -178,7 +164,7 @@ fn inspect_and_resume_reject_bad_files_with_a_clear_error() {
 /// restart mid-run still ends byte-identical, across thread counts.
 #[test]
 fn the_default_cfd_dem_scene_restarts_bit_for_bit() {
-    let dir = scratch("gas");
+    let dir = scratch_dir("gas");
     let text = riser::DEFAULT_SCENE
         .replace("duration = 0.06", "duration = 0.0006")
         .replace("interval = 1.0e-3", "interval = 1.0e-4");

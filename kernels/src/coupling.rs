@@ -107,6 +107,19 @@ pub fn interpolate(w: &Weights, value: impl Fn(usize) -> f64) -> f64 {
     w.iter().map(|(c, weight)| weight * value(c)).sum()
 }
 
+/// Interpolates a cell-centred vector, evaluating it once per cell.
+#[must_use]
+pub fn interpolate_vector(w: &Weights, value: impl Fn(usize) -> [f64; 3]) -> [f64; 3] {
+    let mut sum = [0.0; 3];
+    for (c, weight) in w.iter() {
+        let v = value(c);
+        for a in 0..3 {
+            sum[a] += weight * v[a];
+        }
+    }
+    sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -24,3 +24,21 @@ pub fn material(e: f64, fc: Option<f64>, linear: bool, steps_per_collision: f64)
     s.dt = s.collision_time(1.0) / steps_per_collision;
     s
 }
+
+/// Runs the `riser` binary: (success, stdout, stderr).
+pub fn riser(args: &[&str]) -> (bool, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_riser")).args(args).output().expect("riser runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A fresh, empty scratch folder for this test process.
+pub fn scratch_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("riser-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
