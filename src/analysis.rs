@@ -573,3 +573,35 @@ pub fn block_average(samples: &[f64], blocks: usize) -> Option<(f64, f64)> {
     let sum_sq: f64 = means.iter().map(|m| (m - mean).powi(2)).sum();
     Some((mean, (sum_sq / (b * (b - 1.0))).sqrt()))
 }
+
+/// Agglomerate label of every id 0..N: 0 for a particle in no agglomerate, otherwise
+/// 1, 2, … numbering the agglomerates in order of their smallest id (physics.md §10.2).
+///
+/// # Panics
+/// If a bond names an id ≥ `particle_count`.
+#[must_use]
+pub fn agglomerate_labels(particle_count: usize, bonds: impl Iterator<Item = (u64, u64)>) -> Vec<u32> {
+    let mut sets = UnionFind::new(particle_count);
+    for (a, b) in bonds {
+        assert!(
+            a < particle_count as u64 && b < particle_count as u64,
+            "bond ({a}, {b}) names an id outside 0..{particle_count}"
+        );
+        sets.union(a as usize, b as usize);
+    }
+    let mut label_of_root = vec![0u32; particle_count];
+    let mut next = 0u32;
+    (0..particle_count)
+        .map(|i| {
+            let root = sets.find(i);
+            if sets.size[root] < 2 {
+                return 0;
+            }
+            if label_of_root[root] == 0 {
+                next += 1;
+                label_of_root[root] = next;
+            }
+            label_of_root[root]
+        })
+        .collect()
+}

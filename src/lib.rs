@@ -5,11 +5,13 @@
 //! kernels live in `riser-kernels`.
 
 pub mod collision;
+pub mod diagnostics;
 pub mod gas;
 pub mod history;
 pub mod init;
 pub mod inspect;
 pub mod output;
+pub mod report;
 pub mod rng;
 pub mod scene;
 pub mod sim;
