@@ -345,7 +345,7 @@ pub const EDGE_SNAP: f64 = 1e-9;
 /// `min` (including zero and negative approach speeds) go to `underflow`, speeds at or
 /// above `max` to `overflow`, NaN to `invalid` (not counted in `count()`). All fields are
 /// plain fixed-width values so the histogram can be checkpointed as it is.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(rkyv::Archive, rkyv::Serialize, rkyv::Deserialize, Clone, Debug, PartialEq)]
 pub struct ImpactHistogram {
     /// Lower edge of bin 0 [m/s].
     pub min: f64,

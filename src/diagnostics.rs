@@ -7,8 +7,12 @@
 //! continues every histogram exactly.
 
 use crate::analysis::{self, Agglomerates, ImpactHistogram, VelocityMoments};
-use crate::history::{ContactRecord, PairKey};
+use crate::history::PairKey;
+use crate::scene::DiagnosticsSpec;
 use crate::sim::Simulation;
+use rkyv::{Archive, Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
 
 /// Edge of the fluctuation histogram in units of the instantaneous √T_i.
 pub const FLUCTUATION_RANGE: f64 = 8.0;
@@ -19,7 +23,7 @@ pub const FLUCTUATION_BINS: usize = 160;
 /// bins over ±`range` (physics.md §10.4). Scaling by the instantaneous √T_i puts every
 /// sample on one axis; the paper scales by the time-averaged ⟨T_i⟩, the same when T_i
 /// fluctuates little (said in the analysis output).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Archive, Serialize, Deserialize, Clone, Debug, PartialEq)]
 pub struct FluctuationHistogram {
     pub range: f64,
     /// Counts per bin, per direction x, y, z.
@@ -84,11 +88,213 @@ impl FluctuationHistogram {
 }
 
 /// Impact histograms of all collisions and of the two tagged kinds (physics.md §10.3).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Archive, Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
 pub struct ImpactSet {
     pub all: ImpactHistogram,
     /// Both partners singlets (no bonds) at impact.
     pub singlet_singlet: ImpactHistogram,
     /// One partner a singlet, the other in a doublet.
     pub singlet_doublet: ImpactHistogram,
+}
+
+/// What collided, from the bond graph at the moment of impact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CollisionKind {
+    SingletSinglet,
+    SingletDoublet,
+    /// Anything involving a triplet or larger, or two agglomerates.
+    Other,
+}
+
+/// The accumulators a checkpoint carries (everything else is rebuilt from the state).
+#[derive(Archive, Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct DiagnosticsState {
+    /// Every collision since the run began.
+    pub totals: ImpactSet,
+    /// Collisions whose onset lies in the steady window (t ≥ `average_from`).
+    pub window: ImpactSet,
+    /// Fluctuations pooled over the samples in the steady window.
+    pub fluctuations: FluctuationHistogram,
+    /// Samples taken in the steady window.
+    pub window_samples: u64,
+}
+
+/// One time-series sample of the diagnostics (physics.md §10).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Heterogeneity index, None when the box is not a whole number of bins.
+    pub heterogeneity: Option<f64>,
+    pub agglomerates: Agglomerates,
+    pub moments: VelocityMoments,
+}
+
+/// In-run diagnostics of one simulation.
+#[derive(Clone, Debug)]
+pub struct Diagnostics {
+    spec: DiagnosticsSpec,
+    pub state: DiagnosticsState,
+    /// Active contacts of each id: (partner id, onset time) — the bond graph's adjacency.
+    partners: Vec<Vec<(u64, f64)>>,
+    events: Vec<(f64, bool, PairKey, f64)>,
+    visit: Vec<u64>,
+}
+
+impl Diagnostics {
+    /// Diagnostics for `sim` as it stands, with empty accumulators.
+    #[must_use]
+    pub fn new(sim: &Simulation) -> Self {
+        Self::restored(sim, DiagnosticsState::default())
+    }
+
+    /// Diagnostics continuing `state`; the bond graph is rebuilt from `sim`'s contacts.
+    #[must_use]
+    pub fn restored(sim: &Simulation, state: DiagnosticsState) -> Self {
+        let mut partners = vec![Vec::new(); sim.particles.len()];
+        for (&(a, b), record) in sim.history.iter() {
+            partners[a as usize].push((b, record.onset_time));
+            partners[b as usize].push((a, record.onset_time));
+        }
+        Self { spec: sim.scene.diagnostics, state, partners, events: Vec::new(), visit: Vec::new() }
+    }
+
+    /// Logs the collisions of `sim`'s last step (call after every `Simulation::step`).
+    ///
+    /// Contact ends and onsets are replayed in time order (ends first at equal times: a
+    /// pair that separated at t is no longer touching at t), so each impact is tagged
+    /// with the bond graph as it stood at its own onset, also when one call covers the
+    /// DEM sub-steps of a fluid step.
+    pub fn observe(&mut self, sim: &Simulation) {
+        let events = &sim.events;
+        if events.began.is_empty() && events.ended.is_empty() {
+            return;
+        }
+        self.events.clear();
+        for e in &events.ended {
+            self.events.push((e.record.onset_time + e.duration, false, e.pair, 0.0));
+        }
+        for (key, record) in &events.began {
+            self.events.push((record.onset_time, true, *key, record.impact_speed));
+        }
+        self.events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let events = std::mem::take(&mut self.events);
+        for &(time, began, (a, b), speed) in &events {
+            if began {
+                let kind = self.kind(a, b, time);
+                self.record(kind, speed, time);
+                self.partners[a as usize].push((b, time));
+                self.partners[b as usize].push((a, time));
+            } else {
+                for (me, other) in [(a, b), (b, a)] {
+                    let list = &mut self.partners[me as usize];
+                    if let Some(k) = list.iter().position(|&(p, _)| p == other) {
+                        list.swap_remove(k);
+                    }
+                }
+            }
+        }
+        self.events = events;
+    }
+
+    fn record(&mut self, kind: CollisionKind, speed: f64, time: f64) {
+        let mut sets = vec![&mut self.state.totals];
+        if time >= self.spec.average_from {
+            sets.push(&mut self.state.window);
+        }
+        for set in sets {
+            set.all.add(speed);
+            match kind {
+                CollisionKind::SingletSinglet => set.singlet_singlet.add(speed),
+                CollisionKind::SingletDoublet => set.singlet_doublet.add(speed),
+                CollisionKind::Other => {}
+            }
+        }
+    }
+
+    /// The kind of a collision of `a` and `b` at `time`.
+    #[must_use]
+    pub fn kind(&mut self, a: u64, b: u64, time: f64) -> CollisionKind {
+        match (self.component_size(a, time), self.component_size(b, time)) {
+            (1, 1) => CollisionKind::SingletSinglet,
+            (1, 2) | (2, 1) => CollisionKind::SingletDoublet,
+            _ => CollisionKind::Other,
+        }
+    }
+
+    /// Size of `id`'s agglomerate at `time`, counted up to 3 (3 means "3 or more").
+    fn component_size(&mut self, id: u64, time: f64) -> usize {
+        let bond_time = self.spec.bond_time;
+        self.visit.clear();
+        self.visit.push(id);
+        let mut next = 0;
+        while next < self.visit.len() && self.visit.len() < 3 {
+            let here = self.visit[next];
+            next += 1;
+            for &(partner, onset) in &self.partners[here as usize] {
+                if time - onset > bond_time && !self.visit.contains(&partner) {
+                    self.visit.push(partner);
+                }
+            }
+        }
+        self.visit.len().min(3)
+    }
+
+    /// Takes a time-series sample of `sim`, pooling its fluctuations when in the window.
+    pub fn sample(&mut self, sim: &Simulation) -> Sample {
+        let q = &sim.particles;
+        let heterogeneity =
+            analysis::heterogeneity_index((&q.x, &q.y, &q.z), sim.scene.box_size, self.spec.bin).ok().map(|h| h.d);
+        let bonds = analysis::bonded_contacts(&sim.history, sim.clock.time, self.spec.bond_time);
+        let agglomerates = analysis::agglomerates(q.len(), bonds);
+        let moments = analysis::velocity_moments(&q.vx, &q.vy, &q.vz, &sim.slots_by_id());
+        if sim.clock.time >= self.spec.average_from {
+            self.state.fluctuations.add([&q.vx, &q.vy, &q.vz], &moments);
+            self.state.window_samples += 1;
+        }
+        Sample { heterogeneity, agglomerates, moments }
+    }
+
+    /// Writes `impacts.csv` (the window's tagged impact histograms; first row the
+    /// underflow below 0.01 cm/s, last the overflow) and `fluctuations.csv` (the pooled
+    /// velocity-fluctuation pdfs) into `dir`, each atomically.
+    pub fn write_histograms(&self, dir: &Path) -> std::io::Result<()> {
+        let w = &self.state.window;
+        let mut text = String::from("v_low,v_high,all,singlet_singlet,singlet_doublet\n");
+        let row = |lo: f64, hi: f64, f: &dyn Fn(&ImpactHistogram) -> u64| {
+            format!("{lo:.9e},{hi:.9e},{},{},{}\n", f(&w.all), f(&w.singlet_singlet), f(&w.singlet_doublet))
+        };
+        text.push_str(&row(0.0, w.all.min, &|h| h.underflow));
+        for k in 0..w.all.bins() {
+            text.push_str(&row(w.all.edge(k), w.all.edge(k + 1), &|h| h.counts[k]));
+        }
+        text.push_str(&row(w.all.max, f64::INFINITY, &|h| h.overflow));
+        write_atomically(&dir.join(IMPACTS_FILE), &text)?;
+        let f = &self.state.fluctuations;
+        let mut text = format!("# samples {}\nc_low,c_high,x,y,z\n", self.state.window_samples);
+        text.push_str(&format!("-inf,{:.9e},{},{},{}\n", -f.range, f.outside[0], f.outside[1], f.outside[2]));
+        for k in 0..f.bins() {
+            let lo = f.centre(k) - 0.5 * f.width();
+            text.push_str(&format!(
+                "{lo:.9e},{:.9e},{},{},{}\n",
+                lo + f.width(),
+                f.counts[0][k],
+                f.counts[1][k],
+                f.counts[2][k]
+            ));
+        }
+        write_atomically(&dir.join(FLUCTUATIONS_FILE), &text)
+    }
+}
+
+/// The window's impact histograms inside a run directory.
+pub const IMPACTS_FILE: &str = "impacts.csv";
+/// The window's velocity-fluctuation histograms inside a run directory.
+pub const FLUCTUATIONS_FILE: &str = "fluctuations.csv";
+
+/// Writes `text` to `path` through a temporary file and a rename.
+fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    let mut file = std::fs::File::create(&tmp)?;
+    file.write_all(text.as_bytes())?;
+    file.sync_data()?;
+    std::fs::rename(&tmp, path)
 }

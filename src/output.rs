@@ -1,6 +1,6 @@
 //! Run output: the time-series CSV.
 
-use crate::analysis;
+use crate::diagnostics::Diagnostics;
 use crate::sim::Simulation;
 use crate::state::SeriesState;
 use std::fs::{File, OpenOptions};
@@ -12,10 +12,12 @@ use std::path::Path;
 /// instantaneous diagnostics (physics.md §10): heterogeneity index D over 10 d bins
 /// (empty when the box is not a whole number of bins), fraction of particles in
 /// agglomerates A and their mean size a (bonds older than 59 µs), granular temperatures
-/// T_i [m²/s²] about the domain-mean velocity v_i [m/s].
+/// T_i [m²/s²] about the domain-mean velocity v_i [m/s]; then the row's new
+/// singlet–singlet and singlet–doublet collisions and the agglomerate size distribution
+/// as space-separated `size:count` (e.g. `2:14 3:2 7:1`).
 pub const TIME_SERIES_HEADER: &str =
     "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions,mean_pressure_gradient,\
-D,A,a,T_x,T_y,T_z,v_x,v_y,v_z";
+D,A,a,T_x,T_y,T_z,v_x,v_y,v_z,new_singlet_singlet,new_singlet_doublet,agglomerate_sizes";
 
 /// Writes one row per output interval.
 pub struct TimeSeries {
@@ -63,22 +65,20 @@ impl TimeSeries {
         self.state
     }
 
-    /// Appends the current state's row.
-    pub fn write_row(&mut self, sim: &Simulation) -> std::io::Result<()> {
+    /// Samples the diagnostics of the current state and appends its row.
+    pub fn write_row(&mut self, sim: &Simulation, diagnostics: &mut Diagnostics) -> std::io::Result<()> {
         let ke = sim.kinetic_energy();
         let p = sim.momentum();
-        let slots = sim.slots_by_id();
-        let q = &sim.particles;
-        let heterogeneity =
-            analysis::heterogeneity_index((&q.x, &q.y, &q.z), sim.scene.box_size, 10.0 * sim.scene.diameter)
-                .map_or(String::new(), |h| format!("{:.9e}", h.d));
-        let bonds = analysis::bonded_contacts(&sim.history, sim.clock.time, analysis::T_C_CRIT);
-        let agglomerates = analysis::agglomerates(q.len(), bonds);
-        let moments = analysis::velocity_moments(&q.vx, &q.vy, &q.vz, &slots);
-        let new = sim.history.collisions - self.state.collisions_at_last_row;
+        let sample = diagnostics.sample(sim);
+        let heterogeneity = sample.heterogeneity.map_or(String::new(), |d| format!("{d:.9e}"));
+        let (agglomerates, moments) = (&sample.agglomerates, &sample.moments);
+        let sizes: Vec<String> = agglomerates.sizes.iter().map(|(size, count)| format!("{size}:{count}")).collect();
+        let totals = &diagnostics.state.totals;
+        let tagged = [totals.singlet_singlet.count(), totals.singlet_doublet.count()];
+        let last = self.state;
         writeln!(
             self.file,
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{}",
             sim.clock.time,
             sim.clock.step,
             ke[0],
@@ -88,7 +88,7 @@ impl TimeSeries {
             p[1],
             p[2],
             sim.history.active_count(),
-            new,
+            sim.history.collisions - last.collisions_at_last_row,
             sim.gas.as_ref().map_or(0.0, |g| g.state.mean_gradient),
             heterogeneity,
             agglomerates.fraction_in_agglomerates,
@@ -99,8 +99,15 @@ impl TimeSeries {
             moments.mean[0],
             moments.mean[1],
             moments.mean[2],
+            tagged[0] - last.tagged_at_last_row[0],
+            tagged[1] - last.tagged_at_last_row[1],
+            sizes.join(" "),
         )?;
-        self.state = SeriesState { rows: self.state.rows + 1, collisions_at_last_row: sim.history.collisions };
+        self.state = SeriesState {
+            rows: last.rows + 1,
+            collisions_at_last_row: sim.history.collisions,
+            tagged_at_last_row: tagged,
+        };
         Ok(())
     }
 

@@ -5,6 +5,7 @@
 //! A run directory holds `scene.toml` (the scene as given at the start),
 //! `timeseries.csv` and `checkpoints/checkpoint-<step>.rkyv`.
 
+use crate::diagnostics::Diagnostics;
 use crate::output::TimeSeries;
 use crate::scene::{CheckpointPolicy, Scene};
 use crate::sim::{SimError, Simulation};
@@ -139,8 +140,9 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
     let mut sim = Simulation::new(scene).map_err(|error| RunError::Sim { error, last_checkpoint: None })?;
     let series_path = out.join(SERIES_FILE);
     let mut series = TimeSeries::create(&series_path).map_err(io(&series_path))?;
-    series.write_row(&sim).map_err(io(&series_path))?;
-    drive(&mut sim, series, out, options, None)
+    let mut diagnostics = Diagnostics::new(&sim);
+    series.write_row(&sim, &mut diagnostics).map_err(io(&series_path))?;
+    drive(&mut sim, &mut diagnostics, series, out, options, None)
 }
 
 /// Continues the run in `dir` from its newest valid checkpoint (falling back, with a
@@ -167,7 +169,8 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
             new
         }
     };
-    let (checkpoint, mut sim, series_state) = restore_newest(&dir.join(CHECKPOINT_DIR), &scene, options.notify)?;
+    let (checkpoint, mut sim, series_state, mut diagnostics) =
+        restore_newest(&dir.join(CHECKPOINT_DIR), &scene, options.notify)?;
     let series_path = dir.join(SERIES_FILE);
     let series = TimeSeries::resume(&series_path, series_state).map_err(io(&series_path))?;
     (options.notify)(&format!(
@@ -177,12 +180,16 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
         sim.clock.time,
         checkpoint.display()
     ));
-    drive(&mut sim, series, dir, options, Some(checkpoint))
+    drive(&mut sim, &mut diagnostics, series, dir, options, Some(checkpoint))
 }
 
 /// Restores `scene` from the newest checkpoint in `dir` that verifies, validates and
 /// belongs to this scene's physics, telling `notify` about each newer one skipped.
-fn restore_newest(dir: &Path, scene: &Scene, notify: fn(&str)) -> Result<(PathBuf, Simulation, SeriesState), RunError> {
+fn restore_newest(
+    dir: &Path,
+    scene: &Scene,
+    notify: fn(&str),
+) -> Result<(PathBuf, Simulation, SeriesState, Diagnostics), RunError> {
     let scene_hash = scene.physics_hash();
     let mut skipped = Vec::new();
     for path in riser_checkpoints::list(dir).map_err(RunError::Checkpoint)?.iter().rev() {
@@ -196,11 +203,8 @@ fn restore_newest(dir: &Path, scene: &Scene, notify: fn(&str)) -> Result<(PathBu
                 Ok(state) => {
                     let sim = Simulation::restore(scene.clone(), state)
                         .map_err(|error| RunError::Sim { error, last_checkpoint: Some(path.clone()) })?;
-                    let series = SeriesState {
-                        rows: state.series.rows.to_native(),
-                        collisions_at_last_row: state.series.collisions_at_last_row.to_native(),
-                    };
-                    return Ok((path.clone(), sim, series));
+                    let diagnostics = Diagnostics::restored(&sim, state.diagnostics_state());
+                    return Ok((path.clone(), sim, state.series_state(), diagnostics));
                 }
                 Err(e) => e.to_string(),
             },
@@ -214,10 +218,17 @@ fn restore_newest(dir: &Path, scene: &Scene, notify: fn(&str)) -> Result<(PathBu
 
 /// Writes the state of `sim` as a checkpoint in `dir/checkpoints`, after making the time
 /// series durable, and rotates old ones.
-fn write_checkpoint(sim: &Simulation, series: &mut TimeSeries, dir: &Path, keep: usize) -> Result<PathBuf, RunError> {
+fn write_checkpoint(
+    sim: &Simulation,
+    diagnostics: &Diagnostics,
+    series: &mut TimeSeries,
+    dir: &Path,
+    keep: usize,
+) -> Result<PathBuf, RunError> {
     let series_path = dir.join(SERIES_FILE);
     series.sync().map_err(io(&series_path))?;
-    let state = SimState::capture(sim, series.state());
+    diagnostics.write_histograms(dir).map_err(io(dir))?;
+    let state = SimState::capture(sim, series.state(), &diagnostics.state);
     let bytes = state.to_bytes().map_err(|e| RunError::Scene(format!("cannot serialise the state: {e}")))?;
     let meta = Meta {
         schema_version: STATE_SCHEMA,
@@ -234,6 +245,7 @@ fn write_checkpoint(sim: &Simulation, series: &mut TimeSeries, dir: &Path, keep:
 
 fn drive(
     sim: &mut Simulation,
+    diagnostics: &mut Diagnostics,
     mut series: TimeSeries,
     dir: &Path,
     options: &RunOptions,
@@ -265,16 +277,17 @@ fn drive(
             let _ = series.flush();
             return Err(RunError::Sim { error, last_checkpoint });
         }
+        diagnostics.observe(sim);
         let step = sim.clock.step;
         // Rows on the grid of `row_every` steps; with gas a step call advances a whole
         // fluid step, so the row falls on the first fluid-step end at or after its mark.
         if step >= series.state().rows * row_every {
-            series.write_row(sim).map_err(io(&series_path))?;
+            series.write_row(sim, diagnostics).map_err(io(&series_path))?;
         }
         let by_steps = policy.every_steps.is_some_and(|k| step >= last_checkpoint_step + k);
         let by_wall = policy.every_seconds.is_some_and(|t| last_checkpoint_wall.elapsed().as_secs_f64() >= t);
         if by_steps || by_wall {
-            last_checkpoint = Some(write_checkpoint(sim, &mut series, dir, policy.keep)?);
+            last_checkpoint = Some(write_checkpoint(sim, diagnostics, &mut series, dir, policy.keep)?);
             last_checkpoint_wall = Instant::now();
             last_checkpoint_step = step;
         }
@@ -299,7 +312,7 @@ fn drive(
     let wall = start.elapsed();
     // The step of the last checkpoint is known; no need to reopen the file.
     if last_checkpoint.is_none() || last_checkpoint_step != sim.clock.step {
-        last_checkpoint = Some(write_checkpoint(sim, &mut series, dir, policy.keep)?);
+        last_checkpoint = Some(write_checkpoint(sim, diagnostics, &mut series, dir, policy.keep)?);
     }
     series.flush().map_err(io(&series_path))?;
     let steps = sim.clock.step - first_step;

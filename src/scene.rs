@@ -126,6 +126,8 @@ pub mod raw {
         pub output: Output,
         #[serde(default)]
         pub checkpoint: Checkpoint,
+        #[serde(default)]
+        pub diagnostics: Diagnostics,
     }
 
     fn default_seed() -> u64 {
@@ -212,6 +214,17 @@ pub mod raw {
     #[serde(deny_unknown_fields)]
     pub struct Output {
         pub interval: Option<f64>,
+        pub snapshot_interval: Option<f64>,
+    }
+
+    #[derive(Debug, Deserialize, Default)]
+    #[serde(deny_unknown_fields)]
+    pub struct Diagnostics {
+        pub bond_time: Option<f64>,
+        pub bin: Option<Length>,
+        pub average_from: Option<f64>,
+        pub v_a_crit: Option<f64>,
+        pub v_b_crit: Option<f64>,
     }
 
     #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -294,8 +307,12 @@ pub struct Scene {
     pub duration: f64,
     /// Verlet skin [m].
     pub skin: f64,
-    /// Time between time-series rows [s].
+    /// Time between time-series rows, i.e. diagnostic samples [s].
     pub output_interval: f64,
+    /// Time between VTK snapshots [s], if any.
+    pub snapshot_interval: Option<f64>,
+    /// How the paper's diagnostics are taken (not physics: may change on resume).
+    pub diagnostics: DiagnosticsSpec,
     /// When checkpoints are written and how many are kept.
     pub checkpoint: CheckpointPolicy,
     /// The gas phase, if any.
@@ -328,6 +345,30 @@ impl GasSpec {
         box_size.map(|l| (l / self.cell_size).round() as usize)
     }
 }
+
+/// Settings of the diagnostics (physics.md §10); the defaults are the paper's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DiagnosticsSpec {
+    /// A contact older than this is a bond, t_c,crit [s].
+    pub bond_time: f64,
+    /// Side of the cubic bins of the heterogeneity index [m].
+    pub bin: f64,
+    /// Start of the steady window over which `analyze` averages and impacts are pooled [s].
+    pub average_from: f64,
+    /// Agglomeration speed for ψ_a [m/s]; `None`: the formula of physics.md §8.1.
+    pub v_a_crit: Option<f64>,
+    /// Breakage speed for ψ_b [m/s].
+    pub v_b_crit: f64,
+}
+
+/// Default bond time t_c,crit = 59 µs (physics.md §10.2).
+pub const DEFAULT_BOND_TIME: f64 = 59e-6;
+/// Default heterogeneity bin side, 10 d (physics.md §10.1).
+pub const DEFAULT_BIN_DIAMETERS: f64 = 10.0;
+/// Default start of the steady window, 1 s (the paper averages over 1–4 s).
+pub const DEFAULT_AVERAGE_FROM: f64 = 1.0;
+/// Default breakage speed, the paper's 8.0 cm/s (physics.md §8.2).
+pub const DEFAULT_V_B_CRIT: f64 = 0.08;
 
 /// When a run writes checkpoints (always also at its end and on SIGINT/SIGTERM).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -579,6 +620,14 @@ impl Scene {
             duration: t.duration,
             skin: 0.0,
             output_interval: 0.0,
+            snapshot_interval: None,
+            diagnostics: DiagnosticsSpec {
+                bond_time: DEFAULT_BOND_TIME,
+                bin: DEFAULT_BIN_DIAMETERS * diameter,
+                average_from: DEFAULT_AVERAGE_FROM,
+                v_a_crit: None,
+                v_b_crit: DEFAULT_V_B_CRIT,
+            },
             checkpoint: CheckpointPolicy::default(),
             gas: None,
         };
@@ -640,6 +689,31 @@ impl Scene {
         }
         let interval = raw.output.interval.unwrap_or(1e-3_f64.min(scene.duration.max(scene.dt) / 10.0));
         scene.output_interval = positive("output.interval", interval, "time in s")?;
+        if let Some(t) = raw.output.snapshot_interval {
+            scene.snapshot_interval = Some(positive("output.snapshot_interval", t, "time in s")?);
+        }
+        let d = &raw.diagnostics;
+        let spec = &mut scene.diagnostics;
+        if let Some(t) = d.bond_time {
+            spec.bond_time = positive("diagnostics.bond_time", t, "contact duration in s")?;
+        }
+        if let Some(bin) = &d.bin {
+            let side = bin.to_metres("diagnostics.bin", Some(diameter))?;
+            spec.bin = positive("diagnostics.bin", side, "length")
+                .map_err(|_| invalid("diagnostics.bin", bin, "must be a positive length, e.g. \"10 d\""))?;
+        }
+        if let Some(t) = d.average_from {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(invalid("diagnostics.average_from", Number(t), "must be a finite time >= 0 s"));
+            }
+            spec.average_from = t;
+        }
+        if let Some(v) = d.v_a_crit {
+            spec.v_a_crit = Some(positive("diagnostics.v_a_crit", v, "speed in m/s")?);
+        }
+        if let Some(v) = d.v_b_crit {
+            spec.v_b_crit = positive("diagnostics.v_b_crit", v, "speed in m/s")?;
+        }
         let c = &raw.checkpoint;
         let mut policy = CheckpointPolicy::default();
         if c.every_steps.is_some() || c.every_seconds.is_some() {

@@ -3,13 +3,14 @@
 //! bit is here; the neighbour list is not, because the trajectory does not depend on
 //! when it was built (see `tests/determinism.rs`), so a restart simply rebuilds it.
 
+use crate::diagnostics::DiagnosticsState;
 use crate::history::ContactRecord;
 use crate::sim::Simulation;
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};
 
-/// Layout version of [`SimState`]; bump on any change to it. 2: gas fields.
-pub const STATE_SCHEMA: u32 = 2;
+/// Layout version of [`SimState`]; bump on any change to it. 2: gas fields; 3: diagnostics.
+pub const STATE_SCHEMA: u32 = 3;
 
 /// The gas phase's evolving fields (cell-indexed, see `riser_kernels::gas::flow`).
 #[derive(Archive, Serialize, Deserialize, Clone, Debug, PartialEq)]
@@ -41,6 +42,8 @@ pub struct SeriesState {
     pub rows: u64,
     /// Collision count at the last row (the next row reports the difference).
     pub collisions_at_last_row: u64,
+    /// Singlet–singlet and singlet–doublet collision counts at the last row.
+    pub tagged_at_last_row: [u64; 2],
 }
 
 /// Everything a run needs to continue exactly. Particle columns are indexed by id.
@@ -67,12 +70,14 @@ pub struct SimState {
     pub series: SeriesState,
     /// The gas phase, when the scene has one.
     pub gas: Option<GasSnapshot>,
+    /// The diagnostics' accumulators (histograms), so a resumed run continues them.
+    pub diagnostics: DiagnosticsState,
 }
 
 impl SimState {
     /// The state of `sim`, columns gathered into id order.
     #[must_use]
-    pub fn capture(sim: &Simulation, series: SeriesState) -> Self {
+    pub fn capture(sim: &Simulation, series: SeriesState, diagnostics: &DiagnosticsState) -> Self {
         let slots = sim.slots_by_id();
         let p = &sim.particles;
         let column = |c: &[f64]| slots.iter().map(|&k| c[k as usize]).collect::<Vec<f64>>();
@@ -112,6 +117,7 @@ impl SimState {
                 mean_gradient: g.state.mean_gradient,
                 fluid_steps: g.fluid_steps,
             }),
+            diagnostics: diagnostics.clone(),
         }
     }
 
@@ -170,6 +176,26 @@ impl ArchivedSimState {
             },
             g.fluid_steps.to_native(),
         ))
+    }
+
+    /// The diagnostics' accumulators, deserialised.
+    #[must_use]
+    pub fn diagnostics_state(&self) -> DiagnosticsState {
+        rkyv::deserialize::<DiagnosticsState, rkyv::rancor::Error>(&self.diagnostics)
+            .expect("a validated archive deserialises")
+    }
+
+    /// Where the time series stood.
+    #[must_use]
+    pub fn series_state(&self) -> SeriesState {
+        SeriesState {
+            rows: self.series.rows.to_native(),
+            collisions_at_last_row: self.series.collisions_at_last_row.to_native(),
+            tagged_at_last_row: [
+                self.series.tagged_at_last_row[0].to_native(),
+                self.series.tagged_at_last_row[1].to_native(),
+            ],
+        }
     }
 
     /// Active contacts, as (key, record).

@@ -3,6 +3,7 @@
 
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
+use riser::diagnostics::DiagnosticsState;
 use riser::state::{ArchivedSimState, ContactState, SeriesState, SimState, STATE_SCHEMA};
 use riser_checkpoints::{Checkpoint, CheckpointError, Meta};
 use std::path::PathBuf;
@@ -22,9 +23,18 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
             Just(step),
             any::<f64>(),
             Just(collisions),
-            (any::<u64>(), any::<u64>()),
+            (any::<u64>(), any::<u64>(), any::<[u64; 2]>()),
+            prop::collection::vec(0.0f64..2.0, 0..20),
         )
-            .prop_map(|(cols, contacts, step, time, collisions, (rows, at_last))| {
+            .prop_map(|(cols, contacts, step, time, collisions, (rows, at_last, tagged), impacts)| {
+                let mut diagnostics = DiagnosticsState::default();
+                for (k, &v) in impacts.iter().enumerate() {
+                    diagnostics.totals.all.add(v);
+                    if k % 2 == 0 {
+                        diagnostics.window.singlet_doublet.add(v);
+                    }
+                }
+                diagnostics.window_samples = impacts.len() as u64;
                 let [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass] = cols;
                 SimState {
                     step,
@@ -51,8 +61,9 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
                         })
                         .collect(),
                     collisions,
-                    series: SeriesState { rows, collisions_at_last_row: at_last },
+                    series: SeriesState { rows, collisions_at_last_row: at_last, tagged_at_last_row: tagged },
                     gas: None,
+                    diagnostics,
                 }
             })
     })

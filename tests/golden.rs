@@ -3,10 +3,11 @@
 //! `riser_checkpoints::FORMAT_VERSION` or `riser::state::STATE_SCHEMA` as fits, and
 //! update the digest here with the reason in the commit message.
 
+use riser::diagnostics::Diagnostics;
 use riser::state::{SeriesState, SimState, STATE_SCHEMA};
 use riser::{Scene, Simulation};
 
-const GOLDEN_XXH3: u64 = 0xcc73_475e_cad5_fc38;
+const GOLDEN_XXH3: u64 = 0xa050_b0fd_d0c4_ba45;
 
 #[test]
 fn tiny_scene_checkpoint_matches_its_golden_digest() {
@@ -15,11 +16,13 @@ fn tiny_scene_checkpoint_matches_its_golden_digest() {
         .replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0e-2")
         .replace(r#"size = ["30 d", "120 d", "30 d"]"#, r#"size = ["8 d", "8 d", "8 d"]"#);
     let mut sim = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
+    let mut diagnostics = Diagnostics::new(&sim);
     for _ in 0..20_000 {
         sim.step().unwrap();
+        diagnostics.observe(&sim);
     }
     assert!(sim.history.collisions > 0, "the tiny scene should collide");
-    let bytes = SimState::capture(&sim, SeriesState::default()).to_bytes().unwrap();
+    let bytes = SimState::capture(&sim, SeriesState::default(), &diagnostics.state).to_bytes().unwrap();
     let meta = riser_checkpoints::Meta {
         schema_version: STATE_SCHEMA,
         scene_hash: sim.scene.physics_hash(),

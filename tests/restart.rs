@@ -12,7 +12,8 @@ fn scene(dir: &Path) -> String {
     let text = riser::COOLING_SCENE
         .replace("duration = 0.25", "duration = 0.004")
         .replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0e-4")
-        .replace("interval = 1.0e-3", "interval = 2.0e-4");
+        .replace("interval = 1.0e-3", "interval = 2.0e-4")
+        + "\n[diagnostics]\naverage_from = 0.001\n";
     let path = dir.join("scene.toml");
     std::fs::write(&path, text).unwrap();
     path.display().to_string()
@@ -32,6 +33,12 @@ fn resumed_runs_are_byte_identical_to_a_straight_run() {
         assert!(ok, "{err}");
         let final_bytes = std::fs::read(newest_checkpoint(&straight)).unwrap();
         let final_series = std::fs::read_to_string(straight.join("timeseries.csv")).unwrap();
+        let histograms =
+            |run: &Path| ["impacts.csv", "fluctuations.csv"].map(|f| std::fs::read_to_string(run.join(f)).unwrap());
+        let final_histograms = histograms(&straight);
+        let window_impacts: u64 =
+            final_histograms[0].lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse::<u64>().unwrap()).sum();
+        assert!(window_impacts > 30, "the window should hold collisions, has {window_impacts}");
         // Restart points off the row grid, early to late.
         for stop in ["0.00113", "0.00207", "0.0031"] {
             let split = dir.join(format!("split-{threads}-{stop}"));
@@ -65,6 +72,7 @@ fn resumed_runs_are_byte_identical_to_a_straight_run() {
                 final_series,
                 "series after {stop} s"
             );
+            assert_eq!(histograms(&split), final_histograms, "histograms after a restart at {stop} s");
         }
     }
 }
