@@ -23,6 +23,8 @@ pub mod analysis;
 pub mod bench;
 pub mod check;
 pub mod run;
+pub mod sweep;
+pub mod tradeoff;
 
 /// The built-in default scene of `riser run`: the paper's W = 30 d CFD-DEM case, 60 ms.
 pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");

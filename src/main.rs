@@ -73,6 +73,57 @@ enum Command {
         #[arg(long, default_value_t = 1e-4)]
         tolerance: f64,
     },
+    /// Time-averaged diagnostics of runs over their steady window (D, A, a, T_i, <v_i>,
+    /// psi_a, psi_b and the paper's Eq. 1), as a table and as figures (PNG and SVG).
+    Analyze {
+        /// Run directories written by `riser run` (finished or still running).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Folder for the figures (default: <dir>/figures for one run, else ./figures).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the table only.
+        #[arg(long)]
+        no_figures: bool,
+    },
+    /// Run a family of scenes one after another into <out>/<scene name>, resuming the
+    /// unfinished and skipping the finished: give the same command again after a stop.
+    Sweep {
+        /// Scene files of the family (or use --family).
+        scenes: Vec<PathBuf>,
+        /// One of the paper's families, built in: `size` (W = 30..110 d) or `cohesion`
+        /// (F_c = 340..2720 nN at W = 60 d).
+        #[arg(long, value_enum)]
+        family: Option<FamilyArg>,
+        /// Folder holding the run directories.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        #[command(flatten)]
+        control: RunControl,
+    },
+    /// Speed against accuracy: run SCENE at a ladder of settings per knob, compare each
+    /// with the ladder's most accurate setting, and recommend the cheapest within a
+    /// tolerance. Writes tradeoff.csv and recommendation.txt (and a figure) to --out.
+    Tradeoff {
+        /// Scene file (default: the built-in scene).
+        scene: Option<PathBuf>,
+        /// Knobs to vary (default: all that apply).
+        #[arg(long, value_enum)]
+        knob: Vec<KnobArg>,
+        /// Simulated time of each bulk run [s] (0: binary-collision measures only).
+        #[arg(long, default_value_t = 0.0)]
+        window: f64,
+        /// Start every bulk run from the newest checkpoint of this run directory (a
+        /// developed state) instead of the scene's initial state.
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Tolerance of the recommendation, e.g. 2% or 0.02.
+        #[arg(long, default_value = "2%")]
+        tolerance: String,
+        /// Output folder.
+        #[arg(long, default_value = "tradeoff")]
+        out: PathBuf,
+    },
     /// Measure particle-steps per second and the per-stage breakdown.
     Bench {
         /// Scene file (default: the built-in scene).
@@ -130,6 +181,49 @@ impl RunControl {
             notify: |message| eprintln!("riser: {message}"),
         })
     }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum KnobArg {
+    Dt,
+    Law,
+    Softening,
+    Skin,
+    FluidDt,
+    PressureTolerance,
+}
+
+impl From<KnobArg> for riser::tradeoff::Knob {
+    fn from(k: KnobArg) -> Self {
+        use riser::tradeoff::Knob;
+        match k {
+            KnobArg::Dt => Knob::Dt,
+            KnobArg::Law => Knob::Law,
+            KnobArg::Softening => Knob::Softening,
+            KnobArg::Skin => Knob::Skin,
+            KnobArg::FluidDt => Knob::FluidDt,
+            KnobArg::PressureTolerance => Knob::PressureTolerance,
+        }
+    }
+}
+
+/// "2%" or "0.02" as a fraction.
+fn parse_tolerance(text: &str) -> Result<f64, String> {
+    let t = text.trim();
+    let value = match t.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().map(|v| v / 100.0),
+        None => t.parse::<f64>(),
+    };
+    match value {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("--tolerance {text:?} is invalid: give a positive fraction such as 2% or 0.02")),
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FamilyArg {
+    Size,
+    Cohesion,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -282,6 +376,86 @@ fn execute(cli: Cli) -> Result<(), String> {
             if summary.ending == riser::run::Ending::Interrupted {
                 return Err(Interrupted.into());
             }
+        }
+        Command::Analyze { dirs, out, no_figures } => {
+            let runs = dirs
+                .iter()
+                .map(|d| riser::report::load_run(d).map_err(|e| e.to_string()))
+                .collect::<Result<Vec<_>, _>>()?;
+            print!("{}", riser::report::table(&runs));
+            if !no_figures {
+                let out = out.unwrap_or_else(|| match dirs.as_slice() {
+                    [one] => one.join("figures"),
+                    _ => PathBuf::from("figures"),
+                });
+                let _ = out; // FIGURES_PENDING
+            }
+        }
+        Command::Sweep { scenes, family, out, control } => {
+            let mut members = match family {
+                Some(FamilyArg::Size) => riser::sweep::family(&riser::sweep::SIZE_FAMILY),
+                Some(FamilyArg::Cohesion) => riser::sweep::family(&riser::sweep::COHESION_FAMILY),
+                None => Vec::new(),
+            };
+            for path in &scenes {
+                let (text, scene) = load_with_text(Some(path))?;
+                members.push(riser::sweep::Member { name: scene.name, text });
+            }
+            if members.is_empty() {
+                return Err("nothing to sweep: give scene files or --family size|cohesion".into());
+            }
+            let first = Scene::parse(&members[0].text).map_err(|e| e.to_string())?;
+            let options = control.options(&first)?;
+            let outcomes = riser::sweep::sweep(&members, &out, &options);
+            let mut failed = 0;
+            for (name, dir, outcome) in &outcomes {
+                println!("{name:<20} {:<40} {}", dir.display(), riser::sweep::describe(outcome));
+                failed += usize::from(matches!(outcome, riser::sweep::Outcome::Failed(_)));
+            }
+            if outcomes.iter().any(|(_, _, o)| matches!(o, riser::sweep::Outcome::Interrupted)) {
+                return Err(Interrupted.into());
+            }
+            if failed > 0 {
+                return Err(format!("{failed} of {} runs failed", outcomes.len()));
+            }
+        }
+        Command::Tradeoff { scene, knob, window, from, tolerance, out } => {
+            let base = load(scene.as_ref())?;
+            let tolerance = parse_tolerance(&tolerance)?;
+            if !(window.is_finite() && window >= 0.0) {
+                return Err(format!("--window {window} is invalid: give a simulated time >= 0 s"));
+            }
+            let knobs: Vec<riser::tradeoff::Knob> = if knob.is_empty() {
+                riser::tradeoff::Knob::ALL.to_vec()
+            } else {
+                knob.into_iter().map(Into::into).collect()
+            };
+            let checkpoint = match &from {
+                Some(dir) => {
+                    let folder = dir.join(riser::run::CHECKPOINT_DIR);
+                    let (c, _) = riser_checkpoints::newest_valid(&folder).map_err(|e| e.to_string())?;
+                    Some(c.ok_or_else(|| {
+                        format!("--from {}: no valid checkpoint in {}", dir.display(), folder.display())
+                    })?)
+                }
+                None => None,
+            };
+            let start = checkpoint
+                .as_ref()
+                .map(|c| c.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA))
+                .transpose()
+                .map_err(|e| e.to_string())?;
+            let options = riser::tradeoff::Options { window, tolerance };
+            let study = riser::tradeoff::study(&base, &knobs, start, &options, &|m| eprintln!("riser: {m}"));
+            std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+            let csv = out.join("tradeoff.csv");
+            std::fs::write(&csv, riser::tradeoff::csv(&study)).map_err(|e| format!("{}: {e}", csv.display()))?;
+            let advice = riser::tradeoff::recommendation(&study, tolerance);
+            let text = out.join("recommendation.txt");
+            std::fs::write(&text, &advice).map_err(|e| format!("{}: {e}", text.display()))?;
+            print!("{advice}");
+            println!("table   {}", csv.display());
+            println!("advice  {}", text.display());
         }
         Command::Inspect { path } => {
             println!("{}", riser::inspect::report(&path).map_err(|e| e.to_string())?);

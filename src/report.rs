@@ -1,9 +1,11 @@
 //! What `riser analyze` knows about one run: its time series, time averages over the
 //! steady window, pooled histograms and the Eq. 1 prediction, read from a run directory.
 
-use crate::analysis::PsiModel;
-use crate::diagnostics::{FluctuationHistogram, ImpactSet};
-use std::path::PathBuf;
+use crate::analysis::{self, PsiModel};
+use crate::collision::capture_speed_formula;
+use crate::diagnostics::{FluctuationHistogram, ImpactSet, FLUCTUATIONS_FILE, IMPACTS_FILE};
+use crate::Scene;
+use std::path::{Path, PathBuf};
 
 /// A time average with its block-averaging standard error (NaN when there are too few
 /// samples for blocks).
@@ -62,4 +64,275 @@ pub struct RunReport {
     pub v_b_crit: f64,
     /// ψ_a, ψ_b and Eq. 1 from `impacts.all`; None when no collision fell in the window.
     pub model: Option<PsiModel>,
+}
+
+/// Why a run directory could not be analysed.
+#[derive(Debug)]
+pub enum ReportError {
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    Scene(String),
+    /// A file's content is not what riser writes: the file, the line and what is wrong.
+    Format {
+        path: PathBuf,
+        line: usize,
+        problem: String,
+    },
+}
+
+impl std::fmt::Display for ReportError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Io { path, error } => write!(f, "{}: {error}", path.display()),
+            Self::Scene(e) => write!(f, "{e}"),
+            Self::Format { path, line, problem } => write!(f, "{}, line {line}: {problem}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for ReportError {}
+
+/// Blocks of the block-averaging standard error.
+pub const BLOCKS: usize = 10;
+
+fn read(path: &Path) -> Result<String, ReportError> {
+    std::fs::read_to_string(path).map_err(|error| ReportError::Io { path: path.to_path_buf(), error })
+}
+
+fn format_error(path: &Path, line: usize, problem: impl Into<String>) -> ReportError {
+    ReportError::Format { path: path.to_path_buf(), line, problem: problem.into() }
+}
+
+/// A CSV of numbers with a header (lines starting with `#` are skipped), as columns by name.
+struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    fn parse(path: &Path, text: &str) -> Result<Self, ReportError> {
+        // A live run may be writing its last line: read whole lines only.
+        let whole = text.rfind('\n').map_or("", |end| &text[..=end]);
+        let mut lines = whole.lines().enumerate().filter(|(_, l)| !l.starts_with('#') && !l.is_empty());
+        let (_, header) = lines.next().ok_or_else(|| format_error(path, 1, "empty file: no header"))?;
+        let header: Vec<String> = header.split(',').map(str::to_owned).collect();
+        let mut rows = Vec::new();
+        for (k, line) in lines {
+            let row: Vec<String> = line.split(',').map(str::to_owned).collect();
+            if row.len() != header.len() {
+                return Err(format_error(
+                    path,
+                    k + 1,
+                    format!("{} fields, the header has {}", row.len(), header.len()),
+                ));
+            }
+            rows.push(row);
+        }
+        Ok(Self { header, rows })
+    }
+
+    /// Column `name` as numbers; an empty field reads as NaN.
+    fn numbers(&self, path: &Path, name: &str) -> Result<Vec<f64>, ReportError> {
+        let c = self.header.iter().position(|h| h == name).ok_or_else(|| {
+            format_error(path, 1, format!("no column `{name}` (is this a riser file of this version?)"))
+        })?;
+        self.rows
+            .iter()
+            .enumerate()
+            .map(|(k, row)| {
+                let field = row[c].trim();
+                if field.is_empty() {
+                    return Ok(f64::NAN);
+                }
+                field
+                    .parse::<f64>()
+                    .map_err(|_| format_error(path, k + 2, format!("`{name}` = {field:?} is not a number")))
+            })
+            .collect()
+    }
+}
+
+/// The mean and block-averaging error of the entries of `values` at `rows` (NaN skipped).
+fn average(values: &[f64], rows: &[usize]) -> Average {
+    let samples: Vec<f64> = rows.iter().map(|&k| values[k]).filter(|v| !v.is_nan()).collect();
+    let mean = if samples.is_empty() { f64::NAN } else { samples.iter().sum::<f64>() / samples.len() as f64 };
+    match analysis::block_average(&samples, BLOCKS) {
+        Some((_, stderr)) => Average { mean, stderr },
+        None => Average { mean, stderr: f64::NAN },
+    }
+}
+
+fn read_impacts(path: &Path) -> Result<ImpactSet, ReportError> {
+    let table = Table::parse(path, &read(path)?)?;
+    let mut set = ImpactSet::default();
+    let bins = set.all.bins();
+    if table.rows.len() != bins + 2 {
+        return Err(format_error(
+            path,
+            1,
+            format!("{} rows, expected {} (underflow, {bins} bins, overflow)", table.rows.len(), bins + 2),
+        ));
+    }
+    let low = table.numbers(path, "v_low")?;
+    for k in 0..bins {
+        let edge = set.all.edge(k);
+        if ((low[k + 1] - edge) / edge).abs() > 1e-6 {
+            return Err(format_error(
+                path,
+                k + 3,
+                format!("bin edge {:e} m/s, this riser bins from {edge:e}", low[k + 1]),
+            ));
+        }
+    }
+    for (name, histogram) in [
+        ("all", &mut set.all),
+        ("singlet_singlet", &mut set.singlet_singlet),
+        ("singlet_doublet", &mut set.singlet_doublet),
+    ] {
+        let counts = table.numbers(path, name)?;
+        if let Some(k) = counts.iter().position(|c| !(c.is_finite() && *c >= 0.0 && c.fract() == 0.0)) {
+            return Err(format_error(path, k + 2, format!("`{name}` count {} is not a whole number", counts[k])));
+        }
+        histogram.underflow = counts[0] as u64;
+        histogram.overflow = counts[bins + 1] as u64;
+        for k in 0..bins {
+            histogram.counts[k] = counts[k + 1] as u64;
+        }
+    }
+    Ok(set)
+}
+
+fn read_fluctuations(path: &Path) -> Result<FluctuationHistogram, ReportError> {
+    let table = Table::parse(path, &read(path)?)?;
+    let mut histogram = FluctuationHistogram::default();
+    let bins = histogram.bins();
+    if table.rows.len() != bins + 1 {
+        return Err(format_error(
+            path,
+            1,
+            format!("{} rows, expected {} (outside, {bins} bins)", table.rows.len(), bins + 1),
+        ));
+    }
+    for (axis, name) in ["x", "y", "z"].into_iter().enumerate() {
+        let counts = table.numbers(path, name)?;
+        histogram.outside[axis] = counts[0] as u64;
+        for k in 0..bins {
+            histogram.counts[axis][k] = counts[k + 1] as u64;
+        }
+    }
+    Ok(histogram)
+}
+
+/// Reads and analyses the run in `dir` (`scene.toml`, `timeseries.csv`, `impacts.csv`,
+/// `fluctuations.csv`). The window starts at the scene's `diagnostics.average_from`;
+/// a run that has not reached it yet gets NaN averages and no model.
+pub fn load_run(dir: &Path) -> Result<RunReport, ReportError> {
+    let scene = Scene::load(&dir.join(crate::run::SCENE_FILE)).map_err(|e| ReportError::Scene(e.to_string()))?;
+    let path = dir.join(crate::run::SERIES_FILE);
+    let table = Table::parse(&path, &read(&path)?)?;
+    let column = |name: &str| table.numbers(&path, name);
+    let series = Series {
+        time: column("time")?,
+        d: column("D")?,
+        a: column("A")?,
+        mean_size: column("a")?,
+        temperature: [column("T_x")?, column("T_y")?, column("T_z")?],
+        velocity: [column("v_x")?, column("v_y")?, column("v_z")?],
+    };
+    let spec = scene.diagnostics;
+    let rows: Vec<usize> = (0..series.time.len()).filter(|&k| series.time[k] >= spec.average_from).collect();
+    let end = series.time.last().copied().unwrap_or(0.0);
+    // Written with each checkpoint: a run before its first has none yet.
+    let (impacts_path, fluctuations_path) = (dir.join(IMPACTS_FILE), dir.join(FLUCTUATIONS_FILE));
+    let impacts = if impacts_path.exists() { read_impacts(&impacts_path)? } else { ImpactSet::default() };
+    let fluctuations = if fluctuations_path.exists() {
+        read_fluctuations(&fluctuations_path)?
+    } else {
+        FluctuationHistogram::default()
+    };
+    let v_a_crit = spec.v_a_crit.or_else(|| capture_speed_formula(&scene).map(|f| f.speed)).unwrap_or(f64::NAN);
+    let model = if v_a_crit.is_nan() { None } else { analysis::psi_model(&impacts.all, v_a_crit, spec.v_b_crit).ok() };
+    let g = scene.gravity.map_or(0.0, |g| g.iter().map(|c| c * c).sum::<f64>().sqrt());
+    let bond_number = match scene.cohesion_force {
+        Some(f) if g > 0.0 => f / (scene.particle_mass() * g),
+        _ => 0.0,
+    };
+    Ok(RunReport {
+        name: scene.name.clone(),
+        dir: dir.to_path_buf(),
+        width_d: scene.box_size[0] / scene.diameter,
+        bond_number,
+        diameter: scene.diameter,
+        window: (spec.average_from, end.max(spec.average_from)),
+        samples: rows.len(),
+        d: average(&series.d, &rows),
+        a: average(&series.a, &rows),
+        mean_size: average(&series.mean_size, &rows),
+        temperature: std::array::from_fn(|i| average(&series.temperature[i], &rows)),
+        velocity: std::array::from_fn(|i| average(&series.velocity[i], &rows)),
+        series,
+        impacts,
+        fluctuations,
+        v_a_crit,
+        v_b_crit: spec.v_b_crit,
+        model,
+    })
+}
+
+/// `mean ± stderr` with the error left out when unknown.
+fn shown(a: Average) -> String {
+    if a.stderr.is_nan() {
+        format!("{:.4e}", a.mean)
+    } else {
+        format!("{:.4e} ± {:.1e}", a.mean, a.stderr)
+    }
+}
+
+/// The table `riser analyze` prints: one block per run.
+#[must_use]
+pub fn table(runs: &[RunReport]) -> String {
+    let mut out = String::new();
+    for r in runs {
+        out.push_str(&format!("run {} ({})\n", r.name, r.dir.display()));
+        out.push_str(&format!("  W                 {:.0} d, Bo = {:.1}\n", r.width_d, r.bond_number));
+        out.push_str(&format!(
+            "  window            {:.3} s to {:.3} s, {} samples, {BLOCKS}-block standard errors\n",
+            r.window.0, r.window.1, r.samples
+        ));
+        out.push_str(&format!("  <D>               {}\n", shown(r.d)));
+        out.push_str(&format!("  <A>               {}\n", shown(r.a)));
+        out.push_str(&format!("  <a>               {}\n", shown(r.mean_size)));
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            out.push_str(&format!("  <T_{axis}> [m²/s²]     {}\n", shown(r.temperature[i])));
+        }
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            out.push_str(&format!("  <v_{axis}> [m/s]       {}\n", shown(r.velocity[i])));
+        }
+        let all = &r.impacts.all;
+        out.push_str(&format!(
+            "  collisions        {} in the window ({} singlet-singlet, {} singlet-doublet)\n",
+            all.count(),
+            r.impacts.singlet_singlet.count(),
+            r.impacts.singlet_doublet.count()
+        ));
+        match r.model {
+            Some(m) => {
+                out.push_str(&format!(
+                    "  psi_a             {:.4e} (v_n < v_a,crit = {:.4} cm/s)\n",
+                    m.psi_a,
+                    100.0 * r.v_a_crit
+                ));
+                out.push_str(&format!(
+                    "  psi_b             {:.4e} (v_n > v_b,crit = {:.4} cm/s)\n",
+                    m.psi_b,
+                    100.0 * r.v_b_crit
+                ));
+                out.push_str(&format!("  Eq. 1 <A>         {:.4}  (measured {:.4})\n", m.predicted_a, r.a.mean));
+            }
+            None => out.push_str("  Eq. 1             needs collisions in the window and cohesion\n"),
+        }
+    }
+    out
 }

@@ -1,0 +1,447 @@
+//! `riser tradeoff`: what each accuracy knob buys. A scene is run at a ladder of
+//! settings per knob; each setting's measures are compared with the most accurate
+//! setting of its ladder (the reference), against what it costs.
+//!
+//! Two kinds of measure. Collision measures come from controlled binary collisions of
+//! the setting's material and law (restitution at 5 and 50 cm/s, the capture speed
+//! v_a,crit, the energy error of an elastic collision): deterministic, no noise. Bulk
+//! measures come from running the scene itself for a short window from a common start
+//! (its initial state, or a checkpoint of a developed run): ⟨D⟩, ⟨A⟩, ⟨T_x⟩, ⟨T_y⟩, ψ_a,
+//! ψ_b, each with a standard error (block averaging; binomial for ψ), so a difference is
+//! reported with its noise and not mistaken for bias.
+
+use crate::analysis;
+use crate::collision::{binary_collision, capture_speed, Outcome};
+use crate::diagnostics::Diagnostics;
+use crate::scene::NormalLawSpec;
+use crate::sim::{SimError, Simulation};
+use crate::state::ArchivedSimState;
+use crate::Scene;
+use std::time::Instant;
+
+/// An accuracy knob.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Knob {
+    /// The DEM step, as a multiple of the scene's.
+    Dt,
+    /// Hertz, or a linear spring-dashpot with the same restitution and the Hertz
+    /// collision time at a matching speed.
+    Law,
+    /// Young's modulus lowered, the step raised with the collision time (∝ E^{-2/5}).
+    Softening,
+    /// The Verlet skin (cost only: the trajectory does not depend on it).
+    Skin,
+    /// The fluid step.
+    FluidDt,
+    /// The pressure solver's relative residual.
+    PressureTolerance,
+}
+
+impl Knob {
+    /// The knob's name on the command line and in the CSV.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Dt => "dt",
+            Self::Law => "law",
+            Self::Softening => "softening",
+            Self::Skin => "skin",
+            Self::FluidDt => "fluid-dt",
+            Self::PressureTolerance => "pressure-tolerance",
+        }
+    }
+
+    /// Every knob, in report order.
+    pub const ALL: [Self; 6] =
+        [Self::Dt, Self::Law, Self::Softening, Self::Skin, Self::FluidDt, Self::PressureTolerance];
+}
+
+/// One rung of a knob's ladder: a label and the scene it makes.
+#[derive(Clone, Debug)]
+pub struct Setting {
+    pub knob: Knob,
+    pub label: String,
+    pub scene: Scene,
+}
+
+/// The ladder of `knob` for `base`, most accurate first (the reference). Empty when the
+/// knob does not apply (gas knobs without gas).
+#[must_use]
+pub fn ladder(knob: Knob, base: &Scene) -> Vec<Setting> {
+    let mut out = Vec::new();
+    let mut push = |label: String, scene: Scene| out.push(Setting { knob, label, scene });
+    let fluid_dt = base.gas.map_or(f64::INFINITY, |g| g.dt);
+    match knob {
+        Knob::Dt => {
+            for f in [0.5, 1.0, 2.0, 4.0, 8.0] {
+                let mut s = base.clone();
+                s.dt = base.dt * f;
+                if s.dt <= fluid_dt {
+                    push(
+                        format!("{f}x ({:.3e} s, {:.0} steps per 1 m/s collision)", s.dt, s.steps_per_fast_collision()),
+                        s,
+                    );
+                }
+            }
+        }
+        Knob::Law => {
+            push("hertz".into(), base.clone());
+            for speed in [1.0, 0.05] {
+                let mut s = base.clone();
+                let t = base.collision_time(speed);
+                let k = riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(
+                    t,
+                    base.particle_mass() / 2.0,
+                    base.restitution,
+                );
+                s.normal_law = NormalLawSpec::Linear { stiffness: k };
+                // Same steps per collision as the reference has at 1 m/s.
+                s.dt = (base.dt * t / base.collision_time(1.0)).min(fluid_dt);
+                push(format!("linear, t_c of Hertz at {speed} m/s (dt {:.3e} s)", s.dt), s);
+            }
+        }
+        Knob::Softening => {
+            if let NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } = base.normal_law {
+                for f in [1.0, 0.3, 0.1, 0.01] {
+                    let mut s = base.clone();
+                    s.normal_law = NormalLawSpec::Hertz { youngs_modulus: youngs_modulus * f, poisson_ratio, damping };
+                    s.dt = (base.dt * f.powf(-0.4)).min(fluid_dt);
+                    push(format!("E x {f} ({:.2e} Pa, dt {:.3e} s)", youngs_modulus * f, s.dt), s);
+                }
+            }
+        }
+        Knob::Skin => {
+            let d = base.diameter;
+            for f in [0.5, 0.1, 0.25, 1.0, 2.0] {
+                let mut s = base.clone();
+                s.skin = f * d;
+                push(format!("{f} d"), s);
+            }
+        }
+        Knob::FluidDt => {
+            if let Some(g) = base.gas {
+                for f in [0.5, 1.0, 2.0, 4.0] {
+                    let mut s = base.clone();
+                    let mut gas = g;
+                    gas.dt = g.dt * f;
+                    s.gas = Some(gas);
+                    s.dt = base.dt.min(gas.dt);
+                    push(format!("{f}x ({:.2e} s)", gas.dt), s);
+                }
+            }
+        }
+        Knob::PressureTolerance => {
+            if let Some(g) = base.gas {
+                for tol in [1e-10, 1e-8, 1e-6, 1e-4] {
+                    let mut s = base.clone();
+                    let mut gas = g;
+                    gas.pressure_tolerance = tol;
+                    s.gas = Some(gas);
+                    push(format!("{tol:e}"), s);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// How a measure is compared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Compare {
+    /// Relative difference from the reference's value.
+    Relative,
+    /// The value is itself an error (e.g. energy error of an elastic collision).
+    Absolute,
+}
+
+/// One measured quantity of one setting.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measure {
+    pub name: &'static str,
+    pub value: f64,
+    /// Standard error (0 for deterministic measures, NaN if unknown).
+    pub stderr: f64,
+    pub compare: Compare,
+}
+
+/// One setting measured.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    pub setting: Setting,
+    pub measures: Vec<Measure>,
+    /// Wall time of the bulk window [s] (0 without one).
+    pub wall: f64,
+    pub particle_steps_per_second: f64,
+    pub memory_bytes: usize,
+    /// Cost relative to the reference: bulk wall time when there is a bulk window, else
+    /// DEM steps per simulated second.
+    pub relative_cost: f64,
+    /// Why the setting could not run, if it could not.
+    pub failure: Option<String>,
+}
+
+/// Options of a trade-off study.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Simulated time of each bulk run [s]; 0 for collision measures only.
+    pub window: f64,
+    /// Relative tolerance of the recommendation.
+    pub tolerance: f64,
+}
+
+/// Collision measures of `scene`'s material and law.
+fn collision_measures(scene: &Scene) -> Result<Vec<Measure>, SimError> {
+    let mut m = Vec::new();
+    let mut plain = scene.clone();
+    plain.cohesion_force = None;
+    for (name, speed) in [("restitution at 5 cm/s", 0.05), ("restitution at 50 cm/s", 0.5)] {
+        let e = match binary_collision(&plain, speed, [1.0, 0.0, 0.0], 0.5)?.outcome {
+            Outcome::Rebound { restitution, .. } => restitution,
+            Outcome::Stuck => 0.0,
+        };
+        m.push(Measure { name, value: e, stderr: 0.0, compare: Compare::Relative });
+    }
+    let mut elastic = plain.clone();
+    elastic.restitution = 1.0;
+    if let Outcome::Rebound { restitution, .. } = binary_collision(&elastic, 0.5, [1.0, 0.0, 0.0], 0.5)?.outcome {
+        m.push(Measure {
+            name: "energy error of an elastic collision",
+            value: (1.0 - restitution * restitution).abs(),
+            stderr: 0.0,
+            compare: Compare::Absolute,
+        });
+    }
+    if scene.cohesion_force.is_some() {
+        m.push(Measure {
+            name: "v_a_crit",
+            value: capture_speed(scene, 1e-4)?,
+            stderr: 0.0,
+            compare: Compare::Relative,
+        });
+    }
+    Ok(m)
+}
+
+/// Runs `scene` for `window` from `start` (or its initial state) and returns the bulk
+/// measures, the wall time, particle-steps/s and memory.
+fn bulk_measures(
+    scene: &Scene,
+    start: Option<&ArchivedSimState>,
+    window: f64,
+) -> Result<(Vec<Measure>, f64, f64, usize), SimError> {
+    let mut sim = match start {
+        Some(state) => Simulation::restore(scene.clone(), state)?,
+        None => Simulation::new(scene.clone())?,
+    };
+    let t0 = sim.clock.time;
+    sim.scene.diagnostics.average_from = t0;
+    let mut diagnostics = Diagnostics::new(&sim);
+    let (mut d, mut a, mut tx, mut ty) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let row_every = scene.output_interval;
+    let mut next_row = t0 + row_every;
+    let (steps0, clock) = (sim.clock.step, Instant::now());
+    let _awake = riser_kernels::split::Spinners::for_items(sim.particles.len());
+    while sim.clock.time < t0 + window * (1.0 - 1e-12) {
+        sim.step()?;
+        diagnostics.observe(&sim);
+        if sim.clock.time >= next_row * (1.0 - 1e-12) {
+            next_row += row_every;
+            let s = diagnostics.sample(&sim);
+            d.push(s.heterogeneity.unwrap_or(f64::NAN));
+            a.push(s.agglomerates.fraction_in_agglomerates);
+            tx.push(s.moments.temperature[0]);
+            ty.push(s.moments.temperature[1]);
+        }
+    }
+    let wall = clock.elapsed().as_secs_f64();
+    let rate = (sim.clock.step - steps0) as f64 * sim.particles.len() as f64 / wall.max(1e-9);
+    let mut m = Vec::new();
+    for (name, samples) in [("<D>", d), ("<A>", a), ("<T_x>", tx), ("<T_y>", ty)] {
+        let (mean, stderr) = analysis::block_average(&samples, 10).unwrap_or((f64::NAN, f64::NAN));
+        m.push(Measure { name, value: mean, stderr, compare: Compare::Relative });
+    }
+    let impacts = &diagnostics.state.window.all;
+    let n = impacts.count() as f64;
+    if n > 0.0 {
+        let v_a =
+            scene.diagnostics.v_a_crit.or_else(|| crate::collision::capture_speed_formula(scene).map(|f| f.speed));
+        let mut psi = vec![("psi_b", impacts.fraction_above(scene.diagnostics.v_b_crit))];
+        if let Some(v) = v_a {
+            psi.insert(0, ("psi_a", impacts.fraction_below(v)));
+        }
+        for (name, p) in psi {
+            m.push(Measure { name, value: p, stderr: (p * (1.0 - p) / n).sqrt(), compare: Compare::Relative });
+        }
+    }
+    Ok((m, wall, rate, sim.heap_bytes()))
+}
+
+/// Measures every setting of `knobs` on `base`, reporting progress to `notify`.
+pub fn study(
+    base: &Scene,
+    knobs: &[Knob],
+    start: Option<&ArchivedSimState>,
+    options: &Options,
+    notify: &dyn Fn(&str),
+) -> Vec<Vec<Trial>> {
+    let mut study = Vec::new();
+    for &knob in knobs {
+        let mut rows: Vec<Trial> = Vec::new();
+        for setting in ladder(knob, base) {
+            notify(&format!("tradeoff: {} = {}", knob.name(), setting.label));
+            let mut row = Trial {
+                setting: setting.clone(),
+                measures: Vec::new(),
+                wall: 0.0,
+                particle_steps_per_second: f64::NAN,
+                memory_bytes: 0,
+                relative_cost: f64::NAN,
+                failure: None,
+            };
+            let result = collision_measures(&setting.scene).and_then(|mut m| {
+                if options.window > 0.0 {
+                    let (bulk, wall, rate, memory) = bulk_measures(&setting.scene, start, options.window)?;
+                    m.extend(bulk);
+                    row.wall = wall;
+                    row.particle_steps_per_second = rate;
+                    row.memory_bytes = memory;
+                }
+                Ok(m)
+            });
+            match result {
+                Ok(m) => row.measures = m,
+                Err(e) => row.failure = Some(e.to_string()),
+            }
+            let reference = rows.first().unwrap_or(&row);
+            row.relative_cost = if options.window > 0.0 {
+                row.wall / reference.wall
+            } else {
+                reference.setting.scene.dt / setting.scene.dt
+            };
+            rows.push(row);
+        }
+        study.push(rows);
+    }
+    study
+}
+
+/// Error of `m` against the reference measure `r`: (error, its standard error), both
+/// relative to the reference's value for `Compare::Relative`.
+#[must_use]
+pub fn error(m: &Measure, r: Option<&Measure>) -> (f64, f64) {
+    match (m.compare, r) {
+        (Compare::Absolute, _) => (m.value, m.stderr),
+        (Compare::Relative, Some(r)) => {
+            let scale = r.value.abs();
+            ((m.value - r.value).abs() / scale, (m.stderr.powi(2) + r.stderr.powi(2)).sqrt() / scale)
+        }
+        (Compare::Relative, None) => (f64::NAN, f64::NAN),
+    }
+}
+
+/// The worst error of a setting over its measures, with its standard error; a measure
+/// counts as within `tolerance` when its error is under the tolerance or within two
+/// standard errors of it (noise cannot tell), and as resolved when 2σ < tolerance.
+#[must_use]
+pub fn worst(row: &Trial, reference: &Trial) -> (f64, f64) {
+    let mut worst = (0.0f64, 0.0f64);
+    for m in &row.measures {
+        let r = reference.measures.iter().find(|r| r.name == m.name);
+        let (e, s) = error(m, r);
+        if e.is_finite() && e - 2.0 * s.max(0.0) > worst.0 - 2.0 * worst.1 {
+            worst = (e, if s.is_nan() { 0.0 } else { s });
+        }
+    }
+    worst
+}
+
+/// The CSV of a study: one line per setting and measure.
+#[must_use]
+pub fn csv(study: &[Vec<Trial>]) -> String {
+    let mut out = String::from(
+        "knob,setting,measure,value,stderr,error,error_stderr,wall_s,particle_steps_per_s,memory_bytes,relative_cost\n",
+    );
+    for rows in study {
+        let Some(reference) = rows.first() else { continue };
+        for row in rows {
+            let line = |name: &str, value: f64, stderr: f64, e: f64, es: f64| {
+                format!(
+                    "{},\"{}\",{name},{value:.9e},{stderr:.3e},{e:.6e},{es:.3e},{:.3},{:.4e},{},{:.4}\n",
+                    row.setting.knob.name(),
+                    row.setting.label,
+                    row.wall,
+                    row.particle_steps_per_second,
+                    row.memory_bytes,
+                    row.relative_cost
+                )
+            };
+            if let Some(f) = &row.failure {
+                out.push_str(&line(
+                    &format!("failed: {}", f.replace(',', ";")),
+                    f64::NAN,
+                    f64::NAN,
+                    f64::NAN,
+                    f64::NAN,
+                ));
+            }
+            for m in &row.measures {
+                let (e, s) = error(m, reference.measures.iter().find(|r| r.name == m.name));
+                out.push_str(&line(m.name, m.value, m.stderr, e, s));
+            }
+        }
+    }
+    out
+}
+
+/// The printed recommendation: per knob, the cheapest setting whose every measure is
+/// within `tolerance` of the reference (or within two standard errors of it).
+#[must_use]
+pub fn recommendation(study: &[Vec<Trial>], tolerance: f64) -> String {
+    let mut out = format!("Cheapest settings within {:.3}% of each ladder's reference:\n", 100.0 * tolerance);
+    for rows in study {
+        let Some(reference) = rows.first() else { continue };
+        let knob = reference.setting.knob.name();
+        let within = |row: &&Trial| {
+            row.failure.is_none()
+                && row.measures.iter().all(|m| {
+                    let (e, s) = error(m, reference.measures.iter().find(|r| r.name == m.name));
+                    let s = if s.is_nan() { 0.0 } else { s };
+                    match m.compare {
+                        Compare::Absolute => e <= tolerance + 2.0 * s,
+                        Compare::Relative => e.is_nan() || e <= tolerance + 2.0 * s,
+                    }
+                })
+        };
+        let best = rows.iter().filter(within).min_by(|a, b| a.relative_cost.total_cmp(&b.relative_cost));
+        match best {
+            Some(row) => {
+                let (e, s) = worst(row, reference);
+                let unresolved: Vec<&str> = row
+                    .measures
+                    .iter()
+                    .filter(|m| {
+                        let (_, s) = error(m, reference.measures.iter().find(|r| r.name == m.name));
+                        2.0 * s > tolerance
+                    })
+                    .map(|m| m.name)
+                    .collect();
+                out.push_str(&format!(
+                    "  {knob:<20} {} — cost {:.3} of the reference, worst error {:.3}% ± {:.3}%\n",
+                    row.setting.label,
+                    row.relative_cost,
+                    100.0 * e,
+                    100.0 * s
+                ));
+                if !unresolved.is_empty() {
+                    out.push_str(&format!(
+                        "  {:<20} (noise exceeds the tolerance for {}: lengthen --window to resolve them)\n",
+                        "",
+                        unresolved.join(", ")
+                    ));
+                }
+            }
+            None => out.push_str(&format!("  {knob:<20} only the reference is within tolerance\n")),
+        }
+    }
+    out
+}
