@@ -30,6 +30,7 @@ fn state() -> SimState {
         collisions: 0,
         series: SeriesState::default(),
         gas: None,
+        diagnostics: riser::diagnostics::DiagnosticsState::default(),
     }
 }
 
