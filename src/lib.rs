@@ -6,6 +6,7 @@
 
 pub mod collision;
 pub mod diagnostics;
+pub mod figures;
 pub mod gas;
 pub mod history;
 pub mod init;
@@ -15,6 +16,7 @@ pub mod report;
 pub mod rng;
 pub mod scene;
 pub mod sim;
+pub mod snapshot;
 pub mod state;
 
 pub use scene::Scene;

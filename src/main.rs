@@ -50,6 +50,27 @@ enum Command {
         /// A checkpoint file, or a run directory (its newest checkpoint).
         path: PathBuf,
     },
+    /// Draw a 20 d slab of a checkpoint's particles (x-y plane, y up) as a PNG, coloured
+    /// by vertical velocity or by agglomerate, with an enlarged inset.
+    Snapshot {
+        /// A checkpoint file, or a run directory (its newest valid checkpoint).
+        path: PathBuf,
+        /// `velocity` (v_y) or `agglomerate` (bonded clusters, singlets grey).
+        #[arg(long, default_value = "velocity")]
+        colour: riser::snapshot::SnapshotColour,
+        /// Slab thickness in particle diameters.
+        #[arg(long, default_value_t = riser::snapshot::DEFAULT_THICKNESS_D)]
+        thickness_d: f64,
+        /// Image to write, .png (or .svg) [default: <run dir>/snapshot-<step>.png].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Contact age beyond which a contact is a bond [s].
+        #[arg(long, default_value_t = riser::analysis::T_C_CRIT)]
+        bond_time: f64,
+        /// The run's scene, when PATH has no scene.toml beside it.
+        #[arg(long)]
+        scene: Option<PathBuf>,
+    },
     /// Validate a scene and print its derived numbers.
     Check {
         scene: Option<PathBuf>,
@@ -285,6 +306,13 @@ fn execute(cli: Cli) -> Result<(), String> {
         }
         Command::Inspect { path } => {
             println!("{}", riser::inspect::report(&path).map_err(|e| e.to_string())?);
+        }
+        Command::Snapshot { path, colour, thickness_d, out, bond_time, scene } => {
+            let request = riser::snapshot::SnapshotRequest { path, scene, colour, thickness_d, out, bond_time };
+            let done = riser::snapshot::snapshot_checkpoint(&request).map_err(|e| e.to_string())?;
+            println!("checkpoint           {} (step {}, t = {:.6} s)", done.checkpoint.display(), done.step, done.time);
+            println!("particles            {} ({} agglomerates)", done.particles, done.agglomerates);
+            println!("snapshot             {}", done.image.display());
         }
         Command::Check { scene, force } => {
             let scene = load(scene.as_ref())?;

@@ -1,0 +1,1221 @@
+//! The figures of `riser analyze`, in the style of Liu & Hrenya 2018 (Figs. 2–5), each
+//! written as PNG and SVG: time series of D and A, ⟨D⟩ and ⟨A⟩ against W/d, the
+//! fluctuation pdf with its Gaussian and stretched-exponential fit, ⟨T_i⟩ and ⟨v_i⟩
+//! against W/d, the impact-velocity distribution with ψ_a and ψ_b, and the Bond-number
+//! sweep.
+//!
+//! Text is drawn with a font embedded in the binary (DejaVu Sans, `assets/fonts`), so a
+//! machine without fonts draws the same PNGs. Nothing here panics on NaN entries, empty
+//! series, single points or zero counts: such elements are left out, and a figure with
+//! nothing at all to show is a [`FigureError::Missing`].
+
+use crate::analysis::{psi_model, ImpactHistogram, PsiModel};
+use crate::report::{Average, RunReport};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::register_font;
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// DejaVu Sans (Bitstream Vera licence, `assets/fonts/LICENSE-DejaVu.txt`).
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+/// The family every text style here asks for; plotters' own defaults use it too.
+const FAMILY: &str = "sans-serif";
+
+/// Colours of the x, y, z directions (x blue, y red, z green throughout).
+const AXIS_COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44)];
+const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
+/// Colours of groups of runs (one per Bond number, or per box width).
+const GROUP_COLOURS: [RGBColor; 6] = [
+    RGBColor(0, 0, 0),
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+];
+
+/// Why a figure was not drawn.
+#[derive(Debug)]
+pub enum FigureError {
+    /// A file or folder could not be created or read.
+    Io { path: PathBuf, error: std::io::Error },
+    /// The embedded font was refused by the rasteriser.
+    Font,
+    /// plotters failed while drawing or writing `path`.
+    Draw { path: PathBuf, message: String },
+    /// The figure has nothing to draw: `what` names the missing data.
+    Missing { figure: String, what: String },
+    /// An input that cannot be drawn, or cannot be read (the message names the file,
+    /// field or value).
+    Invalid(String),
+}
+
+impl fmt::Display for FigureError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Io { path, error } => write!(f, "{}: {error}", path.display()),
+            Self::Font => write!(f, "the embedded font DejaVuSans.ttf could not be loaded"),
+            Self::Draw { path, message } => write!(f, "cannot draw {}: {message}", path.display()),
+            Self::Missing { figure, what } => write!(f, "figure {figure} not drawn: no {what}"),
+            Self::Invalid(message) => write!(f, "{message}"),
+        }
+    }
+}
+
+impl std::error::Error for FigureError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Io { error, .. } => Some(error),
+            _ => None,
+        }
+    }
+}
+
+/// A drawing failure inside a figure, before it is tied to a file.
+pub(crate) struct DrawFail(pub(crate) String);
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for DrawFail {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        Self(e.to_string())
+    }
+}
+
+/// Registers the embedded font under the families plotters may ask for (once).
+pub(crate) fn ensure_font() -> Result<(), FigureError> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        // Styles other than Normal fall back to Normal, so one registration per family.
+        ["sans-serif", "serif", "monospace"]
+            .into_iter()
+            .all(|family| register_font(family, FontStyle::Normal, FONT).is_ok())
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(FigureError::Font)
+    }
+}
+
+pub(crate) fn font(size: f64) -> TextStyle<'static> {
+    (FAMILY, size).into_font().color(&BLACK)
+}
+
+/// Something drawn on one canvas, whatever the backend.
+pub(crate) trait Figure {
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail>;
+}
+
+/// Draws `figure` on a white canvas of the backend `DB`, naming `path` in errors.
+pub(crate) fn render<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    figure: &impl Figure,
+    path: &Path,
+) -> Result<(), FigureError> {
+    let fail = |e: DrawFail| FigureError::Draw { path: path.to_path_buf(), message: e.0 };
+    root.fill(&WHITE).map_err(|e| fail(e.into()))?;
+    figure.draw(&root).map_err(fail)?;
+    root.present().map_err(|e| fail(e.into()))
+}
+
+pub(crate) fn write_png(path: &Path, figure: &impl Figure) -> Result<(), FigureError> {
+    ensure_font()?;
+    render(BitMapBackend::new(path, figure.size()).into_drawing_area(), figure, path)
+}
+
+pub(crate) fn write_svg(path: &Path, figure: &impl Figure) -> Result<(), FigureError> {
+    ensure_font()?;
+    render(SVGBackend::new(path, figure.size()).into_drawing_area(), figure, path)
+}
+
+/// Writes `<stem>.png` and `<stem>.svg` into `out` (created if missing).
+fn save(out: &Path, stem: &str, figure: &impl Figure) -> Result<Vec<PathBuf>, FigureError> {
+    std::fs::create_dir_all(out).map_err(|error| FigureError::Io { path: out.to_path_buf(), error })?;
+    let png = out.join(format!("{stem}.png"));
+    let svg = out.join(format!("{stem}.svg"));
+    write_png(&png, figure)?;
+    write_svg(&svg, figure)?;
+    Ok(vec![png, svg])
+}
+
+// ---------------------------------------------------------------------------------------
+// All figures
+// ---------------------------------------------------------------------------------------
+
+/// What `draw_all_report` drew and what it left out.
+#[derive(Debug, Default)]
+pub struct Drawn {
+    /// Every file written (PNG and SVG of each figure).
+    pub files: Vec<PathBuf>,
+    /// Figures left out for want of data (all [`FigureError::Missing`]).
+    pub skipped: Vec<FigureError>,
+}
+
+/// Draws every figure of `runs` into `out` (PNG and SVG each) and returns the files.
+/// Figures without data are left out silently; see [`draw_all_report`] for the list.
+///
+/// # Errors
+/// The folder cannot be created, or a figure fails to draw or write.
+pub fn draw_all(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    draw_all_report(runs, out).map(|d| d.files)
+}
+
+/// Like [`draw_all`], but also says which figures were left out and why.
+///
+/// # Errors
+/// The folder cannot be created, or a figure fails to draw or write.
+pub fn draw_all_report(runs: &[RunReport], out: &Path) -> Result<Drawn, FigureError> {
+    std::fs::create_dir_all(out).map_err(|error| FigureError::Io { path: out.to_path_buf(), error })?;
+    let mut drawn = Drawn::default();
+    let mut keep = |result: Result<Vec<PathBuf>, FigureError>| -> Result<(), FigureError> {
+        match result {
+            Ok(files) => drawn.files.extend(files),
+            Err(e @ FigureError::Missing { .. }) => drawn.skipped.push(e),
+            Err(e) => return Err(e),
+        }
+        Ok(())
+    };
+    let stems = unique_stems(runs);
+    for (run, stem) in runs.iter().zip(&stems) {
+        keep(timeseries_as(run, stem, out))?;
+        keep(fig3a_velocity_pdf_as(run, stem, out))?;
+        keep(fig4_impacts_as(run, stem, out))?;
+    }
+    keep(fig2_size(runs, out))?;
+    keep(fig3bc_temperature_velocity(runs, out))?;
+    keep(fig5_bond(runs, out))?;
+    Ok(drawn)
+}
+
+/// A file-name-safe form of a run name: letters, digits, `-`, `_` and `.` are kept,
+/// anything else becomes `_`.
+#[must_use]
+pub fn file_stem(name: &str) -> String {
+    let stem: String =
+        name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+    if stem.is_empty() || stem.chars().all(|c| c == '.') {
+        "run".to_string()
+    } else {
+        stem
+    }
+}
+
+/// File stems of the runs, with `_2`, `_3`, … after repeated names so no figure
+/// overwrites another.
+fn unique_stems(runs: &[RunReport]) -> Vec<String> {
+    let mut seen: Vec<String> = Vec::new();
+    runs.iter()
+        .map(|run| {
+            let base = file_stem(&run.name);
+            let mut stem = base.clone();
+            let mut k = 1;
+            while seen.contains(&stem) {
+                k += 1;
+                stem = format!("{base}_{k}");
+            }
+            seen.push(stem.clone());
+            stem
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------
+// Numbers on axes and in legends
+// ---------------------------------------------------------------------------------------
+
+/// `v` to `digits` significant digits (trailing zeros dropped), scientific outside
+/// 1e-3 ≤ |v| < 1e5.
+#[must_use]
+pub fn significant(v: f64, digits: usize) -> String {
+    let digits = digits.max(1);
+    if !v.is_finite() {
+        return if v.is_nan() { "NaN".into() } else if v > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        let s = format!("{:.*e}", digits - 1, v);
+        return trim_mantissa(&s);
+    }
+    let decimals = (digits as i32 - 1 - a.log10().floor() as i32).max(0) as usize;
+    trim_decimals(format!("{v:.decimals$}"))
+}
+
+/// "60.0" → "60", "0.0120" → "0.012".
+fn trim_decimals(s: String) -> String {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// "1.50e-4" → "1.5e-4", "1.00e-4" → "1e-4".
+fn trim_mantissa(s: &str) -> String {
+    match s.split_once('e') {
+        Some((m, e)) if m.contains('.') => format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.')),
+        _ => s.to_string(),
+    }
+}
+
+/// A tick label: short, no trailing zeros.
+fn tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return significant(v, 3);
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return trim_mantissa(&format!("{v:.2e}"));
+    }
+    // Enough decimals for ticks spaced a few percent of |v| apart, then trimmed.
+    let decimals = (4 - a.log10().floor() as i32).clamp(0, 8) as usize;
+    trim_decimals(format!("{v:.decimals$}"))
+}
+
+fn average_text(a: &Average) -> String {
+    if a.stderr.is_finite() {
+        format!("{} ± {}", significant(a.mean, 3), significant(a.stderr, 2))
+    } else {
+        significant(a.mean, 3)
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Axis ranges: always finite and of positive width, whatever the data
+// ---------------------------------------------------------------------------------------
+
+/// A padded linear range through the finite values; 0..1 when there are none.
+fn linear_range(values: impl IntoIterator<Item = f64>) -> Range<f64> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.into_iter().filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return 0.0..1.0;
+    }
+    let scale = lo.abs().max(hi.abs());
+    let span = hi - lo;
+    // A span below 1e-9 of the magnitude is rounding: treat the values as one.
+    let pad = if span.is_finite() && span > 1e-9 * scale {
+        0.08 * span
+    } else if scale > 0.0 {
+        0.1 * scale
+    } else {
+        0.5
+    };
+    let range = (lo - pad)..(hi + pad);
+    if range.start.is_finite() && range.end.is_finite() && range.end > range.start {
+        range
+    } else {
+        -1.0..1.0
+    }
+}
+
+/// A decade-aligned range through the positive finite values, or None without any.
+fn log_range(values: impl IntoIterator<Item = f64>) -> Option<Range<f64>> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.into_iter().filter(|v| v.is_finite() && *v > 0.0) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return None;
+    }
+    // A tenth of a decade of room so points do not sit on the frame.
+    let a = (lo.log10() - 0.1).floor().max(-300.0);
+    let b = (hi.log10() + 0.1).ceil().min(300.0).max(a + 1.0);
+    Some(10f64.powf(a)..10f64.powf(b))
+}
+
+fn inside(range: &Range<f64>, v: f64) -> bool {
+    v >= range.start && v <= range.end
+}
+
+/// The corner of the plot with the fewest points near it, for the legend. Positions are
+/// fractions of the axes, so pass log10 values for a log axis.
+fn quiet_corner(points: impl IntoIterator<Item = (f64, f64)>, x: Range<f64>, y: Range<f64>) -> SeriesLabelPosition {
+    // Corners in order of preference, with the box a legend of a few entries covers.
+    let corners = [
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let mut crowd = [0usize; 4];
+    for (px, py) in points {
+        let fx = (px - x.start) / (x.end - x.start);
+        let fy = (py - y.start) / (y.end - y.start);
+        if !(fx.is_finite() && fy.is_finite()) {
+            continue;
+        }
+        for (k, &(_, right, top)) in corners.iter().enumerate() {
+            let near_x = if right { fx > 0.55 } else { fx < 0.45 };
+            let near_y = if top { fy > 0.6 } else { fy < 0.4 };
+            if near_x && near_y {
+                crowd[k] += 1;
+            }
+        }
+    }
+    let best = (0..4).min_by_key(|&k| crowd[k]).expect("four corners");
+    corners[best].0.clone()
+}
+
+/// Contiguous runs of points whose coordinates are both finite (NaN breaks a line).
+fn finite_runs(x: &[f64], y: &[f64]) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = vec![Vec::new()];
+    for (&a, &b) in x.iter().zip(y) {
+        if a.is_finite() && b.is_finite() {
+            runs.last_mut().expect("never empty").push((a, b));
+        } else if !runs.last().expect("never empty").is_empty() {
+            runs.push(Vec::new());
+        }
+    }
+    runs.retain(|r| !r.is_empty());
+    runs
+}
+
+/// Puts `message` in the middle of an area (a panel without finite values).
+fn note<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, message: &str) -> Result<(), DrawFail> {
+    let (w, h) = area.dim_in_pixel();
+    let grey = BLACK.mix(0.6);
+    let style = font(18.0).color(&grey).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    area.draw(&Text::new(message.to_string(), (w as i32 / 2, h as i32 / 2), style))?;
+    Ok(())
+}
+
+/// A tick on an axis spanning `span`: rounding residue of a zero tick prints as 0.
+pub(crate) fn tick_on(v: f64, span: f64) -> String {
+    if v.abs() <= 1e-9 * span.abs() {
+        "0".to_string()
+    } else {
+        tick(v)
+    }
+}
+
+macro_rules! mesh {
+    ($chart:expr, $x:expr, $y:expr) => {
+        let (x_span, y_span) = {
+            let (x, y) = ($chart.x_range(), $chart.y_range());
+            (x.end - x.start, y.end - y.start)
+        };
+        $chart
+            .configure_mesh()
+            .x_desc($x)
+            .y_desc($y)
+            .axis_desc_style(font(20.0))
+            .label_style(font(16.0))
+            .x_label_formatter(&|v| tick_on(*v, x_span))
+            .y_label_formatter(&|v| tick_on(*v, y_span))
+            .bold_line_style(BLACK.mix(0.08))
+            .light_line_style(TRANSPARENT)
+            .draw()?
+    };
+}
+
+macro_rules! legend {
+    ($chart:expr, $position:expr) => {
+        $chart
+            .configure_series_labels()
+            .position($position)
+            .label_font(font(15.0))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .draw()?
+    };
+}
+
+// ---------------------------------------------------------------------------------------
+// Points with error bars, the common panel of Figs. 2, 3b-c and 5
+// ---------------------------------------------------------------------------------------
+
+#[derive(Clone, Copy, Debug)]
+enum Marker {
+    Circle,
+    Triangle,
+    Square,
+    Cross,
+}
+
+const MARKERS: [Marker; 4] = [Marker::Circle, Marker::Square, Marker::Triangle, Marker::Cross];
+
+/// One legend entry of a points panel: (x, mean, stderr) triples.
+struct PointSet {
+    label: String,
+    colour: RGBColor,
+    marker: Marker,
+    /// Joined by a line (the Eq. 1 prediction), otherwise markers only.
+    join: bool,
+    points: Vec<(f64, f64, f64)>,
+}
+
+fn draw_markers<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    points: &[(f64, f64)],
+    marker: Marker,
+    style: ShapeStyle,
+    label: &str,
+) -> Result<(), DrawFail>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    match marker {
+        Marker::Circle => {
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 5, style)))?
+                .label(label)
+                .legend(move |p| Circle::new(p, 5, style));
+        }
+        Marker::Triangle => {
+            chart
+                .draw_series(points.iter().map(|&p| TriangleMarker::new(p, 6, style)))?
+                .label(label)
+                .legend(move |p| TriangleMarker::new(p, 6, style));
+        }
+        Marker::Square => {
+            chart
+                .draw_series(points.iter().map(|&p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)))?
+                .label(label)
+                .legend(move |p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style));
+        }
+        Marker::Cross => {
+            chart
+                .draw_series(points.iter().map(|&p| Cross::new(p, 5, style)))?
+                .label(label)
+                .legend(move |p| Cross::new(p, 5, style));
+        }
+    }
+    Ok(())
+}
+
+fn points_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    x_desc: &str,
+    y_desc: &str,
+    sets: &[PointSet],
+) -> Result<(), DrawFail> {
+    let finite = |&(x, m, _): &(f64, f64, f64)| x.is_finite() && m.is_finite();
+    let xs = sets.iter().flat_map(|s| s.points.iter().filter(|p| finite(p)).map(|p| p.0));
+    let ys = sets.iter().flat_map(|s| {
+        s.points.iter().filter(|p| finite(p)).flat_map(|&(_, m, e)| {
+            let e = if e.is_finite() { e.abs() } else { 0.0 };
+            [m - e, m + e]
+        })
+    });
+    let x_range = linear_range(xs);
+    let y_range = linear_range(ys);
+    let all = sets.iter().flat_map(|s| s.points.iter().map(|p| (p.0, p.1)));
+    let corner = quiet_corner(all, x_range.clone(), y_range.clone());
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, font(22.0))
+        .margin(15)
+        .x_label_area_size(55)
+        .y_label_area_size(90)
+        .build_cartesian_2d(x_range, y_range)?;
+    mesh!(chart, x_desc, y_desc);
+    let mut labelled = false;
+    for set in sets {
+        let points: Vec<(f64, f64, f64)> = set.points.iter().copied().filter(finite).collect();
+        if points.is_empty() {
+            continue;
+        }
+        let bar = set.colour.stroke_width(1);
+        chart.draw_series(
+            points
+                .iter()
+                .filter(|p| p.2.is_finite() && p.2 > 0.0)
+                .map(|&(x, m, e)| ErrorBar::new_vertical(x, m - e, m, m + e, bar, 10)),
+        )?;
+        let xy: Vec<(f64, f64)> = points.iter().map(|p| (p.0, p.1)).collect();
+        if set.join && xy.len() >= 2 {
+            chart.draw_series(LineSeries::new(xy.clone(), set.colour.stroke_width(2)))?;
+        }
+        let style = if set.join { set.colour.stroke_width(2) } else { set.colour.filled() };
+        draw_markers(&mut chart, &xy, set.marker, style, &set.label)?;
+        labelled = true;
+    }
+    if labelled {
+        legend!(chart, corner);
+    } else {
+        note(area, "no finite values")?;
+    }
+    Ok(())
+}
+
+/// Runs grouped by `key` (equal within 1e-6 relative; NaN keys form one group), in
+/// increasing key order, NaN last.
+fn groups_by<'r>(runs: &'r [RunReport], key: impl Fn(&RunReport) -> f64) -> Vec<(f64, Vec<&'r RunReport>)> {
+    let mut groups: Vec<(f64, Vec<&RunReport>)> = Vec::new();
+    for run in runs {
+        let k = key(run);
+        let same = |g: &f64| (g.is_nan() && k.is_nan()) || (g - k).abs() <= 1e-6 * g.abs().max(k.abs());
+        match groups.iter_mut().find(|(g, _)| same(g)) {
+            Some((_, members)) => members.push(run),
+            None => groups.push((k, vec![run])),
+        }
+    }
+    groups.sort_by(|a, b| a.0.total_cmp(&b.0));
+    groups
+}
+
+/// (x, ⟨q⟩) points of a group sorted by x.
+fn points_of(runs: &[&RunReport], x: impl Fn(&RunReport) -> f64, q: impl Fn(&RunReport) -> Average) -> Vec<(f64, f64, f64)> {
+    let mut points: Vec<(f64, f64, f64)> = runs
+        .iter()
+        .map(|r| {
+            let a = q(r);
+            (x(r), a.mean, a.stderr)
+        })
+        .collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points
+}
+
+// ---------------------------------------------------------------------------------------
+// Time series of D and A
+// ---------------------------------------------------------------------------------------
+
+struct TimeseriesFigure<'a> {
+    run: &'a RunReport,
+}
+
+impl Figure for TimeseriesFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1100, 900)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let run = self.run;
+        let s = &run.series;
+        let (w0, w1) = run.window;
+        let times = s.time.iter().copied().chain([w0, w1].into_iter().filter(|t| t.is_finite()));
+        let t_range = linear_range(times);
+        let panels = root.split_evenly((2, 1));
+        let rows = [
+            ("D [-]", "heterogeneity index D", &s.d, run.d, "⟨D⟩"),
+            ("A [-]", "fraction of particles in agglomerates A", &s.a, run.a, "⟨A⟩"),
+        ];
+        for (panel, (y_desc, title, values, average, symbol)) in panels.iter().zip(rows) {
+            let runs = finite_runs(&s.time, values);
+            let ys = runs.iter().flatten().map(|p| p.1).chain([average.mean]);
+            let y_range = linear_range(ys);
+            let caption = format!("{} — {title}", run.name);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(caption, font(22.0))
+                .margin(15)
+                .x_label_area_size(55)
+                .y_label_area_size(90)
+                .build_cartesian_2d(t_range.clone(), y_range.clone())?;
+            mesh!(chart, "time t [s]", y_desc);
+            let window = w0.max(t_range.start)..w1.min(t_range.end);
+            if window.start.is_finite() && window.end > window.start {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(window.start, y_range.start), (window.end, y_range.end)],
+                        BLACK.mix(0.08).filled(),
+                    )))?
+                    .label(format!("steady window {} – {} s", significant(w0, 3), significant(w1, 3)))
+                    .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], BLACK.mix(0.15).filled()));
+                if average.mean.is_finite() {
+                    let line = [(window.start, average.mean), (window.end, average.mean)];
+                    chart
+                        .draw_series(DashedLineSeries::new(line, 8, 5, AXIS_COLOURS[1].stroke_width(2)))?
+                        .label(format!("{symbol} = {}", average_text(&average)))
+                        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], AXIS_COLOURS[1].stroke_width(2)));
+                }
+            }
+            let style = GROUP_COLOURS[0].stroke_width(2);
+            let mut first = true;
+            for points in &runs {
+                if points.len() == 1 {
+                    chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, GROUP_COLOURS[0].filled())))?;
+                } else {
+                    let series = chart.draw_series(LineSeries::new(points.clone(), style))?;
+                    if first {
+                        series
+                            .label(y_desc.split(' ').next().unwrap_or(""))
+                            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], style));
+                        first = false;
+                    }
+                }
+            }
+            if runs.is_empty() {
+                note(panel, "no finite values")?;
+            }
+            let corner = quiet_corner(runs.iter().flatten().copied(), t_range.clone(), y_range.clone());
+            legend!(chart, corner);
+        }
+        Ok(())
+    }
+}
+
+/// `timeseries_<run name>`: D(t) and A(t) in two panels, the steady window shaded and
+/// the window means dashed.
+///
+/// # Errors
+/// [`FigureError::Missing`] when no row has a finite time with a finite D or A; drawing
+/// or writing errors.
+pub fn timeseries(run: &RunReport, out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    timeseries_as(run, &file_stem(&run.name), out)
+}
+
+fn timeseries_as(run: &RunReport, stem: &str, out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    let s = &run.series;
+    if finite_runs(&s.time, &s.d).is_empty() && finite_runs(&s.time, &s.a).is_empty() {
+        return Err(FigureError::Missing {
+            figure: format!("timeseries_{stem}"),
+            what: format!("time-series rows with a finite time and D or A in run {}", run.name),
+        });
+    }
+    save(out, &format!("timeseries_{stem}"), &TimeseriesFigure { run })
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 2: <D>, <A> (with Eq. 1) and <a> against W/d
+// ---------------------------------------------------------------------------------------
+
+struct SizeFigure<'a> {
+    runs: &'a [RunReport],
+}
+
+fn bond_label(bo: f64) -> String {
+    format!("Bo = {}", significant(bo, 3))
+}
+
+impl Figure for SizeFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1650, 560)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let groups = groups_by(self.runs, |r| r.bond_number);
+        let width = |r: &RunReport| r.width_d;
+        let sets = |q: fn(&RunReport) -> Average| -> Vec<PointSet> {
+            groups
+                .iter()
+                .enumerate()
+                .map(|(k, (bo, members))| PointSet {
+                    label: bond_label(*bo),
+                    colour: GROUP_COLOURS[k % GROUP_COLOURS.len()],
+                    marker: MARKERS[k % MARKERS.len()],
+                    join: false,
+                    points: points_of(members, width, q),
+                })
+                .collect()
+        };
+        let panels = root.split_evenly((1, 3));
+        points_panel(&panels[0], "(a) heterogeneity index", "W/d [-]", "⟨D⟩ [-]", &sets(|r| r.d))?;
+        let mut a_sets = sets(|r| r.a);
+        for (k, (bo, members)) in groups.iter().enumerate() {
+            let predicted = |r: &RunReport| Average {
+                mean: r.model.map_or(f64::NAN, |m: PsiModel| m.predicted_a),
+                stderr: f64::NAN,
+            };
+            a_sets.push(PointSet {
+                label: format!("Eq. 1, {}", bond_label(*bo)),
+                colour: GROUP_COLOURS[k % GROUP_COLOURS.len()],
+                marker: Marker::Cross,
+                join: true,
+                points: points_of(members, width, predicted),
+            });
+        }
+        points_panel(&panels[1], "(b) fraction in agglomerates", "W/d [-]", "⟨A⟩ [-]", &a_sets)?;
+        points_panel(&panels[2], "(b, inset) mean agglomerate size", "W/d [-]", "⟨a⟩ [particles]", &sets(|r| r.mean_size))?;
+        Ok(())
+    }
+}
+
+/// `fig2_size`: ⟨D⟩, ⟨A⟩ (with the Eq. 1 prediction) and ⟨a⟩ against W/d, error bars
+/// one standard error, one series per Bond number.
+///
+/// # Errors
+/// [`FigureError::Missing`] without runs; drawing or writing errors.
+pub fn fig2_size(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    if runs.is_empty() {
+        return Err(FigureError::Missing { figure: "fig2_size".into(), what: "runs".into() });
+    }
+    save(out, "fig2_size", &SizeFigure { runs })
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 3a: the fluctuation pdf
+// ---------------------------------------------------------------------------------------
+
+/// Fits A₁ exp(−|c/A₂|^{3/2}) to a pdf sampled at `centres`: returns (A₁, A₂).
+///
+/// ln f = ln A₁ − |c|^{3/2}/A₂^{3/2} is linear in u = |c|^{3/2}, so this is a straight-line
+/// least-squares fit of ln f on u over the bins with a positive finite density. Each bin
+/// is weighted by its density: for histogram counts n the scatter of ln n is about
+/// 1/√n, so weights ∝ n (∝ f for equal bins) are the Poisson maximum-likelihood choice,
+/// and nearly empty tail bins do not dominate. None with fewer than two distinct u, or
+/// when ln f does not fall with |c| (no finite A₂).
+#[must_use]
+pub fn fit_stretched_exponential(centres: &[f64], density: &[f64]) -> Option<(f64, f64)> {
+    let samples: Vec<(f64, f64, f64)> = centres
+        .iter()
+        .zip(density)
+        .filter(|(c, f)| c.is_finite() && f.is_finite() && **f > 0.0)
+        .map(|(&c, &f)| (c.abs().powf(1.5), f.ln(), f))
+        .collect();
+    if samples.len() < 2 {
+        return None;
+    }
+    let sw: f64 = samples.iter().map(|s| s.2).sum();
+    let mean_u = samples.iter().map(|s| s.2 * s.0).sum::<f64>() / sw;
+    let mean_y = samples.iter().map(|s| s.2 * s.1).sum::<f64>() / sw;
+    // Centred sums keep the slope accurate when u is far from 0.
+    let suu: f64 = samples.iter().map(|s| s.2 * (s.0 - mean_u).powi(2)).sum();
+    let suy: f64 = samples.iter().map(|s| s.2 * (s.0 - mean_u) * (s.1 - mean_y)).sum();
+    let spread = samples.iter().map(|s| s.0).fold(0.0, f64::max);
+    if !(suu > 1e-24 * sw * spread * spread) {
+        return None;
+    }
+    let slope = suy / suu;
+    if !(slope < 0.0) {
+        return None;
+    }
+    let a1 = (mean_y - slope * mean_u).exp();
+    let a2 = (-1.0 / slope).powf(2.0 / 3.0);
+    (a1.is_finite() && a2.is_finite() && a1 > 0.0 && a2 > 0.0).then_some((a1, a2))
+}
+
+struct VelocityPdfFigure<'a> {
+    run: &'a RunReport,
+}
+
+/// The standard normal density.
+fn gaussian(c: f64) -> f64 {
+    (-0.5 * c * c).exp() / (2.0 * std::f64::consts::PI).sqrt()
+}
+
+impl Figure for VelocityPdfFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 760)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let h = &self.run.fluctuations;
+        let centres: Vec<f64> = (0..h.bins()).map(|k| h.centre(k)).collect();
+        let densities: [Vec<f64>; 3] = std::array::from_fn(|a| h.density(a));
+        let fits: [Option<(f64, f64)>; 3] = std::array::from_fn(|a| fit_stretched_exponential(&centres, &densities[a]));
+        let positive = densities.iter().flatten().copied();
+        let peaks = fits.iter().flatten().map(|f| f.0).chain([gaussian(0.0)]);
+        let y_range = log_range(positive.chain(peaks)).unwrap_or(1e-6..1.0);
+        let r = if h.range.is_finite() && h.range > 0.0 { h.range } else { 8.0 };
+        let x_range = -r..r;
+        let samples: u64 = h.counts[0].iter().sum::<u64>() + h.outside[0];
+        let caption = format!("{} — velocity fluctuations ({samples} samples per direction)", self.run.name);
+        let mut chart = ChartBuilder::on(root)
+            .caption(caption, font(22.0))
+            .margin(15)
+            .x_label_area_size(55)
+            .y_label_area_size(90)
+            .build_cartesian_2d(x_range.clone(), y_range.clone().log_scale())?;
+        mesh!(chart, "c = v'_i / √T_i [-]", "pdf f(c) [-]");
+        let curve = |f: &dyn Fn(f64) -> f64| -> Vec<Vec<(f64, f64)>> {
+            let n = 400;
+            let xs: Vec<f64> = (0..=n).map(|k| -r + 2.0 * r * k as f64 / n as f64).collect();
+            // Points below the axis are left out, which splits the curve into runs.
+            let ys: Vec<f64> = xs.iter().map(|&c| f(c)).map(|y| if inside(&y_range, y) { y } else { f64::NAN }).collect();
+            finite_runs(&xs, &ys)
+        };
+        let dashed = BLACK.stroke_width(2);
+        for (k, run) in curve(&gaussian).into_iter().enumerate() {
+            let series = chart.draw_series(DashedLineSeries::new(run, 8, 5, dashed))?;
+            if k == 0 {
+                series
+                    .label("Gaussian exp(-c²/2)/√(2π)")
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], dashed));
+            }
+        }
+        for a in 0..3 {
+            let colour = AXIS_COLOURS[a];
+            let points: Vec<(f64, f64)> = centres
+                .iter()
+                .zip(&densities[a])
+                .filter(|(_, &f)| f > 0.0 && inside(&y_range, f))
+                .map(|(&c, &f)| (c, f))
+                .collect();
+            if points.is_empty() {
+                continue;
+            }
+            let label = format!("v'_{} / √T_{}", AXIS_NAMES[a], AXIS_NAMES[a]);
+            let style = if a == 1 { colour.filled() } else { colour.stroke_width(2) };
+            draw_markers(&mut chart, &points, [Marker::Circle, Marker::Triangle, Marker::Square][a], style, &label)?;
+            if let Some((a1, a2)) = fits[a] {
+                let fit = move |c: f64| a1 * (-(c / a2).abs().powf(1.5)).exp();
+                let line = colour.stroke_width(2);
+                for (k, run) in curve(&fit).into_iter().enumerate() {
+                    let series = chart.draw_series(LineSeries::new(run, line))?;
+                    if k == 0 {
+                        series
+                            .label(format!(
+                                "fit {}: A1 = {}, A2 = {}",
+                                AXIS_NAMES[a],
+                                significant(a1, 3),
+                                significant(a2, 3)
+                            ))
+                            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], line));
+                    }
+                }
+            }
+        }
+        legend!(chart, SeriesLabelPosition::UpperRight);
+        Ok(())
+    }
+}
+
+/// `fig3a_velocity_pdf_<run name>`: pdf of c = v'_i/√T_i for x, y, z on a log axis with
+/// the unit Gaussian and the fitted A₁ exp(−|c/A₂|^{3/2}) (values in the legend).
+///
+/// # Errors
+/// [`FigureError::Missing`] when the fluctuation histogram has no counts; drawing or
+/// writing errors.
+pub fn fig3a_velocity_pdf(run: &RunReport, out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    fig3a_velocity_pdf_as(run, &file_stem(&run.name), out)
+}
+
+fn fig3a_velocity_pdf_as(run: &RunReport, stem: &str, out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    let h = &run.fluctuations;
+    if h.bins() == 0 || h.counts.iter().all(|c| c.iter().all(|&n| n == 0)) {
+        return Err(FigureError::Missing {
+            figure: format!("fig3a_velocity_pdf_{stem}"),
+            what: format!("velocity fluctuations inside ±{} √T in run {}", h.range, run.name),
+        });
+    }
+    save(out, &format!("fig3a_velocity_pdf_{stem}"), &VelocityPdfFigure { run })
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 3b-c: <T_i> and <v_i> against W/d
+// ---------------------------------------------------------------------------------------
+
+struct TemperatureVelocityFigure<'a> {
+    runs: &'a [RunReport],
+}
+
+/// One point set per direction and group: colour by direction, marker by group.
+fn direction_sets(
+    groups: &[(f64, Vec<&RunReport>)],
+    group_label: impl Fn(f64) -> String,
+    x: impl Fn(&RunReport) -> f64 + Copy,
+    q: impl Fn(&RunReport, usize) -> Average + Copy,
+    symbol: &str,
+) -> Vec<PointSet> {
+    let mut sets = Vec::new();
+    for (g, (key, members)) in groups.iter().enumerate() {
+        for a in 0..3 {
+            let mut label = format!("{symbol}_{}", AXIS_NAMES[a]);
+            if groups.len() > 1 {
+                label.push_str(&format!(", {}", group_label(*key)));
+            }
+            sets.push(PointSet {
+                label,
+                colour: AXIS_COLOURS[a],
+                marker: MARKERS[g % MARKERS.len()],
+                join: false,
+                points: points_of(members, x, move |r| q(r, a)),
+            });
+        }
+    }
+    sets
+}
+
+impl Figure for TemperatureVelocityFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1300, 580)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let groups = groups_by(self.runs, |r| r.bond_number);
+        let width = |r: &RunReport| r.width_d;
+        let panels = root.split_evenly((1, 2));
+        let t = direction_sets(&groups, bond_label, width, |r, a| r.temperature[a], "T");
+        points_panel(&panels[0], "(b) granular temperature", "W/d [-]", "⟨T_i⟩ [m²/s²]", &t)?;
+        let v = direction_sets(&groups, bond_label, width, |r, a| r.velocity[a], "v");
+        points_panel(&panels[1], "(c) mean particle velocity", "W/d [-]", "⟨v_i⟩ [m/s]", &v)?;
+        Ok(())
+    }
+}
+
+/// `fig3bc_temperature_velocity`: ⟨T_i⟩ and ⟨v_i⟩ against W/d for i = x, y, z.
+///
+/// # Errors
+/// [`FigureError::Missing`] without runs; drawing or writing errors.
+pub fn fig3bc_temperature_velocity(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    if runs.is_empty() {
+        return Err(FigureError::Missing { figure: "fig3bc_temperature_velocity".into(), what: "runs".into() });
+    }
+    save(out, "fig3bc_temperature_velocity", &TemperatureVelocityFigure { runs })
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 4: impact-velocity distribution
+// ---------------------------------------------------------------------------------------
+
+/// Per-bin density of a histogram in s/cm, normalised by `total` impacts: (lower edge,
+/// upper edge, density) in cm/s for the bins with impacts.
+fn impact_density(h: &ImpactHistogram, total: u64) -> Vec<(f64, f64, f64)> {
+    if total == 0 {
+        return Vec::new();
+    }
+    (0..h.bins())
+        .filter(|&k| h.counts[k] > 0)
+        .map(|k| {
+            let (lo, hi) = (100.0 * h.edge(k), 100.0 * h.edge(k + 1));
+            (lo, hi, h.counts[k] as f64 / (total as f64 * (hi - lo)))
+        })
+        .filter(|b| b.0.is_finite() && b.1 > b.0 && b.2.is_finite())
+        .collect()
+}
+
+/// The outline of a step histogram, split where bins are empty.
+fn step_outline(bins: &[(f64, f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut last_hi = f64::NAN;
+    for &(lo, hi, f) in bins {
+        if runs.is_empty() || (lo - last_hi).abs() > 1e-9 * lo {
+            runs.push(Vec::new());
+        }
+        let run = runs.last_mut().expect("just pushed");
+        run.push((lo, f));
+        run.push((hi, f));
+        last_hi = hi;
+    }
+    runs
+}
+
+struct ImpactFigure<'a> {
+    run: &'a RunReport,
+    psi: Option<PsiModel>,
+}
+
+impl Figure for ImpactFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1100, 780)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let run = self.run;
+        let set = &run.impacts;
+        let total = set.all.count();
+        let all = impact_density(&set.all, total);
+        let tagged = [
+            ("singlet–singlet", &set.singlet_singlet, RGBColor(255, 127, 14)),
+            ("singlet–doublet", &set.singlet_doublet, RGBColor(148, 103, 189)),
+        ]
+        .map(|(name, h, colour)| (name, impact_density(h, total), colour));
+        let (va, vb) = (100.0 * run.v_a_crit, 100.0 * run.v_b_crit);
+        let crit = [va, vb].into_iter().filter(|v| v.is_finite() && *v > 0.0);
+        let speeds = all.iter().flat_map(|b| [b.0, b.1]).chain(crit);
+        // Decades through the impacts and both critical speeds, within the bins' range.
+        let (lo, hi) = (100.0 * set.all.min, 100.0 * set.all.max);
+        let x_range = log_range(speeds)
+            .map(|r| r.start.max(lo)..r.end.min(hi))
+            .filter(|r| r.end > r.start)
+            .unwrap_or(lo..hi);
+        let densities = all.iter().chain(tagged.iter().flat_map(|t| t.1.iter())).map(|b| b.2);
+        let y_range = log_range(densities).unwrap_or(1e-6..1.0);
+        let caption = format!(
+            "{} — normal impact speeds ({total} impacts; {} below, {} above the bins)",
+            run.name, set.all.underflow, set.all.overflow
+        );
+        let mut chart = ChartBuilder::on(root)
+            .caption(caption, font(21.0))
+            .margin(15)
+            .x_label_area_size(55)
+            .y_label_area_size(90)
+            .build_cartesian_2d(x_range.clone().log_scale(), y_range.clone().log_scale())?;
+        mesh!(chart, "normal impact speed v_n [cm/s]", "f(v_n) [s/cm]");
+        let clamp_x = |v: f64| v.clamp(x_range.start, x_range.end);
+        let floor = y_range.start;
+        let psi = self.psi;
+        let shade = |colour: RGBColor, below: Option<f64>, above: Option<f64>| {
+            all.iter()
+                .filter_map(|&(lo, hi, f)| {
+                    let lo = above.map_or(lo, |v| lo.max(v));
+                    let hi = below.map_or(hi, |v| hi.min(v));
+                    (hi > lo).then(|| {
+                        Rectangle::new([(clamp_x(lo), floor), (clamp_x(hi), f.min(y_range.end))], colour.mix(0.35).filled())
+                    })
+                })
+                .collect::<Vec<_>>()
+        };
+        if va.is_finite() && va > 0.0 {
+            let text = psi.map_or("undefined".to_string(), |m| significant(m.psi_a, 3));
+            chart
+                .draw_series(shade(BLACK, Some(va), None))?
+                .label(format!("ψ_a = {text} (v_n < v_a,crit)"))
+                .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], BLACK.mix(0.35).filled()));
+        }
+        if vb.is_finite() && vb > 0.0 {
+            let text = psi.map_or("undefined".to_string(), |m| significant(m.psi_b, 3));
+            chart
+                .draw_series(shade(RED, None, Some(vb)))?
+                .label(format!("ψ_b = {text} (v_n > v_b,crit)"))
+                .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], RED.mix(0.35).filled()));
+        }
+        let line = BLACK.stroke_width(2);
+        for (k, run) in step_outline(&all).into_iter().enumerate() {
+            let series = chart.draw_series(LineSeries::new(run, line))?;
+            if k == 0 {
+                series.label("all impacts").legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], line));
+            }
+        }
+        for (name, bins, colour) in &tagged {
+            let style = colour.stroke_width(2);
+            for (k, run) in step_outline(bins).into_iter().enumerate() {
+                let series = chart.draw_series(LineSeries::new(run, style))?;
+                if k == 0 {
+                    series.label(*name).legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], style));
+                }
+            }
+        }
+        for (name, v, colour) in [("v_a,crit", va, BLACK), ("v_b,crit", vb, RED)] {
+            if inside(&x_range, v) {
+                let style = colour.stroke_width(2);
+                chart
+                    .draw_series(DashedLineSeries::new([(v, y_range.start), (v, y_range.end)], 8, 6, style))?
+                    .label(format!("{name} = {} cm/s", significant(v, 3)))
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], style));
+            }
+        }
+        if let Some(m) = psi {
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+                .label(format!("Eq. 1: ⟨A⟩ = {} (run: {})", significant(m.predicted_a, 3), average_text(&run.a)))
+                .legend(|p| EmptyElement::at(p));
+        }
+        legend!(chart, SeriesLabelPosition::UpperRight);
+        Ok(())
+    }
+}
+
+/// `fig4_impacts_<run name>`: f(v_n) of all impacts on log-log axes [s/cm against cm/s],
+/// with the singlet–singlet and singlet–doublet impacts as fractions of the same total,
+/// the ψ_a and ψ_b areas shaded and the critical speeds marked.
+///
+/// # Errors
+/// [`FigureError::Missing`] when no impact lies inside the histogram's bins; drawing or
+/// writing errors.
+pub fn fig4_impacts(run: &RunReport, out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    fig4_impacts_as(run, &file_stem(&run.name), out)
+}
+
+fn fig4_impacts_as(run: &RunReport, stem: &str, out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    let all = &run.impacts.all;
+    if impact_density(all, all.count()).is_empty() {
+        return Err(FigureError::Missing {
+            figure: format!("fig4_impacts_{stem}"),
+            what: format!(
+                "impacts between {} and {} cm/s in run {} ({} recorded)",
+                significant(100.0 * all.min, 3),
+                significant(100.0 * all.max, 3),
+                run.name,
+                all.count()
+            ),
+        });
+    }
+    // The report's ψ when it has them, else from the histogram itself.
+    let psi = run.model.or_else(|| psi_model(all, run.v_a_crit, run.v_b_crit).ok());
+    save(out, &format!("fig4_impacts_{stem}"), &ImpactFigure { run, psi })
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 5: the Bond-number sweep
+// ---------------------------------------------------------------------------------------
+
+struct BondFigure<'a> {
+    runs: &'a [RunReport],
+}
+
+impl Figure for BondFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1650, 560)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let groups = groups_by(self.runs, |r| r.width_d);
+        let width_label = |w: f64| format!("W = {} d", significant(w, 3));
+        let bond = |r: &RunReport| r.bond_number;
+        let sets = |q: fn(&RunReport) -> Average| -> Vec<PointSet> {
+            groups
+                .iter()
+                .enumerate()
+                .map(|(k, (w, members))| PointSet {
+                    label: width_label(*w),
+                    colour: GROUP_COLOURS[k % GROUP_COLOURS.len()],
+                    marker: MARKERS[k % MARKERS.len()],
+                    join: false,
+                    points: points_of(members, bond, q),
+                })
+                .collect()
+        };
+        let panels = root.split_evenly((1, 3));
+        let x_desc = "Bo = F_c/(m g) [-]";
+        points_panel(&panels[0], "(a) fraction in agglomerates", x_desc, "⟨A⟩ [-]", &sets(|r| r.a))?;
+        points_panel(&panels[1], "(b) heterogeneity index", x_desc, "⟨D⟩ [-]", &sets(|r| r.d))?;
+        let t = direction_sets(&groups, width_label, bond, |r, a| r.temperature[a], "T");
+        points_panel(&panels[2], "(c) granular temperature", x_desc, "⟨T_i⟩ [m²/s²]", &t)?;
+        Ok(())
+    }
+}
+
+/// `fig5_bond`: ⟨A⟩, ⟨D⟩ and ⟨T_i⟩ against the granular Bond number, one series per box
+/// width.
+///
+/// # Errors
+/// [`FigureError::Missing`] without runs; drawing or writing errors.
+pub fn fig5_bond(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    if runs.is_empty() {
+        return Err(FigureError::Missing { figure: "fig5_bond".into(), what: "runs".into() });
+    }
+    save(out, "fig5_bond", &BondFigure { runs })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_are_finite_and_wide() {
+        assert_eq!(linear_range([]), 0.0..1.0);
+        assert_eq!(linear_range([f64::NAN]), 0.0..1.0);
+        let r = linear_range([2.0]);
+        assert!(r.start < 2.0 && r.end > 2.0);
+        let r = linear_range([0.0, 0.0]);
+        assert!(r.start < 0.0 && r.end > 0.0);
+        let r = log_range([1e-3, 0.5, 0.0, -1.0, f64::NAN]).unwrap();
+        assert!(r.start <= 1e-3 && r.end >= 0.5);
+        assert!(log_range([0.0, -1.0]).is_none());
+    }
+
+    #[test]
+    fn numbers_read_well() {
+        assert_eq!(significant(0.012345, 3), "0.0123");
+        assert_eq!(significant(1.5e-4, 3), "1.5e-4");
+        assert_eq!(significant(250.0, 3), "250");
+        assert_eq!(tick(0.25), "0.25");
+        assert_eq!(tick(1e-5), "1e-5");
+        assert_eq!(tick(40.0), "40");
+        assert_eq!(file_stem("w60/run 1"), "w60_run_1");
+        assert_eq!(file_stem(""), "run");
+    }
+
+    #[test]
+    fn finite_runs_break_at_nan() {
+        let x = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let y = [1.0, f64::NAN, 2.0, 3.0, f64::NAN];
+        assert_eq!(finite_runs(&x, &y), vec![vec![(0.0, 1.0)], vec![(2.0, 2.0), (3.0, 3.0)]]);
+    }
+}
