@@ -232,7 +232,13 @@ fn unique_stems(runs: &[RunReport]) -> Vec<String> {
 pub fn significant(v: f64, digits: usize) -> String {
     let digits = digits.max(1);
     if !v.is_finite() {
-        return if v.is_nan() { "NaN".into() } else if v > 0.0 { "inf".into() } else { "-inf".into() };
+        return if v.is_nan() {
+            "NaN".into()
+        } else if v > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        };
     }
     if v == 0.0 {
         return "0".into();
@@ -421,6 +427,62 @@ macro_rules! mesh {
     };
 }
 
+/// Width of the side panel holding the legend of Figs. 3a and 4 [px].
+const SIDE_LEGEND: u32 = 400;
+
+/// How a legend entry is shown.
+#[derive(Clone, Copy)]
+enum Swatch {
+    Line(ShapeStyle),
+    Dashed(ShapeStyle),
+    Fill(RGBAColor),
+    Marker(Marker, ShapeStyle),
+    /// Text only (a number that belongs to no drawn element).
+    Blank,
+}
+
+/// A legend drawn beside the plot rather than over it, so it never hides data (plotters
+/// can only place its own legend inside the plotting area).
+fn side_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    top: i32,
+    entries: &[(Swatch, String)],
+) -> Result<(), DrawFail> {
+    const ROW: i32 = 24;
+    let (x, w) = (8, area.dim_in_pixel().0 as i32 - 16);
+    let bottom = top + 10 + ROW * entries.len() as i32;
+    area.draw(&Rectangle::new([(x, top), (x + w, bottom)], BLACK.mix(0.4).stroke_width(1)))?;
+    for (k, (swatch, text)) in entries.iter().enumerate() {
+        let y = top + 5 + ROW * k as i32 + ROW / 2;
+        let (a, b) = (x + 10, x + 34);
+        match *swatch {
+            Swatch::Line(style) => area.draw(&PathElement::new([(a, y), (b, y)], style))?,
+            Swatch::Dashed(style) => {
+                for s in [a, a + 10, a + 20] {
+                    area.draw(&PathElement::new([(s, y), (s + 5, y)], style))?;
+                }
+            }
+            Swatch::Fill(colour) => area.draw(&Rectangle::new([(a, y - 7), (b, y + 7)], colour.filled()))?,
+            Swatch::Marker(marker, style) => {
+                let c = ((a + b) / 2, y);
+                match marker {
+                    Marker::Circle => area.draw(&Circle::new(c, 5, style))?,
+                    Marker::Triangle => area.draw(&TriangleMarker::new(c, 6, style))?,
+                    Marker::Square => area.draw(&Rectangle::new([(c.0 - 4, y - 4), (c.0 + 4, y + 4)], style))?,
+                    Marker::Cross => area.draw(&Cross::new(c, 5, style))?,
+                }
+            }
+            Swatch::Blank => {}
+        }
+        let anchor = plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Left,
+            plotters::style::text_anchor::VPos::Center,
+        );
+        area.draw(&Text::new(text.clone(), (b + 10, y), font(15.0).pos(anchor)))?;
+    }
+    Ok(())
+}
+
 macro_rules! legend {
     ($chart:expr, $position:expr) => {
         $chart
@@ -462,37 +524,26 @@ fn draw_markers<'a, DB, CT>(
     points: &[(f64, f64)],
     marker: Marker,
     style: ShapeStyle,
-    label: &str,
+    label: Option<&str>,
 ) -> Result<(), DrawFail>
 where
     DB: DrawingBackend + 'a,
     CT: CoordTranslate<From = (f64, f64)>,
 {
+    // One arm per shape: each is its own element type.
+    macro_rules! series {
+        ($element:expr) => {{
+            let series = chart.draw_series(points.iter().map(|&p| $element(p)))?;
+            if let Some(label) = label {
+                series.label(label).legend(move |p| $element(p));
+            }
+        }};
+    }
     match marker {
-        Marker::Circle => {
-            chart
-                .draw_series(points.iter().map(|&p| Circle::new(p, 5, style)))?
-                .label(label)
-                .legend(move |p| Circle::new(p, 5, style));
-        }
-        Marker::Triangle => {
-            chart
-                .draw_series(points.iter().map(|&p| TriangleMarker::new(p, 6, style)))?
-                .label(label)
-                .legend(move |p| TriangleMarker::new(p, 6, style));
-        }
-        Marker::Square => {
-            chart
-                .draw_series(points.iter().map(|&p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)))?
-                .label(label)
-                .legend(move |p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style));
-        }
-        Marker::Cross => {
-            chart
-                .draw_series(points.iter().map(|&p| Cross::new(p, 5, style)))?
-                .label(label)
-                .legend(move |p| Cross::new(p, 5, style));
-        }
+        Marker::Circle => series!(|p| Circle::new(p, 5, style)),
+        Marker::Triangle => series!(|p| TriangleMarker::new(p, 6, style)),
+        Marker::Square => series!(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)),
+        Marker::Cross => series!(|p| Cross::new(p, 5, style)),
     }
     Ok(())
 }
@@ -541,7 +592,7 @@ fn points_panel<DB: DrawingBackend>(
             chart.draw_series(LineSeries::new(xy.clone(), set.colour.stroke_width(2)))?;
         }
         let style = if set.join { set.colour.stroke_width(2) } else { set.colour.filled() };
-        draw_markers(&mut chart, &xy, set.marker, style, &set.label)?;
+        draw_markers(&mut chart, &xy, set.marker, style, Some(&set.label))?;
         labelled = true;
     }
     if labelled {
@@ -554,7 +605,7 @@ fn points_panel<DB: DrawingBackend>(
 
 /// Runs grouped by `key` (equal within 1e-6 relative; NaN keys form one group), in
 /// increasing key order, NaN last.
-fn groups_by<'r>(runs: &'r [RunReport], key: impl Fn(&RunReport) -> f64) -> Vec<(f64, Vec<&'r RunReport>)> {
+fn groups_by(runs: &[RunReport], key: impl Fn(&RunReport) -> f64) -> Vec<(f64, Vec<&RunReport>)> {
     let mut groups: Vec<(f64, Vec<&RunReport>)> = Vec::new();
     for run in runs {
         let k = key(run);
@@ -569,7 +620,11 @@ fn groups_by<'r>(runs: &'r [RunReport], key: impl Fn(&RunReport) -> f64) -> Vec<
 }
 
 /// (x, ⟨q⟩) points of a group sorted by x.
-fn points_of(runs: &[&RunReport], x: impl Fn(&RunReport) -> f64, q: impl Fn(&RunReport) -> Average) -> Vec<(f64, f64, f64)> {
+fn points_of(
+    runs: &[&RunReport],
+    x: impl Fn(&RunReport) -> f64,
+    q: impl Fn(&RunReport) -> Average,
+) -> Vec<(f64, f64, f64)> {
     let mut points: Vec<(f64, f64, f64)> = runs
         .iter()
         .map(|r| {
@@ -730,7 +785,13 @@ impl Figure for SizeFigure<'_> {
             });
         }
         points_panel(&panels[1], "(b) fraction in agglomerates", "W/d [-]", "⟨A⟩ [-]", &a_sets)?;
-        points_panel(&panels[2], "(b, inset) mean agglomerate size", "W/d [-]", "⟨a⟩ [particles]", &sets(|r| r.mean_size))?;
+        points_panel(
+            &panels[2],
+            "(b, inset) mean agglomerate size",
+            "W/d [-]",
+            "⟨a⟩ [particles]",
+            &sets(|r| r.mean_size),
+        )?;
         Ok(())
     }
 }
@@ -777,11 +838,12 @@ pub fn fit_stretched_exponential(centres: &[f64], density: &[f64]) -> Option<(f6
     let suu: f64 = samples.iter().map(|s| s.2 * (s.0 - mean_u).powi(2)).sum();
     let suy: f64 = samples.iter().map(|s| s.2 * (s.0 - mean_u) * (s.1 - mean_y)).sum();
     let spread = samples.iter().map(|s| s.0).fold(0.0, f64::max);
-    if !(suu > 1e-24 * sw * spread * spread) {
+    // All u equal (or NaN): no slope to fit.
+    if suu.is_nan() || suu <= 1e-24 * sw * spread * spread {
         return None;
     }
     let slope = suy / suu;
-    if !(slope < 0.0) {
+    if slope.is_nan() || slope >= 0.0 {
         return None;
     }
     let a1 = (mean_y - slope * mean_u).exp();
@@ -800,7 +862,7 @@ fn gaussian(c: f64) -> f64 {
 
 impl Figure for VelocityPdfFigure<'_> {
     fn size(&self) -> (u32, u32) {
-        (1000, 760)
+        (1000 + SIDE_LEGEND, 760)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
@@ -815,29 +877,29 @@ impl Figure for VelocityPdfFigure<'_> {
         let x_range = -r..r;
         let samples: u64 = h.counts[0].iter().sum::<u64>() + h.outside[0];
         let caption = format!("{} — velocity fluctuations ({samples} samples per direction)", self.run.name);
-        let mut chart = ChartBuilder::on(root)
+        let (plot, side) = root.split_horizontally(root.dim_in_pixel().0 - SIDE_LEGEND);
+        let mut chart = ChartBuilder::on(&plot)
             .caption(caption, font(22.0))
             .margin(15)
             .x_label_area_size(55)
             .y_label_area_size(90)
             .build_cartesian_2d(x_range.clone(), y_range.clone().log_scale())?;
         mesh!(chart, "c = v'_i / √T_i [-]", "pdf f(c) [-]");
+        let mut legend: Vec<(Swatch, String)> = Vec::new();
         let curve = |f: &dyn Fn(f64) -> f64| -> Vec<Vec<(f64, f64)>> {
             let n = 400;
             let xs: Vec<f64> = (0..=n).map(|k| -r + 2.0 * r * k as f64 / n as f64).collect();
             // Points below the axis are left out, which splits the curve into runs.
-            let ys: Vec<f64> = xs.iter().map(|&c| f(c)).map(|y| if inside(&y_range, y) { y } else { f64::NAN }).collect();
+            let ys: Vec<f64> =
+                xs.iter().map(|&c| f(c)).map(|y| if inside(&y_range, y) { y } else { f64::NAN }).collect();
             finite_runs(&xs, &ys)
         };
         let dashed = BLACK.stroke_width(2);
-        for (k, run) in curve(&gaussian).into_iter().enumerate() {
-            let series = chart.draw_series(DashedLineSeries::new(run, 8, 5, dashed))?;
-            if k == 0 {
-                series
-                    .label("Gaussian exp(-c²/2)/√(2π)")
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], dashed));
-            }
+        for run in curve(&gaussian) {
+            chart.draw_series(DashedLineSeries::new(run, 8, 5, dashed))?;
         }
+        legend.push((Swatch::Dashed(dashed), "Gaussian exp(-c²/2)/√(2π)".into()));
+        let markers = [Marker::Circle, Marker::Triangle, Marker::Square];
         for a in 0..3 {
             let colour = AXIS_COLOURS[a];
             let points: Vec<(f64, f64)> = centres
@@ -849,29 +911,21 @@ impl Figure for VelocityPdfFigure<'_> {
             if points.is_empty() {
                 continue;
             }
-            let label = format!("v'_{} / √T_{}", AXIS_NAMES[a], AXIS_NAMES[a]);
             let style = if a == 1 { colour.filled() } else { colour.stroke_width(2) };
-            draw_markers(&mut chart, &points, [Marker::Circle, Marker::Triangle, Marker::Square][a], style, &label)?;
+            draw_markers(&mut chart, &points, markers[a], style, None)?;
+            legend.push((Swatch::Marker(markers[a], style), format!("v'_{0} / √T_{0}", AXIS_NAMES[a])));
             if let Some((a1, a2)) = fits[a] {
                 let fit = move |c: f64| a1 * (-(c / a2).abs().powf(1.5)).exp();
                 let line = colour.stroke_width(2);
-                for (k, run) in curve(&fit).into_iter().enumerate() {
-                    let series = chart.draw_series(LineSeries::new(run, line))?;
-                    if k == 0 {
-                        series
-                            .label(format!(
-                                "fit {}: A1 = {}, A2 = {}",
-                                AXIS_NAMES[a],
-                                significant(a1, 3),
-                                significant(a2, 3)
-                            ))
-                            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], line));
-                    }
+                for run in curve(&fit) {
+                    chart.draw_series(LineSeries::new(run, line))?;
                 }
+                let text = format!("fit {}: A1 = {}, A2 = {}", AXIS_NAMES[a], significant(a1, 3), significant(a2, 3));
+                legend.push((Swatch::Line(line), text));
             }
         }
-        legend!(chart, SeriesLabelPosition::UpperRight);
-        Ok(())
+        legend.push((Swatch::Blank, "fits: A1 exp(-|c/A2|^1.5)".into()));
+        side_legend(&side, 60, &legend)
     }
 }
 
@@ -1002,7 +1056,7 @@ struct ImpactFigure<'a> {
 
 impl Figure for ImpactFigure<'_> {
     fn size(&self) -> (u32, u32) {
-        (1100, 780)
+        (1000 + SIDE_LEGEND, 780)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
@@ -1020,23 +1074,23 @@ impl Figure for ImpactFigure<'_> {
         let speeds = all.iter().flat_map(|b| [b.0, b.1]).chain(crit);
         // Decades through the impacts and both critical speeds, within the bins' range.
         let (lo, hi) = (100.0 * set.all.min, 100.0 * set.all.max);
-        let x_range = log_range(speeds)
-            .map(|r| r.start.max(lo)..r.end.min(hi))
-            .filter(|r| r.end > r.start)
-            .unwrap_or(lo..hi);
+        let x_range =
+            log_range(speeds).map(|r| r.start.max(lo)..r.end.min(hi)).filter(|r| r.end > r.start).unwrap_or(lo..hi);
         let densities = all.iter().chain(tagged.iter().flat_map(|t| t.1.iter())).map(|b| b.2);
         let y_range = log_range(densities).unwrap_or(1e-6..1.0);
         let caption = format!(
             "{} — normal impact speeds ({total} impacts; {} below, {} above the bins)",
             run.name, set.all.underflow, set.all.overflow
         );
-        let mut chart = ChartBuilder::on(root)
+        let (plot, side) = root.split_horizontally(root.dim_in_pixel().0 - SIDE_LEGEND);
+        let mut chart = ChartBuilder::on(&plot)
             .caption(caption, font(21.0))
             .margin(15)
             .x_label_area_size(55)
             .y_label_area_size(90)
             .build_cartesian_2d(x_range.clone().log_scale(), y_range.clone().log_scale())?;
         mesh!(chart, "normal impact speed v_n [cm/s]", "f(v_n) [s/cm]");
+        let mut legend: Vec<(Swatch, String)> = Vec::new();
         let clamp_x = |v: f64| v.clamp(x_range.start, x_range.end);
         let floor = y_range.start;
         let psi = self.psi;
@@ -1046,58 +1100,51 @@ impl Figure for ImpactFigure<'_> {
                     let lo = above.map_or(lo, |v| lo.max(v));
                     let hi = below.map_or(hi, |v| hi.min(v));
                     (hi > lo).then(|| {
-                        Rectangle::new([(clamp_x(lo), floor), (clamp_x(hi), f.min(y_range.end))], colour.mix(0.35).filled())
+                        Rectangle::new(
+                            [(clamp_x(lo), floor), (clamp_x(hi), f.min(y_range.end))],
+                            colour.mix(0.35).filled(),
+                        )
                     })
                 })
                 .collect::<Vec<_>>()
         };
         if va.is_finite() && va > 0.0 {
             let text = psi.map_or("undefined".to_string(), |m| significant(m.psi_a, 3));
-            chart
-                .draw_series(shade(BLACK, Some(va), None))?
-                .label(format!("ψ_a = {text} (v_n < v_a,crit)"))
-                .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], BLACK.mix(0.35).filled()));
+            chart.draw_series(shade(BLACK, Some(va), None))?;
+            legend.push((Swatch::Fill(BLACK.mix(0.35)), format!("ψ_a = {text} (v_n < v_a,crit)")));
         }
         if vb.is_finite() && vb > 0.0 {
             let text = psi.map_or("undefined".to_string(), |m| significant(m.psi_b, 3));
-            chart
-                .draw_series(shade(RED, None, Some(vb)))?
-                .label(format!("ψ_b = {text} (v_n > v_b,crit)"))
-                .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], RED.mix(0.35).filled()));
+            chart.draw_series(shade(RED, None, Some(vb)))?;
+            legend.push((Swatch::Fill(RED.mix(0.35)), format!("ψ_b = {text} (v_n > v_b,crit)")));
         }
         let line = BLACK.stroke_width(2);
-        for (k, run) in step_outline(&all).into_iter().enumerate() {
-            let series = chart.draw_series(LineSeries::new(run, line))?;
-            if k == 0 {
-                series.label("all impacts").legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], line));
-            }
+        for run in step_outline(&all) {
+            chart.draw_series(LineSeries::new(run, line))?;
         }
+        legend.push((Swatch::Line(line), "all impacts".into()));
         for (name, bins, colour) in &tagged {
             let style = colour.stroke_width(2);
-            for (k, run) in step_outline(bins).into_iter().enumerate() {
-                let series = chart.draw_series(LineSeries::new(run, style))?;
-                if k == 0 {
-                    series.label(*name).legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], style));
-                }
+            let outline = step_outline(bins);
+            if !outline.is_empty() {
+                legend.push((Swatch::Line(style), format!("{name} (share of all)")));
+            }
+            for run in outline {
+                chart.draw_series(LineSeries::new(run, style))?;
             }
         }
         for (name, v, colour) in [("v_a,crit", va, BLACK), ("v_b,crit", vb, RED)] {
             if inside(&x_range, v) {
                 let style = colour.stroke_width(2);
-                chart
-                    .draw_series(DashedLineSeries::new([(v, y_range.start), (v, y_range.end)], 8, 6, style))?
-                    .label(format!("{name} = {} cm/s", significant(v, 3)))
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], style));
+                chart.draw_series(DashedLineSeries::new([(v, y_range.start), (v, y_range.end)], 8, 6, style))?;
+                legend.push((Swatch::Dashed(style), format!("{name} = {} cm/s", significant(v, 3))));
             }
         }
         if let Some(m) = psi {
-            chart
-                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
-                .label(format!("Eq. 1: ⟨A⟩ = {} (run: {})", significant(m.predicted_a, 3), average_text(&run.a)))
-                .legend(|p| EmptyElement::at(p));
+            legend.push((Swatch::Blank, format!("Eq. 1: ⟨A⟩ = {}", significant(m.predicted_a, 3))));
+            legend.push((Swatch::Blank, format!("run: ⟨A⟩ = {}", average_text(&run.a))));
         }
-        legend!(chart, SeriesLabelPosition::UpperRight);
-        Ok(())
+        side_legend(&side, 60, &legend)
     }
 }
 
