@@ -409,7 +409,9 @@ fn execute(cli: Cli) -> Result<(), String> {
                     [one] => one.join("figures"),
                     _ => PathBuf::from("figures"),
                 });
-                let _ = out; // FIGURES_PENDING
+                for path in riser::figures::draw_all(&runs, &out).map_err(|e| e.to_string())? {
+                    println!("figure  {}", path.display());
+                }
             }
         }
         Command::Sweep { scenes, family, out, control } => {

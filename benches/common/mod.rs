@@ -1,8 +1,8 @@
-//! (Each bench uses a part of this module.)
-#![allow(dead_code)]
 //! The benchmarks' scenes: `scenes/bench_w60.toml`'s material and settings (d = 69 um,
 //! Hertz e = 0.97, E = 1e7, no gravity, T = 2.5e-3 m²/s², dt = 1e-7 s, skin 0.5 d) in a
-//! W x 4W x W box sized for a particle count and solid fraction.
+//! W x 4W x W box sized for a particle count and solid fraction; and the variants of
+//! the absent-physics benchmark. Each bench uses a part of it.
+#![allow(dead_code)]
 
 use riser::{Scene, Simulation};
 use riser_kernels::cells::{CellGrid, NeighbourList};
