@@ -1,7 +1,8 @@
 //! `riser check`: the derived numbers of a scene, before anything runs.
 
 use crate::collision::capture_speed_formula;
-use crate::scene::{NormalLawSpec, Scene, TimeStepRule, MIN_STEPS_PER_COLLISION};
+use crate::gas::MIN_GAS_FRACTION;
+use crate::scene::{FluidLimits, NormalLawSpec, Scene, TimeStepRule, FLUID_CFL, MIN_STEPS_PER_COLLISION};
 use riser_kernels::contact::Hertz;
 use std::fmt::Write;
 
@@ -65,11 +66,9 @@ pub fn report(scene: &Scene) -> String {
     if let Some(gas) = &scene.gas {
         let [nx, ny, nz] = gas.cells(scene.box_size);
         let h = gas.cell_size;
-        let nu = gas.viscosity / gas.density;
-        let eps = 1.0 - scene.solid_fraction();
-        let u = gas.superficial_velocity.unwrap_or(0.0).abs() / eps;
-        let slip = scene.density * 9.8 * scene.diameter.powi(2) / (18.0 * gas.viscosity);
+        let limits = FluidLimits::new(scene, gas);
         let tau = scene.density * scene.diameter.powi(2) / (18.0 * gas.viscosity);
+        let seconds = |t: f64| if t.is_finite() { format!("{t:.4e} s") } else { "none".to_string() };
         let _ = writeln!(
             s,
             "gas                   rho_g = {} kg/m^3, mu_g = {:e} Pa s, U = {:?} m/s, drag {:?}, {:?}",
@@ -84,17 +83,26 @@ pub fn report(scene: &Scene) -> String {
         let _ = writeln!(s, "fluid dt              {:.4e} s = {:.1} DEM steps", gas.dt, gas.dt / scene.dt);
         let _ = writeln!(
             s,
-            "  CFL limit (0.3)     {:.4e} s at the interstitial |u| + Stokes slip = {:.3} m/s",
-            0.3 * h / (u + slip),
-            u + slip
+            "  CFL limit ({FLUID_CFL})     {} at the interstitial |u| + Stokes slip = {:.3} m/s",
+            seconds(limits.advection),
+            limits.speed
         );
         let _ = writeln!(
             s,
-            "  viscous limit       {:.4e} s (eps_g rho_g dx^2 / (6 mu_g) at eps_g = 0.4)",
-            0.4 * h * h / (6.0 * nu)
+            "  viscous limit       {} (eps_g rho_g dx^2 / (6 mu_g) at eps_g = {MIN_GAS_FRACTION})",
+            seconds(limits.viscous)
         );
-        let _ =
-            writeln!(s, "  displacement limit  {:.4e} s (particles move < 0.2 dx at the Stokes slip)", 0.2 * h / slip);
+        let _ = writeln!(
+            s,
+            "  displacement limit  {} (particles move < 0.2 dx at the Stokes slip {:.3} m/s)",
+            seconds(limits.displacement),
+            limits.slip
+        );
+        let _ = writeln!(
+            s,
+            "  (scene loading refuses a gas.dt above the smallest; pressure solves stop the run after {} iterations)",
+            scene.pressure_max_iterations
+        );
         let _ = writeln!(s, "coupling interval     dt_f / tau_p = {:.3e} (Stokes tau_p = {:.4} s)", gas.dt / tau, tau);
     }
     let rule = match scene.dt_rule {

@@ -2,7 +2,7 @@
 //! capture speed of the continuous model for comparison (physics.md §8.1).
 
 use crate::scene::{NormalLawSpec, Scene};
-use crate::sim::{SimError, Simulation};
+use crate::sim::{Limits, SimError, Simulation};
 use riser_kernels::pair::pair_state;
 use riser_kernels::Particles;
 
@@ -33,6 +33,18 @@ pub struct Collision {
 /// begins within a step, so tests can sample it. The box is 8 d on a side, centred on
 /// the pair.
 pub fn binary_collision(scene: &Scene, speed: f64, direction: [f64; 3], phase: f64) -> Result<Collision, SimError> {
+    binary_collision_with(scene, speed, direction, phase, Limits::default())
+}
+
+/// [`binary_collision`] under other health bounds, e.g. loosened to see what a step the
+/// checks refuse would do.
+pub fn binary_collision_with(
+    scene: &Scene,
+    speed: f64,
+    direction: [f64; 3],
+    phase: f64,
+    limits: Limits,
+) -> Result<Collision, SimError> {
     let d = scene.diameter;
     let mut pair_scene = scene.clone();
     pair_scene.particle_count = 2;
@@ -50,6 +62,7 @@ pub fn binary_collision(scene: &Scene, speed: f64, direction: [f64; 3], phase: f
         particles.push(id, position, velocity, 0.5 * d, scene.particle_mass());
     }
     let mut sim = Simulation::from_particles(pair_scene, particles)?;
+    sim.limits = limits;
     let mut max_overlap = 0.0f64;
     let mut onset: Option<f64> = None;
     let approach_limit = 10.0 * gap / speed + 10.0 * scene.dt;

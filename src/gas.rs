@@ -22,34 +22,59 @@ use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, GasParameters, GasSta
 use riser_kernels::gas::poisson::{PeriodicGrid, SolveError};
 use riser_kernels::Particles;
 
-/// Gas fraction below which a cell is packed beyond what the models cover.
+/// The smallest gas fraction a cell is given: 1 - 0.64, random close packing.
+///
+/// Particle-in-cell deposition counts centres, so a cell of a dense but legitimate packing
+/// (a settled bed, a close-packed cluster) can hold more particle volume than random close
+/// packing allows on average, and even more than the cell's own volume. Such a cell's gas
+/// fraction is floored here rather than stopping the run: the drag laws and the projection
+/// then see at most random close packing, every field stays finite, and the momentum
+/// exchange stays exact (it does not depend on ε). The cost is that the gas continuity in
+/// those cells no longer sees all of the particle volume; [`Packing`] reports it, and
+/// `riser run` says so once. Overlapping particles, the other way to pack a cell, stop
+/// the run in the DEM health check long before.
 pub const MIN_GAS_FRACTION: f64 = 0.36;
+
+/// Cells whose deposited gas fraction fell below [`MIN_GAS_FRACTION`] in a fluid step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Packing {
+    /// Cells floored.
+    pub floored_cells: usize,
+    /// The densest cell and its gas fraction before the floor.
+    pub densest_cell: [usize; 3],
+    pub densest_gas_fraction: f64,
+}
 
 /// Why a fluid step failed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum GasError {
-    Solver(SolveError),
-    /// A cell is packed denser than random close packing.
-    Packed {
-        cell: [usize; 3],
-        gas_fraction: f64,
-    },
+    /// The grid could not be set up.
+    Grid(SolveError),
+    /// A pressure solve failed; `tolerance` and `max_iterations` are the run's settings.
+    Solver { error: SolveError, tolerance: f64, max_iterations: usize },
 }
 
 impl std::fmt::Display for GasError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Self::Solver(e) => write!(f, "gas pressure solve failed: {e}; reduce gas.dt or loosen gas.pressure_tolerance"),
-            Self::Packed { cell, gas_fraction } => write!(
-                f,
-                "gas cell ({}, {}, {}) has gas fraction {gas_fraction:.3} (solid fraction {:.3}), denser than random close \
-                 packing: particles overlap far too much (reduce time.dt) or the cell is smaller than the particles \
-                 allow (increase gas.cell_size)",
-                cell[0],
-                cell[1],
-                cell[2],
-                1.0 - gas_fraction
-            ),
+            Self::Grid(e) => write!(f, "gas grid: {e}"),
+            Self::Solver { error, tolerance, max_iterations } => {
+                write!(f, "gas pressure solve failed, the run stops rather than continue with an unsolved pressure: {error}; ")?;
+                match error {
+                    SolveError::NotConverged { stalled: true, .. } => write!(
+                        f,
+                        "the residual stalled at the round-off floor, so gas.pressure_tolerance = {tolerance:e} cannot \
+                         be reached: loosen gas.pressure_tolerance (1e-8 to 1e-10 is usual)"
+                    ),
+                    SolveError::NotConverged { .. } => write!(
+                        f,
+                        "raise gas.pressure_max_iterations (now {max_iterations}) or loosen gas.pressure_tolerance \
+                         (now {tolerance:e}); dense clusters raise the iteration count (physics.md 7.3), and a \
+                         smaller gas.dt lowers it"
+                    ),
+                    _ => write!(f, "the gas state is not usable: reduce gas.dt (and time.dt)"),
+                }
+            }
         }
     }
 }
@@ -78,6 +103,8 @@ pub struct GasPhase {
     /// Per id: the particle's drag coefficient f̃ of this step [kg/s].
     coefficient: Vec<f64>,
     pub last: Option<FlowReport>,
+    /// Cells floored at [`MIN_GAS_FRACTION`] in the last fluid step.
+    pub packing: Packing,
     pub ledger: Ledger,
     pub fluid_steps: u64,
 }
@@ -93,6 +120,7 @@ impl Clone for GasPhase {
             exchange: self.exchange.clone(),
             coefficient: self.coefficient.clone(),
             last: self.last,
+            packing: self.packing,
             ledger: self.ledger,
             fluid_steps: self.fluid_steps,
         }
@@ -110,7 +138,7 @@ impl GasPhase {
     /// p' = 0, G = 0 (physics.md §1).
     pub fn new(scene: &Scene, spec: GasSpec) -> Result<Self, GasError> {
         let [nx, ny, nz] = spec.cells(scene.box_size);
-        let grid = PeriodicGrid::new(nx, ny, nz, spec.cell_size).map_err(GasError::Solver)?;
+        let grid = PeriodicGrid::new(nx, ny, nz, spec.cell_size).map_err(GasError::Grid)?;
         let mean_eps = 1.0 - scene.solid_fraction();
         let u = spec.superficial_velocity.unwrap_or(0.0) / mean_eps;
         let state = GasState::uniform(&grid, mean_eps, [0.0, u, 0.0], 0.0);
@@ -120,18 +148,19 @@ impl GasPhase {
             gravity: scene.gravity.unwrap_or([0.0; 3]),
             superficial_velocity: spec.superficial_velocity,
             tolerance: spec.pressure_tolerance,
-            max_iterations: 1000,
+            max_iterations: scene.pressure_max_iterations,
         };
         let cells = grid.nx * grid.ny * grid.nz;
         Ok(Self {
             spec,
             grid,
             state,
-            flow: Flow::new(grid).map_err(GasError::Solver)?,
+            flow: Flow::new(grid).map_err(GasError::Grid)?,
             params,
             exchange: Exchange::empty(cells),
             coefficient: Vec::new(),
             last: None,
+            packing: Packing::default(),
             ledger: Ledger::default(),
             fluid_steps: 0,
         })
@@ -157,13 +186,17 @@ impl GasPhase {
                 solid[c] += w * vp;
             }
         }
+        let mut packing = Packing { densest_gas_fraction: 1.0, ..Packing::default() };
         for (c, s) in solid.iter().enumerate() {
             let eps = 1.0 - s / volume;
-            if eps < MIN_GAS_FRACTION {
-                return Err(GasError::Packed { cell: self.grid.cell(c), gas_fraction: eps });
+            if eps < packing.densest_gas_fraction {
+                packing.densest_gas_fraction = eps;
+                packing.densest_cell = self.grid.cell(c);
             }
-            self.exchange.eps[c] = eps;
+            packing.floored_cells += usize::from(eps < MIN_GAS_FRACTION);
+            self.exchange.eps[c] = eps.max(MIN_GAS_FRACTION);
         }
+        self.packing = packing;
         self.exchange.drag.fill(0.0);
         for m in &mut self.exchange.drag_velocity {
             m.fill(0.0);
@@ -187,7 +220,12 @@ impl GasPhase {
             }
         }
         // 2. The gas.
-        self.last = Some(self.flow.step(&mut self.state, &self.exchange, &self.params, dt).map_err(GasError::Solver)?);
+        let (tolerance, max_iterations) = (self.params.tolerance, self.params.max_iterations);
+        let report = self
+            .flow
+            .step(&mut self.state, &self.exchange, &self.params, dt)
+            .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
+        self.last = Some(report);
         self.fluid_steps += 1;
         // 3. Held accelerations: drag against the new gas velocity, -V_p ∇p' + V_p G ŷ.
         for c in [&mut p.ax, &mut p.ay, &mut p.az] {

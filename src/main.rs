@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use riser::collision::{binary_collision, capture_speed, capture_speed_formula, Outcome};
-use riser::scene::{NormalLawSpec, Scene, MIN_STEPS_PER_COLLISION};
+use riser::scene::{NormalLawSpec, Scene};
 use riser::Simulation;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -27,7 +27,8 @@ enum Command {
         /// Run directory (default: runs/<scene name>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Run even if the time step resolves a 1 m/s collision in fewer than 10 steps.
+        /// Run even if the time step resolves a 1 m/s collision in fewer than 10 steps
+        /// (the run still stops at the first contact its step cannot resolve).
         #[arg(long)]
         force: bool,
         #[command(flatten)]
@@ -229,16 +230,10 @@ fn material(args: &MaterialArgs) -> Result<Scene, String> {
 }
 
 fn refuse_coarse_dt(scene: &Scene, force: bool) -> Result<(), String> {
-    let steps = scene.steps_per_fast_collision();
-    if steps < MIN_STEPS_PER_COLLISION && !force {
-        return Err(format!(
-            "time.dt = {:e} s resolves a 1 m/s collision ({:.3e} s) in {steps:.1} steps, fewer than {MIN_STEPS_PER_COLLISION}: \
-             reduce time.dt, or pass --force to run anyway",
-            scene.dt,
-            scene.collision_time(1.0)
-        ));
+    if force {
+        return Ok(());
     }
-    Ok(())
+    scene.check_time_step()
 }
 
 /// Marks an error return that is a clean SIGINT/SIGTERM stop (exit status 130).

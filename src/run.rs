@@ -259,11 +259,27 @@ fn drive(
     let (mut last_draw, mut last_checkpoint_wall) = (start, start);
     let mut ending = Ending::Finished;
     let mut last_checkpoint_step = first_step;
+    let mut told_packing = false;
     while sim.clock.step < end_step {
         if let Err(error) = sim.step() {
+            // The state is not written: the newest checkpoint on disk is the last good one.
             bar.finish_and_clear();
             let _ = series.flush();
             return Err(RunError::Sim { error, last_checkpoint });
+        }
+        if let Some(packing) = sim.gas.as_ref().map(|g| g.packing).filter(|p| p.floored_cells > 0 && !told_packing) {
+            told_packing = true;
+            (options.notify)(&format!(
+                "t = {:.6} s: {} gas cell(s) hold more particle volume than random close packing (densest: cell \
+                 ({}, {}, {}) at gas fraction {:.3}); their gas fraction is floored at {} (said once per run)",
+                sim.clock.time,
+                packing.floored_cells,
+                packing.densest_cell[0],
+                packing.densest_cell[1],
+                packing.densest_cell[2],
+                packing.densest_gas_fraction,
+                crate::gas::MIN_GAS_FRACTION
+            ));
         }
         let step = sim.clock.step;
         // Rows on the grid of `row_every` steps; with gas a step call advances a whole

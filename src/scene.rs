@@ -240,6 +240,7 @@ pub mod raw {
         pub cell_size: Option<Length>,
         pub dt: Option<f64>,
         pub pressure_tolerance: Option<f64>,
+        pub pressure_max_iterations: Option<u64>,
     }
 
     #[derive(Debug, Deserialize, Default)]
@@ -300,7 +301,16 @@ pub struct Scene {
     pub checkpoint: CheckpointPolicy,
     /// The gas phase, if any.
     pub gas: Option<GasSpec>,
+    /// Iteration cap of each pressure solve (`gas.pressure_max_iterations`). A solver
+    /// setting, not physics: a solve that converges gives the same bits under any cap, so
+    /// a run may be resumed with another; a solve that hits it stops the run.
+    pub pressure_max_iterations: usize,
 }
+
+/// Default [`Scene::pressure_max_iterations`]: the FFT-preconditioned solves of the
+/// paper's case take tens of iterations; dense clusters take about ten times more
+/// (physics.md §7.3), which this leaves room for.
+pub const DEFAULT_PRESSURE_MAX_ITERATIONS: usize = 1000;
 
 /// The gas phase of a scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -581,6 +591,7 @@ impl Scene {
             output_interval: 0.0,
             checkpoint: CheckpointPolicy::default(),
             gas: None,
+            pressure_max_iterations: DEFAULT_PRESSURE_MAX_ITERATIONS,
         };
         match (t.dt, t.dt_fraction) {
             (Some(dt), None) => {
@@ -665,6 +676,16 @@ impl Scene {
         scene.checkpoint = policy;
         if let Some(g) = &raw.gas {
             scene.gas = Some(gas_spec(g, &scene)?);
+            if let Some(cap) = g.pressure_max_iterations {
+                if cap == 0 {
+                    return Err(invalid(
+                        "gas.pressure_max_iterations",
+                        0,
+                        format!("must be at least 1 (default {DEFAULT_PRESSURE_MAX_ITERATIONS})"),
+                    ));
+                }
+                scene.pressure_max_iterations = usize::try_from(cap).unwrap_or(usize::MAX);
+            }
         }
         Ok(scene)
     }
@@ -710,6 +731,76 @@ impl Scene {
     #[must_use]
     pub fn steps_per_fast_collision(&self) -> f64 {
         self.collision_time(1.0) / self.dt
+    }
+
+    /// The check `riser check` and `riser run` make before running (skipped by
+    /// `--force`): a time step that resolves a 1 m/s collision in fewer than
+    /// [`MIN_STEPS_PER_COLLISION`] steps is refused, with the fix. `--force` skips only
+    /// this; the runtime health checks still stop a run at the first contact the step
+    /// cannot resolve.
+    pub fn check_time_step(&self) -> Result<(), String> {
+        let steps = self.steps_per_fast_collision();
+        if steps >= MIN_STEPS_PER_COLLISION {
+            return Ok(());
+        }
+        let t = self.collision_time(1.0);
+        Err(format!(
+            "time.dt = {:e} s resolves a 1 m/s collision ({t:.3e} s) in {steps:.1} steps, fewer than \
+             {MIN_STEPS_PER_COLLISION}: lower time.dt to <= {:.3e} s, or use time.dt_fraction <= {} (50 steps per \
+             collision at time.reference_speed), or pass --force to run anyway (the run still stops at the first \
+             contact its step cannot resolve)",
+            self.dt,
+            t / MIN_STEPS_PER_COLLISION,
+            1.0 / 50.0
+        ))
+    }
+}
+
+/// The fluid step's stability limits (physics.md §7.4), as `riser check` prints them and
+/// as scene loading enforces them on `gas.dt`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FluidLimits {
+    /// Gas speed the advection limit assumes: the interstitial |U|/ε̄_g plus the Stokes
+    /// settling slip under the scene's gravity [m/s].
+    pub speed: f64,
+    /// Stokes settling slip ρ_p |g| d² / (18 μ_g) [m/s] (0 without gravity).
+    pub slip: f64,
+    /// Advection: CFL 0.3 at `speed` [s] (infinite when `speed` is 0).
+    pub advection: f64,
+    /// Explicit viscous stress at the densest gas fraction the run allows,
+    /// ε_min ρ_g Δ² / (6 μ_g) with ε_min = [`crate::gas::MIN_GAS_FRACTION`] [s].
+    pub viscous: f64,
+    /// Particles move less than 0.2 Δ per fluid step at `slip` [s] (infinite without gravity).
+    pub displacement: f64,
+}
+
+/// CFL number the advection limit allows.
+pub const FLUID_CFL: f64 = 0.3;
+
+impl FluidLimits {
+    /// The limits of `gas` in `scene`.
+    #[must_use]
+    pub fn new(scene: &Scene, gas: &GasSpec) -> Self {
+        let h = gas.cell_size;
+        let g = scene.gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt());
+        let slip = scene.density * g * scene.diameter.powi(2) / (18.0 * gas.viscosity);
+        let speed = gas.superficial_velocity.unwrap_or(0.0).abs() / (1.0 - scene.solid_fraction()) + slip;
+        let limit = |length: f64, speed: f64| if speed > 0.0 { length / speed } else { f64::INFINITY };
+        Self {
+            speed,
+            slip,
+            advection: limit(FLUID_CFL * h, speed),
+            viscous: crate::gas::MIN_GAS_FRACTION * gas.density * h * h / (6.0 * gas.viscosity),
+            displacement: limit(0.2 * h, slip),
+        }
+    }
+
+    /// The binding limit: (name, seconds).
+    #[must_use]
+    pub fn smallest(&self) -> (&'static str, f64) {
+        [("advection", self.advection), ("viscous", self.viscous), ("particle displacement", self.displacement)]
+            .into_iter()
+            .fold(("viscous", f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a })
     }
 }
 
@@ -763,7 +854,7 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
         ));
     }
     use riser_kernels::{coupling::Scheme, drag::DragLaw};
-    Ok(GasSpec {
+    let spec = GasSpec {
         density,
         viscosity,
         superficial_velocity,
@@ -779,7 +870,31 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
         cell_size,
         dt,
         pressure_tolerance,
-    })
+    };
+    // A fluid step beyond a stability limit is refused here, at load, rather than run:
+    // the explicit advection and viscous terms blow up past theirs, and past the
+    // displacement limit the coupling lags the particles by more than the estimates hold.
+    let limits = FluidLimits::new(scene, &spec);
+    let (binding, limit) = limits.smallest();
+    if dt > limit {
+        return Err(invalid(
+            "gas.dt",
+            Number(dt),
+            format!(
+                "exceeds the fluid step's {binding} limit {limit:.3e} s, so it is refused (limits: advection {:.3e} s \
+                 at CFL {FLUID_CFL} and |u| = {:.3} m/s, viscous {:.3e} s at eps_g = {}, particle displacement {:.3e} s \
+                 at the Stokes slip {:.3} m/s): use gas.dt <= {limit:.3e} s (physics.md 7.4 recommends 1e-5 to 2e-5 s \
+                 for the paper's case)",
+                limits.advection,
+                limits.speed,
+                limits.viscous,
+                crate::gas::MIN_GAS_FRACTION,
+                limits.displacement,
+                limits.slip
+            ),
+        ));
+    }
+    Ok(spec)
 }
 
 impl Scene {

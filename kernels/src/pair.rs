@@ -8,13 +8,20 @@ use crate::contact::{effective_mass, effective_radius, Cohesion, ContactLaw, Nor
 use crate::split::{split_reduce, Grain, Split};
 use crate::{Particles, PeriodicBox};
 
-/// What one force evaluation saw, reduced over all pairs.
+/// What one force evaluation saw, reduced over all pairs. Every field is a maximum (with
+/// the first pair index on ties) or an integer count, so the reduction is exact and the
+/// same for any split of the pair list.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PairSummary {
     /// Largest overlap over the sum of radii among pairs in contact.
     pub max_overlap_ratio: f64,
     /// Pair index where it occurred (first on ties).
     pub max_overlap_pair: u32,
+    /// Largest dt·(ω + γ) among pairs in contact (see `NormalLaw::step_rate`): the step
+    /// in units of the stiffest contact's own time scale.
+    pub max_step_rate: f64,
+    /// Pair index where it occurred (first on ties).
+    pub max_step_rate_pair: u32,
     /// Pairs that came into or left contact in this evaluation.
     pub changes: u32,
     /// Pairs in contact.
@@ -23,12 +30,25 @@ pub struct PairSummary {
 
 impl PairSummary {
     fn merge(a: Self, b: Self) -> Self {
+        // `a` covers the lower pair indices, so keeping it on ties keeps the first.
         let (max_overlap_ratio, max_overlap_pair) = if b.max_overlap_ratio > a.max_overlap_ratio {
             (b.max_overlap_ratio, b.max_overlap_pair)
         } else {
             (a.max_overlap_ratio, a.max_overlap_pair)
         };
-        Self { max_overlap_ratio, max_overlap_pair, changes: a.changes + b.changes, contacts: a.contacts + b.contacts }
+        let (max_step_rate, max_step_rate_pair) = if b.max_step_rate > a.max_step_rate {
+            (b.max_step_rate, b.max_step_rate_pair)
+        } else {
+            (a.max_step_rate, a.max_step_rate_pair)
+        };
+        Self {
+            max_overlap_ratio,
+            max_overlap_pair,
+            max_step_rate,
+            max_step_rate_pair,
+            changes: a.changes + b.changes,
+            contacts: a.contacts + b.contacts,
+        }
     }
 }
 
@@ -45,8 +65,11 @@ pub struct PairState {
 
 /// Geometry of slots `i`, `j`: minimum-image normal, overlap and approach speed.
 ///
-/// Coincident centres (s = 0) have no direction; the normal is then +x from the lower
-/// id to the higher, which does not depend on storage order.
+/// Coincident centres (s = 0, including separations so small that s² underflows) have
+/// no direction. The normal is then the x axis pointing from the lower id to the higher,
+/// so the spring pushes the lower id towards -x and the higher towards +x: finite, the
+/// same for any storage order or thread count, and exactly opposite on the two
+/// particles. Any s² > 0, however small, gives a finite unit normal (1/s ≤ 1e162).
 #[inline(always)]
 #[must_use]
 pub fn pair_state(p: &Particles, bx: &PeriodicBox, i: usize, j: usize) -> PairState {
@@ -152,6 +175,16 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
                     };
                     part.force[k] = PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed };
                     bits = HAS_FORCE;
+                    if touching {
+                        // The health check's measure: contacts are rare at the paper's
+                        // solid fraction, so this costs one multiply-add and a compare
+                        // per contact (the roots are shared with the force).
+                        let rate = dt * law.step_rate(state.overlap, r_eff, m_eff);
+                        if rate > summary.max_step_rate {
+                            summary.max_step_rate = rate;
+                            summary.max_step_rate_pair = (offset + k) as u32;
+                        }
+                    }
                 }
                 if touching {
                     let ratio = state.overlap / (p.radius[i] + p.radius[j]);

@@ -62,6 +62,20 @@ impl NormalLaw for Hertz {
     fn elastic_collision_time(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
         HERTZ_TIME_CONSTANT * (mass_eff / self.stiffness(radius_eff)).powf(0.4) * speed.powf(-0.2)
     }
+
+    fn elastic_max_overlap(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        self.max_overlap(speed, radius_eff, mass_eff)
+    }
+
+    /// k_t = (3/2) K_h δ^{1/2} and c = η₀ δ^{1/4} give ω = √(3/2) √(K_h/m*) δ^{1/4} and
+    /// γ = α √(K_h/m*) δ^{1/4}: both grow as δ^{1/4}, so the deepest contact is the one
+    /// the step resolves worst. At the peak of an elastic impact ω t_c = 4.03, so
+    /// dt (ω + γ) ≈ 4 / (steps per collision) for small α.
+    #[inline(always)]
+    fn step_rate(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        let k = self.stiffness(radius_eff);
+        (1.5f64.sqrt() + self.alpha) * (k / mass_eff).sqrt() * overlap.sqrt().sqrt()
+    }
 }
 
 #[cfg(test)]
@@ -84,6 +98,21 @@ mod tests {
         // 2.868 (m*² / (R* E*² v))^{1/5} gives 13.04 µs, as this does.
         let t = h.elastic_collision_time(0.05, r, m);
         assert!((t / 13.037e-6 - 1.0).abs() < 1e-3, "{t}");
+    }
+
+    /// ω from the tangent stiffness and γ from the dashpot, checked against finite
+    /// differences of the force law.
+    #[test]
+    fn step_rate_is_frequency_plus_damping_rate() {
+        let (mut h, r, m) = paper();
+        h.alpha = 0.5;
+        for &delta in &[1e-9, 1e-7, 5e-6] {
+            let (dd, dv) = (delta * 1e-6, 1e-6);
+            let k_t = (h.force(delta + dd, 0.0, r, m) - h.force(delta - dd, 0.0, r, m)) / (2.0 * dd);
+            let c = (h.force(delta, dv, r, m) - h.force(delta, -dv, r, m)) / (2.0 * dv);
+            let want = (k_t / m).sqrt() + c / m;
+            assert!((h.step_rate(delta, r, m) / want - 1.0).abs() < 1e-6, "{delta}");
+        }
     }
 
     #[test]

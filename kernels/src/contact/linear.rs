@@ -43,6 +43,16 @@ impl NormalLaw for LinearSpringDashpot {
     fn elastic_collision_time(&self, _speed: f64, _radius_eff: f64, mass_eff: f64) -> f64 {
         std::f64::consts::PI * (mass_eff / self.stiffness).sqrt()
     }
+
+    fn elastic_max_overlap(&self, speed: f64, _radius_eff: f64, mass_eff: f64) -> f64 {
+        speed * (mass_eff / self.stiffness).sqrt()
+    }
+
+    /// ω = √(k/m*) and γ = 2 ζ ω with ζ the damping ratio: constant over the contact.
+    #[inline(always)]
+    fn step_rate(&self, _overlap: f64, _radius_eff: f64, mass_eff: f64) -> f64 {
+        (1.0 + 2.0 * self.damping_ratio) * (self.stiffness / mass_eff).sqrt()
+    }
 }
 
 #[cfg(test)]

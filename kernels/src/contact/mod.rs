@@ -33,6 +33,19 @@ pub trait NormalLaw: Copy + Send + Sync {
     /// Duration of an elastic (undamped, cohesionless) head-on collision at impact
     /// speed `speed` [s].
     fn elastic_collision_time(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64;
+
+    /// Largest overlap of an elastic (undamped, cohesionless) head-on collision at impact
+    /// speed `speed` [m].
+    fn elastic_max_overlap(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64;
+
+    /// ω + γ [1/s] at `overlap` > 0: the contact's local angular frequency
+    /// ω = √(k_t/m*), k_t = ∂F/∂δ, plus its damping rate γ = c/m*, c = ∂F/∂v_n.
+    ///
+    /// It is how fast the contact changes the pair's relative motion, so dt·(ω + γ) is the
+    /// step measured in the contact's own time: the kick-drift integrator follows a contact
+    /// while it is well below 1 and creates energy near 2 (an undamped linear spring is
+    /// unstable for ω dt > 2; a strong dashpot lowers that limit).
+    fn step_rate(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64;
 }
 
 /// A complete normal law: spring-dashpot `N` plus cohesion `C`.
@@ -69,6 +82,13 @@ impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
             f -= self.cohesion.force_in_contact();
         }
         f
+    }
+
+    /// ω + γ of the spring-dashpot at `overlap` (see [`NormalLaw::step_rate`]); the
+    /// square-force cohesion is constant in contact, so it adds nothing.
+    #[inline(always)]
+    pub fn step_rate(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        self.normal.step_rate(overlap, radius_eff, mass_eff)
     }
 
     /// Largest centre distance at which a pair of radii `ri`, `rj` can interact [m].
