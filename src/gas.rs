@@ -28,9 +28,12 @@ use riser_kernels::Particles;
 /// (a settled bed, a close-packed cluster) can hold more particle volume than random close
 /// packing allows on average, and even more than the cell's own volume. Such a cell's gas
 /// fraction is floored here rather than stopping the run: the drag laws and the projection
-/// then see at most random close packing, every field stays finite, and the momentum
-/// exchange stays exact (it does not depend on ε). The cost is that the gas continuity in
-/// those cells no longer sees all of the particle volume; [`Packing`] reports it, and
+/// then see at most random close packing, and every field stays finite. The particles of
+/// a floored cell share the solid volume the gas now sees, 1 - ε, instead of their own:
+/// their pressure-gradient and mean-gradient forces are scaled by (1 - ε)/φ_deposited, so
+/// those forces still cancel the gas's exactly and the momentum ledger stays exact (drag
+/// does not depend on the floor). The cost is that the gas continuity and the buoyancy in
+/// those cells see less than all of the particle volume; [`Packing`] reports it, and
 /// `riser run` says so once. Overlapping particles, the other way to pack a cell, stop
 /// the run in the DEM health check long before.
 pub const MIN_GAS_FRACTION: f64 = 0.36;
@@ -102,6 +105,9 @@ pub struct GasPhase {
     exchange: Exchange,
     /// Per id: the particle's drag coefficient f̃ of this step [kg/s].
     coefficient: Vec<f64>,
+    /// Per cell, when some cell is floored: (1 - ε)/φ_deposited, the share of their own
+    /// volume its particles' pressure forces act on (1 elsewhere).
+    pressure_share: Vec<f64>,
     pub last: Option<FlowReport>,
     /// Cells floored at [`MIN_GAS_FRACTION`] in the last fluid step.
     pub packing: Packing,
@@ -119,6 +125,7 @@ impl Clone for GasPhase {
             params: self.params,
             exchange: self.exchange.clone(),
             coefficient: self.coefficient.clone(),
+            pressure_share: self.pressure_share.clone(),
             last: self.last,
             packing: self.packing,
             ledger: self.ledger,
@@ -159,6 +166,7 @@ impl GasPhase {
             params,
             exchange: Exchange::empty(cells),
             coefficient: Vec::new(),
+            pressure_share: Vec::new(),
             last: None,
             packing: Packing::default(),
             ledger: Ledger::default(),
@@ -197,6 +205,13 @@ impl GasPhase {
             self.exchange.eps[c] = eps.max(MIN_GAS_FRACTION);
         }
         self.packing = packing;
+        if packing.floored_cells > 0 {
+            self.pressure_share.clear();
+            // Only floored cells (where s/V > 1 - MIN_GAS_FRACTION > 0) share; the rest
+            // keep exactly their own volume.
+            let cap = (1.0 - MIN_GAS_FRACTION) * volume;
+            self.pressure_share.extend(solid.iter().map(|&s| if s > cap { cap / s } else { 1.0 }));
+        }
         self.exchange.drag.fill(0.0);
         for m in &mut self.exchange.drag_velocity {
             m.fill(0.0);
@@ -232,15 +247,26 @@ impl GasPhase {
             c.resize(slots.len(), 0.0);
         }
         let g = self.state.mean_gradient;
+        let floored = self.packing.floored_cells > 0;
         for (id, &k) in slots.iter().enumerate() {
             let k = k as usize;
             let w = self.weights(p, k);
             let ug = interpolate_vector(&w, |c| cell_velocity(&self.grid, &self.state.vel, c));
-            let grad = interpolate_vector(&w, |c| cell_gradient(&self.grid, &self.state.pressure, c));
             let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
+            // (-∇p' + G ŷ) V_p, with V_p shared out in floored cells (see MIN_GAS_FRACTION);
+            // the unfloored path is kept separate so its bits do not change.
+            let (grad, lift) = if floored {
+                let share = &self.pressure_share;
+                let grad = interpolate_vector(&w, |c| {
+                    cell_gradient(&self.grid, &self.state.pressure, c).map(|x| share[c] * x)
+                });
+                (grad, vp * g * interpolate(&w, |c| share[c]))
+            } else {
+                (interpolate_vector(&w, |c| cell_gradient(&self.grid, &self.state.pressure, c)), vp * g)
+            };
             let f = self.coefficient[id];
             let v = [p.vx[k], p.vy[k], p.vz[k]];
-            let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { vp * g } else { 0.0 });
+            let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
             p.ax[k] = force[0] * p.inv_mass[k];
             p.ay[k] = force[1] * p.inv_mass[k];
             p.az[k] = force[2] * p.inv_mass[k];

@@ -252,7 +252,11 @@ impl std::fmt::Display for SimError {
                     f,
                     "): the forces on it overflowed or the integration became unstable with time.dt = {dt:e} s: \
                      lower time.dt (or use time.dt_fraction <= 0.02){}",
-                    if r.gas_acceleration.is_some() { ", and gas.dt if the gas acceleration is not finite" } else { "" }
+                    if r.gas_acceleration.is_some() {
+                        ", and gas.dt if the gas acceleration is not finite"
+                    } else {
+                        ""
+                    }
                 )
             }
             Self::BadIds => write!(f, "particle ids must be 0..N, each once"),
@@ -644,9 +648,7 @@ impl Simulation {
     /// only ORs a flag; this cold scan names the particle).
     fn non_finite(&self, dt: f64) -> SimError {
         let p = &self.particles;
-        let bad = |k: usize| {
-            ![p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k]].iter().all(|v| v.is_finite())
-        };
+        let bad = |k: usize| ![p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k]].iter().all(|v| v.is_finite());
         let slots = self.slots_by_id();
         // The flag comes from the positions, so some slot is bad; slot 0 only guards.
         let k = slots.iter().map(|&k| k as usize).find(|&k| bad(k)).unwrap_or(0);
