@@ -69,6 +69,11 @@ impl std::fmt::Display for GasError {
                         "the residual stalled at the round-off floor, so gas.pressure_tolerance = {tolerance:e} cannot \
                          be reached: loosen gas.pressure_tolerance (1e-8 to 1e-10 is usual)"
                     ),
+                    SolveError::NotConverged { .. } if *tolerance < 1e-14 => write!(
+                        f,
+                        "gas.pressure_tolerance = {tolerance:e} is below what double-precision round-off can reach \
+                         (about 1e-14 at best): loosen gas.pressure_tolerance (1e-8 to 1e-10 is usual)"
+                    ),
                     SolveError::NotConverged { .. } => write!(
                         f,
                         "raise gas.pressure_max_iterations (now {max_iterations}) or loosen gas.pressure_tolerance \
@@ -202,7 +207,8 @@ impl GasPhase {
                 packing.densest_cell = self.grid.cell(c);
             }
             packing.floored_cells += usize::from(eps < MIN_GAS_FRACTION);
-            self.exchange.eps[c] = eps.max(MIN_GAS_FRACTION);
+            // Not `max`, which would turn a NaN (from a non-finite particle) into the floor.
+            self.exchange.eps[c] = if eps < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { eps };
         }
         self.packing = packing;
         if packing.floored_cells > 0 {

@@ -325,7 +325,8 @@ pub struct GasSpec {
     pub coupling: riser_kernels::coupling::Scheme,
     /// Cubic cell width Δ [m].
     pub cell_size: f64,
-    /// Fluid step [s].
+    /// Fluid step [s]. Scene loading refuses one above the smallest [`FluidLimits`]
+    /// (advection, viscous, particle displacement) rather than run it.
     pub dt: f64,
     /// Relative residual of the pressure solves.
     pub pressure_tolerance: f64,

@@ -288,11 +288,14 @@ pub struct Limits {
 pub const MAX_OVERLAP_RATIO: f64 = 0.5;
 
 /// dt·(ω + γ) above which the run stops. An elastic Hertz impact peaks at ω t_c = 4.03,
-/// so 1 means about 4 steps per collision: restitution is then off by ~1% for e = 1 and
-/// ~20% for e = 0.5, and measured binary collisions create energy (rebound faster than
-/// impact) from about 1.6 (e = 1) to 2 (e = 0.01, whose dashpot is strong). The bound sits
-/// at half the point where runs blow up, far above any step `riser check` accepts
-/// (10 steps per 1 m/s collision gives 0.64 at 10 m/s).
+/// so 1 means about 4 steps per collision for e near 1 (about 9 at e = 0.01, whose dashpot
+/// rate adds to ω). There, measured binary collisions are off by up to a few percent for e
+/// near 1, either way (a near-elastic rebound can come out 2% faster than it came in: the
+/// integrator's bounded energy error), and by 10-20% for e <= 0.5. Beyond it the errors
+/// grow fast: at 1.5 steps per collision (≈ 2.7) every rebound is faster than its impact,
+/// by 1.4x for e = 1 to 5.4x for e = 0.01, and a run gains energy without bound. Stopping
+/// at 1 catches that at the first contact, with margin, and stays far above any step
+/// `riser check` accepts (10 steps per 1 m/s collision gives 0.64 at 10 m/s).
 pub const MAX_STEP_RATE: f64 = 1.0;
 
 /// dt·(ω + γ) that resolves a contact well (about 40 steps per collision): what the

@@ -159,11 +159,12 @@ fn a_step_fifty_collision_times_long_stops_at_the_first_contact() {
 }
 
 /// Where the bound sits: a collision resolved by 1.5 steps (dt (ω + γ) ≈ 2.7 at its
-/// peak for e near 1) rebounds faster than it came in when unchecked, and the check stops
-/// it; one resolved by 5 steps (≈ 0.8) runs and keeps e within 2%. A strong dashpot adds
-/// its rate γ to ω, so low restitution needs more steps: e = 0.01 at 12 steps runs.
+/// peak for e near 1) rebounds faster than it came in, for every e, when unchecked, and
+/// the check stops it; one resolved by 5 steps (≈ 0.8) runs and keeps e within 2%. A
+/// strong dashpot adds its rate γ to ω, so low restitution needs more steps: e = 0.01 at
+/// 12 steps runs.
 #[test]
-fn the_step_rate_bound_stops_before_energy_is_created() {
+fn the_step_rate_bound_stops_steps_that_create_energy_and_passes_resolved_ones() {
     for e in [1.0, 0.97, 0.5, 0.01] {
         let coarse = material(e, 1e7, None, &at_fraction(1.0 / 1.5, 1.0));
         let unchecked = binary_collision_with(&coarse, 1.0, [1.0, 0.0, 0.0], 0.5, NO_LIMITS).unwrap();

@@ -176,9 +176,9 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
                     part.force[k] = PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed };
                     bits = HAS_FORCE;
                     if touching {
-                        // The health check's measure: contacts are rare at the paper's
-                        // solid fraction, so this costs one multiply-add and a compare
-                        // per contact (the roots are shared with the force).
+                        // The health check's measure: a root, a division and a compare
+                        // per contact, and contacts are rare at the paper's solid fraction
+                        // (+0.15% instructions on scenes/bench_w60.toml).
                         let rate = dt * law.step_rate(state.overlap, r_eff, m_eff);
                         if rate > summary.max_step_rate {
                             summary.max_step_rate = rate;

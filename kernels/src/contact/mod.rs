@@ -43,8 +43,8 @@ pub trait NormalLaw: Copy + Send + Sync {
     ///
     /// It is how fast the contact changes the pair's relative motion, so dt·(ω + γ) is the
     /// step measured in the contact's own time: the kick-drift integrator follows a contact
-    /// while it is well below 1 and creates energy near 2 (an undamped linear spring is
-    /// unstable for ω dt > 2; a strong dashpot lowers that limit).
+    /// while it is well below 1 and creates energy beyond about 2 (an undamped linear
+    /// spring is unstable for ω dt > 2).
     fn step_rate(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64;
 }
 
