@@ -4,6 +4,7 @@
 //! contact history, initial states, output and the command-line tools' logic. The
 //! kernels live in `riser-kernels`.
 
+pub mod breakage;
 pub mod collision;
 pub mod diagnostics;
 pub mod gas;

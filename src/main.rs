@@ -65,13 +65,24 @@ enum Command {
         #[command(flatten)]
         material: MaterialArgs,
     },
-    /// Find the capture speed v_a,crit by bisection with the engine itself.
+    /// Find the capture speed v_a,crit by bisection with the engine itself, or with
+    /// --breakage the singlet-doublet breakage speed v_b,crit (physics.md §8.2).
     Threshold {
         #[command(flatten)]
         material: MaterialArgs,
         /// Relative width at which the bisection stops.
         #[arg(long, default_value_t = 1e-4)]
         tolerance: f64,
+        /// Singlet-doublet breakage: collinear and perpendicular impacts, and a survey of
+        /// random configurations.
+        #[arg(long)]
+        breakage: bool,
+        /// Random configurations in the breakage survey.
+        #[arg(long, default_value_t = 200, requires = "breakage")]
+        samples: usize,
+        /// Seed of the breakage survey's configurations.
+        #[arg(long, default_value_t = 1, requires = "breakage")]
+        seed: u64,
     },
     /// Measure particle-steps per second and the per-stage breakdown.
     Bench {
@@ -241,6 +252,44 @@ fn refuse_coarse_dt(scene: &Scene, force: bool) -> Result<(), String> {
     Ok(())
 }
 
+fn print_breakage(scene: &Scene, samples: usize, seed: u64, tolerance: f64) -> Result<(), String> {
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(format!("--tolerance {tolerance} is invalid: give a relative bracket width in (0, 1)"));
+    }
+    if samples == 0 {
+        return Err("--samples 0 is invalid: give at least 1 configuration".into());
+    }
+    let start = std::time::Instant::now();
+    let r = riser::breakage::report(scene, samples, seed, tolerance).map_err(|e| e.to_string())?;
+    let cm = |t: &riser::breakage::Threshold| match t.speed {
+        Some(v) => format!("{:.4} cm/s", 100.0 * v),
+        None => format!("none up to {} m/s", riser::breakage::SPEED_CAP),
+    };
+    let s = &r.survey;
+    println!(
+        "delta_eq             {:.4e} m (dt = {:e} s, F_c = {:e} N)",
+        r.overlap_eq,
+        scene.dt,
+        scene.cohesion_force.unwrap_or(0.0)
+    );
+    println!("collinear C->A->B    {}", cm(&r.collinear));
+    println!("perpendicular        {}", cm(&r.perpendicular));
+    println!("random configs       {} (seed {seed}; {} redrawn because B shielded A)", s.thresholds.len(), s.redrawn);
+    println!("  mean               {:.4} cm/s", 100.0 * s.mean);
+    println!("  median             {:.4} cm/s", 100.0 * s.median);
+    println!("  std deviation      {:.4} cm/s", 100.0 * s.std_dev);
+    println!("  10th / 90th pct    {:.4} / {:.4} cm/s", 100.0 * s.p10, 100.0 * s.p90);
+    println!("  excluded           {} (no breakage up to {} m/s)", s.excluded, riser::breakage::SPEED_CAP);
+    println!(
+        "  trials             {} ({} undecided, counted unbroken: still clustered after {} s or fragments half a box apart)",
+        s.trials,
+        s.undecided,
+        riser::breakage::SETTLE_TIME
+    );
+    println!("wall time            {:.2} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
+
 /// Marks an error return that is a clean SIGINT/SIGTERM stop (exit status 130).
 struct Interrupted;
 
@@ -314,7 +363,11 @@ fn execute(cli: Cli) -> Result<(), String> {
             }
             println!("max overlap          {:.4e} m ({:.3e} d)", c.max_overlap, c.max_overlap / scene.diameter);
         }
-        Command::Threshold { material: args, tolerance } => {
+        Command::Threshold { material: args, tolerance, breakage: true, samples, seed } => {
+            let scene = material(&args)?;
+            print_breakage(&scene, samples, seed, tolerance)?;
+        }
+        Command::Threshold { material: args, tolerance, breakage: false, .. } => {
             let scene = material(&args)?;
             if scene.cohesion_force.is_none() {
                 return Err("no cohesion: every impact rebounds, so there is no capture speed (give --fc)".into());
