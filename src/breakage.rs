@@ -21,14 +21,16 @@
 //!    apart have E ≥ 0, and the dashpot only removes energy, so they can never form.
 //! 3. *Bound pair*: one pair in contact cannot reach separation on its own (its energy
 //!    less the centrifugal energy it would have at separation is negative; spin can
-//!    hold a pair of positive energy together), and the third particle's straight line
-//!    relative to the pair's centre of mass stays beyond 1.5 d (the farthest a
-//!    partner's surface reaches from that centre) for [`FREE_FLIGHT_HORIZON`].
+//!    hold a pair of positive energy together), and the third particle is done with
+//!    it: its straight line relative to the pair's centre of mass stays beyond 1.5 d
+//!    (the farthest a partner's surface reaches from that centre) for
+//!    [`FREE_FLIGHT_HORIZON`], or it has already flown free for that long.
 //!
 //! Energies use the leapfrog state synchronised to whole steps (x_n, v_n), whose energy
 //! error is second order in dt. A trial that none of these decides within
 //! [`SETTLE_TIME`] is counted as unbroken and reported ([`Ending::TimeLimit`]): in the
-//! survey these are mostly a singlet lingering beside a slowly spinning doublet.
+//! survey these are slow impacts far below threshold where C stuck to A and the chain
+//! B–A–C keeps hinging (its spin keeps the internal energy positive).
 //! Equal spheres of the scene's diameter and density throughout.
 
 use crate::history::{pair_key, ContactHistory, ContactRecord};
@@ -49,9 +51,15 @@ pub const SPEED_CAP: f64 = 1.2;
 /// it: 1 ms instead moved the mean of 2000 configurations by 0.002 cm/s.
 pub const FREE_FLIGHT_HORIZON: f64 = 3e-4;
 
-/// A trial still undecided this long after it starts is counted as unbroken [s]: ~200
+/// Ratio of successive speeds in the scan for the lowest breaking speed: 25% steps
+/// reach a typical threshold (3-4 times the energy floor) in about six trials, and the
+/// bisection inside the step then costs what a bisection over the whole range would.
+pub const SCAN_RATIO: f64 = 1.25;
+
+/// A trial still undecided this long after it starts is counted as unbroken [s]: ~80
 /// periods of the cohesive well (21-29 µs), while a decided trial ends within a few.
-pub const SETTLE_TIME: f64 = 5e-3;
+/// 5 ms instead changed no threshold of 2000 configurations.
+pub const SETTLE_TIME: f64 = 2e-3;
 
 /// Box edge in particle diameters. Fragments fly apart, and the engine's minimum image
 /// is their true separation only while they are less than half a box apart; a trial
@@ -355,6 +363,8 @@ impl Doublet {
         let d = self.scene.diameter;
         let bx = sim.bx;
         let mut track = Unwrapped::new(&sim.particles);
+        // Per id: the last time it was within force range of another particle [s].
+        let mut last_touch = [0.0f64; 3];
         loop {
             sim.step()?;
             track.update(&sim.particles, &bx);
@@ -363,6 +373,12 @@ impl Doublet {
             let done = |ending| Ok(Trial { ending, time, steps });
             // State after the step: x_{n+1}, v_{n+1/2}, and the force f_n it was kicked with.
             let now = State::read(&sim.particles, &track);
+            for (p, q) in [(A, B), (A, C), (B, C)] {
+                if now.in_reach(p, q, d, dt) {
+                    last_touch[p as usize] = time;
+                    last_touch[q as usize] = time;
+                }
+            }
             if now.all_free(d, dt) {
                 return done(Ending::ThreeSinglets);
             }
@@ -371,7 +387,12 @@ impl Doublet {
                 return done(Ending::Bound);
             }
             for (p, q, r) in [(A, B, C), (A, C, B), (B, C, A)] {
-                if self.pair_binding_energy(&sync, p, q) < 0.0 && now.left_pair(p, q, r, d, dt) {
+                // The third particle is done with the pair when it cannot reach it within
+                // the horizon, or has been out of reach of both for the horizon already
+                // (it may still drift back into a spinning pair, but only as a new
+                // collision after that much free flight).
+                let apart = now.left_pair(p, q, r, d, dt) || time - last_touch[r as usize] > FREE_FLIGHT_HORIZON;
+                if apart && self.pair_binding_energy(&sync, p, q) < 0.0 {
                     return done(Ending::BoundPair(p, q));
                 }
             }
@@ -416,10 +437,14 @@ impl Doublet {
         0.5 * m_eff * (dot(w, w) - dot(l, l) / (d * d)) + self.potential(s.overlap(p, q, d))
     }
 
-    /// v_n,crit of one configuration by geometric bisection to relative width `rel_tol`,
-    /// between the energy floor (no breakup possible) and [`SPEED_CAP`]. If breakup is
-    /// not monotonic in v, this finds one boundary between a surviving and a breaking
-    /// speed.
+    /// v_n,crit of one configuration: the lowest normal speed at which it breaks, to
+    /// relative width `rel_tol`. Speeds are scanned up from the energy floor (where no
+    /// breakup is possible) in steps of [`SCAN_RATIO`] to [`SPEED_CAP`], and the first
+    /// step that breaks is refined by geometric bisection. Breakup is not monotonic in v
+    /// for a few percent of configurations, so a bisection over the whole range would
+    /// find an arbitrary boundary (or none, when the cap survives but a lower speed
+    /// breaks); the scan finds the lowest one, missing only breaking windows narrower
+    /// than a step.
     pub fn threshold(&self, config: &Configuration, rel_tol: f64) -> Result<Threshold, BreakageError> {
         if !(rel_tol > 0.0 && rel_tol < 1.0) {
             return Err(BreakageError::Invalid(format!(
@@ -433,10 +458,18 @@ impl Doublet {
             result.undecided += u32::from(matches!(t.ending, Ending::TimeLimit | Ending::BoxLimit));
             Ok(t.broken())
         };
-        let (mut lo, mut hi) = (self.energy_floor(config), SPEED_CAP);
-        if !breaks(hi)? {
-            return Ok(result);
-        }
+        let mut lo = self.energy_floor(config);
+        let hi = loop {
+            if lo >= SPEED_CAP {
+                return Ok(result);
+            }
+            let v = (lo * SCAN_RATIO).min(SPEED_CAP);
+            if breaks(v)? {
+                break v;
+            }
+            lo = v;
+        };
+        let mut hi = hi;
         while hi - lo > rel_tol * hi {
             let mid = (lo * hi).sqrt();
             if breaks(mid)? {
@@ -568,10 +601,9 @@ impl Unwrapped {
         for slot in 0..3 {
             let id = p.id[slot] as usize;
             let now = [p.x[slot], p.y[slot], p.z[slot]];
-            for k in 0..3 {
-                self.position[id][k] +=
-                    PeriodicBox::minimum_image(now[k] - self.wrapped[id][k], bx.length[k], bx.half[k]);
-            }
+            let moved =
+                [0, 1, 2].map(|k| PeriodicBox::minimum_image(now[k] - self.wrapped[id][k], bx.length[k], bx.half[k]));
+            self.position[id] = [0, 1, 2].map(|k| self.position[id][k] + moved[k]);
             self.wrapped[id] = now;
         }
     }
@@ -605,6 +637,13 @@ impl State {
     fn overlap(&self, p: u64, q: u64, d: f64) -> f64 {
         let r = sub(self.x[q as usize], self.x[p as usize]);
         d - dot(r, r).sqrt()
+    }
+
+    /// Whether `p` and `q` touch or are within one step's relative travel of touching,
+    /// where the kernel may apply part of the contact jump (pair.rs).
+    fn in_reach(&self, p: u64, q: u64, d: f64, dt: f64) -> bool {
+        let w = sub(self.v[q as usize], self.v[p as usize]);
+        self.overlap(p, q, d) > -dt * dot(w, w).sqrt()
     }
 
     /// Every pair apart and staying apart on straight lines for the horizon, with a

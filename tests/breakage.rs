@@ -104,6 +104,23 @@ fn below_threshold_the_doublet_survives_above_it_three_singlets() {
 }
 
 #[test]
+fn a_configuration_that_holds_at_the_cap_but_breaks_below_it_is_not_excluded() {
+    // A near-grazing impact (b = 0.987 d) drawn in a survey: at 1.2 m/s C glances off
+    // without breaking the doublet, at about 0.52 m/s it breaks it. A bisection over the
+    // whole range would have excluded it; the scan finds the lowest breaking speed.
+    let d = doublet(680e-9);
+    let c = Configuration {
+        axis: [-0.9346880379351388, -0.0281425459483901, -0.3543533107627237],
+        offset: [-0.8168347365481883, 0.552344603957614],
+    };
+    assert!(!d.trial(&c, riser::breakage::SPEED_CAP).unwrap().broken());
+    // (A few of its slow trials end on the time limit, counted unbroken.)
+    let v = d.threshold(&c, TOL).unwrap().speed.expect("it breaks below the cap");
+    assert!(v < 0.6, "{v}");
+    assert!(d.trial(&c, 1.01 * v).unwrap().broken() && !d.trial(&c, 0.99 * v).unwrap().broken());
+}
+
+#[test]
 fn shielded_configurations_are_refused_and_never_drawn() {
     let d = doublet(680e-9);
     let separation = 1.0 - d.equilibrium_overlap() / d.scene().diameter;
