@@ -17,6 +17,7 @@ pub mod rng;
 pub mod scene;
 pub mod sim;
 pub mod state;
+pub mod vtk;
 
 pub use scene::Scene;
 pub use sim::Simulation;
