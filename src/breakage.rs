@@ -41,14 +41,15 @@ use rayon::prelude::*;
 use riser_kernels::contact::{Hertz, LinearSpringDashpot, NormalLaw};
 use riser_kernels::{Particles, PeriodicBox};
 
-/// Highest normal impact speed tried [m/s]; configurations that survive it are excluded
-/// from the survey statistics and counted (physics.md §8.2).
+/// Highest normal impact speed tried [m/s]; configurations that no scanned speed up to
+/// it breaks are excluded from the survey statistics and counted (physics.md §8.2).
 pub const SPEED_CAP: f64 = 1.2;
 
 /// Free flight after which a re-encounter counts as a new collision [s]: ~12 periods of
 /// the cohesive well and of the longest rebounding contact (8-26 µs, physics.md §3.4),
 /// so re-contacts within one interaction fall inside it. The survey barely depends on
-/// it: 1 ms instead moved the mean of 2000 configurations by 0.002 cm/s.
+/// it: with a plain bisection, 30 µs or 1 ms instead moved the mean of 2000
+/// configurations by less than 0.003 cm/s.
 pub const FREE_FLIGHT_HORIZON: f64 = 3e-4;
 
 /// Ratio of successive speeds in the scan for the lowest breaking speed: 25% steps
@@ -156,11 +157,11 @@ impl Configuration {
 /// How a trial ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Ending {
-    /// Three singlets that will never touch again: broken.
+    /// Three singlets that will not touch again within [`FREE_FLIGHT_HORIZON`]: broken.
     ThreeSinglets,
     /// Negative internal energy: three singlets can no longer form.
     Bound,
-    /// This pair is bound and the third particle has left it for good.
+    /// This pair is bound and the third particle is done with it (module doc, test 3).
     BoundPair(u64, u64),
     /// Not decided within [`SETTLE_TIME`]; counted as unbroken.
     TimeLimit,
@@ -188,8 +189,8 @@ impl Trial {
 /// The breakage threshold of one configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Threshold {
-    /// v_n,crit [m/s]: the midpoint of the last bracket; `None` if the configuration
-    /// did not break at [`SPEED_CAP`].
+    /// v_n,crit [m/s]: the midpoint of the last bracket; `None` if no scanned speed up
+    /// to [`SPEED_CAP`] broke the doublet.
     pub speed: Option<f64>,
     /// Trials run.
     pub trials: u32,
@@ -458,8 +459,9 @@ impl Doublet {
             result.undecided += u32::from(matches!(t.ending, Ending::TimeLimit | Ending::BoxLimit));
             Ok(t.broken())
         };
+        // `lo` always survives (the floor by energy), `hi` is the first speed that breaks.
         let mut lo = self.energy_floor(config);
-        let hi = loop {
+        let mut hi = loop {
             if lo >= SPEED_CAP {
                 return Ok(result);
             }
@@ -469,7 +471,6 @@ impl Doublet {
             }
             lo = v;
         };
-        let mut hi = hi;
         while hi - lo > rel_tol * hi {
             let mid = (lo * hi).sqrt();
             if breaks(mid)? {
@@ -511,7 +512,8 @@ pub struct Survey {
     pub thresholds: Vec<Threshold>,
     /// Draws rejected because B shielded A.
     pub redrawn: usize,
-    /// Configurations that did not break at [`SPEED_CAP`], left out of the statistics.
+    /// Configurations that broke at no scanned speed up to [`SPEED_CAP`], left out of
+    /// the statistics.
     pub excluded: usize,
     pub mean: f64,
     pub median: f64,
