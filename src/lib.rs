@@ -4,6 +4,7 @@
 //! contact history, initial states, output and the command-line tools' logic. The
 //! kernels live in `riser-kernels`.
 
+pub mod breakage;
 pub mod collision;
 pub mod diagnostics;
 pub mod figures;
@@ -18,6 +19,7 @@ pub mod scene;
 pub mod sim;
 pub mod snapshot;
 pub mod state;
+pub mod vtk;
 
 pub use scene::Scene;
 pub use sim::Simulation;
