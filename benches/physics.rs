@@ -23,7 +23,10 @@ use common::{physics_variant as variant, warmed, KernelOnly, PHYSICS_VARIANTS};
 
 fn dem_modules(c: &mut Criterion) {
     let mut group = c.benchmark_group("absent_physics");
-    group.sample_size(30).measurement_time(Duration::from_secs(4)).throughput(Throughput::Elements(common::PHYSICS_COUNT as u64));
+    group
+        .sample_size(30)
+        .measurement_time(Duration::from_secs(4))
+        .throughput(Throughput::Elements(common::PHYSICS_COUNT as u64));
     let mut kernel: Option<KernelOnly> = None;
     group.bench_function("kernel_only", |b| {
         let k = kernel.get_or_insert_with(|| KernelOnly::new(&variant(None, None)));

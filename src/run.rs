@@ -23,6 +23,26 @@ pub const SCENE_FILE: &str = "scene.toml";
 pub const SERIES_FILE: &str = "timeseries.csv";
 /// Checkpoint folder inside a run directory.
 pub const CHECKPOINT_DIR: &str = "checkpoints";
+/// VTK snapshot folder inside a run directory (`[output] snapshot_interval`).
+pub const SNAPSHOT_DIR: &str = "snapshots";
+
+/// Writes `snapshots/particles-<step>.vtk` (and `gas-<step>.vtk` with gas): positions,
+/// velocities, ids, radii and agglomerate labels; gas fraction and velocity per cell.
+fn write_snapshot(sim: &Simulation, dir: &Path) -> Result<(), RunError> {
+    let folder = dir.join(SNAPSHOT_DIR);
+    std::fs::create_dir_all(&folder).map_err(io(&folder))?;
+    let bonds = crate::analysis::bonded_contacts(&sim.history, sim.clock.time, sim.scene.diagnostics.bond_time);
+    let labels = crate::analysis::agglomerate_labels(sim.particles.len(), bonds);
+    let path = folder.join(format!("particles-{:012}.vtk", sim.clock.step));
+    crate::vtk::write_particles(&path, &sim.particles, &labels).map_err(io(&path))?;
+    if let Some(g) = &sim.gas {
+        let v = &g.state.vel;
+        let path = folder.join(format!("gas-{:012}.vtk", sim.clock.step));
+        let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
+        crate::vtk::write_gas(&path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]]).map_err(io(&path))?;
+    }
+    Ok(())
+}
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -142,6 +162,9 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
     let mut series = TimeSeries::create(&series_path).map_err(io(&series_path))?;
     let mut diagnostics = Diagnostics::new(&sim);
     series.write_row(&sim, &mut diagnostics).map_err(io(&series_path))?;
+    if sim.scene.snapshot_interval.is_some() {
+        write_snapshot(&sim, out)?;
+    }
     drive(&mut sim, &mut diagnostics, series, out, options, None)
 }
 
@@ -258,6 +281,9 @@ fn drive(
     let end_step = (options.until.unwrap_or(sim.scene.duration) / dt).round() as u64;
     let row_every = ((sim.scene.output_interval / dt).round() as u64).max(1);
     let first_step = sim.clock.step;
+    // Snapshots on the grid of `snapshot_every` steps, like the rows.
+    let snapshot_every = sim.scene.snapshot_interval.map(|t| ((t / dt).round() as u64).max(1));
+    let mut next_snapshot = snapshot_every.map_or(u64::MAX, |k| (first_step / k + 1) * k);
     let n = sim.particles.len() as f64;
     let series_path = dir.join(SERIES_FILE);
     let bar =
@@ -299,6 +325,10 @@ fn drive(
         // fluid step, so the row falls on the first fluid-step end at or after its mark.
         if step >= series.state().rows * row_every {
             series.write_row(sim, diagnostics).map_err(io(&series_path))?;
+        }
+        if let Some(k) = snapshot_every.filter(|_| step >= next_snapshot) {
+            write_snapshot(sim, dir)?;
+            next_snapshot = (step / k + 1) * k;
         }
         let by_steps = policy.every_steps.is_some_and(|k| step >= last_checkpoint_step + k);
         let by_wall = policy.every_seconds.is_some_and(|t| last_checkpoint_wall.elapsed().as_secs_f64() >= t);

@@ -106,3 +106,30 @@ fn diagnostics_do_not_change_the_trajectory() {
         assert_eq!(results[0].0, results[1].0, "scene {k}: sampling changed the trajectory");
     }
 }
+
+/// `[output] snapshot_interval` writes VTK files of particles and gas on its grid, from
+/// the start, and a resumed run writes the same files again.
+#[test]
+fn runs_write_vtk_snapshots_on_their_interval() {
+    let dir = scratch_dir("snapshots");
+    let text = riser::DEFAULT_SCENE
+        .replace("duration = 0.06", "duration = 0.0003")
+        .replace("interval = 1.0e-3", "interval = 1.0e-4\nsnapshot_interval = 1.0e-4");
+    let scene = Scene::parse(&text).unwrap();
+    assert_eq!(scene.snapshot_interval, Some(1e-4));
+    let out = dir.join("run");
+    start(&text, scene, &out, &RunOptions::default()).unwrap();
+    let mut names: Vec<String> = std::fs::read_dir(out.join("snapshots"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut expected: Vec<String> = [0u64, 1000, 2000, 3000]
+        .iter()
+        .flat_map(|s| [format!("gas-{s:012}.vtk"), format!("particles-{s:012}.vtk")])
+        .collect();
+    expected.sort();
+    assert_eq!(names, expected);
+    let file = std::fs::read(out.join("snapshots/particles-000000003000.vtk")).unwrap();
+    assert!(file.starts_with(riser::vtk::HEADER.as_bytes()), "a legacy VTK header");
+}

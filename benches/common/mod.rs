@@ -109,4 +109,3 @@ impl KernelOnly {
         self.rebuild = d.beyond_trigger;
     }
 }
-
