@@ -196,17 +196,17 @@ impl Diagnostics {
     }
 
     fn record(&mut self, kind: CollisionKind, speed: f64, time: f64) {
-        let mut sets = vec![&mut self.state.totals];
-        if time >= self.spec.average_from {
-            sets.push(&mut self.state.window);
-        }
-        for set in sets {
+        let add = |set: &mut ImpactSet| {
             set.all.add(speed);
             match kind {
                 CollisionKind::SingletSinglet => set.singlet_singlet.add(speed),
                 CollisionKind::SingletDoublet => set.singlet_doublet.add(speed),
                 CollisionKind::Other => {}
             }
+        };
+        add(&mut self.state.totals);
+        if time >= self.spec.average_from {
+            add(&mut self.state.window);
         }
     }
 

@@ -1,0 +1,138 @@
+//! The commands built on runs: `analyze` reads back exactly what a run accumulated,
+//! `sweep` starts, resumes and skips, and `tradeoff` compares settings honestly.
+
+mod common;
+
+use common::{riser, scratch_dir};
+use riser::run::{start, RunOptions};
+use riser::state::ArchivedSimState;
+use riser::sweep::{sweep, Member, Outcome};
+use riser::tradeoff::{error, ladder, study, Knob, Options};
+use riser::Scene;
+use riser_checkpoints::Checkpoint;
+
+/// The cohesive cooling scene, 3 ms, its window from 1 ms, rows every 0.1 ms.
+fn short_cooling() -> String {
+    riser::COOLING_SCENE
+        .replace("duration = 0.25", "duration = 0.003")
+        .replace("interval = 1.0e-3", "interval = 1.0e-4")
+        + "\n[diagnostics]\naverage_from = 0.001\n"
+}
+
+#[test]
+fn analyze_reads_back_the_runs_own_histograms_and_averages() {
+    let dir = scratch_dir("analyze").join("run");
+    let text = short_cooling();
+    start(&text, Scene::parse(&text).unwrap(), &dir, &RunOptions::default()).unwrap();
+    let report = riser::report::load_run(&dir).unwrap();
+
+    let (checkpoint, _) = riser_checkpoints::newest_valid(&dir.join("checkpoints")).unwrap();
+    let checkpoint: Checkpoint = checkpoint.unwrap();
+    let state = checkpoint.access::<ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap().diagnostics_state();
+    assert_eq!(report.impacts, state.window, "impacts.csv holds the checkpoint's window histograms");
+    assert_eq!(report.fluctuations, state.fluctuations);
+    assert!(report.impacts.all.count() > 0);
+
+    // The window's rows are those from 1 ms: 21 of the 31 rows (0, 0.1, ... 3 ms).
+    assert_eq!(report.samples, 21);
+    let a: Vec<f64> =
+        (0..report.series.time.len()).filter(|&k| report.series.time[k] >= 1e-3).map(|k| report.series.a[k]).collect();
+    let mean = a.iter().sum::<f64>() / a.len() as f64;
+    assert!((report.a.mean - mean).abs() <= 1e-15 * mean.abs().max(1e-300), "{} vs {mean}", report.a.mean);
+    let model = report.model.expect("cohesion and collisions: Eq. 1 is defined");
+    assert!((0.0..=1.0).contains(&model.predicted_a));
+    assert_eq!(model.psi_a, report.impacts.all.fraction_below(report.v_a_crit));
+
+    let (ok, table, err) = riser(&["analyze", dir.to_str().unwrap(), "--out", dir.join("fig").to_str().unwrap()]);
+    assert!(ok, "{err}");
+    for line in ["<D>", "<A>", "<T_y> [m²/s²]", "psi_a", "Eq. 1 <A>", "figure"] {
+        assert!(table.contains(line), "analyze prints {line}:\n{table}");
+    }
+}
+
+#[test]
+fn analyze_names_a_broken_file() {
+    let dir = scratch_dir("analyze-bad").join("run");
+    let text = short_cooling().replace("duration = 0.003", "duration = 0.0003");
+    start(&text, Scene::parse(&text).unwrap(), &dir, &RunOptions::default()).unwrap();
+    let impacts = dir.join("impacts.csv");
+    let broken = std::fs::read_to_string(&impacts).unwrap().replacen(",0,0,0\n", ",x,0,0\n", 1);
+    std::fs::write(&impacts, broken).unwrap();
+    let err = riser::report::load_run(&dir).unwrap_err().to_string();
+    assert!(err.contains("impacts.csv") && err.contains("line") && err.contains("\"x\""), "{err}");
+}
+
+#[test]
+fn sweep_starts_resumes_and_skips() {
+    let root = scratch_dir("sweep");
+    let text = riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.001");
+    let members = vec![
+        Member { name: "first".into(), text: text.clone() },
+        Member { name: "second".into(), text: text.replace("seed = ", "seed = 1") },
+    ];
+    // The first is stopped half way, as by a stopped sweep.
+    let half = RunOptions { until: Some(0.0005), ..RunOptions::default() };
+    start(&text, Scene::parse(&text).unwrap(), &root.join("first"), &half).unwrap();
+    let outcomes = sweep(&members, &root, &RunOptions::default());
+    assert!(matches!(outcomes[0].2, Outcome::Finished { resumed: true }), "{:?}", outcomes[0].2);
+    assert!(matches!(outcomes[1].2, Outcome::Finished { resumed: false }), "{:?}", outcomes[1].2);
+    let again = sweep(&members, &root, &RunOptions::default());
+    assert!(again.iter().all(|o| matches!(o.2, Outcome::AlreadyDone)), "{again:?}");
+    let broken = vec![Member { name: "broken".into(), text: text.replace("restitution = 0.97", "restitution = 7") }];
+    let failed = sweep(&broken, &root, &RunOptions::default());
+    assert!(matches!(&failed[0].2, Outcome::Failed(e) if e.to_string().contains("contact.restitution")));
+}
+
+#[test]
+fn tradeoff_ladders_start_at_their_most_accurate_setting() {
+    let base = Scene::parse(include_str!("../scenes/paper_w30.toml")).unwrap();
+    let dt = ladder(Knob::Dt, &base);
+    assert!(dt.windows(2).all(|w| w[0].scene.dt < w[1].scene.dt));
+    assert!(dt.iter().all(|s| s.scene.dt <= base.gas.unwrap().dt), "a DEM step never exceeds the fluid step");
+    let fluid = ladder(Knob::FluidDt, &base);
+    assert!(fluid.windows(2).all(|w| w[0].scene.gas.unwrap().dt < w[1].scene.gas.unwrap().dt));
+    let tolerance = ladder(Knob::PressureTolerance, &base);
+    assert!(tolerance
+        .windows(2)
+        .all(|w| w[0].scene.gas.unwrap().pressure_tolerance < w[1].scene.gas.unwrap().pressure_tolerance));
+    let mut dem = base.clone();
+    dem.gas = None;
+    assert!(ladder(Knob::FluidDt, &dem).is_empty(), "gas knobs do not apply without gas");
+}
+
+/// The step's error in v_a,crit grows with the step, and the skin, which only decides
+/// when the list is rebuilt, changes no bulk measure at all (the errors are exactly 0).
+#[test]
+fn tradeoff_measures_error_that_grows_with_the_step_and_none_from_the_skin() {
+    let binary = Scene::parse(include_str!("../scenes/binary_collision.toml")).unwrap();
+    let options = Options { window: 0.0, tolerance: 0.01 };
+    let rows = &study(&binary, &[Knob::Dt], None, &options, &|_| {})[0];
+    let v_a_error = |k: usize| {
+        let m = rows[k].measures.iter().find(|m| m.name == "v_a_crit").unwrap();
+        error(m, rows[0].measures.iter().find(|m| m.name == "v_a_crit")).0
+    };
+    assert_eq!(v_a_error(0), 0.0);
+    assert!(v_a_error(1) < v_a_error(3) && v_a_error(3) < v_a_error(4), "{rows:?}");
+    assert!(rows[4].relative_cost < rows[1].relative_cost);
+
+    let text = riser::COOLING_SCENE.replace("interval = 1.0e-3", "interval = 1.0e-4");
+    let cooling = Scene::parse(&text).unwrap();
+    let options = Options { window: 0.002, tolerance: 0.01 };
+    let rows = &study(&cooling, &[Knob::Skin], None, &options, &|_| {})[0];
+    assert!(rows.len() >= 3);
+    for row in rows {
+        assert!(row.failure.is_none());
+        for m in &row.measures {
+            let reference = rows[0].measures.iter().find(|r| r.name == m.name).unwrap();
+            assert!(
+                m.value.to_bits() == reference.value.to_bits(),
+                "skin {} changed {}: {} vs {}",
+                row.setting.label,
+                m.name,
+                m.value,
+                reference.value
+            );
+        }
+        assert!(row.measures.iter().any(|m| m.name == "<A>"));
+    }
+}
