@@ -545,9 +545,34 @@ pub fn psi_model(histogram: &ImpactHistogram, v_a_crit: f64, v_b_crit: f64) -> R
     }
     let psi_a = histogram.fraction_below(v_a_crit);
     let psi_b = histogram.fraction_above(v_b_crit);
-    let predicted_a =
-        if psi_a == 0.0 { 0.0 } else { S11_OVER_D2 * psi_a / (S11_OVER_D2 * psi_a + S12_OVER_D2 * psi_b) };
-    Ok(PsiModel { psi_a, psi_b, predicted_a })
+    Ok(PsiModel { psi_a, psi_b, predicted_a: doublet_balance(psi_a, psi_b) })
+}
+
+/// ⟨A⟩ = s₁₁ψ_a/(s₁₁ψ_a + s₁₂ψ_b), the doublet balance of Eq. 1; 0 when ψ_a = 0.
+#[must_use]
+pub fn doublet_balance(psi_a: f64, psi_b: f64) -> f64 {
+    if psi_a == 0.0 {
+        0.0
+    } else {
+        S11_OVER_D2 * psi_a / (S11_OVER_D2 * psi_a + S12_OVER_D2 * psi_b)
+    }
+}
+
+/// Eq. 1 with each ψ from the collisions it is about: ψ_a from the singlet–singlet
+/// impacts and ψ_b from the singlet–doublet impacts (the paper pools all collisions in
+/// one f(v_n); the doublet balance itself speaks of these two kinds).
+///
+/// # Errors
+/// Either histogram empty, or a critical speed that is not positive and finite.
+pub fn psi_model_tagged(
+    singlet_singlet: &ImpactHistogram,
+    singlet_doublet: &ImpactHistogram,
+    v_a_crit: f64,
+    v_b_crit: f64,
+) -> Result<PsiModel, AnalysisError> {
+    let psi_a = psi_model(singlet_singlet, v_a_crit, v_b_crit)?.psi_a;
+    let psi_b = psi_model(singlet_doublet, v_a_crit, v_b_crit)?.psi_b;
+    Ok(PsiModel { psi_a, psi_b, predicted_a: doublet_balance(psi_a, psi_b) })
 }
 
 // ---------------------------------------------------------------------------------------

@@ -64,6 +64,8 @@ pub struct RunReport {
     pub v_b_crit: f64,
     /// ψ_a, ψ_b and Eq. 1 from `impacts.all`; None when no collision fell in the window.
     pub model: Option<PsiModel>,
+    /// Eq. 1 with ψ_a from the singlet–singlet and ψ_b from the singlet–doublet impacts.
+    pub tagged_model: Option<PsiModel>,
 }
 
 /// Why a run directory could not be analysed.
@@ -253,7 +255,15 @@ pub fn load_run(dir: &Path) -> Result<RunReport, ReportError> {
         FluctuationHistogram::default()
     };
     let v_a_crit = spec.v_a_crit.or_else(|| capture_speed_formula(&scene).map(|f| f.speed)).unwrap_or(f64::NAN);
-    let model = if v_a_crit.is_nan() { None } else { analysis::psi_model(&impacts.all, v_a_crit, spec.v_b_crit).ok() };
+    let (model, tagged_model) = if v_a_crit.is_nan() {
+        (None, None)
+    } else {
+        (
+            analysis::psi_model(&impacts.all, v_a_crit, spec.v_b_crit).ok(),
+            analysis::psi_model_tagged(&impacts.singlet_singlet, &impacts.singlet_doublet, v_a_crit, spec.v_b_crit)
+                .ok(),
+        )
+    };
     let g = scene.gravity.map_or(0.0, |g| g.iter().map(|c| c * c).sum::<f64>().sqrt());
     let bond_number = match scene.cohesion_force {
         Some(f) if g > 0.0 => f / (scene.particle_mass() * g),
@@ -278,6 +288,7 @@ pub fn load_run(dir: &Path) -> Result<RunReport, ReportError> {
         v_a_crit,
         v_b_crit: spec.v_b_crit,
         model,
+        tagged_model,
     })
 }
 
@@ -330,6 +341,12 @@ pub fn table(runs: &[RunReport]) -> String {
                     100.0 * r.v_b_crit
                 ));
                 out.push_str(&format!("  Eq. 1 <A>         {:.4}  (measured {:.4})\n", m.predicted_a, r.a.mean));
+                if let Some(t) = r.tagged_model {
+                    out.push_str(&format!(
+                        "  Eq. 1, tagged     {:.4}  (psi_a {:.4e} of singlet-singlet, psi_b {:.4e} of singlet-doublet impacts)\n",
+                        t.predicted_a, t.psi_a, t.psi_b
+                    ));
+                }
             }
             None => out.push_str("  Eq. 1             needs collisions in the window and cohesion\n"),
         }

@@ -102,6 +102,7 @@ fn synthetic_run(name: &str, width_d: f64, bond_number: f64, seed: u64) -> RunRe
         v_a_crit: V_A_CRIT,
         v_b_crit: V_B_CRIT,
         model,
+        tagged_model: None,
     }
 }
 
@@ -127,6 +128,7 @@ fn empty_run(name: &str) -> RunReport {
         v_a_crit: V_A_CRIT,
         v_b_crit: V_B_CRIT,
         model: None,
+        tagged_model: None,
     }
 }
 
