@@ -523,6 +523,13 @@ fn execute(cli: Cli) -> Result<(), String> {
             print!("{advice}");
             println!("table   {}", csv.display());
             println!("advice  {}", text.display());
+            // The table and advice stand without the figure: a study where nothing ran
+            // has nothing to plot, which is said, not an error.
+            match riser::figures::tradeoff(&study, tolerance, &out) {
+                Ok(files) => files.iter().for_each(|f| println!("figure  {}", f.display())),
+                Err(e @ riser::figures::FigureError::Missing { .. }) => eprintln!("riser: {e}"),
+                Err(e) => return Err(e.to_string()),
+            }
         }
         Command::Inspect { path } => {
             println!("{}", riser::inspect::report(&path).map_err(|e| e.to_string())?);

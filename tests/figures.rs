@@ -293,6 +293,13 @@ fn examples() {
     for f in figures::draw_all(&runs, &out).unwrap() {
         println!("{}", f.display());
     }
+    for f in figures::tradeoff(&synthetic_study(), 0.02, &out).unwrap() {
+        println!("{}", f.display());
+    }
+    let failures = out.join("tradeoff_failures");
+    for f in figures::tradeoff(&failed_and_zero_study(), 0.01, &failures).unwrap() {
+        println!("{}", f.display());
+    }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -439,5 +446,182 @@ fn riser_snapshot_draws_a_run_directory() {
     std::fs::create_dir_all(&empty).unwrap();
     let (ok, _, stderr) = common::riser(&["snapshot", empty.to_str().unwrap()]);
     assert!(!ok && stderr.contains("no valid checkpoint"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------------------------------
+// riser tradeoff
+// ---------------------------------------------------------------------------------------
+
+use riser::tradeoff::{Compare, Knob, Measure, Setting, Trial};
+
+/// A trial of `knob` with the given measures (name, value, stderr) and cost.
+fn trial(knob: Knob, label: &str, cost: f64, measures: &[(&'static str, f64, f64)]) -> Trial {
+    let scene = riser::Scene::parse(riser::COOLING_SCENE).expect("the built-in scene parses");
+    Trial {
+        setting: Setting { knob, label: label.to_string(), scene },
+        measures: measures
+            .iter()
+            .map(|&(name, value, stderr)| Measure { name, value, stderr, compare: Compare::Relative })
+            .collect(),
+        wall: cost,
+        particle_steps_per_second: 1e6 / cost,
+        memory_bytes: 1 << 20,
+        relative_cost: cost,
+        failure: None,
+    }
+}
+
+fn failed(mut t: Trial, why: &str) -> Trial {
+    t.failure = Some(why.to_string());
+    t.measures.clear();
+    t
+}
+
+/// A study shaped like a real one: a step ladder with a deterministic and a noisy
+/// measure, a contact-law ladder, and an energy error compared absolutely.
+fn synthetic_study() -> Vec<Vec<Trial>> {
+    let dt: Vec<Trial> = [(1.0, 0.0), (0.5, 2e-4), (0.25, 3e-3), (0.125, 2e-2)]
+        .iter()
+        .enumerate()
+        .map(|(k, &(cost, bias))| {
+            let label = format!("{}x ({:.3e} s)", 1u32 << k, 1e-7 * f64::from(1u32 << k));
+            let t = trial(
+                Knob::Dt,
+                &label,
+                cost,
+                &[("restitution at 5 cm/s", 0.97 * (1.0 - bias), 0.0), ("<T_x>", 1e-3 * (1.0 + 3.0 * bias), 2e-6)],
+            );
+            with_energy_error(t, 1e-6 + bias / 10.0)
+        })
+        .collect();
+    let law = vec![
+        trial(Knob::Law, "hertz", 1.0, &[("restitution at 5 cm/s", 0.97, 0.0), ("v_a_crit", 5.9e-3, 0.0)]),
+        trial(
+            Knob::Law,
+            "linear, t_c of Hertz at 1 m/s (dt 1e-7 s)",
+            1.0,
+            &[("restitution at 5 cm/s", 0.969, 0.0), ("v_a_crit", 2.6e-3, 0.0)],
+        ),
+        trial(
+            Knob::Law,
+            "linear, t_c of Hertz at 0.05 m/s (dt 1.8e-7 s)",
+            0.55,
+            &[("restitution at 5 cm/s", 0.969, 0.0), ("v_a_crit", 4.7e-3, 0.0)],
+        ),
+    ];
+    let law = law.into_iter().zip([2e-6, 3e-4, 3e-4]).map(|(t, e)| with_energy_error(t, e)).collect();
+    vec![dt, law]
+}
+
+/// Adds the energy error of an elastic collision, which every collision study has and
+/// which is compared absolutely, so even a reference has a positive error.
+fn with_energy_error(mut t: Trial, value: f64) -> Trial {
+    t.measures.push(Measure {
+        name: "energy error of an elastic collision",
+        value,
+        stderr: 0.0,
+        compare: Compare::Absolute,
+    });
+    t
+}
+
+#[test]
+fn tradeoff_draws_png_and_svg() {
+    let out = temp_dir("tradeoff");
+    let files = figures::tradeoff(&synthetic_study(), 0.02, &out).expect("tradeoff figure");
+    assert_eq!(files, vec![out.join("tradeoff.png"), out.join("tradeoff.svg")]);
+    for f in &files {
+        assert!(f.is_file(), "{} missing", f.display());
+    }
+    assert!(read(&files[0]).starts_with(PNG_MAGIC));
+    let svg = svg_text(&out, "tradeoff");
+    for text in [
+        "cost relative to the ladder",
+        "worst relative error [%]",
+        "tolerance 2 %",
+        "Pareto front over all knobs",
+        "dt: 4 of 4 settings",
+        "law: 3 of 3 settings",
+        "bars: ±2 standard errors",
+        // Short labels: the text before the parenthesis.
+        "8x",
+        "linear, t_c of Hertz at 0.05 m/s",
+    ] {
+        assert!(svg.contains(text), "SVG lacks {text:?}");
+    }
+    // Every error here is positive (the dt reference has its energy error): no floor.
+    assert!(!svg.contains("error 0 plotted"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+const BULK: [(&str, f64, f64); 2] = [("<D>", 0.4, 0.0), ("<A>", 0.2, 0.0)];
+
+/// A skin ladder whose reference has zero errors and one setting failed, and a law
+/// ladder whose reference failed.
+fn failed_and_zero_study() -> Vec<Vec<Trial>> {
+    let measures = BULK;
+    let skin = vec![
+        // The reference's errors against itself are exactly 0: drawn at the floor.
+        trial(Knob::Skin, "0.5 d", 1.0, &measures),
+        failed(trial(Knob::Skin, "0.1 d", 3.0, &measures), "neighbour list overflow"),
+        trial(Knob::Skin, "1 d", 0.8, &measures),
+        // A noisy measure 0.5 % ± 0.05 % off: drawn with its error bar.
+        trial(Knob::Skin, "2 d", 0.9, &[("<D>", 0.4, 0.0), ("<A>", 0.2 * (1.0 + 5e-3), 1e-4)]),
+    ];
+    // A ladder whose reference failed has no relative error to draw.
+    let law = vec![
+        failed(trial(Knob::Law, "hertz", 1.0, &measures), "particles overlap"),
+        trial(Knob::Law, "linear", 0.5, &measures),
+    ];
+    vec![skin, law]
+}
+
+#[test]
+fn tradeoff_draws_failed_trials_and_zero_errors() {
+    let out = temp_dir("tradeoff-failed");
+    let files = figures::tradeoff(&failed_and_zero_study(), 0.01, &out).expect("figure with failures and zeros");
+    assert!(read(&files[0]).starts_with(PNG_MAGIC));
+    let svg = svg_text(&out, "tradeoff");
+    for text in [
+        "error 0 plotted at 1e-4 %",
+        "skin: 3 of 4 settings, 1 failed",
+        "law: reference failed, ladder not drawn",
+        "bars: ±2 standard errors",
+        "worst relative error [%]",
+    ] {
+        assert!(svg.contains(text), "SVG lacks {text:?}");
+    }
+    // The failed setting is not labelled on the plot.
+    assert!(!svg.contains(">0.1 d<"));
+
+    // Nothing that ran: no figure, and the error says why.
+    let nothing = vec![vec![failed(trial(Knob::Dt, "1x", 1.0, &BULK), "boom")]];
+    match figures::tradeoff(&nothing, 0.01, &temp_dir("tradeoff-none")) {
+        Err(FigureError::Missing { figure, what }) => {
+            assert_eq!(figure, "tradeoff");
+            assert!(what.contains("1 failed"), "{what}");
+        }
+        other => panic!("expected Missing, got {other:?}"),
+    }
+    assert!(matches!(figures::tradeoff(&[], 0.01, &out), Err(FigureError::Missing { .. })));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn riser_tradeoff_prints_its_figure() {
+    let dir = common::scratch_dir("tradeoff-cli");
+    let out = dir.join("tradeoff");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cooling_w30.toml");
+    let args =
+        ["tradeoff", scene, "--knob", "dt", "--knob", "law", "--tolerance", "1%", "--out", out.to_str().unwrap()];
+    let (ok, stdout, stderr) = common::riser(&args);
+    assert!(ok, "riser tradeoff failed: {stderr}");
+    for stem in ["tradeoff.png", "tradeoff.svg"] {
+        let path = out.join(stem);
+        assert!(stdout.contains(&format!("figure  {}", path.display())), "{stdout}");
+        assert!(path.is_file());
+    }
+    assert!(read(&out.join("tradeoff.png")).starts_with(PNG_MAGIC));
     let _ = std::fs::remove_dir_all(&dir);
 }
