@@ -17,7 +17,18 @@ use crate::scene::NormalLawSpec;
 use crate::sim::{SimError, Simulation};
 use crate::state::ArchivedSimState;
 use crate::Scene;
-use std::time::Instant;
+
+/// CPU time of this process so far [s], all threads (Linux: /proc/self/stat), so that a
+/// setting's cost does not depend on what else the machine is running; elsewhere None.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split(' ').collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    // The kernel reports in USER_HZ, 100 on every Linux configuration riser runs on.
+    Some(ticks / 100.0)
+}
 
 /// An accuracy knob.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -171,9 +182,12 @@ pub struct Trial {
     pub measures: Vec<Measure>,
     /// Wall time of the bulk window [s] (0 without one).
     pub wall: f64,
+    /// CPU time of the bulk window, all threads [s] (0 without one; the wall time where
+    /// the operating system does not tell).
+    pub cpu: f64,
     pub particle_steps_per_second: f64,
     pub memory_bytes: usize,
-    /// Cost relative to the reference: bulk wall time when there is a bulk window, else
+    /// Cost relative to the reference: bulk CPU time when there is a bulk window, else
     /// DEM steps per simulated second.
     pub relative_cost: f64,
     /// Why the setting could not run, if it could not.
@@ -224,11 +238,15 @@ fn collision_measures(scene: &Scene) -> Result<Vec<Measure>, SimError> {
 
 /// Runs `scene` for `window` from `start` (or its initial state) and returns the bulk
 /// measures, the wall time, particle-steps/s and memory.
-fn bulk_measures(
-    scene: &Scene,
-    start: Option<&ArchivedSimState>,
-    window: f64,
-) -> Result<(Vec<Measure>, f64, f64, usize), SimError> {
+/// What a bulk run cost.
+struct Cost {
+    wall: f64,
+    cpu: f64,
+    rate: f64,
+    memory: usize,
+}
+
+fn bulk_measures(scene: &Scene, start: Option<&ArchivedSimState>, window: f64) -> Result<(Vec<Measure>, Cost), SimError> {
     let mut sim = match start {
         Some(state) => Simulation::restore(scene.clone(), state)?,
         None => Simulation::new(scene.clone())?,
@@ -239,8 +257,8 @@ fn bulk_measures(
     let (mut d, mut a, mut tx, mut ty) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let row_every = scene.output_interval;
     let mut next_row = t0 + row_every;
-    let (steps0, clock) = (sim.clock.step, Instant::now());
-    let _awake = riser_kernels::split::Spinners::for_items(sim.particles.len());
+    // No spinning workers here: their polling would count as CPU time.
+    let (steps0, clock, cpu0) = (sim.clock.step, std::time::Instant::now(), cpu_seconds());
     while sim.clock.time < t0 + window * (1.0 - 1e-12) {
         sim.step()?;
         diagnostics.observe(&sim);
@@ -254,6 +272,10 @@ fn bulk_measures(
         }
     }
     let wall = clock.elapsed().as_secs_f64();
+    let cpu = match (cpu0, cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => wall,
+    };
     let rate = (sim.clock.step - steps0) as f64 * sim.particles.len() as f64 / wall.max(1e-9);
     let mut m = Vec::new();
     for (name, samples) in [("<D>", d), ("<A>", a), ("<T_x>", tx), ("<T_y>", ty)] {
@@ -273,7 +295,7 @@ fn bulk_measures(
             m.push(Measure { name, value: p, stderr: (p * (1.0 - p) / n).sqrt(), compare: Compare::Relative });
         }
     }
-    Ok((m, wall, rate, sim.heap_bytes()))
+    Ok((m, Cost { wall, cpu, rate, memory: sim.heap_bytes() }))
 }
 
 /// Measures every setting of `knobs` on `base`, reporting progress to `notify`.
@@ -293,6 +315,7 @@ pub fn study(
                 setting: setting.clone(),
                 measures: Vec::new(),
                 wall: 0.0,
+                cpu: 0.0,
                 particle_steps_per_second: f64::NAN,
                 memory_bytes: 0,
                 relative_cost: f64::NAN,
@@ -300,11 +323,12 @@ pub fn study(
             };
             let result = collision_measures(&setting.scene).and_then(|mut m| {
                 if options.window > 0.0 {
-                    let (bulk, wall, rate, memory) = bulk_measures(&setting.scene, start, options.window)?;
+                    let (bulk, cost) = bulk_measures(&setting.scene, start, options.window)?;
                     m.extend(bulk);
-                    row.wall = wall;
-                    row.particle_steps_per_second = rate;
-                    row.memory_bytes = memory;
+                    row.wall = cost.wall;
+                    row.cpu = cost.cpu;
+                    row.particle_steps_per_second = cost.rate;
+                    row.memory_bytes = cost.memory;
                 }
                 Ok(m)
             });
@@ -314,7 +338,7 @@ pub fn study(
             }
             let reference = rows.first().unwrap_or(&row);
             row.relative_cost = if options.window > 0.0 {
-                row.wall / reference.wall
+                row.cpu / reference.cpu
             } else {
                 reference.setting.scene.dt / setting.scene.dt
             };
@@ -339,16 +363,14 @@ pub fn error(m: &Measure, r: Option<&Measure>) -> (f64, f64) {
     }
 }
 
-/// The worst error of a setting over its measures, with its standard error; a measure
-/// counts as within `tolerance` when its error is under the tolerance or within two
-/// standard errors of it (noise cannot tell), and as resolved when 2σ < tolerance.
+/// The largest error of a setting over its measures, with that measure's standard
+/// error (non-finite errors, from a reference value of 0, are left out).
 #[must_use]
 pub fn worst(row: &Trial, reference: &Trial) -> (f64, f64) {
     let mut worst = (0.0f64, 0.0f64);
     for m in &row.measures {
-        let r = reference.measures.iter().find(|r| r.name == m.name);
-        let (e, s) = error(m, r);
-        if e.is_finite() && e - 2.0 * s.max(0.0) > worst.0 - 2.0 * worst.1 {
+        let (e, s) = error(m, reference.measures.iter().find(|r| r.name == m.name));
+        if e.is_finite() && e > worst.0 {
             worst = (e, if s.is_nan() { 0.0 } else { s });
         }
     }
@@ -359,17 +381,18 @@ pub fn worst(row: &Trial, reference: &Trial) -> (f64, f64) {
 #[must_use]
 pub fn csv(study: &[Vec<Trial>]) -> String {
     let mut out = String::from(
-        "knob,setting,measure,value,stderr,error,error_stderr,wall_s,particle_steps_per_s,memory_bytes,relative_cost\n",
+        "knob,setting,measure,value,stderr,error,error_stderr,wall_s,cpu_s,particle_steps_per_s,memory_bytes,relative_cost\n",
     );
     for rows in study {
         let Some(reference) = rows.first() else { continue };
         for row in rows {
             let line = |name: &str, value: f64, stderr: f64, e: f64, es: f64| {
                 format!(
-                    "{},\"{}\",{name},{value:.9e},{stderr:.3e},{e:.6e},{es:.3e},{:.3},{:.4e},{},{:.4}\n",
+                    "{},\"{}\",{name},{value:.9e},{stderr:.3e},{e:.6e},{es:.3e},{:.3},{:.3},{:.4e},{},{:.4}\n",
                     row.setting.knob.name(),
                     row.setting.label,
                     row.wall,
+                    row.cpu,
                     row.particle_steps_per_second,
                     row.memory_bytes,
                     row.relative_cost
@@ -426,7 +449,7 @@ pub fn recommendation(study: &[Vec<Trial>], tolerance: f64) -> String {
                     .map(|m| m.name)
                     .collect();
                 out.push_str(&format!(
-                    "  {knob:<20} {} — cost {:.3} of the reference, worst error {:.3}% ± {:.3}%\n",
+                    "  {knob:<20} {} — cost {:.3} of the reference, worst error {:.3}% (± {:.3}% standard error)\n",
                     row.setting.label,
                     row.relative_cost,
                     100.0 * e,

@@ -467,6 +467,7 @@ fn trial(knob: Knob, label: &str, cost: f64, measures: &[(&'static str, f64, f64
             .map(|&(name, value, stderr)| Measure { name, value, stderr, compare: Compare::Relative })
             .collect(),
         wall: cost,
+        cpu: cost,
         particle_steps_per_second: 1e6 / cost,
         memory_bytes: 1 << 20,
         relative_cost: cost,
