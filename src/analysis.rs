@@ -236,14 +236,8 @@ impl UnionFind {
     }
 }
 
-/// Agglomerates as connected components of size ≥ 2 of the bond graph over ids 0..N, by union-find (physics.md §10.2).
-///
-/// Bonds may come in any order and orientation; a self-bond `(i, i)` changes nothing.
-///
-/// # Panics
-/// If a bond names an id ≥ `particle_count`.
-#[must_use]
-pub fn agglomerates(particle_count: usize, bonds: impl Iterator<Item = (u64, u64)>) -> Agglomerates {
+/// The connected components of the bond graph over ids 0..N.
+fn bond_graph(particle_count: usize, bonds: impl Iterator<Item = (u64, u64)>) -> UnionFind {
     let mut sets = UnionFind::new(particle_count);
     for (a, b) in bonds {
         assert!(
@@ -252,6 +246,18 @@ pub fn agglomerates(particle_count: usize, bonds: impl Iterator<Item = (u64, u64
         );
         sets.union(a as usize, b as usize);
     }
+    sets
+}
+
+/// Agglomerates as connected components of size ≥ 2 of the bond graph over ids 0..N, by union-find (physics.md §10.2).
+///
+/// Bonds may come in any order and orientation; a self-bond `(i, i)` changes nothing.
+///
+/// # Panics
+/// If a bond names an id ≥ `particle_count`.
+#[must_use]
+pub fn agglomerates(particle_count: usize, bonds: impl Iterator<Item = (u64, u64)>) -> Agglomerates {
+    let sets = bond_graph(particle_count, bonds);
     let mut sizes = BTreeMap::new();
     let (mut count, mut members) = (0usize, 0usize);
     for i in 0..particle_count {
@@ -606,14 +612,7 @@ pub fn block_average(samples: &[f64], blocks: usize) -> Option<(f64, f64)> {
 /// If a bond names an id ≥ `particle_count`.
 #[must_use]
 pub fn agglomerate_labels(particle_count: usize, bonds: impl Iterator<Item = (u64, u64)>) -> Vec<u32> {
-    let mut sets = UnionFind::new(particle_count);
-    for (a, b) in bonds {
-        assert!(
-            a < particle_count as u64 && b < particle_count as u64,
-            "bond ({a}, {b}) names an id outside 0..{particle_count}"
-        );
-        sets.union(a as usize, b as usize);
-    }
+    let mut sets = bond_graph(particle_count, bonds);
     let mut label_of_root = vec![0u32; particle_count];
     let mut next = 0u32;
     (0..particle_count)

@@ -142,7 +142,7 @@ enum Command {
         scene: Option<PathBuf>,
         /// Knobs to vary (default: all that apply).
         #[arg(long, value_enum)]
-        knob: Vec<KnobArg>,
+        knob: Vec<riser::tradeoff::Knob>,
         /// Simulated time of each bulk run [s] (0: binary-collision measures only).
         #[arg(long, default_value_t = 0.0)]
         window: f64,
@@ -213,30 +213,6 @@ impl RunControl {
             checkpoint: Some(policy),
             notify: |message| eprintln!("riser: {message}"),
         })
-    }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum KnobArg {
-    Dt,
-    Law,
-    Softening,
-    Skin,
-    FluidDt,
-    PressureTolerance,
-}
-
-impl From<KnobArg> for riser::tradeoff::Knob {
-    fn from(k: KnobArg) -> Self {
-        use riser::tradeoff::Knob;
-        match k {
-            KnobArg::Dt => Knob::Dt,
-            KnobArg::Law => Knob::Law,
-            KnobArg::Softening => Knob::Softening,
-            KnobArg::Skin => Knob::Skin,
-            KnobArg::FluidDt => Knob::FluidDt,
-            KnobArg::PressureTolerance => Knob::PressureTolerance,
-        }
     }
 }
 
@@ -492,11 +468,7 @@ fn execute(cli: Cli) -> Result<(), String> {
             if !(window.is_finite() && window >= 0.0) {
                 return Err(format!("--window {window} is invalid: give a simulated time >= 0 s"));
             }
-            let knobs: Vec<riser::tradeoff::Knob> = if knob.is_empty() {
-                riser::tradeoff::Knob::ALL.to_vec()
-            } else {
-                knob.into_iter().map(Into::into).collect()
-            };
+            let knobs = if knob.is_empty() { riser::tradeoff::Knob::ALL.to_vec() } else { knob };
             let checkpoint = match &from {
                 Some(dir) => {
                     let folder = dir.join(riser::run::CHECKPOINT_DIR);

@@ -30,8 +30,8 @@ fn cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-/// An accuracy knob.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// An accuracy knob (named on the command line in kebab case: `fluid-dt`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Knob {
     /// The DEM step, as a multiple of the scene's.
     Dt,
@@ -246,7 +246,11 @@ struct Cost {
     memory: usize,
 }
 
-fn bulk_measures(scene: &Scene, start: Option<&ArchivedSimState>, window: f64) -> Result<(Vec<Measure>, Cost), SimError> {
+fn bulk_measures(
+    scene: &Scene,
+    start: Option<&ArchivedSimState>,
+    window: f64,
+) -> Result<(Vec<Measure>, Cost), SimError> {
     let mut sim = match start {
         Some(state) => Simulation::restore(scene.clone(), state)?,
         None => Simulation::new(scene.clone())?,

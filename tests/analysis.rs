@@ -620,3 +620,22 @@ proptest! {
         prop_assert!((c - shift).abs() < 1e-12 && zero < 1e-12);
     }
 }
+
+/// Eq. 1 from the tagged impacts takes ψ_a from the singlet–singlet histogram and ψ_b
+/// from the singlet–doublet one.
+#[test]
+fn tagged_eq1_takes_each_psi_from_its_own_collisions() {
+    let mut ss = ImpactHistogram::new();
+    let mut sd = ImpactHistogram::new();
+    for v in [0.001, 0.002, 0.003, 0.02] {
+        ss.add(v);
+    }
+    for v in [0.1, 0.05] {
+        sd.add(v);
+    }
+    let m = riser::analysis::psi_model_tagged(&ss, &sd, V_A_CRIT, V_B_CRIT).unwrap();
+    assert!((m.psi_a - 0.75).abs() < 1e-12 && (m.psi_b - 0.5).abs() < 1e-12, "{m:?}");
+    let expected = S11_OVER_D2 * 0.75 / (S11_OVER_D2 * 0.75 + S12_OVER_D2 * 0.5);
+    assert!((m.predicted_a - expected).abs() < 1e-12);
+    assert!(riser::analysis::psi_model_tagged(&ImpactHistogram::new(), &sd, V_A_CRIT, V_B_CRIT).is_err());
+}
