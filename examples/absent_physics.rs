@@ -9,7 +9,6 @@
 //! difference (set-up and warm-up cancel).
 
 #[path = "../benches/common/mod.rs"]
-#[allow(dead_code)]
 mod common;
 
 use common::{physics_variant, warmed, KernelOnly, PHYSICS_VARIANTS};

@@ -290,7 +290,7 @@ proptest! {
     /// and nothing stops.
     #[test]
     fn restitution_holds_from_0_01_to_0_999_and_up_to_10_m_per_s(
-        e in 0.01f64..0.999, log_v in -3.0f64..1.0, theta in 0.0f64..3.14, phi in 0.0f64..6.28, phase in 0.0f64..1.0,
+        e in 0.01f64..0.999, log_v in -3.0f64..1.0, theta in 0.0f64..std::f64::consts::PI, phi in 0.0f64..std::f64::consts::TAU, phase in 0.0f64..1.0,
     ) {
         let v = 10f64.powf(log_v);
         let scene = material(e, 1e7, None, &at_fraction(1.0 / STEPS_PER_IMPACT, v));
@@ -324,7 +324,7 @@ proptest! {
     /// a finite restitution below e.
     #[test]
     fn cohesion_up_to_bond_number_1e4_sticks_and_stays_finite(
-        log_bond in 0.0f64..4.0, below in 0.05f64..0.9, theta in 0.0f64..3.14, phi in 0.0f64..6.28, phase in 0.0f64..1.0,
+        log_bond in 0.0f64..4.0, below in 0.05f64..0.9, theta in 0.0f64..std::f64::consts::PI, phi in 0.0f64..std::f64::consts::TAU, phase in 0.0f64..1.0,
     ) {
         let probe = material(0.97, 1e7, None, "dt = 1.0e-7");
         let fc = 10f64.powf(log_bond) * probe.particle_mass() * 9.8;
