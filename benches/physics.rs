@@ -71,12 +71,6 @@ fn gas_module(c: &mut Criterion) {
 
 criterion_group!(benches, dem_modules, gas_module);
 
-/// As in `benches/step.rs`: inside a rayon pool with the workers kept awake.
 fn main() {
-    let pool = rayon::ThreadPoolBuilder::new().build().expect("rayon pool");
-    pool.install(|| {
-        let _awake = riser_kernels::split::Spinners::start();
-        benches();
-    });
-    Criterion::default().configure_from_args().final_summary();
+    common::run_in_pool(benches);
 }

@@ -105,16 +105,6 @@ fn dem_step(c: &mut Criterion) {
 
 criterion_group!(benches, dem_step);
 
-/// Runs the benchmarks inside a rayon pool, as `riser` runs its steps (main.rs wraps
-/// everything in `pool.install`): a fork-join entered from outside any pool pays a
-/// cross-thread hand-off per call, which is not part of the cost of a step.
-/// The pool has rayon's default size, so `RAYON_NUM_THREADS` sets it, as for the CLI.
 fn main() {
-    let pool = rayon::ThreadPoolBuilder::new().build().expect("rayon pool");
-    // Keep the other workers awake between stages, as `riser run` and `riser bench` do.
-    pool.install(|| {
-        let _awake = riser_kernels::split::Spinners::start();
-        benches();
-    });
-    Criterion::default().configure_from_args().final_summary();
+    common::run_in_pool(benches);
 }

@@ -109,3 +109,17 @@ impl KernelOnly {
         self.rebuild = d.beyond_trigger;
     }
 }
+
+/// Runs `benches` inside a rayon pool, as `riser` runs its steps (main.rs wraps
+/// everything in `pool.install`): a fork-join entered from outside any pool pays a
+/// cross-thread hand-off per call, which is not part of the cost of a step. The pool has
+/// rayon's default size, so `RAYON_NUM_THREADS` sets it, as for the CLI, and the other
+/// workers are kept awake between stages, as `riser run` and `riser bench` do.
+pub fn run_in_pool(benches: fn()) {
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("rayon pool");
+    pool.install(|| {
+        let _awake = riser_kernels::split::Spinners::start();
+        benches();
+    });
+    criterion::Criterion::default().configure_from_args().final_summary();
+}
