@@ -128,6 +128,13 @@ pub struct FormulaThreshold {
     pub scale: f64,
 }
 
+/// The agglomeration speed the diagnostics use for ψ_a [m/s]: the scene's
+/// `diagnostics.v_a_crit` if set, else the formula below; `None` without either.
+#[must_use]
+pub fn agglomeration_speed(scene: &Scene) -> Option<f64> {
+    scene.diagnostics.v_a_crit.or_else(|| capture_speed_formula(scene).map(|f| f.speed))
+}
+
 /// v_a,crit = u₀*(α) √(δ_c F_c / m*) with δ_c = (F_c/K_h)^{2/3}, where u₀* is the
 /// critical speed of x'' = 1 - x^{3/2} - α x^{1/4} x' (physics.md §8.1), found here by
 /// bisection on an RK4 integration. `None` unless the scene is Hertz with cohesion.

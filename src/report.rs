@@ -2,7 +2,7 @@
 //! steady window, pooled histograms and the Eq. 1 prediction, read from a run directory.
 
 use crate::analysis::{self, PsiModel};
-use crate::collision::capture_speed_formula;
+use crate::collision::agglomeration_speed;
 use crate::diagnostics::{FluctuationHistogram, ImpactSet, FLUCTUATIONS_FILE, IMPACTS_FILE};
 use crate::Scene;
 use std::path::{Path, PathBuf};
@@ -254,7 +254,7 @@ pub fn load_run(dir: &Path) -> Result<RunReport, ReportError> {
     } else {
         FluctuationHistogram::default()
     };
-    let v_a_crit = spec.v_a_crit.or_else(|| capture_speed_formula(&scene).map(|f| f.speed)).unwrap_or(f64::NAN);
+    let v_a_crit = agglomeration_speed(&scene).unwrap_or(f64::NAN);
     let (model, tagged_model) = if v_a_crit.is_nan() {
         (None, None)
     } else {

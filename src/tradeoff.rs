@@ -49,17 +49,10 @@ pub enum Knob {
 }
 
 impl Knob {
-    /// The knob's name on the command line and in the CSV.
+    /// The knob's name on the command line and in the CSV (clap's, so the two agree).
     #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Dt => "dt",
-            Self::Law => "law",
-            Self::Softening => "softening",
-            Self::Skin => "skin",
-            Self::FluidDt => "fluid-dt",
-            Self::PressureTolerance => "pressure-tolerance",
-        }
+    pub fn name(self) -> String {
+        clap::ValueEnum::to_possible_value(&self).expect("every knob has a name").get_name().to_owned()
     }
 
     /// Every knob, in report order.
@@ -289,13 +282,9 @@ fn bulk_measures(
     let impacts = &diagnostics.state.window.all;
     let n = impacts.count() as f64;
     if n > 0.0 {
-        let v_a =
-            scene.diagnostics.v_a_crit.or_else(|| crate::collision::capture_speed_formula(scene).map(|f| f.speed));
-        let mut psi = vec![("psi_b", impacts.fraction_above(scene.diagnostics.v_b_crit))];
-        if let Some(v) = v_a {
-            psi.insert(0, ("psi_a", impacts.fraction_below(v)));
-        }
-        for (name, p) in psi {
+        let psi_a = crate::collision::agglomeration_speed(scene).map(|v| ("psi_a", impacts.fraction_below(v)));
+        let psi_b = Some(("psi_b", impacts.fraction_above(scene.diagnostics.v_b_crit)));
+        for (name, p) in [psi_a, psi_b].into_iter().flatten() {
             m.push(Measure { name, value: p, stderr: (p * (1.0 - p) / n).sqrt(), compare: Compare::Relative });
         }
     }
