@@ -2,7 +2,7 @@
 //! archive validation, bytes per particle on disk.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use riser::state::{ArchivedSimState, ContactState, SeriesState, SimState, STATE_SCHEMA};
+use riser::run::state::{ArchivedSimState, ContactState, SeriesState, SimState, STATE_SCHEMA};
 use riser_checkpoints::{Checkpoint, Meta};
 
 const PARTICLES: usize = 1_000_000;
@@ -30,7 +30,7 @@ fn state() -> SimState {
         collisions: 0,
         series: SeriesState::default(),
         gas: None,
-        diagnostics: riser::diagnostics::DiagnosticsState::default(),
+        diagnostics: riser::analysis::diagnostics::DiagnosticsState::default(),
     }
 }
 

@@ -1,34 +1,30 @@
 //! riser: a CFD-DEM engine for dilute, gravity-driven gas-solid flows of cohesive grains.
 //!
-//! This crate holds everything that is not a hot kernel: scenes, the simulation driver,
-//! contact history, initial states, output and the command-line tools' logic. The
-//! kernels live in `riser-kernels`.
+//! This crate holds everything that is not a hot kernel (those live in `riser-kernels`),
+//! in layers; each imports only the layers above it in this list:
+//!
+//! - [`scene`]: TOML scene -> validated [`Scene`] in SI units, and its physics hash;
+//! - [`sim`]: the [`Simulation`] and its stage order, health checks, initial states,
+//!   RNG, contact history and the gas phase;
+//! - [`analysis`]: the paper's measures, in-run diagnostics, fits and closed-form formulas;
+//! - [`run`]: run directories, the drive loop and its outputs, checkpoints, the run
+//!   report, sweep and inspect;
+//! - [`figures`]: the plot toolkit, the paper's figures, the trade-off figure, snapshots;
+//! - [`studies`]: tools that run the engine to answer a question (collisions, thresholds,
+//!   breakage, trade-off, bench, check);
+//! - `cli` (the binary): argument parsing and printing.
+//!
+//! `docs/architecture.md` draws the map.
 
-pub mod breakage;
-pub mod collision;
-pub mod diagnostics;
-pub mod figures;
-pub mod gas;
-pub mod history;
-pub mod init;
-pub mod inspect;
-pub mod output;
-pub mod report;
-pub mod rng;
 pub mod scene;
 pub mod sim;
-pub mod snapshot;
-pub mod state;
-pub mod vtk;
+pub mod analysis;
+pub mod run;
+pub mod figures;
+pub mod studies;
 
 pub use scene::Scene;
 pub use sim::Simulation;
-pub mod analysis;
-pub mod bench;
-pub mod check;
-pub mod run;
-pub mod sweep;
-pub mod tradeoff;
 
 /// The built-in default scene of `riser run`: the paper's W = 30 d CFD-DEM case, 60 ms.
 pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");

@@ -1,7 +1,8 @@
 //! The `riser` command line: parses arguments and dispatches; the work is in the library.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use riser::collision::{binary_collision, capture_speed, capture_speed_formula, Outcome};
+use riser::analysis::formulas::capture_speed_formula;
+use riser::studies::collision::{binary_collision, capture_speed, Outcome};
 use riser::scene::{NormalLawSpec, Scene};
 use riser::Simulation;
 use std::path::PathBuf;
@@ -58,9 +59,9 @@ enum Command {
         path: PathBuf,
         /// `velocity` (v_y) or `agglomerate` (bonded clusters, singlets grey).
         #[arg(long, default_value = "velocity")]
-        colour: riser::snapshot::SnapshotColour,
+        colour: riser::figures::snapshot::SnapshotColour,
         /// Slab thickness in particle diameters.
-        #[arg(long, default_value_t = riser::snapshot::DEFAULT_THICKNESS_D)]
+        #[arg(long, default_value_t = riser::figures::snapshot::DEFAULT_THICKNESS_D)]
         thickness_d: f64,
         /// Image to write, .png (or .svg) [default: <run dir>/snapshot-<step>.png].
         #[arg(long)]
@@ -142,7 +143,7 @@ enum Command {
         scene: Option<PathBuf>,
         /// Knobs to vary (default: all that apply).
         #[arg(long, value_enum)]
-        knob: Vec<riser::tradeoff::Knob>,
+        knob: Vec<riser::studies::tradeoff::Knob>,
         /// Simulated time of each bulk run [s] (0: binary-collision measures only).
         #[arg(long, default_value_t = 0.0)]
         window: f64,
@@ -346,10 +347,10 @@ fn print_breakage(scene: &Scene, samples: usize, seed: u64, tolerance: f64) -> R
         return Err("--samples 0 is invalid: give at least 1 configuration".into());
     }
     let start = std::time::Instant::now();
-    let r = riser::breakage::report(scene, samples, seed, tolerance).map_err(|e| e.to_string())?;
-    let cm = |t: &riser::breakage::Threshold| match t.speed {
+    let r = riser::studies::breakage::report(scene, samples, seed, tolerance).map_err(|e| e.to_string())?;
+    let cm = |t: &riser::studies::breakage::Threshold| match t.speed {
         Some(v) => format!("{:.4} cm/s", 100.0 * v),
-        None => format!("none up to {} m/s", riser::breakage::SPEED_CAP),
+        None => format!("none up to {} m/s", riser::studies::breakage::SPEED_CAP),
     };
     let s = &r.survey;
     println!(
@@ -365,12 +366,12 @@ fn print_breakage(scene: &Scene, samples: usize, seed: u64, tolerance: f64) -> R
     println!("  median             {:.4} cm/s", 100.0 * s.median);
     println!("  std deviation      {:.4} cm/s", 100.0 * s.std_dev);
     println!("  10th / 90th pct    {:.4} / {:.4} cm/s", 100.0 * s.p10, 100.0 * s.p90);
-    println!("  excluded           {} (no breakage up to {} m/s)", s.excluded, riser::breakage::SPEED_CAP);
+    println!("  excluded           {} (no breakage up to {} m/s)", s.excluded, riser::studies::breakage::SPEED_CAP);
     println!(
         "  trials             {} ({} undecided, counted unbroken: still clustered after {} s or fragments half a box apart)",
         s.trials,
         s.undecided,
-        riser::breakage::SETTLE_TIME
+        riser::studies::breakage::SETTLE_TIME
     );
     println!("wall time            {:.2} s", start.elapsed().as_secs_f64());
     Ok(())
@@ -421,9 +422,9 @@ fn execute(cli: Cli) -> Result<(), String> {
         Command::Analyze { dirs, out, no_figures } => {
             let runs = dirs
                 .iter()
-                .map(|d| riser::report::load_run(d).map_err(|e| e.to_string()))
+                .map(|d| riser::run::report::load_run(d).map_err(|e| e.to_string()))
                 .collect::<Result<Vec<_>, _>>()?;
-            print!("{}", riser::report::table(&runs));
+            print!("{}", riser::run::report::table(&runs));
             if !no_figures {
                 let out = out.unwrap_or_else(|| match dirs.as_slice() {
                     [one] => one.join("figures"),
@@ -436,26 +437,26 @@ fn execute(cli: Cli) -> Result<(), String> {
         }
         Command::Sweep { scenes, family, out, control } => {
             let mut members = match family {
-                Some(FamilyArg::Size) => riser::sweep::family(&riser::sweep::SIZE_FAMILY),
-                Some(FamilyArg::Cohesion) => riser::sweep::family(&riser::sweep::COHESION_FAMILY),
+                Some(FamilyArg::Size) => riser::run::sweep::family(&riser::run::sweep::SIZE_FAMILY),
+                Some(FamilyArg::Cohesion) => riser::run::sweep::family(&riser::run::sweep::COHESION_FAMILY),
                 None => Vec::new(),
             };
             for path in &scenes {
                 let (text, scene) = load_with_text(Some(path))?;
-                members.push(riser::sweep::Member { name: scene.name, text });
+                members.push(riser::run::sweep::Member { name: scene.name, text });
             }
             if members.is_empty() {
                 return Err("nothing to sweep: give scene files or --family size|cohesion".into());
             }
             let first = Scene::parse(&members[0].text).map_err(|e| e.to_string())?;
             let options = control.options(&first)?;
-            let outcomes = riser::sweep::sweep(&members, &out, &options);
+            let outcomes = riser::run::sweep::sweep(&members, &out, &options);
             let mut failed = 0;
             for (name, dir, outcome) in &outcomes {
-                println!("{name:<20} {:<40} {}", dir.display(), riser::sweep::describe(outcome));
-                failed += usize::from(matches!(outcome, riser::sweep::Outcome::Failed(_)));
+                println!("{name:<20} {:<40} {}", dir.display(), riser::run::sweep::describe(outcome));
+                failed += usize::from(matches!(outcome, riser::run::sweep::Outcome::Failed(_)));
             }
-            if outcomes.iter().any(|(_, _, o)| matches!(o, riser::sweep::Outcome::Interrupted)) {
+            if outcomes.iter().any(|(_, _, o)| matches!(o, riser::run::sweep::Outcome::Interrupted)) {
                 return Err(Interrupted.into());
             }
             if failed > 0 {
@@ -468,7 +469,7 @@ fn execute(cli: Cli) -> Result<(), String> {
             if !(window.is_finite() && window >= 0.0) {
                 return Err(format!("--window {window} is invalid: give a simulated time >= 0 s"));
             }
-            let knobs = if knob.is_empty() { riser::tradeoff::Knob::ALL.to_vec() } else { knob };
+            let knobs = if knob.is_empty() { riser::studies::tradeoff::Knob::ALL.to_vec() } else { knob };
             let checkpoint = match &from {
                 Some(dir) => {
                     let folder = dir.join(riser::run::CHECKPOINT_DIR);
@@ -481,15 +482,15 @@ fn execute(cli: Cli) -> Result<(), String> {
             };
             let start = checkpoint
                 .as_ref()
-                .map(|c| c.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA))
+                .map(|c| c.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA))
                 .transpose()
                 .map_err(|e| e.to_string())?;
-            let options = riser::tradeoff::Options { window, tolerance };
-            let study = riser::tradeoff::study(&base, &knobs, start, &options, &|m| eprintln!("riser: {m}"));
+            let options = riser::studies::tradeoff::Options { window, tolerance };
+            let study = riser::studies::tradeoff::study(&base, &knobs, start, &options, &|m| eprintln!("riser: {m}"));
             std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
             let csv = out.join("tradeoff.csv");
-            std::fs::write(&csv, riser::tradeoff::csv(&study)).map_err(|e| format!("{}: {e}", csv.display()))?;
-            let advice = riser::tradeoff::recommendation(&study, tolerance);
+            std::fs::write(&csv, riser::studies::tradeoff::csv(&study)).map_err(|e| format!("{}: {e}", csv.display()))?;
+            let advice = riser::studies::tradeoff::recommendation(&study, tolerance);
             let text = out.join("recommendation.txt");
             std::fs::write(&text, &advice).map_err(|e| format!("{}: {e}", text.display()))?;
             print!("{advice}");
@@ -504,18 +505,18 @@ fn execute(cli: Cli) -> Result<(), String> {
             }
         }
         Command::Inspect { path } => {
-            println!("{}", riser::inspect::report(&path).map_err(|e| e.to_string())?);
+            println!("{}", riser::run::inspect::report(&path).map_err(|e| e.to_string())?);
         }
         Command::Snapshot { path, colour, thickness_d, out, bond_time, scene } => {
-            let request = riser::snapshot::SnapshotRequest { path, scene, colour, thickness_d, out, bond_time };
-            let done = riser::snapshot::snapshot_checkpoint(&request).map_err(|e| e.to_string())?;
+            let request = riser::figures::snapshot::SnapshotRequest { path, scene, colour, thickness_d, out, bond_time };
+            let done = riser::figures::snapshot::snapshot_checkpoint(&request).map_err(|e| e.to_string())?;
             println!("checkpoint           {} (step {}, t = {:.6} s)", done.checkpoint.display(), done.step, done.time);
             println!("particles            {} ({} agglomerates)", done.particles, done.agglomerates);
             println!("snapshot             {}", done.image.display());
         }
         Command::Check { scene, force } => {
             let scene = load(scene.as_ref())?;
-            println!("{}", riser::check::report(&scene));
+            println!("{}", riser::studies::check::report(&scene));
             refuse_coarse_dt(&scene, force)?;
             println!("ok: the scene is valid");
         }
@@ -535,7 +536,7 @@ fn execute(cli: Cli) -> Result<(), String> {
                 Outcome::Stuck => {
                     println!(
                         "outcome              stuck (still in contact {} s after impact)",
-                        riser::collision::STUCK_AFTER
+                        riser::studies::collision::STUCK_AFTER
                     );
                 }
             }
@@ -564,7 +565,7 @@ fn execute(cli: Cli) -> Result<(), String> {
         Command::Bench { scene, steps, warmup } => {
             let scene = load(scene.as_ref())?;
             let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
-            let report = riser::bench::bench(&mut sim, warmup, steps).map_err(|e| e.to_string())?;
+            let report = riser::studies::bench::bench(&mut sim, warmup, steps).map_err(|e| e.to_string())?;
             println!("scene                {}", sim.scene.name);
             println!("{report}");
         }

@@ -7,8 +7,8 @@ use riser::analysis::{
     agglomerates, block_average, bonded_contacts, heterogeneity_index, psi_model, velocity_moments, AnalysisError,
     ImpactHistogram, S11_OVER_D2, S12_OVER_D2, T_C_CRIT, V_A_CRIT, V_B_CRIT,
 };
-use riser::history::{pair_key, ContactHistory, ContactRecord};
-use riser::rng::Rng;
+use riser::sim::history::{pair_key, ContactHistory, ContactRecord};
+use riser::sim::rng::Rng;
 use riser_kernels::Particles;
 
 const D: f64 = 1e-4;

@@ -4,8 +4,8 @@
 
 mod common;
 
-use riser::breakage::{BreakageError, Configuration, Doublet, Ending, A, B, C};
-use riser::history::pair_key;
+use riser::studies::breakage::{BreakageError, Configuration, Doublet, Ending, A, B, C};
+use riser::sim::history::pair_key;
 
 /// Relative bracket width of the bisections here: 0.1%, well inside the tolerances.
 const TOL: f64 = 1e-3;
@@ -113,7 +113,7 @@ fn a_configuration_that_holds_at_the_cap_but_breaks_below_it_is_not_excluded() {
         axis: [-0.9346880379351388, -0.0281425459483901, -0.3543533107627237],
         offset: [-0.8168347365481883, 0.552344603957614],
     };
-    assert!(!d.trial(&c, riser::breakage::SPEED_CAP).unwrap().broken());
+    assert!(!d.trial(&c, riser::studies::breakage::SPEED_CAP).unwrap().broken());
     // (A few of its slow trials end on the time limit, counted unbroken.)
     let v = d.threshold(&c, TOL).unwrap().speed.expect("it breaks below the cap");
     assert!(v < 0.6, "{v}");
@@ -129,7 +129,7 @@ fn shielded_configurations_are_refused_and_never_drawn() {
     assert!(behind.shielded(separation));
     assert!(!Configuration::COLLINEAR.shielded(separation) && !Configuration::PERPENDICULAR.shielded(separation));
     assert!(matches!(d.trial(&behind, 0.1), Err(BreakageError::Invalid(_))));
-    let mut rng = riser::rng::Rng::new(5);
+    let mut rng = riser::sim::rng::Rng::new(5);
     let (mut drawn, mut refused) = (0, 0);
     while drawn < 2000 {
         match Configuration::random(&mut rng, separation) {

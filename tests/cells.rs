@@ -96,7 +96,7 @@ proptest! {
         }
         let mut shuffled = p.clone();
         let mut order: Vec<u32> = (0..p.len() as u32).collect();
-        let mut rng = riser::rng::Rng::new(seed);
+        let mut rng = riser::sim::rng::Rng::new(seed);
         for k in (1..order.len()).rev() {
             order.swap(k, (rng.next_u64() % (k as u64 + 1)) as usize);
         }

@@ -3,8 +3,8 @@
 
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
-use riser::diagnostics::DiagnosticsState;
-use riser::state::{ArchivedSimState, ContactState, SeriesState, SimState, STATE_SCHEMA};
+use riser::analysis::diagnostics::DiagnosticsState;
+use riser::run::state::{ArchivedSimState, ContactState, SeriesState, SimState, STATE_SCHEMA};
 use riser_checkpoints::{Checkpoint, CheckpointError, Meta};
 use std::path::PathBuf;
 

@@ -30,7 +30,7 @@ fn sigkill_at_random_moments_never_leaves_a_bad_checkpoint() {
         .unwrap();
     assert!(status.success());
 
-    let mut rng = riser::rng::Rng::new(42);
+    let mut rng = riser::sim::rng::Rng::new(42);
     let mut kills = 0;
     for round in 0..40 {
         let mut cmd = riser();
@@ -54,7 +54,7 @@ fn sigkill_at_random_moments_never_leaves_a_bad_checkpoint() {
         if let Some(path) = newest(&run) {
             let opened = riser_checkpoints::Checkpoint::open(&path);
             let c = opened.unwrap_or_else(|e| panic!("after kill {kills}: {e}"));
-            c.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap();
+            c.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
         }
     }
     assert!(kills >= 30, "only {kills} kills landed");

@@ -3,8 +3,8 @@
 
 mod common;
 
-use riser::history::ContactRecord;
-use riser::rng::Rng;
+use riser::sim::history::ContactRecord;
+use riser::sim::rng::Rng;
 use riser::{Scene, Simulation};
 
 /// A cohesive, fairly dense scene with enough particles and pairs that every parallel

@@ -4,10 +4,10 @@
 mod common;
 
 use common::scratch_dir;
-use riser::diagnostics::{CollisionKind, Diagnostics};
-use riser::history::{ContactHistory, ContactRecord, EndedContact};
+use riser::analysis::diagnostics::{CollisionKind, Diagnostics};
+use riser::sim::history::{ContactHistory, ContactRecord, EndedContact};
 use riser::run::{start, RunOptions};
-use riser::state::ArchivedSimState;
+use riser::run::state::ArchivedSimState;
 use riser::{Scene, Simulation};
 use riser_checkpoints::Checkpoint;
 
@@ -68,7 +68,7 @@ fn the_window_pools_only_impacts_after_its_start() {
 fn final_state(dir: &std::path::Path) -> (Vec<u8>, u64) {
     let (checkpoint, _) = riser_checkpoints::newest_valid(&dir.join("checkpoints")).unwrap();
     let checkpoint: Checkpoint = checkpoint.expect("a valid checkpoint");
-    let state = checkpoint.access::<ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap();
+    let state = checkpoint.access::<ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
     let mut bytes = Vec::new();
     let p = state.particles();
     for column in [&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz] {
@@ -131,5 +131,5 @@ fn runs_write_vtk_snapshots_on_their_interval() {
     expected.sort();
     assert_eq!(names, expected);
     let file = std::fs::read(out.join("snapshots/particles-000000003000.vtk")).unwrap();
-    assert!(file.starts_with(riser::vtk::HEADER.as_bytes()), "a legacy VTK header");
+    assert!(file.starts_with(riser::run::vtk::HEADER.as_bytes()), "a legacy VTK header");
 }

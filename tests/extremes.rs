@@ -13,7 +13,8 @@ mod common;
 
 use common::{riser, scratch_dir};
 use proptest::prelude::*;
-use riser::collision::{binary_collision, binary_collision_with, capture_speed_formula, Collision, Outcome};
+use riser::analysis::formulas::capture_speed_formula;
+use riser::studies::collision::{binary_collision, binary_collision_with, Collision, Outcome};
 use riser::run::{RunError, RunOptions};
 use riser::scene::{CheckpointPolicy, Scene};
 use riser::sim::{Limits, SimError};
@@ -688,7 +689,7 @@ fn straight_and_resumed(name: &str, text: &str, split: f64, every_steps: u64) ->
     assert_eq!(series(&straight), series(&split_dir), "{name}");
     assert!(!series(&straight).contains("NaN") && !series(&straight).contains("inf"), "{}", series(&straight));
     let checkpoint = riser_checkpoints::Checkpoint::open(&newest(&straight)).unwrap();
-    let state = checkpoint.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap();
+    let state = checkpoint.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
     Simulation::restore(scene, state).unwrap()
 }
 
@@ -749,7 +750,7 @@ fn assert_gas_healthy(sim: &Simulation) {
     let s = &gas.state;
     assert!(s.vel.iter().chain([&s.pressure, &s.eps]).all(|c| c.iter().all(|v| v.is_finite())), "gas not finite");
     assert!(s.mean_gradient.is_finite());
-    assert!(s.eps.iter().all(|&e| (riser::gas::MIN_GAS_FRACTION..=1.0).contains(&e)), "eps out of range");
+    assert!(s.eps.iter().all(|&e| (riser::sim::gas::MIN_GAS_FRACTION..=1.0).contains(&e)), "eps out of range");
     let ledger = gas.ledger;
     for a in 0..3 {
         let residual = ledger.change[a] - ledger.external[a];
@@ -819,11 +820,11 @@ fn a_run_with_overfull_cells_says_so_once_and_finishes() {
     assert!(notes[0].contains("floored at 0.36") && notes[0].contains("random close packing"), "{}", notes[0]);
     let checkpoint = riser_checkpoints::list(&dir.join("run/checkpoints")).unwrap().pop().unwrap();
     let opened = riser_checkpoints::Checkpoint::open(&checkpoint).unwrap();
-    let state = opened.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap();
+    let state = opened.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
     let sim = Simulation::restore(Scene::parse(&text).unwrap(), state).unwrap();
     let eps = &sim.gas.as_ref().unwrap().state.eps;
-    assert!(eps.iter().all(|e| e.is_finite() && *e >= riser::gas::MIN_GAS_FRACTION));
-    assert!(eps.iter().any(|&e| e == riser::gas::MIN_GAS_FRACTION), "some cell is floored");
+    assert!(eps.iter().all(|e| e.is_finite() && *e >= riser::sim::gas::MIN_GAS_FRACTION));
+    assert!(eps.iter().any(|&e| e == riser::sim::gas::MIN_GAS_FRACTION), "some cell is floored");
     // Step by step: finite, and the momentum ledger still exact.
     let mut sim = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
     for _ in 0..5 {
@@ -904,7 +905,7 @@ fn a_pressure_solve_that_does_not_converge_stops_and_keeps_the_checkpoint() {
         text.replace("pressure_tolerance = 1.0e-10", "pressure_tolerance = 1.0e-10\npressure_max_iterations = 1");
     let error = riser::run::resume(&run, Some(Scene::parse(&capped).unwrap()), &options(None, 100)).unwrap_err();
     let RunError::Sim { error: SimError::Gas(gas_error), last_checkpoint } = &error else { panic!("{error}") };
-    assert!(matches!(gas_error, riser::gas::GasError::Solver { max_iterations: 1, .. }), "{gas_error:?}");
+    assert!(matches!(gas_error, riser::sim::gas::GasError::Solver { max_iterations: 1, .. }), "{gas_error:?}");
     assert_eq!(last_checkpoint.as_ref(), Some(&kept));
     assert_eq!(riser_checkpoints::list(&run.join("checkpoints")).unwrap(), checkpoints, "nothing new written");
     let message = error.to_string();

@@ -3,9 +3,9 @@
 mod common;
 
 use riser::analysis::{psi_model, ImpactHistogram, V_A_CRIT, V_B_CRIT};
-use riser::diagnostics::{FluctuationHistogram, ImpactSet};
+use riser::analysis::diagnostics::{FluctuationHistogram, ImpactSet};
 use riser::figures::{self, FigureError};
-use riser::report::{Average, RunReport, Series};
+use riser::run::report::{Average, RunReport, Series};
 use std::path::{Path, PathBuf};
 
 const PNG_MAGIC: &[u8] = b"\x89PNG\r\n\x1a\n";
@@ -308,7 +308,7 @@ fn examples() {
 // riser snapshot
 // ---------------------------------------------------------------------------------------
 
-use riser::snapshot::{self, SnapshotColour, SnapshotOptions};
+use riser::figures::snapshot::{self, SnapshotColour, SnapshotOptions};
 use riser_kernels::Particles;
 
 /// Singlets scattered through the W = 30 d box and three agglomerates in the mid-plane,
@@ -455,7 +455,7 @@ fn riser_snapshot_draws_a_run_directory() {
 // riser tradeoff
 // ---------------------------------------------------------------------------------------
 
-use riser::tradeoff::{Compare, Knob, Measure, Setting, Trial};
+use riser::studies::tradeoff::{Compare, Knob, Measure, Setting, Trial};
 
 /// A trial of `knob` with the given measures (name, value, stderr) and cost.
 fn trial(knob: Knob, label: &str, cost: f64, measures: &[(&'static str, f64, f64)]) -> Trial {

@@ -1,10 +1,10 @@
 //! A tiny fixed scene's checkpoint has a committed digest, so an accidental change of
 //! the file format or of the trajectory fails loudly. After an intended change, bump
-//! `riser_checkpoints::FORMAT_VERSION` or `riser::state::STATE_SCHEMA` as fits, and
+//! `riser_checkpoints::FORMAT_VERSION` or `riser::run::state::STATE_SCHEMA` as fits, and
 //! update the digest here with the reason in the commit message.
 
-use riser::diagnostics::Diagnostics;
-use riser::state::{SeriesState, SimState, STATE_SCHEMA};
+use riser::analysis::diagnostics::Diagnostics;
+use riser::run::state::{SeriesState, SimState, STATE_SCHEMA};
 use riser::{Scene, Simulation};
 
 const GOLDEN_XXH3: u64 = 0xa050_b0fd_d0c4_ba45;

@@ -1,8 +1,8 @@
 //! Initial states: random placement without overlap at the asked solid fraction, a
 //! clear refusal when it cannot be reached, and Gaussian velocities with zero momentum.
 
-use riser::init::{gaussian_velocities, random_placement, PlacementError};
-use riser::rng::Rng;
+use riser::sim::init::{gaussian_velocities, random_placement, PlacementError};
+use riser::sim::rng::Rng;
 
 #[test]
 fn placement_has_no_overlap_and_fills_the_box_uniformly() {

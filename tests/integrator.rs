@@ -8,7 +8,7 @@
 
 mod common;
 
-use riser::collision::{binary_collision, Outcome};
+use riser::studies::collision::{binary_collision, Outcome};
 
 fn error(steps_per_collision: f64) -> f64 {
     let scene = common::material(0.3, None, true, steps_per_collision);

@@ -5,7 +5,8 @@ mod common;
 
 use common::material;
 use proptest::prelude::*;
-use riser::collision::{binary_collision, capture_speed, capture_speed_formula, Outcome};
+use riser::analysis::formulas::capture_speed_formula;
+use riser::studies::collision::{binary_collision, capture_speed, Outcome};
 
 fn unit(theta: f64, phi: f64) -> [f64; 3] {
     [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()]

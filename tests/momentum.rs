@@ -4,7 +4,7 @@
 mod common;
 
 use proptest::prelude::*;
-use riser::rng::Rng;
+use riser::sim::rng::Rng;
 use riser::Simulation;
 use riser_kernels::Particles;
 

@@ -87,7 +87,7 @@ fn long_lived_cohesive_contacts_cross_the_restart() {
     let (ok, _, err) = riser(&["run", &scene, "--out", run.to_str().unwrap(), "--until", "0.003"]);
     assert!(ok, "{err}");
     let checkpoint = riser_checkpoints::Checkpoint::open(&newest_checkpoint(&run)).unwrap();
-    let state = checkpoint.access::<riser::state::ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap();
+    let state = checkpoint.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
     let step = state.step.to_native();
     let bonded = state.contacts.iter().filter(|c| step - c.onset_step.to_native() > 590).count();
     assert!(bonded > 0, "no contact older than 59 µs at the restart point");

@@ -3,7 +3,7 @@
 
 mod common;
 
-use riser::vtk::{cell_centred_velocity, write_gas, write_particles, HEADER};
+use riser::run::vtk::{cell_centred_velocity, write_gas, write_particles, HEADER};
 use riser_kernels::gas::poisson::PeriodicGrid;
 use riser_kernels::Particles;
 use std::path::Path;

@@ -5,9 +5,9 @@ mod common;
 
 use common::{riser, scratch_dir};
 use riser::run::{start, RunOptions};
-use riser::state::ArchivedSimState;
-use riser::sweep::{sweep, Member, Outcome};
-use riser::tradeoff::{error, ladder, study, Knob, Options};
+use riser::run::state::ArchivedSimState;
+use riser::run::sweep::{sweep, Member, Outcome};
+use riser::studies::tradeoff::{error, ladder, study, Knob, Options};
 use riser::Scene;
 use riser_checkpoints::Checkpoint;
 
@@ -24,11 +24,11 @@ fn analyze_reads_back_the_runs_own_histograms_and_averages() {
     let dir = scratch_dir("analyze").join("run");
     let text = short_cooling();
     start(&text, Scene::parse(&text).unwrap(), &dir, &RunOptions::default()).unwrap();
-    let report = riser::report::load_run(&dir).unwrap();
+    let report = riser::run::report::load_run(&dir).unwrap();
 
     let (checkpoint, _) = riser_checkpoints::newest_valid(&dir.join("checkpoints")).unwrap();
     let checkpoint: Checkpoint = checkpoint.unwrap();
-    let state = checkpoint.access::<ArchivedSimState>(riser::state::STATE_SCHEMA).unwrap().diagnostics_state();
+    let state = checkpoint.access::<ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap().diagnostics_state();
     assert_eq!(report.impacts, state.window, "impacts.csv holds the checkpoint's window histograms");
     assert_eq!(report.fluctuations, state.fluctuations);
     assert!(report.impacts.all.count() > 0);
@@ -58,7 +58,7 @@ fn analyze_names_a_broken_file() {
     let impacts = dir.join("impacts.csv");
     let broken = std::fs::read_to_string(&impacts).unwrap().replacen(",0,0,0\n", ",x,0,0\n", 1);
     std::fs::write(&impacts, broken).unwrap();
-    let err = riser::report::load_run(&dir).unwrap_err().to_string();
+    let err = riser::run::report::load_run(&dir).unwrap_err().to_string();
     assert!(err.contains("impacts.csv") && err.contains("line") && err.contains("\"x\""), "{err}");
 }
 

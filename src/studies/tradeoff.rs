@@ -11,11 +11,11 @@
 //! reported with its noise and not mistaken for bias.
 
 use crate::analysis;
-use crate::collision::{binary_collision, capture_speed, Outcome};
-use crate::diagnostics::Diagnostics;
+use crate::studies::collision::{binary_collision, capture_speed, Outcome};
+use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::NormalLawSpec;
 use crate::sim::{SimError, Simulation};
-use crate::state::ArchivedSimState;
+use crate::run::state::ArchivedSimState;
 use crate::Scene;
 
 /// CPU time of this process so far [s], all threads (Linux: /proc/self/stat), so that a
@@ -282,7 +282,7 @@ fn bulk_measures(
     let impacts = &diagnostics.state.window.all;
     let n = impacts.count() as f64;
     if n > 0.0 {
-        let psi_a = crate::collision::agglomeration_speed(scene).map(|v| ("psi_a", impacts.fraction_below(v)));
+        let psi_a = crate::analysis::formulas::agglomeration_speed(scene).map(|v| ("psi_a", impacts.fraction_below(v)));
         let psi_b = Some(("psi_b", impacts.fraction_above(scene.diagnostics.v_b_crit)));
         for (name, p) in [psi_a, psi_b].into_iter().flatten() {
             m.push(Measure { name, value: p, stderr: (p * (1.0 - p) / n).sqrt(), compare: Compare::Relative });

@@ -8,7 +8,7 @@
 use crate::figures::{font, significant, tick_on, write_png, write_svg, DrawFail, Figure, FigureError};
 use crate::run::{CHECKPOINT_DIR, SCENE_FILE};
 use crate::scene::Scene;
-use crate::state::{ArchivedSimState, STATE_SCHEMA};
+use crate::run::state::{ArchivedSimState, STATE_SCHEMA};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use riser_checkpoints::Checkpoint;

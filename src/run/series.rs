@@ -1,8 +1,8 @@
 //! Run output: the time-series CSV.
 
-use crate::diagnostics::Diagnostics;
+use crate::analysis::diagnostics::Diagnostics;
 use crate::sim::Simulation;
-use crate::state::SeriesState;
+use crate::run::state::SeriesState;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;

@@ -10,9 +10,11 @@
 //! series, single points or zero counts: such elements are left out, and a figure with
 //! nothing at all to show is a [`FigureError::Missing`].
 
+pub mod snapshot;
+
 use crate::analysis::{psi_model, ImpactHistogram, PsiModel};
-use crate::report::{Average, RunReport};
-use crate::tradeoff::{self, Knob, Trial};
+use crate::run::report::{Average, RunReport};
+use crate::studies::tradeoff::{self, Knob, Trial};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::register_font;
@@ -22,7 +24,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// DejaVu Sans (Bitstream Vera licence, `assets/fonts/LICENSE-DejaVu.txt`).
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// The family every text style here asks for; plotters' own defaults use it too.
 const FAMILY: &str = "sans-serif";
 

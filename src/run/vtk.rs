@@ -14,11 +14,11 @@
 //!
 //! ```ignore
 //! let labels = riser::analysis::agglomerate_labels(sim.particles.len(), bonds);
-//! riser::vtk::write_particles(&dir.join("particles_000042.vtk"), &sim.particles, &labels)?;
+//! riser::run::vtk::write_particles(&dir.join("particles_000042.vtk"), &sim.particles, &labels)?;
 //! if let Some(g) = &sim.gas {
 //!     let v = &g.state.vel;
 //!     let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
-//!     riser::vtk::write_gas(&dir.join("gas_000042.vtk"), cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]])?;
+//!     riser::run::vtk::write_gas(&dir.join("gas_000042.vtk"), cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]])?;
 //! }
 //! ```
 

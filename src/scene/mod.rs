@@ -843,7 +843,7 @@ pub struct FluidLimits {
     /// Advection: CFL 0.3 at `speed` [s] (infinite when `speed` is 0).
     pub advection: f64,
     /// Explicit viscous stress at the densest gas fraction the run allows,
-    /// ε_min ρ_g Δ² / (6 μ_g) with ε_min = [`crate::gas::MIN_GAS_FRACTION`] [s].
+    /// ε_min ρ_g Δ² / (6 μ_g) with ε_min = [`crate::sim::gas::MIN_GAS_FRACTION`] [s].
     pub viscous: f64,
     /// Particles move less than 0.2 Δ per fluid step at `slip` [s] (infinite without gravity).
     pub displacement: f64,
@@ -865,7 +865,7 @@ impl FluidLimits {
             speed,
             slip,
             advection: limit(FLUID_CFL * h, speed),
-            viscous: crate::gas::MIN_GAS_FRACTION * gas.density * h * h / (6.0 * gas.viscosity),
+            viscous: crate::sim::gas::MIN_GAS_FRACTION * gas.density * h * h / (6.0 * gas.viscosity),
             displacement: limit(0.2 * h, slip),
         }
     }
@@ -963,7 +963,7 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
                 limits.advection,
                 limits.speed,
                 limits.viscous,
-                crate::gas::MIN_GAS_FRACTION,
+                crate::sim::gas::MIN_GAS_FRACTION,
                 limits.displacement,
                 limits.slip
             ),

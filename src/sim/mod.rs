@@ -9,10 +9,14 @@
 //!    reduces). A failed check returns before the state is advanced further;
 //! 5. gather each particle's force from its pairs, kick, drift, wrap into the box.
 
-use crate::gas::{GasError, GasPhase};
-use crate::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
-use crate::init;
-use crate::rng::Rng;
+pub mod gas;
+pub mod history;
+pub mod init;
+pub mod rng;
+
+use crate::sim::gas::{GasError, GasPhase};
+use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
+use crate::sim::rng::Rng;
 use crate::scene::{NormalLawSpec, Scene, TimeStepRule};
 use riser_kernels::cells::{GridError, IN_CONTACT};
 use riser_kernels::contact::{
@@ -422,7 +426,7 @@ impl Simulation {
 
     /// Continues a saved state: the columns, contact history, counters and clock are
     /// taken from `state`; the neighbour list is rebuilt on the first step.
-    pub fn restore(scene: Scene, state: &crate::state::ArchivedSimState) -> Result<Self, SimError> {
+    pub fn restore(scene: Scene, state: &crate::run::state::ArchivedSimState) -> Result<Self, SimError> {
         let mut sim = Self::from_particles(scene, state.particles())?;
         sim.history = ContactHistory::restored(state.contacts(), state.collisions.to_native());
         sim.clock = Clock { step: state.step.to_native(), time: state.time.to_native() };
@@ -489,7 +493,7 @@ impl Simulation {
         let external = [0, 1, 2]
             .map(|a| (weight[a] + particle_mass * gravity[a] + if a == 1 { g * box_volume } else { 0.0 }) * dt_fluid);
         gas.ledger =
-            crate::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - before.0[a]), external, scale: before.1 };
+            crate::sim::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - before.0[a]), external, scale: before.1 };
         Ok(())
     }
 

@@ -5,11 +5,18 @@
 //! A run directory holds `scene.toml` (the scene as given at the start),
 //! `timeseries.csv` and `checkpoints/checkpoint-<step>.rkyv`.
 
-use crate::diagnostics::Diagnostics;
-use crate::output::TimeSeries;
+pub mod inspect;
+pub mod report;
+pub mod series;
+pub mod state;
+pub mod sweep;
+pub mod vtk;
+
+use crate::analysis::diagnostics::Diagnostics;
+use crate::run::series::TimeSeries;
 use crate::scene::{CheckpointPolicy, Scene};
 use crate::sim::{SimError, Simulation};
-use crate::state::{ArchivedSimState, SeriesState, SimState, STATE_SCHEMA};
+use crate::run::state::{ArchivedSimState, SeriesState, SimState, STATE_SCHEMA};
 use indicatif::{ProgressBar, ProgressStyle};
 use riser_checkpoints::{Checkpoint, CheckpointError, Meta};
 use std::path::{Path, PathBuf};
@@ -34,12 +41,12 @@ fn write_snapshot(sim: &Simulation, dir: &Path) -> Result<(), RunError> {
     let bonds = crate::analysis::bonded_contacts(&sim.history, sim.clock.time, sim.scene.diagnostics.bond_time);
     let labels = crate::analysis::agglomerate_labels(sim.particles.len(), bonds);
     let path = folder.join(format!("particles-{:012}.vtk", sim.clock.step));
-    crate::vtk::write_particles(&path, &sim.particles, &labels).map_err(io(&path))?;
+    crate::run::vtk::write_particles(&path, &sim.particles, &labels).map_err(io(&path))?;
     if let Some(g) = &sim.gas {
         let v = &g.state.vel;
         let path = folder.join(format!("gas-{:012}.vtk", sim.clock.step));
         let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
-        crate::vtk::write_gas(&path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]]).map_err(io(&path))?;
+        crate::run::vtk::write_gas(&path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]]).map_err(io(&path))?;
     }
     Ok(())
 }
@@ -317,7 +324,7 @@ fn drive(
                 packing.densest_cell[1],
                 packing.densest_cell[2],
                 packing.densest_gas_fraction,
-                crate::gas::MIN_GAS_FRACTION
+                crate::sim::gas::MIN_GAS_FRACTION
             ));
         }
         let step = sim.clock.step;

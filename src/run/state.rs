@@ -3,8 +3,8 @@
 //! bit is here; the neighbour list is not, because the trajectory does not depend on
 //! when it was built (see `tests/determinism.rs`), so a restart simply rebuilds it.
 
-use crate::diagnostics::DiagnosticsState;
-use crate::history::ContactRecord;
+use crate::analysis::diagnostics::DiagnosticsState;
+use crate::sim::history::ContactRecord;
 use crate::sim::Simulation;
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};

@@ -7,7 +7,7 @@
 //! `Simulation::slots_by_id()` for id order), sums over bins in bin order and sums over
 //! contacts in key order, so every result is reproducible bit for bit.
 
-use crate::history::ContactHistory;
+use crate::sim::history::ContactHistory;
 use std::collections::BTreeMap;
 use std::fmt;
 

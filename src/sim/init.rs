@@ -1,6 +1,6 @@
 //! Initial states: random non-overlapping placement and Gaussian velocities.
 
-use crate::rng::Rng;
+use crate::sim::rng::Rng;
 use riser_kernels::Particles;
 
 /// Why an initial state could not be made.

@@ -7,7 +7,7 @@
 //! continues every histogram exactly.
 
 use crate::analysis::{self, Agglomerates, ImpactHistogram, VelocityMoments};
-use crate::history::PairKey;
+use crate::sim::history::PairKey;
 use crate::scene::DiagnosticsSpec;
 use crate::sim::Simulation;
 use rkyv::{Archive, Deserialize, Serialize};

@@ -15,20 +15,20 @@ pub struct Member {
 
 /// The paper's system-size family: W = 30 … 110 d at F_c = 680 nN (Figs. 2, 3).
 pub const SIZE_FAMILY: [(&str, &str); 6] = [
-    ("paper_w30", include_str!("../scenes/paper_w30.toml")),
-    ("paper_w40", include_str!("../scenes/paper_w40.toml")),
-    ("paper_w50", include_str!("../scenes/paper_w50.toml")),
-    ("paper_w60", include_str!("../scenes/paper_w60.toml")),
-    ("paper_w80", include_str!("../scenes/paper_w80.toml")),
-    ("paper_w110", include_str!("../scenes/paper_w110.toml")),
+    ("paper_w30", include_str!("../../scenes/paper_w30.toml")),
+    ("paper_w40", include_str!("../../scenes/paper_w40.toml")),
+    ("paper_w50", include_str!("../../scenes/paper_w50.toml")),
+    ("paper_w60", include_str!("../../scenes/paper_w60.toml")),
+    ("paper_w80", include_str!("../../scenes/paper_w80.toml")),
+    ("paper_w110", include_str!("../../scenes/paper_w110.toml")),
 ];
 
 /// The paper's cohesion family at W = 60 d: F_c = 340 … 2720 nN (Fig. 5).
 pub const COHESION_FAMILY: [(&str, &str); 4] = [
-    ("paper_w60_fc340", include_str!("../scenes/paper_w60_fc340.toml")),
-    ("paper_w60", include_str!("../scenes/paper_w60.toml")),
-    ("paper_w60_fc1360", include_str!("../scenes/paper_w60_fc1360.toml")),
-    ("paper_w60_fc2720", include_str!("../scenes/paper_w60_fc2720.toml")),
+    ("paper_w60_fc340", include_str!("../../scenes/paper_w60_fc340.toml")),
+    ("paper_w60", include_str!("../../scenes/paper_w60.toml")),
+    ("paper_w60_fc1360", include_str!("../../scenes/paper_w60_fc1360.toml")),
+    ("paper_w60_fc2720", include_str!("../../scenes/paper_w60_fc2720.toml")),
 ];
 
 /// What became of one member.

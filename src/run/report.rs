@@ -2,8 +2,8 @@
 //! steady window, pooled histograms and the Eq. 1 prediction, read from a run directory.
 
 use crate::analysis::{self, PsiModel};
-use crate::collision::agglomeration_speed;
-use crate::diagnostics::{FluctuationHistogram, ImpactSet, FLUCTUATIONS_FILE, IMPACTS_FILE};
+use crate::analysis::formulas::agglomeration_speed;
+use crate::analysis::diagnostics::{FluctuationHistogram, ImpactSet, FLUCTUATIONS_FILE, IMPACTS_FILE};
 use crate::Scene;
 use std::path::{Path, PathBuf};
 

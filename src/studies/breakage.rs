@@ -33,8 +33,8 @@
 //! B–A–C keeps hinging (its spin keeps the internal energy positive).
 //! Equal spheres of the scene's diameter and density throughout.
 
-use crate::history::{pair_key, ContactHistory, ContactRecord};
-use crate::rng::Rng;
+use crate::sim::history::{pair_key, ContactHistory, ContactRecord};
+use crate::sim::rng::Rng;
 use crate::scene::Scene;
 use crate::sim::{Law, SimError, Simulation};
 use rayon::prelude::*;
