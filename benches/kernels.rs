@@ -58,13 +58,13 @@ fn pair_kernel(c: &mut Criterion) {
         let pairs = list.pair_count();
         eprintln!(
             "pair_kernel phi={phi}: {} particles, {pairs} candidate pairs ({:.3}/particle), {} contacts",
-            sim.particles.len(),
-            pairs as f64 / sim.particles.len() as f64,
-            sim.last_pairs.contacts
+            sim.particles().len(),
+            pairs as f64 / sim.particles().len() as f64,
+            sim.last_pairs().contacts
         );
         group.throughput(Throughput::Elements(pairs as u64));
-        let (p, bx, dt, g) = (&sim.particles, &sim.bx, sim.scene.dt, &mut group);
-        match &sim.law {
+        let (p, bx, dt, g) = (sim.particles(), sim.periodic_box(), sim.scene().dt, &mut group);
+        match sim.law() {
             Law::HertzCohesive(law) => bench_pair(g, BenchmarkId::new("hertz_cohesive", phi), law, bx, p, list, dt),
             Law::Hertz(law) => bench_pair(g, BenchmarkId::new("hertz", phi), law, bx, p, list, dt),
             Law::Linear(law) => bench_pair(g, BenchmarkId::new("linear", phi), law, bx, p, list, dt),
@@ -79,9 +79,9 @@ fn cell_rebuild(c: &mut Criterion) {
     group.measurement_time(Duration::from_secs(3));
     for phi in SOLID_FRACTIONS {
         let sim = settled(phi);
-        let n = sim.particles.len();
-        let cutoff = sim.scene.neighbour_cutoff();
-        let bx = sim.bx;
+        let n = sim.particles().len();
+        let cutoff = sim.scene().neighbour_cutoff();
+        let bx = sim.periodic_box();
         // Grid, list and scratch persist across iterations, as in a run (no allocation
         // once they have grown); only the particles are fresh each time, since the
         // rebuild permutes them. They start in the order of the simulation's last
@@ -92,7 +92,7 @@ fn cell_rebuild(c: &mut Criterion) {
         group.throughput(Throughput::Elements(n as u64));
         group.bench_function(BenchmarkId::from_parameter(phi), |b| {
             b.iter_batched_ref(
-                || sim.particles.clone(),
+                || sim.particles().clone(),
                 |particles| list.rebuild(&mut grid, particles, &bx, cutoff, &mut scratch),
                 BatchSize::LargeInput,
             );

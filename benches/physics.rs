@@ -58,7 +58,7 @@ fn gas_module(c: &mut Criterion) {
                 s
             });
             // One fluid step with gas; as many DEM steps without.
-            let calls = if s.gas.is_some() { 1 } else { steps_per_fluid_step };
+            let calls = if s.gas().is_some() { 1 } else { steps_per_fluid_step };
             b.iter(|| {
                 for _ in 0..calls {
                     s.step().expect("step");

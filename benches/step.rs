@@ -28,7 +28,7 @@ fn scene(n: u64, cohesive: bool) -> Scene {
 /// criterion warm-up and measurement), the amortised cost per particle-step and where
 /// it went: a cross-check of criterion's rate that always includes the rebuilds.
 fn report(label: &str, sim: &Simulation, before: &StageTimers) {
-    let t = &sim.timers;
+    let t = &sim.timers();
     let steps = t.steps - before.steps;
     let rebuilds = t.rebuilds - before.rebuilds;
     let stages = [
@@ -38,7 +38,7 @@ fn report(label: &str, sim: &Simulation, before: &StageTimers) {
         ("integrate", t.integrate - before.integrate),
     ];
     let total: f64 = stages.iter().map(|(_, d)| d.as_secs_f64()).sum();
-    let particle_steps = steps as f64 * sim.particles.len() as f64;
+    let particle_steps = steps as f64 * sim.particles().len() as f64;
     let shares: Vec<String> =
         stages.iter().map(|(s, d)| format!("{s} {:.0}%", 100.0 * d.as_secs_f64() / total)).collect();
     eprintln!(
@@ -49,8 +49,8 @@ fn report(label: &str, sim: &Simulation, before: &StageTimers) {
         particle_steps / total,
         shares.join(", "),
         sim.neighbour_pairs(),
-        sim.neighbour_pairs() as f64 / sim.particles.len() as f64,
-        sim.history.active_count(),
+        sim.neighbour_pairs() as f64 / sim.particles().len() as f64,
+        sim.history().active_count(),
     );
 }
 
@@ -89,14 +89,14 @@ fn dem_step(c: &mut Criterion) {
             group.bench_function(BenchmarkId::new(name, n), |b| {
                 let (sim, _) = state.get_or_insert_with(|| {
                     let sim = warmed_up(n, cohesive);
-                    let timers = sim.timers;
+                    let timers = sim.timers();
                     (sim, timers)
                 });
                 b.iter(|| sim.step().expect("benchmark step"));
             });
             if let Some((sim, before)) = &state {
                 report(&format!("dem_step/{name}/{n}"), sim, before);
-                black_box(&sim.particles);
+                black_box(&sim.particles());
             }
         }
     }

@@ -566,7 +566,7 @@ fn execute(cli: Cli) -> Result<(), String> {
             let scene = load(scene.as_ref())?;
             let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
             let report = riser::studies::bench::bench(&mut sim, warmup, steps).map_err(|e| e.to_string())?;
-            println!("scene                {}", sim.scene.name);
+            println!("scene                {}", sim.scene().name);
             println!("{report}");
         }
     }

@@ -48,21 +48,21 @@ fn the_doublet_starts_bonded_and_at_rest_relative_to_itself() {
     let mut sim = d.simulation(&Configuration::PERPENDICULAR, 0.1).unwrap();
     sim.step().unwrap();
     // A–B is a contact from before the run: no onset event, no collision counted.
-    assert!(sim.events.began.is_empty(), "{:?}", sim.events.began);
-    assert_eq!(sim.history.collisions, 0);
-    assert!(sim.history.get(pair_key(A, B)).is_some());
+    assert!(sim.events().began.is_empty(), "{:?}", sim.events().began);
+    assert_eq!(sim.history().collisions, 0);
+    assert!(sim.history().get(pair_key(A, B)).is_some());
     // At δ_eq the spring balances F_c: A and B keep their common velocity.
-    let slot = |id| sim.particles.id.iter().position(|&i| i == id).unwrap();
+    let slot = |id| sim.particles().id.iter().position(|&i| i == id).unwrap();
     let (a, b) = (slot(A), slot(B));
-    let dv = (sim.particles.vx[a] - sim.particles.vx[b]).abs() + (sim.particles.vy[a] - sim.particles.vy[b]).abs();
+    let dv = (sim.particles().vx[a] - sim.particles().vx[b]).abs() + (sim.particles().vy[a] - sim.particles().vy[b]).abs();
     assert!(dv < 1e-12, "the doublet deformed by itself: relative speed {dv} m/s");
     // Then C arrives, 2.5 steps of approach after the start, so touching at the fourth
     // force evaluation: its contact with A is the run's first collision.
-    while sim.history.collisions == 0 {
+    while sim.history().collisions == 0 {
         sim.step().unwrap();
     }
-    assert_eq!(sim.clock.step, 4);
-    assert_eq!(sim.events.began.iter().map(|e| e.0).collect::<Vec<_>>(), [pair_key(A, C)]);
+    assert_eq!(sim.clock().step, 4);
+    assert_eq!(sim.events().began.iter().map(|e| e.0).collect::<Vec<_>>(), [pair_key(A, C)]);
 }
 
 #[test]

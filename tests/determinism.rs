@@ -31,7 +31,7 @@ struct Fingerprint {
 
 fn fingerprint(sim: &Simulation) -> Fingerprint {
     let slots = sim.slots_by_id();
-    let p = &sim.particles;
+    let p = &sim.particles();
     let columns = slots
         .iter()
         .map(|&k| {
@@ -40,7 +40,7 @@ fn fingerprint(sim: &Simulation) -> Fingerprint {
         })
         .collect();
     let contacts = sim
-        .history
+        .history()
         .iter()
         .map(|(&key, r): (&(u64, u64), &ContactRecord)| {
             (key, [r.onset_step, r.onset_time.to_bits(), r.impact_speed.to_bits()])
@@ -49,7 +49,7 @@ fn fingerprint(sim: &Simulation) -> Fingerprint {
     Fingerprint {
         columns,
         contacts,
-        collisions: sim.history.collisions,
+        collisions: sim.history().collisions,
         energy: sim.kinetic_energy().map(f64::to_bits),
     }
 }
@@ -73,11 +73,11 @@ const PAIR_GRAIN: usize = 100;
 #[test]
 fn identical_for_one_two_and_three_threads() {
     let base = Simulation::new(busy_scene()).unwrap();
-    assert!(base.particles.len() > 4 * STREAM_GRAIN, "every loop must split");
+    assert!(base.particles().len() > 4 * STREAM_GRAIN, "every loop must split");
     let one = run(&mut base.clone(), 1, STEPS);
     let mut two_sim = base.clone();
     let two = run(&mut two_sim, 2, STEPS);
-    assert!(two_sim.timers.rebuilds > 5, "the run must cross several rebuilds");
+    assert!(two_sim.timers().rebuilds > 5, "the run must cross several rebuilds");
     assert!(two_sim.neighbour_pairs() > 4 * PAIR_GRAIN, "the pair loop must split");
     assert!(one.collisions > 100 && !one.contacts.is_empty(), "collisions {}", one.collisions);
     assert_eq!(one, two);
@@ -89,7 +89,7 @@ fn identical_for_any_initial_storage_order() {
     let scene = busy_scene();
     let reference = Simulation::new(scene.clone()).unwrap();
     for seed in [1u64, 2, 3] {
-        let mut particles = reference.particles.clone();
+        let mut particles = reference.particles().clone();
         let mut order: Vec<u32> = (0..particles.len() as u32).collect();
         let mut rng = Rng::new(seed);
         for k in (1..order.len()).rev() {

@@ -5,7 +5,8 @@ mod common;
 
 use common::scratch_dir;
 use riser::analysis::diagnostics::{CollisionKind, Diagnostics};
-use riser::sim::history::{ContactHistory, ContactRecord, EndedContact};
+use riser::sim::history::{ContactHistory, ContactRecord, EndedContact, StepEvents};
+use riser::sim::StepView;
 use riser::run::{start, RunOptions};
 use riser::run::state::ArchivedSimState;
 use riser::{Scene, Simulation};
@@ -23,10 +24,11 @@ fn six() -> Simulation {
 
 #[test]
 fn impacts_are_tagged_by_the_bond_graph_at_their_onset() {
-    let mut sim = six();
+    let sim = six();
     // 0–1 touching since t = 0: a bond from 59 µs on.
-    sim.history = ContactHistory::restored([((0, 1), record(0.0, 0.0))], 1);
-    let mut diagnostics = Diagnostics::restored(&sim, Default::default());
+    let history = ContactHistory::restored([((0, 1), record(0.0, 0.0))], 1);
+    let step = StepView { history: &history, ..sim.view() };
+    let mut diagnostics = Diagnostics::restored(&step, sim.scene().diagnostics, Default::default());
     assert_eq!(diagnostics.kind(1, 2, 58e-6), CollisionKind::SingletSinglet, "a 58 µs contact is no bond");
     assert_eq!(diagnostics.kind(1, 2, 60e-6), CollisionKind::SingletDoublet, "a 60 µs contact is a bond");
     assert_eq!(diagnostics.kind(3, 0, 1e-3), CollisionKind::SingletDoublet);
@@ -35,9 +37,11 @@ fn impacts_are_tagged_by_the_bond_graph_at_their_onset() {
     // One step's events, given out of order: 1–2 begins at 1 ms (a singlet hits the
     // doublet 0–1); at 1.5 ms 0–1 ends and 0–2 begins. Ends go first at equal times, so
     // 0 is a singlet then, and 2 is in the doublet 1–2 (bonded for 0.5 ms).
-    sim.events.began = vec![((1, 2), record(1e-3, 0.02)), ((0, 2), record(1.5e-3, 0.03))];
-    sim.events.ended = vec![EndedContact { pair: (0, 1), record: record(0.0, 0.0), duration: 1.5e-3 }];
-    diagnostics.observe(&sim);
+    let events = StepEvents {
+        began: vec![((1, 2), record(1e-3, 0.02)), ((0, 2), record(1.5e-3, 0.03))],
+        ended: vec![EndedContact { pair: (0, 1), record: record(0.0, 0.0), duration: 1.5e-3 }],
+    };
+    diagnostics.observe(&events);
     let totals = &diagnostics.state.totals;
     assert_eq!(totals.all.count(), 2);
     assert_eq!(totals.singlet_doublet.count(), 2, "both impacts hit a doublet");
@@ -51,13 +55,13 @@ fn impacts_are_tagged_by_the_bond_graph_at_their_onset() {
 
 #[test]
 fn the_window_pools_only_impacts_after_its_start() {
-    let mut sim = six();
+    let sim = six();
     let text =
         riser::COOLING_SCENE.replace("solid_fraction = 0.01", "count = 6") + "\n[diagnostics]\naverage_from = 1e-3\n";
-    sim.scene = Scene::parse(&text).unwrap();
-    let mut diagnostics = Diagnostics::new(&sim);
-    sim.events.began = vec![((0, 1), record(0.9e-3, 0.01)), ((2, 3), record(1.0e-3, 0.05))];
-    diagnostics.observe(&sim);
+    let spec = Scene::parse(&text).unwrap().diagnostics;
+    let mut diagnostics = Diagnostics::new(&sim.view(), spec);
+    let began = vec![((0, 1), record(0.9e-3, 0.01)), ((2, 3), record(1.0e-3, 0.05))];
+    diagnostics.observe(&StepEvents { began, ended: Vec::new() });
     assert_eq!(diagnostics.state.totals.all.count(), 2);
     assert_eq!(diagnostics.state.window.all.count(), 1);
     assert_eq!(diagnostics.state.window.singlet_singlet.count(), 1);

@@ -108,22 +108,22 @@ fn a_step_fifty_collision_times_long_stops_at_the_first_contact() {
     let mut sim = pair_sim(scene.clone(), [80.0 * D; 3], particles(&list, m));
     let mut first_contact = None;
     let error = loop {
-        if first_contact.is_none() && pair_state(&sim.particles, &sim.bx, 0, 1).overlap > 0.0 {
-            first_contact = Some(sim.clock.step);
+        if first_contact.is_none() && pair_state(&sim.particles(), &sim.periodic_box(), 0, 1).overlap > 0.0 {
+            first_contact = Some(sim.clock().step);
         }
         match sim.step() {
-            Ok(()) => assert!(sim.clock.step < 10, "no stop after 10 steps"),
+            Ok(()) => assert!(sim.clock().step < 10, "no stop after 10 steps"),
             Err(e) => break e,
         }
     };
     let first_contact = first_contact.expect("the pair overlaps at some evaluation");
     assert_eq!(first_contact, 1);
-    assert!(sim.clock.step - first_contact <= 1, "stopped at step {}", sim.clock.step);
+    assert!(sim.clock().step - first_contact <= 1, "stopped at step {}", sim.clock().step);
     let SimError::Unresolved(report) = &error else { panic!("expected Unresolved, got {error}") };
     assert_eq!(report.ids, (0, 1));
     assert!((report.ratio / 0.05 - 1.0).abs() < 1e-6, "{report:?}");
     assert!(report.rate > 10.0, "{report:?}");
-    assert!(finite(&sim.particles), "the state is left finite");
+    assert!(finite(&sim.particles()), "the state is left finite");
     let message = error.to_string();
     println!("{message}");
     for needle in [
@@ -150,7 +150,7 @@ fn a_step_fifty_collision_times_long_stops_at_the_first_contact() {
     // Without the check the same step creates energy: the contact's one kick flings
     // the pair apart far faster than it came.
     let mut unchecked = pair_sim(scene, [80.0 * D; 3], particles(&list, m));
-    unchecked.limits = NO_LIMITS;
+    unchecked.set_limits(NO_LIMITS);
     let before: f64 = unchecked.kinetic_energy().iter().sum();
     for _ in 0..3 {
         unchecked.step().unwrap();
@@ -195,13 +195,16 @@ fn a_non_finite_state_stops_the_step_it_appears_in() {
     for (what, value) in [("vx", f64::NAN), ("vy", f64::INFINITY), ("x", f64::NAN), ("z", f64::NEG_INFINITY)] {
         let mut sim = reference.clone();
         sim.step().unwrap();
-        let slot = sim.particles.id.iter().position(|&id| id == 137).unwrap();
+        let p = sim.particles();
+        let slot = p.id.iter().position(|&id| id == 137).unwrap();
+        let (mut position, mut velocity) = ([p.x[slot], p.y[slot], p.z[slot]], [p.vx[slot], p.vy[slot], p.vz[slot]]);
         match what {
-            "vx" => sim.particles.vx[slot] = value,
-            "vy" => sim.particles.vy[slot] = value,
-            "x" => sim.particles.x[slot] = value,
-            _ => sim.particles.z[slot] = value,
+            "vx" => velocity[0] = value,
+            "vy" => velocity[1] = value,
+            "x" => position[0] = value,
+            _ => position[2] = value,
         }
+        sim.set_particle_state(137, position, velocity);
         let error = sim.step().unwrap_err();
         let SimError::NonFinite(report) = &error else { panic!("{what}: expected NonFinite, got {error}") };
         assert_eq!(report.id, 137, "{what}");
@@ -419,7 +422,7 @@ fn a_very_stiff_material_is_refused_a_coarse_step_and_runs_with_dt_fraction() {
 
 /// Every column in id order, as bits.
 fn bits(sim: &Simulation) -> Vec<[u64; 9]> {
-    let p = &sim.particles;
+    let p = &sim.particles();
     sim.slots_by_id()
         .iter()
         .map(|&k| {
@@ -460,7 +463,7 @@ fn coincident_particles_are_pushed_apart_along_x_deterministically() {
     let m = scene.particle_mass();
     let build = |l: &[(u64, [f64; 3], [f64; 3])], limits: Limits| {
         let mut sim = pair_sim(scene.clone(), [edge; 3], particles(l, m));
-        sim.limits = limits;
+        sim.set_limits(limits);
         sim
     };
     let stopped = |l: &[(u64, [f64; 3], [f64; 3])], threads: usize| {
@@ -484,9 +487,9 @@ fn coincident_particles_are_pushed_apart_along_x_deterministically() {
         sim
     };
     let sim = run(&list, 1);
-    assert!(finite(&sim.particles));
+    assert!(finite(&sim.particles()));
     let slots = sim.slots_by_id();
-    let p = &sim.particles;
+    let p = &sim.particles();
     for k in 0..n * n * n {
         let centre = list[2 * k].1;
         let (lo, hi) = (slots[2 * k] as usize, slots[2 * k + 1] as usize);
@@ -514,12 +517,12 @@ fn nearly_coincident_particles_stay_finite() {
     for (gap, axis) in [(1e-170, 0usize), (1e-150, 1)] {
         let list = [(0, [c, 0.0, c], [0.0; 3]), (1, [c, gap, c], [0.0; 3])];
         let mut sim = pair_sim(scene.clone(), [8.0 * D; 3], particles(&list, m));
-        sim.limits = NO_LIMITS;
-        let state = pair_state(&sim.particles, &sim.bx, 0, 1);
+        sim.set_limits(NO_LIMITS);
+        let state = pair_state(&sim.particles(), &sim.periodic_box(), 0, 1);
         assert!(state.normal.iter().all(|v| v.is_finite()) && state.normal[axis] == 1.0, "{gap:e}: {state:?}");
         sim.step().unwrap();
-        assert!(finite(&sim.particles), "{gap:e}");
-        let p = &sim.particles;
+        assert!(finite(&sim.particles()), "{gap:e}");
+        let p = &sim.particles();
         let moved = [p.vx[1] - p.vx[0], p.vy[1] - p.vy[0], p.vz[1] - p.vz[0]];
         assert!(moved[axis] > 0.0 && moved.iter().enumerate().all(|(a, v)| a == axis || *v == 0.0), "{moved:?}");
     }
@@ -566,7 +569,7 @@ fn pairs_across_the_periodic_seam_behave_like_interior_pairs() {
     let mut one = build(&seam);
     one.step().unwrap();
     let slot = one.slots_by_id()[4] as usize;
-    assert_eq!(one.particles.x[slot], l, "particle 4 should sit exactly at L after wrapping");
+    assert_eq!(one.particles().x[slot], l, "particle 4 should sit exactly at L after wrapping");
 
     let run = |list: &[(u64, [f64; 3], [f64; 3])], threads: usize| {
         let mut sim = build(list);
@@ -579,13 +582,13 @@ fn pairs_across_the_periodic_seam_behave_like_interior_pairs() {
     };
     let a = run(&seam, 1);
     let b = run(&interior, 1);
-    assert!(finite(&a.particles) && finite(&b.particles));
-    assert!(a.history.collisions >= 2 * (ny * nz / 3) as u64, "collisions {}", a.history.collisions);
-    assert_eq!(a.history.collisions, b.history.collisions);
+    assert!(finite(&a.particles()) && finite(&b.particles()));
+    assert!(a.history().collisions >= 2 * (ny * nz / 3) as u64, "collisions {}", a.history().collisions);
+    assert_eq!(a.history().collisions, b.history().collisions);
     let (sa, sb) = (a.slots_by_id(), b.slots_by_id());
     for id in 0..2 * ny * nz {
         let (i, j) = (sa[id] as usize, sb[id] as usize);
-        let (pa, pb) = (&a.particles, &b.particles);
+        let (pa, pb) = (&a.particles(), &b.particles());
         let scale = pa.vx.iter().fold(1e-3f64, |x, v| x.max(v.abs()));
         assert!((pa.vx[i] - pb.vx[j]).abs() < 1e-9 * scale, "id {id}: {} vs {}", pa.vx[i], pb.vx[j]);
         let dx = riser_kernels::PeriodicBox::minimum_image(pa.x[i] - pb.x[j], l, 0.5 * l).abs();
@@ -690,7 +693,7 @@ fn straight_and_resumed(name: &str, text: &str, split: f64, every_steps: u64) ->
     assert!(!series(&straight).contains("NaN") && !series(&straight).contains("inf"), "{}", series(&straight));
     let checkpoint = riser_checkpoints::Checkpoint::open(&newest(&straight)).unwrap();
     let state = checkpoint.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
-    Simulation::restore(scene, state).unwrap()
+    state.restore(scene).unwrap()
 }
 
 /// An empty box, DEM only and with gas: runs, checkpoints, resumes bit for bit; the gas
@@ -698,10 +701,10 @@ fn straight_and_resumed(name: &str, text: &str, split: f64, every_steps: u64) ->
 #[test]
 fn zero_particles_run_checkpoint_and_resume() {
     let dem = straight_and_resumed("zero-dem", &dem_scene_text(0, 2e-5), 0.9e-5, 50);
-    assert_eq!(dem.particles.len(), 0);
-    assert_eq!(dem.clock.step, 200);
+    assert_eq!(dem.particles().len(), 0);
+    assert_eq!(dem.clock().step, 200);
     let gas = straight_and_resumed("zero-gas", &gas_scene_text(0, 6e-5, ""), 3e-5, 200);
-    let g = gas.gas.as_ref().unwrap();
+    let g = gas.gas().unwrap();
     assert_eq!(g.fluid_steps, 6);
     assert!(g.state.vel[1].iter().all(|v| (v - 0.43).abs() < 1e-12), "the empty gas stays uniform");
     assert!((g.state.mean_gradient / (0.97 * 9.8) - 1.0).abs() < 1e-6, "G = {}", g.state.mean_gradient);
@@ -713,13 +716,13 @@ fn zero_particles_run_checkpoint_and_resume() {
 fn one_particle_runs_checkpoints_and_resumes() {
     let text = dem_scene_text(1, 2e-4).replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0");
     let dem = straight_and_resumed("one-dem", &text, 0.77e-4, 300);
-    assert_eq!(dem.particles.len(), 1);
-    assert!(finite(&dem.particles));
+    assert_eq!(dem.particles().len(), 1);
+    assert!(finite(&dem.particles()));
     let start = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
-    assert_eq!(start.particles.vx, dem.particles.vx, "a lone particle keeps its velocity");
+    assert_eq!(start.particles().vx, dem.particles().vx, "a lone particle keeps its velocity");
     let gas = straight_and_resumed("one-gas", &gas_scene_text(1, 6e-5, ""), 3e-5, 200);
-    assert!(finite(&gas.particles));
-    assert!(gas.particles.vy[0] > 0.0, "the gas lifts it: vy = {}", gas.particles.vy[0]);
+    assert!(finite(&gas.particles()));
+    assert!(gas.particles().vy[0] > 0.0, "the gas lifts it: vy = {}", gas.particles().vy[0]);
 }
 
 /// A million particles at solid fraction 0.01 (a 236 x 944 x 236 d box): placed, and a
@@ -735,9 +738,9 @@ fn a_million_particles_take_a_few_steps() {
     for _ in 0..2 {
         sim.step().unwrap();
     }
-    println!("{} particles: placed and 2 steps in {:.2?}", sim.particles.len(), started.elapsed());
-    assert_eq!(sim.clock.step, 2);
-    assert!(finite(&sim.particles));
+    println!("{} particles: placed and 2 steps in {:.2?}", sim.particles().len(), started.elapsed());
+    assert_eq!(sim.clock().step, 2);
+    assert!(finite(&sim.particles()));
     assert!(sim.neighbour_pairs() > 0);
 }
 
@@ -746,7 +749,7 @@ fn a_million_particles_take_a_few_steps() {
 // ---------------------------------------------------------------------------------------
 
 fn assert_gas_healthy(sim: &Simulation) {
-    let gas = sim.gas.as_ref().unwrap();
+    let gas = sim.gas().unwrap();
     let s = &gas.state;
     assert!(s.vel.iter().chain([&s.pressure, &s.eps]).all(|c| c.iter().all(|v| v.is_finite())), "gas not finite");
     assert!(s.mean_gradient.is_finite());
@@ -756,7 +759,7 @@ fn assert_gas_healthy(sim: &Simulation) {
         let residual = ledger.change[a] - ledger.external[a];
         assert!(residual.abs() <= 1e-10 * ledger.scale, "axis {a}: {ledger:?}");
     }
-    assert!(finite(&sim.particles));
+    assert!(finite(&sim.particles()));
 }
 
 /// 14 grains packed face-centred-cubic (nearest neighbours 1.0005 d apart, not
@@ -793,7 +796,7 @@ fn a_cell_packed_beyond_random_close_packing_is_floored() {
         sim.step().unwrap();
         assert_gas_healthy(&sim);
     }
-    let packing = sim.gas.as_ref().unwrap().packing;
+    let packing = sim.gas().unwrap().packing;
     assert!(packing.floored_cells >= 1, "{packing:?}");
     assert!(packing.densest_gas_fraction < 0.1, "{packing:?}");
     assert_eq!(packing.densest_cell, [1, 5, 2]);
@@ -821,15 +824,15 @@ fn a_run_with_overfull_cells_says_so_once_and_finishes() {
     let checkpoint = riser_checkpoints::list(&dir.join("run/checkpoints")).unwrap().pop().unwrap();
     let opened = riser_checkpoints::Checkpoint::open(&checkpoint).unwrap();
     let state = opened.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
-    let sim = Simulation::restore(Scene::parse(&text).unwrap(), state).unwrap();
-    let eps = &sim.gas.as_ref().unwrap().state.eps;
+    let sim = state.restore(Scene::parse(&text).unwrap()).unwrap();
+    let eps = &sim.gas().unwrap().state.eps;
     assert!(eps.iter().all(|e| e.is_finite() && *e >= riser::sim::gas::MIN_GAS_FRACTION));
     assert!(eps.iter().any(|&e| e == riser::sim::gas::MIN_GAS_FRACTION), "some cell is floored");
     // Step by step: finite, and the momentum ledger still exact.
     let mut sim = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
     for _ in 0..5 {
         sim.step().unwrap();
-        assert!(sim.gas.as_ref().unwrap().packing.floored_cells > 0);
+        assert!(sim.gas().unwrap().packing.floored_cells > 0);
         assert_gas_healthy(&sim);
     }
 }
@@ -848,7 +851,7 @@ fn a_particle_exactly_at_the_upper_seam_couples_to_the_gas() {
             sim.step().unwrap();
             assert_gas_healthy(&sim);
         }
-        let solid: f64 = sim.gas.as_ref().unwrap().state.eps.iter().map(|e| 1.0 - e).sum();
+        let solid: f64 = sim.gas().unwrap().state.eps.iter().map(|e| 1.0 - e).sum();
         let expected = std::f64::consts::PI / 6.0 * D.powi(3) / (2.0 * D).powi(3);
         assert!((solid / expected - 1.0).abs() < 1e-9, "{coupling}: deposited {solid} cell volumes");
     }
@@ -951,10 +954,10 @@ fn a_non_finite_gas_field_stops_the_fluid_step() {
     let scene = Scene::parse(&gas_scene_text(40, 1e-3, "")).unwrap();
     let mut sim = Simulation::new(scene).unwrap();
     sim.step().unwrap();
-    sim.gas.as_mut().unwrap().state.vel[0][17] = f64::NAN;
+    sim.gas_fields_mut().unwrap().vel[0][17] = f64::NAN;
     let error = sim.step().unwrap_err();
     let message = error.to_string();
     assert!(matches!(error, SimError::Gas(_)), "{message}");
     assert!(message.contains("not finite") && message.contains("reduce gas.dt"), "{message}");
-    assert!(finite(&sim.particles));
+    assert!(finite(&sim.particles()));
 }

@@ -58,7 +58,7 @@ proptest! {
         let mut sim = Simulation::new(scene).unwrap();
         for _ in 0..4 {
             sim.step().unwrap();
-            let ledger = sim.gas.as_ref().unwrap().ledger;
+            let ledger = sim.gas().unwrap().ledger;
             for a in 0..3 {
                 let residual = ledger.change[a] - ledger.external[a];
                 prop_assert!(residual.abs() <= 1e-10 * ledger.scale.max(1e-30), "axis {a}: {ledger:?}");
@@ -81,11 +81,11 @@ fn a_single_particle_settles_at_its_terminal_slip() {
         scene.gas.as_mut().unwrap().dt = 1e-4;
         let mut sim = Simulation::new(scene).unwrap();
         let (mut sum, mut samples) = (0.0, 0);
-        while sim.clock.time < 0.35 {
+        while sim.clock().time < 0.35 {
             sim.step().unwrap();
-            if sim.clock.time > 0.3 {
-                let gas = sim.gas.as_ref().unwrap();
-                let p = &sim.particles;
+            if sim.clock().time > 0.3 {
+                let gas = sim.gas().unwrap();
+                let p = &sim.particles();
                 let w = riser_kernels::coupling::weights(&gas.grid, Scheme::LinearHat, [p.x[0], p.y[0], p.z[0]]);
                 let ug = riser_kernels::coupling::interpolate(&w, |c| {
                     riser_kernels::coupling::cell_velocity(&gas.grid, &gas.state.vel, c)[1]
@@ -95,12 +95,12 @@ fn a_single_particle_settles_at_its_terminal_slip() {
             }
         }
         let slip = sum / f64::from(samples);
-        let gas = sim.gas.as_ref().unwrap();
-        let d = sim.scene.diameter;
+        let gas = sim.gas().unwrap();
+        let d = sim.scene().diameter;
         let props = GasProperties { density: 0.97, viscosity: 1.8335e-5 };
         // The hat spreads the particle's volume over 8 cells; the gas fraction it sees
         // back is the same weighted mean, 1 - V_p Σ w² / V_cell, averaged over its path.
-        let p = &sim.particles;
+        let p = &sim.particles();
         let w = riser_kernels::coupling::weights(&gas.grid, Scheme::LinearHat, [p.x[0], p.y[0], p.z[0]]);
         let eps = riser_kernels::coupling::interpolate(&w, |c| gas.state.eps[c]);
         let expected = terminal_slip(drag, &props, d, 2500.0, 9.8, eps, gas.state.mean_gradient);
@@ -111,7 +111,7 @@ fn a_single_particle_settles_at_its_terminal_slip() {
         }
         eprintln!(
             "{drag:?}: slip {slip:.5} m/s (law {expected:.5}), particle velocity {:.5} m/s, G = {:.3} Pa/m",
-            sim.particles.vy[0], gas.state.mean_gradient
+            sim.particles().vy[0], gas.state.mean_gradient
         );
     }
 }

@@ -16,18 +16,18 @@ fn tiny_scene_checkpoint_matches_its_golden_digest() {
         .replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0e-2")
         .replace(r#"size = ["30 d", "120 d", "30 d"]"#, r#"size = ["8 d", "8 d", "8 d"]"#);
     let mut sim = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
-    let mut diagnostics = Diagnostics::new(&sim);
+    let mut diagnostics = Diagnostics::new(&sim.view(), sim.scene().diagnostics);
     for _ in 0..20_000 {
         sim.step().unwrap();
-        diagnostics.observe(&sim);
+        diagnostics.observe(sim.events());
     }
-    assert!(sim.history.collisions > 0, "the tiny scene should collide");
+    assert!(sim.history().collisions > 0, "the tiny scene should collide");
     let bytes = SimState::capture(&sim, SeriesState::default(), &diagnostics.state).to_bytes().unwrap();
     let meta = riser_checkpoints::Meta {
         schema_version: STATE_SCHEMA,
-        scene_hash: sim.scene.physics_hash(),
-        step: sim.clock.step,
-        time: sim.clock.time,
+        scene_hash: sim.scene().physics_hash(),
+        step: sim.clock().step,
+        time: sim.clock().time,
     };
     let mut file = riser_checkpoints::header(&meta, &bytes).to_vec();
     file.extend_from_slice(&bytes);

@@ -64,9 +64,9 @@ proptest! {
         let p = configuration(seed, n, edge, d, scene.particle_mass(), 10f64.powf(log_sigma));
         let mut sim = Simulation::from_particles(scene, p).unwrap();
         let start = sim.momentum();
-        let scale: f64 = (0..sim.particles.len())
+        let scale: f64 = (0..sim.particles().len())
             .map(|k| {
-                let p = &sim.particles;
+                let p = &sim.particles();
                 (p.vx[k].powi(2) + p.vy[k].powi(2) + p.vz[k].powi(2)).sqrt() / p.inv_mass[k]
             })
             .sum();
@@ -77,7 +77,7 @@ proptest! {
         for a in 0..3 {
             prop_assert!((end[a] - start[a]).abs() <= 1e-12 * scale, "axis {a}: {} -> {} (scale {scale:e})", start[a], end[a]);
         }
-        prop_assert!(sim.history.collisions > 0 || !dense || n < 50, "a dense run saw no collision");
+        prop_assert!(sim.history().collisions > 0 || !dense || n < 50, "a dense run saw no collision");
     }
 }
 
@@ -94,10 +94,10 @@ fn a_pair_across_the_seam_is_equal_and_opposite() {
     p.push(1, [4.0 * d - 0.98 * d, 2.0 * d, 2.0 * d], [0.1, 0.0, 0.0], 0.5 * d, m);
     let mut sim = Simulation::from_particles(scene, p).unwrap();
     sim.step().unwrap();
-    assert_eq!(sim.history.active_count(), 1, "the seam pair is in contact");
+    assert_eq!(sim.history().active_count(), 1, "the seam pair is in contact");
     let (f0, f1) = {
         let s = sim.slots_by_id();
-        let p = &sim.particles;
+        let p = &sim.particles();
         let (a, b) = (s[0] as usize, s[1] as usize);
         ([p.fx[a], p.fy[a], p.fz[a]], [p.fx[b], p.fy[b], p.fz[b]])
     };
@@ -127,5 +127,5 @@ fn coincident_particles_stay_finite() {
     let mut sim = Simulation::from_particles(scene, p).unwrap();
     let err = sim.step().unwrap_err();
     assert!(err.to_string().contains("overlap by 100.0%"), "{err}");
-    assert!(sim.particles.x.iter().chain(&sim.particles.vx).all(|v| v.is_finite()));
+    assert!(sim.particles().x.iter().chain(&sim.particles().vx).all(|v| v.is_finite()));
 }

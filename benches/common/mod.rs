@@ -80,9 +80,9 @@ impl KernelOnly {
         };
         let cutoff = scene.neighbour_cutoff();
         let bx = PeriodicBox::new(scene.box_size);
-        let grid = CellGrid::new(&bx, cutoff, sim.particles.len()).expect("grid");
+        let grid = CellGrid::new(&bx, cutoff, sim.particles().len()).expect("grid");
         let mut k = Self {
-            particles: sim.particles,
+            particles: sim.particles().clone(),
             bx,
             grid,
             list: NeighbourList::default(),

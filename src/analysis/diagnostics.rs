@@ -9,7 +9,8 @@
 use crate::analysis::{self, Agglomerates, ImpactHistogram, VelocityMoments};
 use crate::sim::history::PairKey;
 use crate::scene::DiagnosticsSpec;
-use crate::sim::Simulation;
+use crate::sim::history::StepEvents;
+use crate::sim::StepView;
 use rkyv::{Archive, Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
@@ -140,21 +141,22 @@ pub struct Diagnostics {
 }
 
 impl Diagnostics {
-    /// Diagnostics for `sim` as it stands, with empty accumulators.
+    /// Diagnostics taken by `spec` of a simulation standing at `step`, with empty
+    /// accumulators.
     #[must_use]
-    pub fn new(sim: &Simulation) -> Self {
-        Self::restored(sim, DiagnosticsState::default())
+    pub fn new(step: &StepView, spec: DiagnosticsSpec) -> Self {
+        Self::restored(step, spec, DiagnosticsState::default())
     }
 
-    /// Diagnostics continuing `state`; the bond graph is rebuilt from `sim`'s contacts.
+    /// Diagnostics continuing `state`; the bond graph is rebuilt from `step`'s contacts.
     #[must_use]
-    pub fn restored(sim: &Simulation, state: DiagnosticsState) -> Self {
-        let mut partners = vec![Vec::new(); sim.particles.len()];
-        for (&(a, b), record) in sim.history.iter() {
+    pub fn restored(step: &StepView, spec: DiagnosticsSpec, state: DiagnosticsState) -> Self {
+        let mut partners = vec![Vec::new(); step.particles.len()];
+        for (&(a, b), record) in step.history.iter() {
             partners[a as usize].push((b, record.onset_time));
             partners[b as usize].push((a, record.onset_time));
         }
-        Self { spec: sim.scene.diagnostics, state, partners, events: Vec::new(), visit: Vec::new() }
+        Self { spec, state, partners, events: Vec::new(), visit: Vec::new() }
     }
 
     /// Logs the collisions of `sim`'s last step (call after every `Simulation::step`).
@@ -163,8 +165,7 @@ impl Diagnostics {
     /// pair that separated at t is no longer touching at t), so each impact is tagged
     /// with the bond graph as it stood at its own onset, also when one call covers the
     /// DEM sub-steps of a fluid step.
-    pub fn observe(&mut self, sim: &Simulation) {
-        let events = &sim.events;
+    pub fn observe(&mut self, events: &StepEvents) {
         if events.began.is_empty() && events.ended.is_empty() {
             return;
         }
@@ -239,14 +240,14 @@ impl Diagnostics {
     }
 
     /// Takes a time-series sample of `sim`, pooling its fluctuations when in the window.
-    pub fn sample(&mut self, sim: &Simulation) -> Sample {
-        let q = &sim.particles;
+    pub fn sample(&mut self, step: &StepView) -> Sample {
+        let q = step.particles;
         let heterogeneity =
-            analysis::heterogeneity_index((&q.x, &q.y, &q.z), sim.scene.box_size, self.spec.bin).ok().map(|h| h.d);
-        let bonds = analysis::bonded_contacts(&sim.history, sim.clock.time, self.spec.bond_time);
+            analysis::heterogeneity_index((&q.x, &q.y, &q.z), step.box_size, self.spec.bin).ok().map(|h| h.d);
+        let bonds = analysis::bonded_contacts(step.history, step.clock.time, self.spec.bond_time);
         let agglomerates = analysis::agglomerates(q.len(), bonds);
-        let moments = analysis::velocity_moments(&q.vx, &q.vy, &q.vz, &sim.slots_by_id());
-        if sim.clock.time >= self.spec.average_from {
+        let moments = analysis::velocity_moments(&q.vx, &q.vy, &q.vz, &step.slots_by_id);
+        if step.clock.time >= self.spec.average_from {
             self.state.fluctuations.add([&q.vx, &q.vy, &q.vz], &moments);
             self.state.window_samples += 1;
         }

@@ -38,13 +38,13 @@ pub const SNAPSHOT_DIR: &str = "snapshots";
 fn write_snapshot(sim: &Simulation, dir: &Path) -> Result<(), RunError> {
     let folder = dir.join(SNAPSHOT_DIR);
     std::fs::create_dir_all(&folder).map_err(io(&folder))?;
-    let bonds = crate::analysis::bonded_contacts(&sim.history, sim.clock.time, sim.scene.diagnostics.bond_time);
-    let labels = crate::analysis::agglomerate_labels(sim.particles.len(), bonds);
-    let path = folder.join(format!("particles-{:012}.vtk", sim.clock.step));
-    crate::run::vtk::write_particles(&path, &sim.particles, &labels).map_err(io(&path))?;
-    if let Some(g) = &sim.gas {
+    let bonds = crate::analysis::bonded_contacts(&sim.history(), sim.clock().time, sim.scene().diagnostics.bond_time);
+    let labels = crate::analysis::agglomerate_labels(sim.particles().len(), bonds);
+    let path = folder.join(format!("particles-{:012}.vtk", sim.clock().step));
+    crate::run::vtk::write_particles(&path, &sim.particles(), &labels).map_err(io(&path))?;
+    if let Some(g) = &sim.gas() {
         let v = &g.state.vel;
-        let path = folder.join(format!("gas-{:012}.vtk", sim.clock.step));
+        let path = folder.join(format!("gas-{:012}.vtk", sim.clock().step));
         let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
         crate::run::vtk::write_gas(&path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]]).map_err(io(&path))?;
     }
@@ -167,9 +167,9 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
     let mut sim = Simulation::new(scene).map_err(|error| RunError::Sim { error, last_checkpoint: None })?;
     let series_path = out.join(SERIES_FILE);
     let mut series = TimeSeries::create(&series_path).map_err(io(&series_path))?;
-    let mut diagnostics = Diagnostics::new(&sim);
+    let mut diagnostics = Diagnostics::new(&sim.view(), sim.scene().diagnostics);
     series.write_row(&sim, &mut diagnostics).map_err(io(&series_path))?;
-    if sim.scene.snapshot_interval.is_some() {
+    if sim.scene().snapshot_interval.is_some() {
         write_snapshot(&sim, out)?;
     }
     drive(&mut sim, &mut diagnostics, series, out, options, None)
@@ -206,8 +206,8 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
     (options.notify)(&format!(
         "resuming {} at step {} (t = {:.6} s) from {}",
         dir.display(),
-        sim.clock.step,
-        sim.clock.time,
+        sim.clock().step,
+        sim.clock().time,
         checkpoint.display()
     ));
     drive(&mut sim, &mut diagnostics, series, dir, options, Some(checkpoint))
@@ -231,9 +231,11 @@ fn restore_newest(
             ),
             Ok(c) => match c.access::<ArchivedSimState>(STATE_SCHEMA) {
                 Ok(state) => {
-                    let sim = Simulation::restore(scene.clone(), state)
+                    let sim = state
+                        .restore(scene.clone())
                         .map_err(|error| RunError::Sim { error, last_checkpoint: Some(path.clone()) })?;
-                    let diagnostics = Diagnostics::restored(&sim, state.diagnostics_state());
+                    let diagnostics =
+                        Diagnostics::restored(&sim.view(), sim.scene().diagnostics, state.diagnostics_state());
                     return Ok((path.clone(), sim, state.series_state(), diagnostics));
                 }
                 Err(e) => e.to_string(),
@@ -262,12 +264,12 @@ fn write_checkpoint(
     let bytes = state.to_bytes().map_err(|e| RunError::Scene(format!("cannot serialise the state: {e}")))?;
     let meta = Meta {
         schema_version: STATE_SCHEMA,
-        scene_hash: sim.scene.physics_hash(),
-        step: sim.clock.step,
-        time: sim.clock.time,
+        scene_hash: sim.scene().physics_hash(),
+        step: sim.clock().step,
+        time: sim.clock().time,
     };
     let folder = dir.join(CHECKPOINT_DIR);
-    let path = folder.join(riser_checkpoints::file_name(sim.clock.step));
+    let path = folder.join(riser_checkpoints::file_name(sim.clock().step));
     riser_checkpoints::write(&path, &meta, &bytes).map_err(RunError::Checkpoint)?;
     riser_checkpoints::rotate(&folder, keep).map_err(RunError::Checkpoint)?;
     Ok(path)
@@ -282,16 +284,16 @@ fn drive(
     mut last_checkpoint: Option<PathBuf>,
 ) -> Result<RunSummary, RunError> {
     let flag = interrupted();
-    let _awake = riser_kernels::split::Spinners::for_items(sim.particles.len());
-    let policy = options.checkpoint.unwrap_or(sim.scene.checkpoint);
-    let dt = sim.scene.dt;
-    let end_step = (options.until.unwrap_or(sim.scene.duration) / dt).round() as u64;
-    let row_every = ((sim.scene.output_interval / dt).round() as u64).max(1);
-    let first_step = sim.clock.step;
+    let _awake = riser_kernels::split::Spinners::for_items(sim.particles().len());
+    let policy = options.checkpoint.unwrap_or(sim.scene().checkpoint);
+    let dt = sim.scene().dt;
+    let end_step = (options.until.unwrap_or(sim.scene().duration) / dt).round() as u64;
+    let row_every = ((sim.scene().output_interval / dt).round() as u64).max(1);
+    let first_step = sim.clock().step;
     // Snapshots on the grid of `snapshot_every` steps, like the rows.
-    let snapshot_every = sim.scene.snapshot_interval.map(|t| ((t / dt).round() as u64).max(1));
+    let snapshot_every = sim.scene().snapshot_interval.map(|t| ((t / dt).round() as u64).max(1));
     let mut next_snapshot = snapshot_every.map_or(u64::MAX, |k| (first_step / k + 1) * k);
-    let n = sim.particles.len() as f64;
+    let n = sim.particles().len() as f64;
     let series_path = dir.join(SERIES_FILE);
     let bar =
         if options.progress { ProgressBar::new(end_step.saturating_sub(first_step)) } else { ProgressBar::hidden() };
@@ -305,20 +307,20 @@ fn drive(
     let mut ending = Ending::Finished;
     let mut last_checkpoint_step = first_step;
     let mut told_packing = false;
-    while sim.clock.step < end_step {
+    while sim.clock().step < end_step {
         if let Err(error) = sim.step() {
             // The state is not written: the newest checkpoint on disk is the last good one.
             bar.finish_and_clear();
             let _ = series.flush();
             return Err(RunError::Sim { error, last_checkpoint });
         }
-        diagnostics.observe(sim);
-        if let Some(packing) = sim.gas.as_ref().map(|g| g.packing).filter(|p| p.floored_cells > 0 && !told_packing) {
+        diagnostics.observe(sim.events());
+        if let Some(packing) = sim.gas().map(|g| g.packing).filter(|p| p.floored_cells > 0 && !told_packing) {
             told_packing = true;
             (options.notify)(&format!(
                 "t = {:.6} s: {} gas cell(s) hold more particle volume than random close packing (densest: cell \
                  ({}, {}, {}) at gas fraction {:.3}); their gas fraction is floored at {} (said once per run)",
-                sim.clock.time,
+                sim.clock().time,
                 packing.floored_cells,
                 packing.densest_cell[0],
                 packing.densest_cell[1],
@@ -327,7 +329,7 @@ fn drive(
                 crate::sim::gas::MIN_GAS_FRACTION
             ));
         }
-        let step = sim.clock.step;
+        let step = sim.clock().step;
         // Rows on the grid of `row_every` steps; with gas a step call advances a whole
         // fluid step, so the row falls on the first fluid-step end at or after its mark.
         if step >= series.state().rows * row_every {
@@ -354,7 +356,7 @@ fn drive(
             let rate = done as f64 / start.elapsed().as_secs_f64();
             bar.set_message(format!(
                 "{:.4} s of {:.4} s | {:.3e} particle-steps/s",
-                sim.clock.time,
+                sim.clock().time,
                 end_step as f64 * dt,
                 rate * n
             ));
@@ -364,22 +366,22 @@ fn drive(
     bar.finish_and_clear();
     let wall = start.elapsed();
     // The step of the last checkpoint is known; no need to reopen the file.
-    if last_checkpoint.is_none() || last_checkpoint_step != sim.clock.step {
+    if last_checkpoint.is_none() || last_checkpoint_step != sim.clock().step {
         last_checkpoint = Some(write_checkpoint(sim, diagnostics, &mut series, dir, policy.keep)?);
     }
     series.flush().map_err(io(&series_path))?;
-    let steps = sim.clock.step - first_step;
+    let steps = sim.clock().step - first_step;
     Ok(RunSummary {
         ending,
         steps,
-        simulated: sim.clock.time,
+        simulated: sim.clock().time,
         wall,
         particle_steps_per_second: steps as f64 * n / wall.as_secs_f64().max(1e-9),
         kinetic_energy: sim.kinetic_energy(),
         momentum: sim.momentum(),
-        collisions: sim.history.collisions,
-        contacts: sim.history.active_count(),
-        rebuilds: sim.timers.rebuilds,
+        collisions: sim.history().collisions,
+        contacts: sim.history().active_count(),
+        rebuilds: sim.timers().rebuilds,
         checkpoint: last_checkpoint,
     })
 }

@@ -69,7 +69,7 @@ impl TimeSeries {
     pub fn write_row(&mut self, sim: &Simulation, diagnostics: &mut Diagnostics) -> std::io::Result<()> {
         let ke = sim.kinetic_energy();
         let p = sim.momentum();
-        let sample = diagnostics.sample(sim);
+        let sample = diagnostics.sample(&sim.view());
         let heterogeneity = sample.heterogeneity.map_or(String::new(), |d| format!("{d:.9e}"));
         let (agglomerates, moments) = (&sample.agglomerates, &sample.moments);
         let sizes: Vec<String> = agglomerates.sizes.iter().map(|(size, count)| format!("{size}:{count}")).collect();
@@ -79,17 +79,17 @@ impl TimeSeries {
         writeln!(
             self.file,
             "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{}",
-            sim.clock.time,
-            sim.clock.step,
+            sim.clock().time,
+            sim.clock().step,
             ke[0],
             ke[1],
             ke[2],
             p[0],
             p[1],
             p[2],
-            sim.history.active_count(),
-            sim.history.collisions - last.collisions_at_last_row,
-            sim.gas.as_ref().map_or(0.0, |g| g.state.mean_gradient),
+            sim.history().active_count(),
+            sim.history().collisions - last.collisions_at_last_row,
+            sim.gas().map_or(0.0, |g| g.state.mean_gradient),
             heterogeneity,
             agglomerates.fraction_in_agglomerates,
             agglomerates.mean_size,
@@ -105,7 +105,7 @@ impl TimeSeries {
         )?;
         self.state = SeriesState {
             rows: last.rows + 1,
-            collisions_at_last_row: sim.history.collisions,
+            collisions_at_last_row: sim.history().collisions,
             tagged_at_last_row: tagged,
         };
         Ok(())

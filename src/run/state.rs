@@ -5,7 +5,9 @@
 
 use crate::analysis::diagnostics::DiagnosticsState;
 use crate::sim::history::ContactRecord;
-use crate::sim::Simulation;
+use crate::scene::Scene;
+use crate::sim::history::ContactHistory;
+use crate::sim::{Clock, RestoredParts, SimError, Simulation};
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};
 
@@ -79,11 +81,12 @@ impl SimState {
     #[must_use]
     pub fn capture(sim: &Simulation, series: SeriesState, diagnostics: &DiagnosticsState) -> Self {
         let slots = sim.slots_by_id();
-        let p = &sim.particles;
+        let p = sim.particles();
+        let (clock, history) = (sim.clock(), sim.history());
         let column = |c: &[f64]| slots.iter().map(|&k| c[k as usize]).collect::<Vec<f64>>();
         Self {
-            step: sim.clock.step,
-            time: sim.clock.time,
+            step: clock.step,
+            time: clock.time,
             x: column(&p.x),
             y: column(&p.y),
             z: column(&p.z),
@@ -95,8 +98,7 @@ impl SimState {
             fz: column(&p.fz),
             radius: column(&p.radius),
             inv_mass: column(&p.inv_mass),
-            contacts: sim
-                .history
+            contacts: history
                 .iter()
                 .map(|(&(lower_id, higher_id), r)| ContactState {
                     lower_id,
@@ -106,9 +108,9 @@ impl SimState {
                     impact_speed: r.impact_speed,
                 })
                 .collect(),
-            collisions: sim.history.collisions,
+            collisions: history.collisions,
             series,
-            gas: sim.gas.as_ref().map(|g| GasSnapshot {
+            gas: sim.gas().map(|g| GasSnapshot {
                 vel_x: g.state.vel[0].clone(),
                 vel_y: g.state.vel[1].clone(),
                 vel_z: g.state.vel[2].clone(),
@@ -137,6 +139,17 @@ impl ArchivedSimState {
     #[must_use]
     pub fn particle_count(&self) -> usize {
         self.x.len()
+    }
+
+    /// The simulation of `scene` continuing this state exactly.
+    pub fn restore(&self, scene: Scene) -> Result<Simulation, SimError> {
+        let parts = RestoredParts {
+            particles: self.particles(),
+            history: ContactHistory::restored(self.contacts(), self.collisions.to_native()),
+            clock: Clock { step: self.step.to_native(), time: self.time.to_native() },
+            gas: self.gas_state(),
+        };
+        Simulation::restored(scene, parts)
     }
 
     /// Rebuilds the particle columns (id = index) straight from the archive.

@@ -10,21 +10,24 @@
 //! 5. gather each particle's force from its pairs, kick, drift, wrap into the box.
 
 pub mod gas;
+pub mod health;
 pub mod history;
 pub mod init;
 pub mod rng;
 
-use crate::sim::gas::{GasError, GasPhase};
+use crate::sim::gas::GasPhase;
 use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
 use crate::sim::rng::Rng;
-use crate::scene::{NormalLawSpec, Scene, TimeStepRule};
-use riser_kernels::cells::{GridError, IN_CONTACT};
-use riser_kernels::contact::{
-    effective_mass, effective_radius, ContactLaw, Hertz, LinearSpringDashpot, NoCohesion, NormalLaw, SquareForce,
-};
+use crate::scene::{NormalLawSpec, Scene};
+use riser_kernels::cells::IN_CONTACT;
+use riser_kernels::gas::flow::GasState;
+use riser_kernels::contact::{ContactLaw, Hertz, LinearSpringDashpot, NoCohesion, SquareForce};
 use riser_kernels::integrate::{contact_kick, drift};
-use riser_kernels::pair::{contact_began, contact_ended, pair_forces, pair_state, PairSummary};
+use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
+
+pub use health::{At, Limits, NonFiniteReport, OverlapReport, SimError, StepAdvice, UnresolvedReport};
+pub use health::{MAX_OVERLAP_RATIO, MAX_STEP_RATE, RESOLVED_STEP_RATE};
 use std::time::{Duration, Instant};
 
 /// The contact law of a run, monomorphised per combination the scene can ask for.
@@ -76,242 +79,6 @@ impl Law {
     }
 }
 
-/// Why a run stopped early.
-#[derive(Clone, Debug, PartialEq)]
-pub enum SimError {
-    Grid(GridError),
-    Placement(init::PlacementError),
-    /// Two particles overlap by more than [`Limits::max_overlap_ratio`] of their radius sum.
-    Overlap(Box<OverlapReport>),
-    /// A contact's dt·(ω + γ) exceeds [`Limits::max_step_rate`]: the step cannot follow
-    /// the contact and would create energy.
-    Unresolved(Box<UnresolvedReport>),
-    /// A position or velocity became NaN or infinite.
-    NonFinite(Box<NonFiniteReport>),
-    /// Particle ids must be 0..N exactly once each.
-    BadIds,
-    /// The gas phase could not be set up or advanced.
-    Gas(GasError),
-    /// A saved state that does not fit the scene.
-    BadState(String),
-}
-
-/// Where and when a run stopped, and the step it was taking.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct At {
-    /// Steps completed before the failing one.
-    pub step: u64,
-    pub time: f64,
-    /// The DEM step being taken [s] (the last sub-step of a fluid step may be shorter
-    /// than time.dt).
-    pub dt: f64,
-}
-
-/// The time-step advice of a health stop: the largest time.dt the check allows for the
-/// contact it saw, one that resolves it well, and that one as a time.dt_fraction.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepAdvice {
-    /// time.dt at which the contact's dt·(ω + γ) would equal the bound [s].
-    pub dt_at_bound: f64,
-    /// time.dt for dt·(ω + γ) = [`RESOLVED_STEP_RATE`], about 40 steps per collision [s].
-    pub dt_resolved: f64,
-    /// `dt_resolved` as a fraction of the collision time at `reference_speed`.
-    pub dt_fraction: f64,
-    /// [m/s]: the scene's reference speed when it uses dt_fraction, else 1 m/s.
-    pub reference_speed: f64,
-}
-
-impl std::fmt::Display for StepAdvice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "lower time.dt below {:.3e} s (about {:.3e} s resolves such contacts in ~40 steps), or use \
-             time.dt_fraction <= {:.3e} with time.reference_speed = {} m/s",
-            self.dt_at_bound, self.dt_resolved, self.dt_fraction, self.reference_speed
-        )
-    }
-}
-
-/// An overlap beyond the bound.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OverlapReport {
-    pub at: At,
-    pub ids: (u64, u64),
-    /// δ / (R_i + R_j).
-    pub ratio: f64,
-    pub bound: f64,
-    /// δ [m].
-    pub overlap: f64,
-    /// Normal approach speed now [m/s] (positive when closing).
-    pub normal_speed: f64,
-    /// Normal speed when the contact began, from the contact history [m/s].
-    pub impact_speed: Option<f64>,
-    /// Overlap over radius sum of an elastic impact at the impact speed, per the law.
-    pub elastic_ratio: Option<f64>,
-    pub advice: StepAdvice,
-}
-
-/// A contact the step cannot resolve.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct UnresolvedReport {
-    pub at: At,
-    pub ids: (u64, u64),
-    /// dt·(ω + γ) of the contact.
-    pub rate: f64,
-    pub bound: f64,
-    /// δ / (R_i + R_j).
-    pub ratio: f64,
-    /// Normal approach speed [m/s].
-    pub normal_speed: f64,
-    pub advice: StepAdvice,
-}
-
-/// The first particle (in id order) whose state is not finite.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NonFiniteReport {
-    pub at: At,
-    pub id: u64,
-    pub position: [f64; 3],
-    pub velocity: [f64; 3],
-    /// The contact force of the step [N].
-    pub contact_force: [f64; 3],
-    /// The held gas acceleration, when there is gas [m/s²].
-    pub gas_acceleration: Option<[f64; 3]>,
-}
-
-fn percent(x: f64) -> String {
-    format!("{:.1}%", 100.0 * x)
-}
-
-impl std::fmt::Display for SimError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Grid(e) => write!(f, "{e}"),
-            Self::Placement(e) => write!(f, "{e}"),
-            Self::Overlap(r) => {
-                let At { step, time, dt } = r.at;
-                write!(
-                    f,
-                    "step {step} (t = {time:.6e} s): particles {} and {} overlap by {} of their radius sum \
-                     (delta = {:.3e} m, approach speed {:.3e} m/s), more than the {} bound",
-                    r.ids.0,
-                    r.ids.1,
-                    percent(r.ratio),
-                    r.overlap,
-                    r.normal_speed,
-                    percent(r.bound)
-                )?;
-                match (r.impact_speed, r.elastic_ratio) {
-                    (Some(v), Some(e)) if e > r.bound => write!(
-                        f,
-                        ". They met at {v:.3e} m/s, and an elastic impact at that speed overlaps {} by itself: \
-                         the material is too soft for these speeds (a Hertz contact needs small overlaps): raise \
-                         contact.youngs_modulus (or contact.stiffness), or find what drives particles this fast",
-                        percent(e)
-                    ),
-                    (Some(v), Some(e)) => write!(
-                        f,
-                        ". They met at {v:.3e} m/s, where an elastic impact overlaps only {}: time.dt = {dt:e} s is \
-                         too coarse for this stiffness and speed: {}",
-                        percent(e),
-                        r.advice
-                    ),
-                    _ => write!(
-                        f,
-                        ": either the particles were placed overlapping, or time.dt = {dt:e} s is too coarse for \
-                         this stiffness and speed: {}",
-                        r.advice
-                    ),
-                }
-            }
-            Self::Unresolved(r) => {
-                let At { step, time, dt } = r.at;
-                write!(
-                    f,
-                    "step {step} (t = {time:.6e} s): the contact of particles {} and {} (overlap {} of the radius \
-                     sum, approach speed {:.3e} m/s) is not resolved by the time step: dt (omega + gamma) = {:.3} \
-                     for this contact's stiffness and damping, above the bound {} (near 2 the integrator creates \
-                     energy and the run blows up). time.dt = {dt:e} s is too large for this contact stiffness: {}",
-                    r.ids.0,
-                    r.ids.1,
-                    percent(r.ratio),
-                    r.normal_speed,
-                    r.rate,
-                    r.bound,
-                    r.advice
-                )
-            }
-            Self::NonFinite(r) => {
-                let At { step, time, dt } = r.at;
-                write!(
-                    f,
-                    "step {step} (t = {time:.6e} s): particle {} is no longer finite (position {:?} m, velocity \
-                     {:?} m/s, contact force {:?} N",
-                    r.id, r.position, r.velocity, r.contact_force
-                )?;
-                if let Some(a) = r.gas_acceleration {
-                    write!(f, ", gas acceleration {a:?} m/s^2")?;
-                }
-                write!(
-                    f,
-                    "): the forces on it overflowed or the integration became unstable with time.dt = {dt:e} s: \
-                     lower time.dt (or use time.dt_fraction <= 0.02){}",
-                    if r.gas_acceleration.is_some() {
-                        ", and gas.dt if the gas acceleration is not finite"
-                    } else {
-                        ""
-                    }
-                )
-            }
-            Self::BadIds => write!(f, "particle ids must be 0..N, each once"),
-            Self::Gas(e) => write!(f, "{e}"),
-            Self::BadState(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for SimError {}
-
-/// The run's health bounds, checked after every pair-force evaluation. They never change
-/// a trajectory that stays inside them (the checks only read), so they are not part of
-/// the physics or of a checkpoint; tests loosen them to see what lies beyond.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Limits {
-    /// Overlap over the radius sum above which the run stops.
-    pub max_overlap_ratio: f64,
-    /// dt·(ω + γ) above which the run stops.
-    pub max_step_rate: f64,
-}
-
-/// Overlap above this fraction of the radius sum stops the run. The hardest legitimate
-/// impact we support, 10 m/s between two of the paper's grains (E = 10 MPa), peaks at
-/// δ = (5 m* v² / (4 K_h))^{2/5} = 15.3 µm = 0.222 d (physics.md §3.4), and coarse but
-/// stable steps overshoot that by a few percent; 0.5 leaves a factor 2.25, i.e. impacts
-/// up to about 28 m/s for this material. Beyond half a diameter the Hertz law is
-/// meaningless, and a pair that keeps closing reaches s = 0, where the normal flips.
-pub const MAX_OVERLAP_RATIO: f64 = 0.5;
-
-/// dt·(ω + γ) above which the run stops. An elastic Hertz impact peaks at ω t_c = 4.03,
-/// so 1 means about 4 steps per collision for e near 1 (about 9 at e = 0.01, whose dashpot
-/// rate adds to ω). There, measured binary collisions are off by up to a few percent for e
-/// near 1, either way (a near-elastic rebound can come out 2% faster than it came in: the
-/// integrator's bounded energy error), and by 10-20% for e <= 0.5. Beyond it the errors
-/// grow fast: at 1.5 steps per collision (≈ 2.7) every rebound is faster than its impact,
-/// by 1.4x for e = 1 to 5.4x for e = 0.01, and a run gains energy without bound. Stopping
-/// at 1 catches that at the first contact, with margin, and stays far above any step
-/// `riser check` accepts (10 steps per 1 m/s collision gives 0.64 at 10 m/s).
-pub const MAX_STEP_RATE: f64 = 1.0;
-
-/// dt·(ω + γ) that resolves a contact well (about 40 steps per collision): what the
-/// health messages recommend.
-pub const RESOLVED_STEP_RATE: f64 = 0.1;
-
-impl Default for Limits {
-    fn default() -> Self {
-        Self { max_overlap_ratio: MAX_OVERLAP_RATIO, max_step_rate: MAX_STEP_RATE }
-    }
-}
-
 /// Wall time spent in each stage since the timers were last reset.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageTimers {
@@ -330,25 +97,50 @@ pub struct Clock {
     pub time: f64,
 }
 
+/// What a saved state gives back to continue a run exactly.
+#[derive(Clone, Debug)]
+pub struct RestoredParts {
+    /// Particle columns, ids 0..N.
+    pub particles: Particles,
+    pub history: ContactHistory,
+    pub clock: Clock,
+    /// The gas fields and the fluid steps taken, when the scene has gas.
+    pub gas: Option<(GasState, u64)>,
+}
+
+/// A read-only view of the state after a step: what diagnostics and outputs read.
+#[derive(Clone, Debug)]
+pub struct StepView<'a> {
+    pub particles: &'a Particles,
+    pub history: &'a ContactHistory,
+    /// Contacts that began and ended in the last step.
+    pub events: &'a StepEvents,
+    pub clock: Clock,
+    /// Box edges [m].
+    pub box_size: [f64; 3],
+    /// Slots in id order (see [`Simulation::slots_by_id`]).
+    pub slots_by_id: std::borrow::Cow<'a, [u32]>,
+}
+
 /// A simulation: particles, neighbour structures, contact history, clock, and the gas
 /// phase when the scene has one.
 #[derive(Clone, Debug)]
 pub struct Simulation {
     /// The gas phase, when the scene has a `[gas]` section.
-    pub gas: Option<GasPhase>,
-    pub scene: Scene,
-    pub particles: Particles,
-    pub bx: PeriodicBox,
-    pub law: Law,
-    pub history: ContactHistory,
+    gas: Option<GasPhase>,
+    scene: Scene,
+    particles: Particles,
+    bx: PeriodicBox,
+    law: Law,
+    history: ContactHistory,
     /// Contacts that began and ended in the last step.
-    pub events: StepEvents,
-    pub clock: Clock,
-    pub timers: StageTimers,
+    events: StepEvents,
+    clock: Clock,
+    timers: StageTimers,
     /// Pair summary of the last force evaluation.
-    pub last_pairs: PairSummary,
+    last_pairs: PairSummary,
     /// Health bounds checked every DEM step.
-    pub limits: Limits,
+    limits: Limits,
     grid: CellGrid,
     neighbours: NeighbourList,
     needs_rebuild: bool,
@@ -364,6 +156,117 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    /// The scene the simulation was built from.
+    #[must_use]
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The particle columns, in storage (cell) order.
+    #[must_use]
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// The periodic box.
+    #[must_use]
+    pub fn periodic_box(&self) -> &PeriodicBox {
+        &self.bx
+    }
+
+    /// The contact law chosen from the scene.
+    #[must_use]
+    pub fn law(&self) -> &Law {
+        &self.law
+    }
+
+    /// The gas phase, when the scene has a `[gas]` section.
+    #[must_use]
+    pub fn gas(&self) -> Option<&GasPhase> {
+        self.gas.as_ref()
+    }
+
+    /// Active contacts and the collision count.
+    #[must_use]
+    pub fn history(&self) -> &ContactHistory {
+        &self.history
+    }
+
+    /// Contacts that began and ended in the last step.
+    #[must_use]
+    pub fn events(&self) -> &StepEvents {
+        &self.events
+    }
+
+    /// Step counter and simulated time.
+    #[must_use]
+    pub fn clock(&self) -> Clock {
+        self.clock
+    }
+
+    /// Wall time per stage since construction or [`Simulation::reset_timers`].
+    #[must_use]
+    pub fn timers(&self) -> StageTimers {
+        self.timers
+    }
+
+    /// Pair summary of the last force evaluation.
+    #[must_use]
+    pub fn last_pairs(&self) -> PairSummary {
+        self.last_pairs
+    }
+
+    /// The health bounds checked every DEM step.
+    #[must_use]
+    pub fn limits(&self) -> Limits {
+        self.limits
+    }
+
+    /// The state after the last step, read-only.
+    #[must_use]
+    pub fn view(&self) -> StepView<'_> {
+        StepView {
+            particles: &self.particles,
+            history: &self.history,
+            events: &self.events,
+            clock: self.clock,
+            box_size: self.scene.box_size,
+            slots_by_id: self.slots_by_id(),
+        }
+    }
+
+    /// Other health bounds, e.g. loosened to see what a step the checks refuse would do.
+    /// They only read the state, so a trajectory inside both bounds does not change.
+    pub fn set_limits(&mut self, limits: Limits) {
+        self.limits = limits;
+    }
+
+    /// Contacts that predate the run (a bond placed in the initial state), before the
+    /// first step: the first rebuild marks them in contact, so no onset is reported.
+    pub fn set_initial_contacts(&mut self, history: ContactHistory) {
+        debug_assert_eq!(self.clock.step, 0, "initial contacts are set before the first step");
+        self.history = history;
+    }
+
+    /// The gas fields as they stand, for perturbing them in tests of the health checks.
+    pub fn gas_fields_mut(&mut self) -> Option<&mut GasState> {
+        self.gas.as_mut().map(|g| &mut g.state)
+    }
+
+    /// Zeroes the stage timers (benchmarks time only their timed steps).
+    pub fn reset_timers(&mut self) {
+        self.timers = StageTimers::default();
+    }
+
+    /// Sets the position and velocity of particle `id` as they stand (no rebuild is
+    /// forced): for perturbing a state in tests of the health checks.
+    pub fn set_particle_state(&mut self, id: u64, position: [f64; 3], velocity: [f64; 3]) {
+        let p = &mut self.particles;
+        let k = p.id.iter().position(|&i| i == id).expect("ids are 0..N");
+        (p.x[k], p.y[k], p.z[k]) = (position[0], position[1], position[2]);
+        (p.vx[k], p.vy[k], p.vz[k]) = (velocity[0], velocity[1], velocity[2]);
+    }
+
     /// Builds the scene's initial state: random placement and optional Gaussian
     /// velocities from the scene's seed.
     pub fn new(scene: Scene) -> Result<Self, SimError> {
@@ -424,13 +327,15 @@ impl Simulation {
         })
     }
 
-    /// Continues a saved state: the columns, contact history, counters and clock are
-    /// taken from `state`; the neighbour list is rebuilt on the first step.
-    pub fn restore(scene: Scene, state: &crate::run::state::ArchivedSimState) -> Result<Self, SimError> {
-        let mut sim = Self::from_particles(scene, state.particles())?;
-        sim.history = ContactHistory::restored(state.contacts(), state.collisions.to_native());
-        sim.clock = Clock { step: state.step.to_native(), time: state.time.to_native() };
-        match (sim.gas.as_mut(), state.gas_state()) {
+    /// Continues a saved state: the columns (ids 0..N), contact history, clock and gas
+    /// fields of `parts`; the neighbour list is rebuilt on the first step. The caller
+    /// reads the parts from wherever it saved them (`run::state` for checkpoints), so the
+    /// simulation knows no file format.
+    pub fn restored(scene: Scene, parts: RestoredParts) -> Result<Self, SimError> {
+        let mut sim = Self::from_particles(scene, parts.particles)?;
+        sim.history = parts.history;
+        sim.clock = parts.clock;
+        match (sim.gas.as_mut(), parts.gas) {
             (Some(gas), Some((fields, fluid_steps))) => {
                 if fields.pressure.len() != gas.state.pressure.len() {
                     return Err(SimError::BadState("the checkpoint's gas grid differs from the scene's".into()));
@@ -568,105 +473,6 @@ impl Simulation {
         self.timers.integrate += t4 - t3;
         self.timers.steps += 1;
         Ok(())
-    }
-
-    fn at(&self, dt: f64) -> At {
-        At { step: self.clock.step, time: self.clock.time, dt }
-    }
-
-    /// Slots, ids, overlap ratio and normal speed of pair `k` in the current list.
-    fn pair_facts(&self, k: usize) -> ((usize, usize), (u64, u64), f64, f64) {
-        let (i, j) = (self.neighbours.pair_i[k] as usize, self.neighbours.pair_j[k] as usize);
-        let state = pair_state(&self.particles, &self.bx, i, j);
-        let ratio = state.overlap / (self.particles.radius[i] + self.particles.radius[j]);
-        ((i, j), pair_key(self.particles.id[i], self.particles.id[j]), ratio, state.normal_speed)
-    }
-
-    /// The step advice for a contact whose dt·(ω + γ) is `rate` at step `dt`.
-    fn advice(&self, rate: f64, dt: f64) -> StepAdvice {
-        // The rate is proportional to dt, so the steps that bring it to a target follow.
-        let dt_at_bound = dt * self.limits.max_step_rate / rate;
-        let dt_resolved = dt * RESOLVED_STEP_RATE / rate;
-        let reference_speed = match self.scene.dt_rule {
-            TimeStepRule::CollisionFraction { reference_speed, .. } => reference_speed,
-            TimeStepRule::Absolute => 1.0,
-        };
-        StepAdvice {
-            dt_at_bound,
-            dt_resolved,
-            dt_fraction: dt_resolved / self.scene.collision_time(reference_speed),
-            reference_speed,
-        }
-    }
-
-    fn rate_of(&self, i: usize, j: usize, overlap: f64) -> f64 {
-        let p = &self.particles;
-        let (r, m) = (effective_radius(p.radius[i], p.radius[j]), effective_mass(p.inv_mass[i], p.inv_mass[j]));
-        match &self.law {
-            Law::Hertz(l) => l.step_rate(overlap, r, m),
-            Law::HertzCohesive(l) => l.step_rate(overlap, r, m),
-            Law::Linear(l) => l.step_rate(overlap, r, m),
-            Law::LinearCohesive(l) => l.step_rate(overlap, r, m),
-        }
-    }
-
-    fn unresolved(&self, summary: &PairSummary, dt: f64) -> SimError {
-        let (_, ids, ratio, normal_speed) = self.pair_facts(summary.max_step_rate_pair as usize);
-        SimError::Unresolved(Box::new(UnresolvedReport {
-            at: self.at(dt),
-            ids,
-            rate: summary.max_step_rate,
-            bound: self.limits.max_step_rate,
-            ratio,
-            normal_speed,
-            advice: self.advice(summary.max_step_rate, dt),
-        }))
-    }
-
-    fn overlap(&self, summary: &PairSummary, dt: f64) -> SimError {
-        let ((i, j), ids, ratio, normal_speed) = self.pair_facts(summary.max_overlap_pair as usize);
-        let p = &self.particles;
-        let sum = p.radius[i] + p.radius[j];
-        let impact_speed = self.history.get(ids).map(|r| r.impact_speed);
-        let (r, m) = (effective_radius(p.radius[i], p.radius[j]), effective_mass(p.inv_mass[i], p.inv_mass[j]));
-        let elastic = |v: f64| match &self.law {
-            Law::Hertz(l) => l.normal.elastic_max_overlap(v, r, m),
-            Law::HertzCohesive(l) => l.normal.elastic_max_overlap(v, r, m),
-            Law::Linear(l) => l.normal.elastic_max_overlap(v, r, m),
-            Law::LinearCohesive(l) => l.normal.elastic_max_overlap(v, r, m),
-        };
-        let elastic_ratio = impact_speed.filter(|v| *v > 0.0).map(|v| elastic(v) / sum);
-        // The advice aims at this overlap's stiffness: deeper contacts need shorter steps.
-        let rate = dt * self.rate_of(i, j, ratio * sum);
-        SimError::Overlap(Box::new(OverlapReport {
-            at: self.at(dt),
-            ids,
-            ratio,
-            bound: self.limits.max_overlap_ratio,
-            overlap: ratio * sum,
-            normal_speed,
-            impact_speed,
-            elastic_ratio,
-            advice: self.advice(rate, dt),
-        }))
-    }
-
-    /// The first particle in id order with a non-finite position or velocity (the drift
-    /// only ORs a flag; this cold scan names the particle).
-    fn non_finite(&self, dt: f64) -> SimError {
-        let p = &self.particles;
-        let bad = |k: usize| ![p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k]].iter().all(|v| v.is_finite());
-        let slots = self.slots_by_id();
-        // The flag comes from the positions, so some slot is bad; slot 0 only guards.
-        let k = slots.iter().map(|&k| k as usize).find(|&k| bad(k)).unwrap_or(0);
-        SimError::NonFinite(Box::new(NonFiniteReport {
-            at: self.at(dt),
-            id: p.id[k],
-            position: [p.x[k], p.y[k], p.z[k]],
-            velocity: [p.vx[k], p.vy[k], p.vz[k]],
-            contact_force: [p.fx[k], p.fy[k], p.fz[k]],
-            gas_acceleration: self.gas.as_ref().map(|_| [p.ax[k], p.ay[k], p.az[k]]),
-        }))
     }
 
     /// Sorts, rebuilds the pair list and marks the pairs the history says are in contact.

@@ -22,25 +22,25 @@ pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchRepor
     for _ in 0..warmup {
         sim.step()?;
     }
-    let _awake = riser_kernels::split::Spinners::for_items(sim.particles.len());
-    sim.timers = StageTimers::default();
-    let first = sim.clock.step;
+    let _awake = riser_kernels::split::Spinners::for_items(sim.particles().len());
+    sim.reset_timers();
+    let first = sim.clock().step;
     let start = Instant::now();
     for _ in 0..steps {
         sim.step()?;
     }
     let wall = start.elapsed();
     // With gas a step call is a whole fluid step; count DEM steps.
-    let steps = sim.clock.step - first;
+    let steps = sim.clock().step - first;
     Ok(BenchReport {
-        particles: sim.particles.len(),
+        particles: sim.particles().len(),
         steps,
         threads: rayon::current_num_threads(),
         wall,
-        timers: sim.timers,
-        particle_steps_per_second: steps as f64 * sim.particles.len() as f64 / wall.as_secs_f64().max(1e-12),
+        timers: sim.timers(),
+        particle_steps_per_second: steps as f64 * sim.particles().len() as f64 / wall.as_secs_f64().max(1e-12),
         candidate_pairs: sim.neighbour_pairs(),
-        contacts: sim.history.active_count(),
+        contacts: sim.history().active_count(),
         heap_bytes: sim.heap_bytes(),
     })
 }

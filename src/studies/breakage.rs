@@ -353,7 +353,7 @@ impl Doublet {
         // marks A–B as in contact, so the engine reports no onset (and counts no
         // collision) for it.
         let bond = ContactRecord { onset_step: 0, onset_time: 0.0, impact_speed: 0.0 };
-        sim.history = ContactHistory::restored([(pair_key(A, B), bond)], 0);
+        sim.set_initial_contacts(ContactHistory::restored([(pair_key(A, B), bond)], 0));
         Ok(sim)
     }
 
@@ -362,18 +362,18 @@ impl Doublet {
         let mut sim = self.simulation(config, normal_speed)?;
         let dt = self.scene.dt;
         let d = self.scene.diameter;
-        let bx = sim.bx;
-        let mut track = Unwrapped::new(&sim.particles);
+        let bx = *sim.periodic_box();
+        let mut track = Unwrapped::new(&sim.particles());
         // Per id: the last time it was within force range of another particle [s].
         let mut last_touch = [0.0f64; 3];
         loop {
             sim.step()?;
-            track.update(&sim.particles, &bx);
-            let time = sim.clock.time;
-            let steps = sim.clock.step;
+            track.update(&sim.particles(), &bx);
+            let time = sim.clock().time;
+            let steps = sim.clock().step;
             let done = |ending| Ok(Trial { ending, time, steps });
             // State after the step: x_{n+1}, v_{n+1/2}, and the force f_n it was kicked with.
-            let now = State::read(&sim.particles, &track);
+            let now = State::read(&sim.particles(), &track);
             for (p, q) in [(A, B), (A, C), (B, C)] {
                 if now.in_reach(p, q, d, dt) {
                     last_touch[p as usize] = time;

@@ -63,29 +63,29 @@ pub fn binary_collision_with(
         particles.push(id, position, velocity, 0.5 * d, scene.particle_mass());
     }
     let mut sim = Simulation::from_particles(pair_scene, particles)?;
-    sim.limits = limits;
+    sim.set_limits(limits);
     let mut max_overlap = 0.0f64;
     let mut onset: Option<f64> = None;
     let approach_limit = 10.0 * gap / speed + 10.0 * scene.dt;
     loop {
         sim.step()?;
-        let state = pair_state(&sim.particles, &sim.bx, 0, 1);
+        let state = pair_state(&sim.particles(), &sim.periodic_box(), 0, 1);
         max_overlap = max_overlap.max(state.overlap);
-        if let Some(e) = sim.events.began.first() {
+        if let Some(e) = sim.events().began.first() {
             onset = Some(e.1.onset_time);
         }
-        if let Some(end) = sim.events.ended.first() {
+        if let Some(end) = sim.events().ended.first() {
             return Ok(Collision {
                 outcome: Outcome::Rebound { restitution: -state.normal_speed / speed, contact_duration: end.duration },
                 max_overlap,
-                steps: sim.clock.step,
+                steps: sim.clock().step,
             });
         }
         match onset {
-            Some(t) if sim.clock.time - t > STUCK_AFTER => {
-                return Ok(Collision { outcome: Outcome::Stuck, max_overlap, steps: sim.clock.step })
+            Some(t) if sim.clock().time - t > STUCK_AFTER => {
+                return Ok(Collision { outcome: Outcome::Stuck, max_overlap, steps: sim.clock().step })
             }
-            None if sim.clock.time > approach_limit => {
+            None if sim.clock().time > approach_limit => {
                 unreachable!("particles set {gap:e} m apart at {speed} m/s never met")
             }
             _ => {}

@@ -13,7 +13,7 @@
 use crate::analysis;
 use crate::studies::collision::{binary_collision, capture_speed, Outcome};
 use crate::analysis::diagnostics::Diagnostics;
-use crate::scene::NormalLawSpec;
+use crate::scene::{DiagnosticsSpec, NormalLawSpec};
 use crate::sim::{SimError, Simulation};
 use crate::run::state::ArchivedSimState;
 use crate::Scene;
@@ -245,23 +245,24 @@ fn bulk_measures(
     window: f64,
 ) -> Result<(Vec<Measure>, Cost), SimError> {
     let mut sim = match start {
-        Some(state) => Simulation::restore(scene.clone(), state)?,
+        Some(state) => state.restore(scene.clone())?,
         None => Simulation::new(scene.clone())?,
     };
-    let t0 = sim.clock.time;
-    sim.scene.diagnostics.average_from = t0;
-    let mut diagnostics = Diagnostics::new(&sim);
+    let t0 = sim.clock().time;
+    // The window opens at the start: every bulk run pools from its first step.
+    let spec = DiagnosticsSpec { average_from: t0, ..scene.diagnostics };
+    let mut diagnostics = Diagnostics::new(&sim.view(), spec);
     let (mut d, mut a, mut tx, mut ty) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let row_every = scene.output_interval;
     let mut next_row = t0 + row_every;
     // No spinning workers here: their polling would count as CPU time.
-    let (steps0, clock, cpu0) = (sim.clock.step, std::time::Instant::now(), cpu_seconds());
-    while sim.clock.time < t0 + window * (1.0 - 1e-12) {
+    let (steps0, clock, cpu0) = (sim.clock().step, std::time::Instant::now(), cpu_seconds());
+    while sim.clock().time < t0 + window * (1.0 - 1e-12) {
         sim.step()?;
-        diagnostics.observe(&sim);
-        if sim.clock.time >= next_row * (1.0 - 1e-12) {
+        diagnostics.observe(sim.events());
+        if sim.clock().time >= next_row * (1.0 - 1e-12) {
             next_row += row_every;
-            let s = diagnostics.sample(&sim);
+            let s = diagnostics.sample(&sim.view());
             d.push(s.heterogeneity.unwrap_or(f64::NAN));
             a.push(s.agglomerates.fraction_in_agglomerates);
             tx.push(s.moments.temperature[0]);
@@ -273,7 +274,7 @@ fn bulk_measures(
         (Some(a), Some(b)) => b - a,
         _ => wall,
     };
-    let rate = (sim.clock.step - steps0) as f64 * sim.particles.len() as f64 / wall.max(1e-9);
+    let rate = (sim.clock().step - steps0) as f64 * sim.particles().len() as f64 / wall.max(1e-9);
     let mut m = Vec::new();
     for (name, samples) in [("<D>", d), ("<A>", a), ("<T_x>", tx), ("<T_y>", ty)] {
         let (mean, stderr) = analysis::block_average(&samples, 10).unwrap_or((f64::NAN, f64::NAN));
