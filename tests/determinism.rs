@@ -56,7 +56,7 @@ fn fingerprint(sim: &Simulation) -> Fingerprint {
 
 fn run(sim: &mut Simulation, threads: usize, steps: usize) -> Fingerprint {
     // Small leaves, so every parallel loop splits many times even at this size.
-    riser_kernels::split::set_grains(STREAM_GRAIN, PAIR_GRAIN);
+    riser_kernels::fork_join::set_grains(STREAM_GRAIN, PAIR_GRAIN);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         for _ in 0..steps {

@@ -753,7 +753,7 @@ fn assert_gas_healthy(sim: &Simulation) {
     let s = &gas.state;
     assert!(s.vel.iter().chain([&s.pressure, &s.eps]).all(|c| c.iter().all(|v| v.is_finite())), "gas not finite");
     assert!(s.mean_gradient.is_finite());
-    assert!(s.eps.iter().all(|&e| (riser::sim::gas::MIN_GAS_FRACTION..=1.0).contains(&e)), "eps out of range");
+    assert!(s.eps.iter().all(|&e| (riser_kernels::coupling::MIN_GAS_FRACTION..=1.0).contains(&e)), "eps out of range");
     let ledger = gas.ledger;
     for a in 0..3 {
         let residual = ledger.change[a] - ledger.external[a];
@@ -826,8 +826,8 @@ fn a_run_with_overfull_cells_says_so_once_and_finishes() {
     let state = opened.access::<riser::run::state::ArchivedSimState>(riser::run::state::STATE_SCHEMA).unwrap();
     let sim = state.restore(Scene::parse(&text).unwrap()).unwrap();
     let eps = &sim.gas().unwrap().state.eps;
-    assert!(eps.iter().all(|e| e.is_finite() && *e >= riser::sim::gas::MIN_GAS_FRACTION));
-    assert!(eps.iter().any(|&e| e == riser::sim::gas::MIN_GAS_FRACTION), "some cell is floored");
+    assert!(eps.iter().all(|e| e.is_finite() && *e >= riser_kernels::coupling::MIN_GAS_FRACTION));
+    assert!(eps.iter().any(|&e| e == riser_kernels::coupling::MIN_GAS_FRACTION), "some cell is floored");
     // Step by step: finite, and the momentum ledger still exact.
     let mut sim = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
     for _ in 0..5 {

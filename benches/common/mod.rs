@@ -5,7 +5,7 @@
 #![allow(dead_code)]
 
 use riser::{Scene, Simulation};
-use riser_kernels::cells::{CellGrid, NeighbourList};
+use riser_kernels::{CellGrid, NeighbourList};
 use riser_kernels::contact::{ContactLaw, Hertz, NoCohesion};
 use riser_kernels::integrate::{contact_kick, drift};
 use riser_kernels::pair::pair_forces;
@@ -118,7 +118,7 @@ impl KernelOnly {
 pub fn run_in_pool(benches: fn()) {
     let pool = rayon::ThreadPoolBuilder::new().build().expect("rayon pool");
     pool.install(|| {
-        let _awake = riser_kernels::split::Spinners::start();
+        let _awake = riser_kernels::fork_join::Spinners::start();
         benches();
     });
     criterion::Criterion::default().configure_from_args().final_summary();

@@ -17,8 +17,9 @@
 //! ```
 //!
 //! Writes go to a temporary file in the same directory, which is synced, renamed over
-//! the target and followed by a sync of the directory, so a checkpoint on disk is
-//! either complete or absent. Opening maps the file and trusts no byte before the
+//! the target and followed by a sync of the directory ([`write_atomically`], which riser
+//! uses for every file it writes whole), so a checkpoint on disk is either complete or
+//! absent. Opening maps the file and trusts no byte before the
 //! magic, versions, both checksums and rkyv's own validation have passed.
 
 use std::fmt;
@@ -119,21 +120,68 @@ pub fn header(meta: &Meta, payload: &[u8]) -> [u8; HEADER_LEN] {
     h
 }
 
-/// Writes a checkpoint atomically: temporary file, fsync, rename, fsync of the directory.
+/// Writes a checkpoint atomically (see [`write_atomically`]).
 pub fn write(path: &Path, meta: &Meta, payload: &[u8]) -> Result<(), CheckpointError> {
+    write_atomically(path, |file| {
+        file.write_all(&header(meta, payload))?;
+        file.write_all(payload)
+    })
+    .map_err(|e| CheckpointError::Io { path: e.path, error: e.error })
+}
+
+/// A file write that failed: the file the failing operation touched (the temporary
+/// file, the target or its directory) and the error.
+#[derive(Debug)]
+pub struct WriteError {
+    pub path: PathBuf,
+    pub error: std::io::Error,
+}
+
+impl fmt::Display for WriteError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.error)
+    }
+}
+
+impl std::error::Error for WriteError {}
+
+impl From<WriteError> for std::io::Error {
+    /// The error with the file named in its message, its kind kept.
+    fn from(e: WriteError) -> Self {
+        std::io::Error::new(e.error.kind(), e.to_string())
+    }
+}
+
+/// Writes `path` atomically, the one way every file of riser is written whole: `body`
+/// writes into a temporary file in the same directory (unique per process and call, so
+/// concurrent writers never share one), which is synced, renamed over `path`, and
+/// followed by a sync of the directory, so the rename itself survives a crash. A reader
+/// (or a crash) only ever sees the whole old file or the whole new one; on failure the
+/// temporary file is removed.
+pub fn write_atomically(
+    path: &Path,
+    body: impl FnOnce(&mut std::io::BufWriter<File>) -> std::io::Result<()>,
+) -> Result<(), WriteError> {
+    let failed = |p: &Path| {
+        let p = p.to_path_buf();
+        move |error| WriteError { path: p, error }
+    };
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    // Unique per process and per write, so concurrent writers never share a file.
+    let Some(name) = path.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        let error = std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path");
+        return Err(WriteError { path: path.to_path_buf(), error });
+    };
     static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let serial = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(".{name}.tmp-{}-{serial}", std::process::id()));
     let result = (|| {
-        let mut file = OpenOptions::new().write(true).create(true).truncate(true).open(&tmp).map_err(io(&tmp))?;
-        file.write_all(&header(meta, payload)).map_err(io(&tmp))?;
-        file.write_all(payload).map_err(io(&tmp))?;
-        file.sync_all().map_err(io(&tmp))?;
-        fs::rename(&tmp, path).map_err(io(path))?;
-        File::open(dir).and_then(|d| d.sync_all()).map_err(io(dir))
+        let file = OpenOptions::new().write(true).create(true).truncate(true).open(&tmp).map_err(failed(&tmp))?;
+        let mut writer = std::io::BufWriter::new(file);
+        body(&mut writer).map_err(failed(&tmp))?;
+        let file = writer.into_inner().map_err(|e| failed(&tmp)(e.into_error()))?;
+        file.sync_all().map_err(failed(&tmp))?;
+        fs::rename(&tmp, path).map_err(failed(path))?;
+        File::open(dir).and_then(|d| d.sync_all()).map_err(failed(dir))
     })();
     if result.is_err() {
         let _ = fs::remove_file(&tmp);

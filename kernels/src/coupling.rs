@@ -1,12 +1,16 @@
 //! Gas-particle coupling on the MAC grid (physics.md §6): deposition of particle
-//! volume and drag to cells, interpolation of gas fields to particles.
+//! volume and drag to cells, interpolation of gas fields to particles, and the two
+//! loops of a fluid step that do both ([`Coupling::deposit`], [`Coupling::hold_gas_forces`]).
 //!
 //! Both directions use the same cell weights, so the drag momentum a particle gets is
 //! exactly what the gas loses: with face values averaged from cells and cell velocities
 //! averaged from faces, Σ_f K_f u_f V = Σ_c K_c ū_c V = Σ_p f_p ū(x_p) by summation by
 //! parts on the periodic grid.
 
+use crate::drag::{particle_drag_coefficient, DragLaw, GasProperties};
+use crate::gas::flow::{Exchange, GasState};
 use crate::gas::poisson::PeriodicGrid;
+use crate::Particles;
 
 /// How particles and cells share weights.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -118,6 +122,172 @@ pub fn interpolate_vector(w: &Weights, value: impl Fn(usize) -> [f64; 3]) -> [f6
         }
     }
     sum
+}
+
+/// The smallest gas fraction a cell is given: 1 - 0.64, random close packing.
+///
+/// Particle-in-cell deposition counts centres, so a cell of a dense but legitimate packing
+/// (a settled bed, a close-packed cluster) can hold more particle volume than random close
+/// packing allows on average, and even more than the cell's own volume. Such a cell's gas
+/// fraction is floored here rather than stopping the run: the drag laws and the projection
+/// then see at most random close packing, and every field stays finite. The particles of
+/// a floored cell share the solid volume the gas now sees, 1 - ε, instead of their own:
+/// their pressure-gradient and mean-gradient forces are scaled by (1 - ε)/φ_deposited, so
+/// those forces still cancel the gas's exactly and the momentum ledger stays exact (drag
+/// does not depend on the floor). The cost is that the gas continuity and the buoyancy in
+/// those cells see less than all of the particle volume; [`Packing`] reports it, and
+/// `riser run` says so once. Overlapping particles, the other way to pack a cell, stop
+/// the run in the DEM health check long before.
+pub const MIN_GAS_FRACTION: f64 = 0.36;
+
+/// Cells whose deposited gas fraction fell below [`MIN_GAS_FRACTION`] in a fluid step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Packing {
+    /// Cells floored.
+    pub floored_cells: usize,
+    /// The densest cell and its gas fraction before the floor.
+    pub densest_cell: [usize; 3],
+    pub densest_gas_fraction: f64,
+}
+
+/// The models the coupling applies: weights, drag law and the gas's properties.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coupling {
+    pub scheme: Scheme,
+    pub drag: DragLaw,
+    pub gas: GasProperties,
+}
+
+/// The coupling's working columns, grown once to the run's size, so a fluid step
+/// allocates nothing.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CouplingScratch {
+    /// Per cell: the particle volume deposited [m³].
+    solid: Vec<f64>,
+    /// Per id: the particle's drag coefficient f̃ of this step [kg/s].
+    coefficient: Vec<f64>,
+    /// Per cell, when some cell is floored: (1 - ε)/φ_deposited, the share of their own
+    /// volume its particles' pressure forces act on (1 elsewhere).
+    pressure_share: Vec<f64>,
+}
+
+impl Coupling {
+    fn weights(&self, grid: &PeriodicGrid, p: &Particles, k: usize) -> Weights {
+        weights(grid, self.scheme, [p.x[k], p.y[k], p.z[k]])
+    }
+
+    /// Step 1 of a fluid step, particles -> cells: the gas fraction ε^n (floored at
+    /// [`MIN_GAS_FRACTION`]), then each particle's drag coefficient against the gas
+    /// velocity `vel` at t^n, deposited with its velocity into `exchange`. `slots` lists
+    /// slots in id order: the sums run in id order, so they do not depend on storage.
+    ///
+    /// Drag per particle uses f̃ = f_gp / (1 + Δt_f f_gp / m): backward Euler of the
+    /// particle-gas relaxation over the fluid step, stable for any Δt_f.
+    pub fn deposit(
+        &self,
+        grid: &PeriodicGrid,
+        vel: &[Vec<f64>; 3],
+        p: &Particles,
+        slots: &[u32],
+        dt: f64,
+        exchange: &mut Exchange,
+        scratch: &mut CouplingScratch,
+    ) -> Packing {
+        let volume = grid.dx.powi(3);
+        let cells = exchange.eps.len();
+        let solid = &mut scratch.solid;
+        solid.clear();
+        solid.resize(cells, 0.0);
+        for &k in slots {
+            let k = k as usize;
+            let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
+            for (c, w) in self.weights(grid, p, k).iter() {
+                solid[c] += w * vp;
+            }
+        }
+        let mut packing = Packing { densest_gas_fraction: 1.0, ..Packing::default() };
+        for (c, s) in solid.iter().enumerate() {
+            let eps = 1.0 - s / volume;
+            if eps < packing.densest_gas_fraction {
+                packing.densest_gas_fraction = eps;
+                packing.densest_cell = grid.cell(c);
+            }
+            packing.floored_cells += usize::from(eps < MIN_GAS_FRACTION);
+            // Not `max`, which would turn a NaN (from a non-finite particle) into the floor.
+            exchange.eps[c] = if eps < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { eps };
+        }
+        if packing.floored_cells > 0 {
+            scratch.pressure_share.clear();
+            // Only floored cells (where s/V > 1 - MIN_GAS_FRACTION > 0) share; the rest
+            // keep exactly their own volume.
+            let cap = (1.0 - MIN_GAS_FRACTION) * volume;
+            scratch.pressure_share.extend(solid.iter().map(|&s| if s > cap { cap / s } else { 1.0 }));
+        }
+        exchange.drag.fill(0.0);
+        for m in &mut exchange.drag_velocity {
+            m.fill(0.0);
+        }
+        scratch.coefficient.resize(p.len(), 0.0);
+        for (id, &k) in slots.iter().enumerate() {
+            let k = k as usize;
+            let w = self.weights(grid, p, k);
+            let eps = interpolate(&w, |c| exchange.eps[c]);
+            let ug = interpolate_vector(&w, |c| cell_velocity(grid, vel, c));
+            let v = [p.vx[k], p.vy[k], p.vz[k]];
+            let slip = ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2)).sqrt();
+            let f = particle_drag_coefficient(self.drag, &self.gas, 2.0 * p.radius[k], eps, slip);
+            let f = f / (1.0 + dt * f * p.inv_mass[k]);
+            scratch.coefficient[id] = f;
+            for (c, weight) in w.iter() {
+                exchange.drag[c] += weight * f / volume;
+                for a in 0..3 {
+                    exchange.drag_velocity[a][c] += weight * f * v[a] / volume;
+                }
+            }
+        }
+        packing
+    }
+
+    /// Step 3 of a fluid step, cells -> particles: each particle's held acceleration,
+    /// drag against the new gas velocity plus (-∇p' + G ŷ) V_p, with V_p shared out in
+    /// floored cells (see [`MIN_GAS_FRACTION`]). The force f̃ (u^{n+1}(x_p) - v_p^n) is
+    /// exactly what the gas lost in the advance, so the momentum ledger balances to
+    /// round-off. `scratch` and `packing` are the deposit's of this fluid step.
+    pub fn hold_gas_forces(
+        &self,
+        grid: &PeriodicGrid,
+        state: &GasState,
+        p: &mut Particles,
+        slots: &[u32],
+        scratch: &CouplingScratch,
+        packing: &Packing,
+    ) {
+        for c in [&mut p.ax, &mut p.ay, &mut p.az] {
+            c.resize(slots.len(), 0.0);
+        }
+        let g = state.mean_gradient;
+        let floored = packing.floored_cells > 0;
+        for (id, &k) in slots.iter().enumerate() {
+            let k = k as usize;
+            let w = self.weights(grid, p, k);
+            let ug = interpolate_vector(&w, |c| cell_velocity(grid, &state.vel, c));
+            let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
+            // The unfloored path is kept separate so its bits do not change.
+            let (grad, lift) = if floored {
+                let share = &scratch.pressure_share;
+                let grad = interpolate_vector(&w, |c| cell_gradient(grid, &state.pressure, c).map(|x| share[c] * x));
+                (grad, vp * g * interpolate(&w, |c| share[c]))
+            } else {
+                (interpolate_vector(&w, |c| cell_gradient(grid, &state.pressure, c)), vp * g)
+            };
+            let f = scratch.coefficient[id];
+            let v = [p.vx[k], p.vy[k], p.vz[k]];
+            let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
+            p.ax[k] = force[0] * p.inv_mass[k];
+            p.ay[k] = force[1] * p.inv_mass[k];
+            p.az[k] = force[2] * p.inv_mass[k];
+        }
+    }
 }
 
 #[cfg(test)]

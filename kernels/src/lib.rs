@@ -11,11 +11,19 @@ pub mod coupling;
 pub mod drag;
 pub mod gas;
 pub mod integrate;
+pub mod neighbours;
 pub mod pair;
 pub mod particles;
 pub mod periodic;
-pub mod split;
+pub mod fork_join;
 
-pub use cells::{CellGrid, NeighbourList};
+pub use cells::CellGrid;
+pub use neighbours::NeighbourList;
 pub use particles::Particles;
 pub use periodic::PeriodicBox;
+
+/// Heap bytes a column holds (its capacity, not its length), for memory reports.
+#[must_use]
+pub fn heap_bytes<T>(column: &Vec<T>) -> usize {
+    column.capacity() * std::mem::size_of::<T>()
+}

@@ -101,6 +101,15 @@ impl Particles {
         ]
     }
 
+    /// Heap bytes held by the columns, for memory reports. Every column is named here
+    /// (a new one fails to compile until it is counted).
+    #[must_use]
+    pub fn heap_bytes(&self) -> usize {
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id, ax, ay, az } = self;
+        [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, ax, ay, az].into_iter().map(crate::heap_bytes).sum::<usize>()
+            + crate::heap_bytes(id)
+    }
+
     /// Reorders every column so that new slot `k` holds old slot `order[k]`.
     ///
     /// `order` must be a permutation of 0..N. `scratch` is reused between calls so a

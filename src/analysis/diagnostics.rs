@@ -12,8 +12,6 @@ use crate::scene::DiagnosticsSpec;
 use crate::sim::history::StepEvents;
 use crate::sim::StepView;
 use rkyv::{Archive, Deserialize, Serialize};
-use std::io::Write;
-use std::path::Path;
 
 /// Edge of the fluctuation histogram in units of the instantaneous √T_i.
 pub const FLUCTUATION_RANGE: f64 = 8.0;
@@ -254,10 +252,10 @@ impl Diagnostics {
         Sample { heterogeneity, agglomerates, moments }
     }
 
-    /// Writes `impacts.csv` (the window's tagged impact histograms; first row the
-    /// underflow below 0.01 cm/s, last the overflow) and `fluctuations.csv` (the pooled
-    /// velocity-fluctuation pdfs) into `dir`, each atomically.
-    pub fn write_histograms(&self, dir: &Path) -> std::io::Result<()> {
+    /// The CSV of the window's tagged impact histograms (`impacts.csv` of a run): first
+    /// row the underflow below 0.01 cm/s, last the overflow.
+    #[must_use]
+    pub fn impacts_csv(&self) -> String {
         let w = &self.state.window;
         let mut text = String::from("v_low,v_high,all,singlet_singlet,singlet_doublet\n");
         let row = |lo: f64, hi: f64, f: &dyn Fn(&ImpactHistogram) -> u64| {
@@ -268,7 +266,12 @@ impl Diagnostics {
             text.push_str(&row(w.all.edge(k), w.all.edge(k + 1), &|h| h.counts[k]));
         }
         text.push_str(&row(w.all.max, f64::INFINITY, &|h| h.overflow));
-        write_atomically(&dir.join(IMPACTS_FILE), &text)?;
+        text
+    }
+
+    /// The CSV of the pooled velocity-fluctuation pdfs (`fluctuations.csv` of a run).
+    #[must_use]
+    pub fn fluctuations_csv(&self) -> String {
         let f = &self.state.fluctuations;
         let mut text = format!("# samples {}\nc_low,c_high,x,y,z\n", self.state.window_samples);
         text.push_str(&format!("-inf,{:.9e},{},{},{}\n", -f.range, f.outside[0], f.outside[1], f.outside[2]));
@@ -282,20 +285,6 @@ impl Diagnostics {
                 f.counts[2][k]
             ));
         }
-        write_atomically(&dir.join(FLUCTUATIONS_FILE), &text)
+        text
     }
-}
-
-/// The window's impact histograms inside a run directory.
-pub const IMPACTS_FILE: &str = "impacts.csv";
-/// The window's velocity-fluctuation histograms inside a run directory.
-pub const FLUCTUATIONS_FILE: &str = "fluctuations.csv";
-
-/// Writes `text` to `path` through a temporary file and a rename.
-fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    let mut file = std::fs::File::create(&tmp)?;
-    file.write_all(text.as_bytes())?;
-    file.sync_data()?;
-    std::fs::rename(&tmp, path)
 }

@@ -6,7 +6,7 @@
 //! view shows the detected agglomerates from a square region marked on the slice").
 
 use crate::figures::{font, significant, tick_on, write_png, write_svg, DrawFail, Figure, FigureError};
-use crate::run::{CHECKPOINT_DIR, SCENE_FILE};
+use crate::run::{RunDir, SCENE_FILE};
 use crate::scene::Scene;
 use crate::run::state::{ArchivedSimState, STATE_SCHEMA};
 use plotters::coord::Shift;
@@ -597,29 +597,22 @@ pub struct SnapshotDone {
 
 /// The checkpoint `path` names (a file, a run directory or its checkpoint folder) and
 /// the run directory it belongs to, when there is one.
-fn open_checkpoint(path: &Path) -> Result<(Checkpoint, Option<PathBuf>), FigureError> {
+fn open_checkpoint(path: &Path) -> Result<(Checkpoint, Option<RunDir>), FigureError> {
     let read = |e: riser_checkpoints::CheckpointError| invalid(e.to_string());
-    if path.is_dir() {
-        let (folder, run) = if path.join(CHECKPOINT_DIR).is_dir() {
-            (path.join(CHECKPOINT_DIR), Some(path.to_path_buf()))
-        } else {
-            (path.to_path_buf(), path.parent().filter(|p| p.join(SCENE_FILE).is_file()).map(Path::to_path_buf))
-        };
-        match riser_checkpoints::newest_valid(&folder).map_err(read)? {
-            (Some(c), _) => Ok((c, run)),
-            (None, skipped) => {
-                let mut message = format!("no valid checkpoint in {}", folder.display());
-                for e in skipped {
-                    message.push_str(&format!("\n  skipped: {e}"));
-                }
-                Err(invalid(message))
+    let run = RunDir::containing(path);
+    if !path.is_dir() {
+        return Ok((Checkpoint::open(path).map_err(read)?, run));
+    }
+    let folder = RunDir::checkpoint_folder_of(path);
+    match RunDir::newest_in(&folder).map_err(read)? {
+        (Some(c), _) => Ok((c, run)),
+        (None, skipped) => {
+            let mut message = format!("no valid checkpoint in {}", folder.display());
+            for e in skipped {
+                message.push_str(&format!("\n  skipped: {e}"));
             }
+            Err(invalid(message))
         }
-    } else {
-        let checkpoint = Checkpoint::open(path).map_err(read)?;
-        // run/checkpoints/checkpoint-….rkyv belongs to run/.
-        let run = path.parent().and_then(Path::parent).filter(|p| p.join(SCENE_FILE).is_file()).map(Path::to_path_buf);
-        Ok((checkpoint, run))
     }
 }
 
@@ -641,7 +634,7 @@ pub fn snapshot_checkpoint(request: &SnapshotRequest) -> Result<SnapshotDone, Fi
     let (checkpoint, run_dir) = open_checkpoint(&request.path)?;
     let scene_path = match (&request.scene, &run_dir) {
         (Some(p), _) => p.clone(),
-        (None, Some(dir)) => dir.join(SCENE_FILE),
+        (None, Some(dir)) => dir.scene_file(),
         (None, None) => {
             return Err(invalid(format!(
                 "no {SCENE_FILE} beside {}: pass --scene with the run's scene",
@@ -685,7 +678,11 @@ pub fn snapshot_checkpoint(request: &SnapshotRequest) -> Result<SnapshotDone, Fi
     let image = match &request.out {
         Some(p) => p.clone(),
         None => {
-            let dir = run_dir.clone().or_else(|| checkpoint.path().parent().map(Path::to_path_buf)).unwrap_or_default();
+            let dir = run_dir
+                .as_ref()
+                .map(|d| d.root().to_path_buf())
+                .or_else(|| checkpoint.path().parent().map(Path::to_path_buf))
+                .unwrap_or_default();
             dir.join(format!("snapshot-{}.png", meta.step))
         }
     };

@@ -1,6 +1,6 @@
 //! `riser inspect`: a checkpoint's vital numbers, read in place from the mapped archive.
 
-use crate::run::CHECKPOINT_DIR;
+use crate::run::RunDir;
 use crate::run::state::{ArchivedSimState, STATE_SCHEMA};
 use riser_checkpoints::{Checkpoint, CheckpointError};
 use std::fmt::Write;
@@ -9,8 +9,8 @@ use std::path::Path;
 /// The report for a checkpoint file, or for a run directory's newest valid checkpoint.
 pub fn report(path: &Path) -> Result<String, CheckpointError> {
     let checkpoint = if path.is_dir() {
-        let folder = if path.join(CHECKPOINT_DIR).is_dir() { path.join(CHECKPOINT_DIR) } else { path.to_path_buf() };
-        match riser_checkpoints::newest_valid(&folder)? {
+        let folder = RunDir::checkpoint_folder_of(path);
+        match RunDir::newest_in(&folder)? {
             (Some(c), _) => c,
             (None, mut skipped) if !skipped.is_empty() => return Err(skipped.remove(0)),
             (None, _) => {

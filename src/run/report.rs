@@ -3,7 +3,8 @@
 
 use crate::analysis::{self, PsiModel};
 use crate::analysis::formulas::agglomeration_speed;
-use crate::analysis::diagnostics::{FluctuationHistogram, ImpactSet, FLUCTUATIONS_FILE, IMPACTS_FILE};
+use crate::analysis::diagnostics::{FluctuationHistogram, ImpactSet};
+use crate::run::{FLUCTUATIONS_FILE, IMPACTS_FILE};
 use crate::Scene;
 use std::path::{Path, PathBuf};
 

@@ -2,7 +2,7 @@
 //! started, resumed from its newest checkpoint, or skipped when it has finished, so a
 //! weekend of runs is one command that can be stopped and given again.
 
-use crate::run::{resume, start, Ending, RunError, RunOptions, CHECKPOINT_DIR};
+use crate::run::{resume, start, Ending, RunDir, RunError, RunOptions};
 use crate::Scene;
 use std::path::{Path, PathBuf};
 
@@ -52,7 +52,7 @@ pub fn family(members: &[(&str, &str)]) -> Vec<Member> {
 
 /// The step the newest valid checkpoint in `dir` reached, if any.
 fn reached_step(dir: &Path) -> Option<u64> {
-    let (checkpoint, _) = riser_checkpoints::newest_valid(&dir.join(CHECKPOINT_DIR)).ok()?;
+    let (checkpoint, _) = RunDir::new(dir).newest_checkpoint().ok()?;
     checkpoint.map(|c| c.meta().step)
 }
 

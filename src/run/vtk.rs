@@ -23,7 +23,7 @@
 //! ```
 
 use riser_kernels::Particles;
-use std::fs::{self, File, OpenOptions};
+use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
@@ -230,33 +230,7 @@ fn unsigned(w: &mut impl Write, values: &[u32]) -> io::Result<()> {
     Ok(())
 }
 
-/// Writes `path` through a temporary file in the same directory (unique per process and
-/// call, so concurrent writers never share one), synced before it is renamed over the
-/// target; the directory is synced after, so the rename itself survives a crash.
+/// Writes `path` whole or not at all (`riser_checkpoints::write_atomically`).
 fn atomic_write(path: &Path, body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> io::Result<()> {
-    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let serial = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| invalid(format!("{} is not a file path", path.display())))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.tmp-{}-{serial}", std::process::id()));
-    fn with_path(p: &Path) -> impl Fn(io::Error) -> io::Error + '_ {
-        move |e| io::Error::new(e.kind(), format!("{}: {e}", p.display()))
-    }
-    let result = (|| {
-        let file = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(with_path(&tmp))?;
-        let mut w = BufWriter::new(file);
-        body(&mut w).map_err(with_path(&tmp))?;
-        let file = w.into_inner().map_err(|e| with_path(&tmp)(e.into_error()))?;
-        file.sync_all().map_err(with_path(&tmp))?;
-        fs::rename(&tmp, path).map_err(with_path(path))?;
-        File::open(dir).and_then(|d| d.sync_all()).map_err(with_path(dir))
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+    Ok(riser_checkpoints::write_atomically(path, body)?)
 }

@@ -265,14 +265,7 @@ pub mod raw {
     }
 }
 
-/// The normal contact law and its parameters.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum NormalLawSpec {
-    /// Hertz spring, δ^{1/4} dashpot.
-    Hertz { youngs_modulus: f64, poisson_ratio: f64, damping: riser_kernels::contact::DampingCalibration },
-    /// Linear spring-dashpot with stiffness [N/m].
-    Linear { stiffness: f64 },
-}
+pub use riser_kernels::contact::NormalLawSpec;
 
 /// How the DEM step was set.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -788,18 +781,16 @@ impl Scene {
     /// Elastic collision time of two scene particles at impact speed `speed` [s].
     #[must_use]
     pub fn collision_time(&self, speed: f64) -> f64 {
-        use riser_kernels::contact::NormalLaw;
-        let (r_eff, m_eff) = (self.diameter / 4.0, self.particle_mass() / 2.0);
-        match self.normal_law {
-            NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, .. } => {
-                riser_kernels::contact::Hertz::same_material(youngs_modulus, poisson_ratio, 0.0)
-                    .elastic_collision_time(speed, r_eff, m_eff)
-            }
-            NormalLawSpec::Linear { stiffness } => {
-                riser_kernels::contact::LinearSpringDashpot { stiffness, damping_ratio: 0.0 }
-                    .elastic_collision_time(speed, r_eff, m_eff)
-            }
-        }
+        self.normal_law.elastic_collision_time(speed, self.diameter / 4.0, self.particle_mass() / 2.0)
+    }
+
+    /// The stiffness of a linear spring-dashpot whose collision of two scene particles
+    /// (damped for `restitution`; 1 for the elastic time) lasts as long as this scene's
+    /// law's elastic collision at `speed` [N/m].
+    #[must_use]
+    pub fn linear_stiffness_matching(&self, speed: f64, restitution: f64) -> f64 {
+        let t = self.collision_time(speed);
+        riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(t, self.particle_mass() / 2.0, restitution)
     }
 
     /// Steps per collision at 1 m/s; below 10 the run is refused without `--force`.
@@ -843,7 +834,7 @@ pub struct FluidLimits {
     /// Advection: CFL 0.3 at `speed` [s] (infinite when `speed` is 0).
     pub advection: f64,
     /// Explicit viscous stress at the densest gas fraction the run allows,
-    /// ε_min ρ_g Δ² / (6 μ_g) with ε_min = [`crate::sim::gas::MIN_GAS_FRACTION`] [s].
+    /// ε_min ρ_g Δ² / (6 μ_g) with ε_min = [`riser_kernels::coupling::MIN_GAS_FRACTION`] [s].
     pub viscous: f64,
     /// Particles move less than 0.2 Δ per fluid step at `slip` [s] (infinite without gravity).
     pub displacement: f64,
@@ -865,7 +856,7 @@ impl FluidLimits {
             speed,
             slip,
             advection: limit(FLUID_CFL * h, speed),
-            viscous: crate::sim::gas::MIN_GAS_FRACTION * gas.density * h * h / (6.0 * gas.viscosity),
+            viscous: riser_kernels::coupling::MIN_GAS_FRACTION * gas.density * h * h / (6.0 * gas.viscosity),
             displacement: limit(0.2 * h, slip),
         }
     }
@@ -963,7 +954,7 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
                 limits.advection,
                 limits.speed,
                 limits.viscous,
-                crate::sim::gas::MIN_GAS_FRACTION,
+                riser_kernels::coupling::MIN_GAS_FRACTION,
                 limits.displacement,
                 limits.slip
             ),

@@ -5,11 +5,11 @@
 
 use super::gas::GasError;
 use super::init;
-use super::{Law, Simulation};
+use super::Simulation;
 use crate::scene::TimeStepRule;
 use crate::sim::history::pair_key;
 use riser_kernels::cells::GridError;
-use riser_kernels::contact::{effective_mass, effective_radius, NormalLaw};
+use riser_kernels::contact::{effective_mass, effective_radius};
 use riser_kernels::pair::{pair_state, PairSummary};
 
 /// Why a run stopped early.
@@ -281,12 +281,7 @@ impl Simulation {
     fn rate_of(&self, i: usize, j: usize, overlap: f64) -> f64 {
         let p = &self.particles;
         let (r, m) = (effective_radius(p.radius[i], p.radius[j]), effective_mass(p.inv_mass[i], p.inv_mass[j]));
-        match &self.law {
-            Law::Hertz(l) => l.step_rate(overlap, r, m),
-            Law::HertzCohesive(l) => l.step_rate(overlap, r, m),
-            Law::Linear(l) => l.step_rate(overlap, r, m),
-            Law::LinearCohesive(l) => l.step_rate(overlap, r, m),
-        }
+        self.law.step_rate(overlap, r, m)
     }
 
     pub(super) fn unresolved(&self, summary: &PairSummary, dt: f64) -> SimError {
@@ -308,12 +303,7 @@ impl Simulation {
         let sum = p.radius[i] + p.radius[j];
         let impact_speed = self.history.get(ids).map(|r| r.impact_speed);
         let (r, m) = (effective_radius(p.radius[i], p.radius[j]), effective_mass(p.inv_mass[i], p.inv_mass[j]));
-        let elastic = |v: f64| match &self.law {
-            Law::Hertz(l) => l.normal.elastic_max_overlap(v, r, m),
-            Law::HertzCohesive(l) => l.normal.elastic_max_overlap(v, r, m),
-            Law::Linear(l) => l.normal.elastic_max_overlap(v, r, m),
-            Law::LinearCohesive(l) => l.normal.elastic_max_overlap(v, r, m),
-        };
+        let elastic = |v: f64| self.law.elastic_max_overlap(v, r, m);
         let elastic_ratio = impact_speed.filter(|v| *v > 0.0).map(|v| elastic(v) / sum);
         // The advice aims at this overlap's stiffness: deeper contacts need shorter steps.
         let rate = dt * self.rate_of(i, j, ratio * sum);

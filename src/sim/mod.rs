@@ -18,66 +18,18 @@ pub mod rng;
 use crate::sim::gas::GasPhase;
 use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
 use crate::sim::rng::Rng;
-use crate::scene::{NormalLawSpec, Scene};
-use riser_kernels::cells::IN_CONTACT;
+use crate::scene::Scene;
+use riser_kernels::neighbours::IN_CONTACT;
 use riser_kernels::gas::flow::GasState;
-use riser_kernels::contact::{ContactLaw, Hertz, LinearSpringDashpot, NoCohesion, SquareForce};
+pub use riser_kernels::contact::Law;
 use riser_kernels::integrate::{contact_kick, drift};
+use riser_kernels::with_law;
 use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 
 pub use health::{At, Limits, NonFiniteReport, OverlapReport, SimError, StepAdvice, UnresolvedReport};
 pub use health::{MAX_OVERLAP_RATIO, MAX_STEP_RATE, RESOLVED_STEP_RATE};
 use std::time::{Duration, Instant};
-
-/// The contact law of a run, monomorphised per combination the scene can ask for.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Law {
-    Hertz(ContactLaw<Hertz, NoCohesion>),
-    HertzCohesive(ContactLaw<Hertz, SquareForce>),
-    Linear(ContactLaw<LinearSpringDashpot, NoCohesion>),
-    LinearCohesive(ContactLaw<LinearSpringDashpot, SquareForce>),
-}
-
-impl Law {
-    /// The law a scene asks for. A zero cohesion force is kept as cohesion (the scene
-    /// asked for it), so its cost can be measured.
-    #[must_use]
-    pub fn from_scene(scene: &Scene) -> Self {
-        match scene.normal_law {
-            NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } => {
-                let normal = Hertz::same_material(youngs_modulus, poisson_ratio, damping.alpha(scene.restitution));
-                match scene.cohesion_force {
-                    None => Self::Hertz(ContactLaw { normal, cohesion: NoCohesion }),
-                    Some(force) => Self::HertzCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
-                }
-            }
-            NormalLawSpec::Linear { stiffness } => {
-                let normal = LinearSpringDashpot {
-                    stiffness,
-                    damping_ratio: riser_kernels::contact::damping::log_decrement_ratio(scene.restitution),
-                };
-                match scene.cohesion_force {
-                    None => Self::Linear(ContactLaw { normal, cohesion: NoCohesion }),
-                    Some(force) => Self::LinearCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
-                }
-            }
-        }
-    }
-}
-
-impl Law {
-    /// Largest centre distance at which two particles of radius `radius` interact [m].
-    #[must_use]
-    pub fn reach(&self, radius: f64) -> f64 {
-        match self {
-            Self::Hertz(l) => l.reach(radius, radius),
-            Self::HertzCohesive(l) => l.reach(radius, radius),
-            Self::Linear(l) => l.reach(radius, radius),
-            Self::LinearCohesive(l) => l.reach(radius, radius),
-        }
-    }
-}
 
 /// Wall time spent in each stage since the timers were last reset.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -297,7 +249,7 @@ impl Simulation {
         }
         let bx = PeriodicBox::new(scene.box_size);
         // The list must hold every pair the law can reach before the next rebuild.
-        let law = Law::from_scene(&scene);
+        let law = Law::new(scene.normal_law, scene.restitution, scene.cohesion_force);
         let largest = particles.radius.iter().fold(0.5 * scene.diameter, |a, &r| a.max(r));
         let cutoff = law.reach(largest) + scene.skin;
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
@@ -428,12 +380,7 @@ impl Simulation {
         }
         let t1 = Instant::now();
 
-        let summary = match &self.law {
-            Law::Hertz(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
-            Law::HertzCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
-            Law::Linear(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
-            Law::LinearCohesive(l) => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt),
-        };
+        let summary = with_law!(&self.law, l => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt));
         self.last_pairs = summary;
         let t2 = Instant::now();
 
@@ -570,12 +517,11 @@ impl Simulation {
     /// Heap bytes held by the state and its scratch.
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
-        let p = &self.particles;
-        8 * (p.x.capacity() * 11 + p.id.capacity())
+        self.particles.heap_bytes()
             + self.grid.heap_bytes()
             + self.neighbours.heap_bytes()
             + self.history.heap_bytes()
-            + 4 * self.slot_of_id.capacity()
-            + 8 * self.permute_scratch.capacity()
+            + riser_kernels::heap_bytes(&self.slot_of_id)
+            + riser_kernels::heap_bytes(&self.permute_scratch)
     }
 }

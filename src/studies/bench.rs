@@ -22,7 +22,7 @@ pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchRepor
     for _ in 0..warmup {
         sim.step()?;
     }
-    let _awake = riser_kernels::split::Spinners::for_items(sim.particles().len());
+    let _awake = riser_kernels::fork_join::Spinners::for_items(sim.particles().len());
     sim.reset_timers();
     let first = sim.clock().step;
     let start = Instant::now();

@@ -36,9 +36,9 @@
 use crate::sim::history::{pair_key, ContactHistory, ContactRecord};
 use crate::sim::rng::Rng;
 use crate::scene::Scene;
-use crate::sim::{Law, SimError, Simulation};
+use crate::sim::{SimError, Simulation};
 use rayon::prelude::*;
-use riser_kernels::contact::{Hertz, LinearSpringDashpot, NormalLaw};
+use riser_kernels::contact::Law;
 use riser_kernels::{Particles, PeriodicBox};
 
 /// Highest normal impact speed tried [m/s]; configurations that no scanned speed up to
@@ -198,35 +198,13 @@ pub struct Threshold {
     pub undecided: u32,
 }
 
-/// The spring part of the scene's contact law, at zero approach speed.
-#[derive(Clone, Copy, Debug)]
-enum Spring {
-    Hertz(Hertz),
-    Linear(LinearSpringDashpot),
-}
-
-impl Spring {
-    fn force(&self, overlap: f64, r_eff: f64, m_eff: f64) -> f64 {
-        match self {
-            Self::Hertz(h) => h.force(overlap, 0.0, r_eff, m_eff),
-            Self::Linear(l) => l.force(overlap, 0.0, r_eff, m_eff),
-        }
-    }
-
-    fn energy(&self, overlap: f64, r_eff: f64) -> f64 {
-        match self {
-            Self::Hertz(h) => h.elastic_energy(overlap, r_eff),
-            Self::Linear(l) => l.elastic_energy(overlap, r_eff),
-        }
-    }
-}
-
 /// The breakage test for one material: the three-particle scene and the doublet's
 /// equilibrium.
 #[derive(Clone, Debug)]
 pub struct Doublet {
     scene: Scene,
-    spring: Spring,
+    /// The scene's law; its spring, at zero approach speed, holds the doublet.
+    law: Law,
     /// F_c [N].
     cohesion: f64,
     /// δ_eq [m].
@@ -239,11 +217,8 @@ impl Doublet {
     /// The test for `scene`'s material and time step (its box, gravity and gas are not
     /// used).
     pub fn new(scene: &Scene) -> Result<Self, BreakageError> {
-        let (spring, cohesion) = match Law::from_scene(scene) {
-            Law::HertzCohesive(l) => (Spring::Hertz(l.normal), l.cohesion.force),
-            Law::LinearCohesive(l) => (Spring::Linear(l.normal), l.cohesion.force),
-            Law::Hertz(_) | Law::Linear(_) => return Err(BreakageError::NoCohesion),
-        };
+        let law = Law::new(scene.normal_law, scene.restitution, scene.cohesion_force);
+        let cohesion = law.cohesion_force().ok_or(BreakageError::NoCohesion)?;
         if !(cohesion.is_finite() && cohesion > 0.0) {
             return Err(BreakageError::NoCohesion);
         }
@@ -259,20 +234,20 @@ impl Doublet {
         // δ_eq solves spring(δ) = F_c; the spring is increasing, so bisect (for Hertz it
         // is (F_c/K_h)^{2/3}; the bisection serves any spring).
         let (mut lo, mut hi) = (0.0, 0.5 * d);
-        if spring.force(hi, r_eff, mass / 2.0) <= cohesion {
+        if law.spring_force(hi, r_eff, mass / 2.0) <= cohesion {
             return Err(BreakageError::Invalid(format!(
                 "cohesion force {cohesion:e} N exceeds the spring force at an overlap of d/2: no doublet equilibrium"
             )));
         }
         for _ in 0..200 {
             let mid = 0.5 * (lo + hi);
-            if spring.force(mid, r_eff, mass / 2.0) < cohesion {
+            if law.spring_force(mid, r_eff, mass / 2.0) < cohesion {
                 lo = mid;
             } else {
                 hi = mid;
             }
         }
-        Ok(Self { scene: pair_scene, spring, cohesion, overlap_eq: 0.5 * (lo + hi), mass, r_eff })
+        Ok(Self { scene: pair_scene, law, cohesion, overlap_eq: 0.5 * (lo + hi), mass, r_eff })
     }
 
     /// Equilibrium overlap δ_eq of the doublet [m].
@@ -296,7 +271,7 @@ impl Doublet {
     /// U(δ) = spring energy − F_c δ in contact, 0 apart [J].
     fn potential(&self, overlap: f64) -> f64 {
         if overlap > 0.0 {
-            self.spring.energy(overlap, self.r_eff) - self.cohesion * overlap
+            self.law.elastic_energy(overlap, self.r_eff) - self.cohesion * overlap
         } else {
             0.0
         }

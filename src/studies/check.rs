@@ -1,7 +1,7 @@
 //! `riser check`: the derived numbers of a scene, before anything runs.
 
 use crate::analysis::formulas::capture_speed_formula;
-use crate::sim::gas::MIN_GAS_FRACTION;
+use riser_kernels::coupling::MIN_GAS_FRACTION;
 use crate::scene::{FluidLimits, NormalLawSpec, Scene, TimeStepRule, FLUID_CFL, MIN_STEPS_PER_COLLISION};
 use riser_kernels::contact::Hertz;
 use std::fmt::Write;

@@ -93,12 +93,7 @@ pub fn ladder(knob: Knob, base: &Scene) -> Vec<Setting> {
             for speed in [1.0, 0.05] {
                 let mut s = base.clone();
                 let t = base.collision_time(speed);
-                let k = riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(
-                    t,
-                    base.particle_mass() / 2.0,
-                    base.restitution,
-                );
-                s.normal_law = NormalLawSpec::Linear { stiffness: k };
+                s.normal_law = NormalLawSpec::Linear { stiffness: base.linear_stiffness_matching(speed, base.restitution) };
                 // Same steps per collision as the reference has at 1 m/s.
                 s.dt = (base.dt * t / base.collision_time(1.0)).min(fluid_dt);
                 push(format!("linear, t_c of Hertz at {speed} m/s (dt {:.3e} s)", s.dt), s);

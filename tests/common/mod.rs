@@ -16,10 +16,7 @@ pub fn material(e: f64, fc: Option<f64>, linear: bool, steps_per_collision: f64)
     s.restitution = e;
     s.cohesion_force = fc;
     if linear {
-        let t = s.collision_time(1.0);
-        let k =
-            riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(t, s.particle_mass() / 2.0, 1.0);
-        s.normal_law = NormalLawSpec::Linear { stiffness: k };
+        s.normal_law = NormalLawSpec::Linear { stiffness: s.linear_stiffness_matching(1.0, 1.0) };
     }
     s.dt = s.collision_time(1.0) / steps_per_collision;
     s

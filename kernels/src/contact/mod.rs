@@ -6,11 +6,13 @@
 pub mod cohesion;
 pub mod damping;
 pub mod hertz;
+pub mod law;
 pub mod linear;
 
 pub use cohesion::{Cohesion, NoCohesion, SquareForce};
 pub use damping::DampingCalibration;
 pub use hertz::Hertz;
+pub use law::{Law, NormalLawSpec};
 pub use linear::LinearSpringDashpot;
 
 /// The repulsive part of a normal contact law: spring plus dashpot.

@@ -1,0 +1,124 @@
+//! The registry of contact laws: every law a scene can ask for, as one enum of
+//! monomorphised [`ContactLaw`]s. The hot pair loop is reached through [`with_law!`],
+//! which matches once per call into the generic kernel; the cold queries (reach, step
+//! rate, elastic overlap and collision time, spring force and energy) are methods.
+//!
+//! A new normal law is its own file (a [`NormalLaw`]), a variant of [`NormalLawSpec`],
+//! its variants here (with and without cohesion) and their arms in [`with_law!`].
+
+use super::{ContactLaw, DampingCalibration, Hertz, LinearSpringDashpot, NoCohesion, NormalLaw, SquareForce};
+
+/// The normal law and its parameters, as a scene gives them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NormalLawSpec {
+    /// Hertz spring, δ^{1/4} dashpot.
+    Hertz { youngs_modulus: f64, poisson_ratio: f64, damping: DampingCalibration },
+    /// Linear spring-dashpot with stiffness [N/m].
+    Linear { stiffness: f64 },
+}
+
+impl NormalLawSpec {
+    /// Duration of an elastic (undamped, cohesionless) head-on collision at `speed`
+    /// [s] for a pair of effective radius `radius_eff` and mass `mass_eff`.
+    #[must_use]
+    pub fn elastic_collision_time(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        match *self {
+            Self::Hertz { youngs_modulus, poisson_ratio, .. } => {
+                Hertz::same_material(youngs_modulus, poisson_ratio, 0.0).elastic_collision_time(speed, radius_eff, mass_eff)
+            }
+            Self::Linear { stiffness } => {
+                LinearSpringDashpot { stiffness, damping_ratio: 0.0 }.elastic_collision_time(speed, radius_eff, mass_eff)
+            }
+        }
+    }
+}
+
+/// The contact law of a run, monomorphised per combination a scene can ask for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Law {
+    Hertz(ContactLaw<Hertz, NoCohesion>),
+    HertzCohesive(ContactLaw<Hertz, SquareForce>),
+    Linear(ContactLaw<LinearSpringDashpot, NoCohesion>),
+    LinearCohesive(ContactLaw<LinearSpringDashpot, SquareForce>),
+}
+
+/// `with_law!(law, l => expr)`: evaluates `expr` with `l` bound to the law's concrete
+/// [`ContactLaw`] (by reference when `law` is a reference), one match per call, so the
+/// generic kernel in `expr` is compiled once per law with nothing absent in it.
+#[macro_export]
+macro_rules! with_law {
+    ($law:expr, $l:ident => $body:expr) => {
+        match $law {
+            $crate::contact::Law::Hertz($l) => $body,
+            $crate::contact::Law::HertzCohesive($l) => $body,
+            $crate::contact::Law::Linear($l) => $body,
+            $crate::contact::Law::LinearCohesive($l) => $body,
+        }
+    };
+}
+
+impl Law {
+    /// The law of `spec` with restitution `restitution` and square-force cohesion
+    /// `cohesion` [N], if any. A zero cohesion force is kept as cohesion (the scene asked
+    /// for it), so its cost can be measured.
+    #[must_use]
+    pub fn new(spec: NormalLawSpec, restitution: f64, cohesion: Option<f64>) -> Self {
+        match spec {
+            NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } => {
+                let normal = Hertz::same_material(youngs_modulus, poisson_ratio, damping.alpha(restitution));
+                match cohesion {
+                    None => Self::Hertz(ContactLaw { normal, cohesion: NoCohesion }),
+                    Some(force) => Self::HertzCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
+                }
+            }
+            NormalLawSpec::Linear { stiffness } => {
+                let normal =
+                    LinearSpringDashpot { stiffness, damping_ratio: super::damping::log_decrement_ratio(restitution) };
+                match cohesion {
+                    None => Self::Linear(ContactLaw { normal, cohesion: NoCohesion }),
+                    Some(force) => Self::LinearCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
+                }
+            }
+        }
+    }
+
+    /// Largest centre distance at which two particles of radius `radius` interact [m].
+    #[must_use]
+    pub fn reach(&self, radius: f64) -> f64 {
+        with_law!(self, l => l.reach(radius, radius))
+    }
+
+    /// ω + γ [1/s] of a contact at `overlap` (see [`NormalLaw::step_rate`]).
+    #[must_use]
+    pub fn step_rate(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        with_law!(self, l => l.step_rate(overlap, radius_eff, mass_eff))
+    }
+
+    /// Largest overlap of an elastic head-on collision at `speed` [m].
+    #[must_use]
+    pub fn elastic_max_overlap(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        with_law!(self, l => l.normal.elastic_max_overlap(speed, radius_eff, mass_eff))
+    }
+
+    /// The spring's force at `overlap` with no approach speed [N] (no cohesion).
+    #[must_use]
+    pub fn spring_force(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64 {
+        with_law!(self, l => l.normal.force(overlap, 0.0, radius_eff, mass_eff))
+    }
+
+    /// Energy stored in the spring at `overlap` [J].
+    #[must_use]
+    pub fn elastic_energy(&self, overlap: f64, radius_eff: f64) -> f64 {
+        with_law!(self, l => l.normal.elastic_energy(overlap, radius_eff))
+    }
+
+    /// The square-force cohesion F_c [N], when the law has cohesion.
+    #[must_use]
+    pub fn cohesion_force(&self) -> Option<f64> {
+        match self {
+            Self::HertzCohesive(l) => Some(l.cohesion.force),
+            Self::LinearCohesive(l) => Some(l.cohesion.force),
+            Self::Hertz(_) | Self::Linear(_) => None,
+        }
+    }
+}

@@ -1,0 +1,389 @@
+//! One function per command: validate the arguments, call the library, print its report.
+
+use super::{CliError, FamilyArg, LawArg, MaterialArgs, RunControl};
+use riser::analysis::formulas::capture_speed_formula;
+use riser::run::{self, Ending, RunOptions, RunSummary};
+use riser::scene::{NormalLawSpec, Scene};
+use riser::studies::breakage::{self, Threshold};
+use riser::studies::collision::{binary_collision, capture_speed, Outcome, STUCK_AFTER};
+use riser::studies::tradeoff::{self, Knob};
+use riser::Simulation;
+use std::path::{Path, PathBuf};
+
+fn load(scene: Option<&PathBuf>) -> Result<Scene, CliError> {
+    load_with_text(scene).map(|(_, scene)| scene)
+}
+
+/// The scene and the text it was read from (the text is kept in the run directory).
+fn load_with_text(scene: Option<&PathBuf>) -> Result<(String, Scene), CliError> {
+    match scene {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).map_err(|e| riser::scene::SceneError::Io {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+            let mut scene = Scene::parse(&text)
+                .map_err(|error| CliError::Scene { origin: Some(path.display().to_string()), error })?;
+            if scene.name.is_empty() {
+                scene.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            }
+            Ok((text, scene))
+        }
+        None => Ok((
+            riser::DEFAULT_SCENE.to_string(),
+            Scene::parse(riser::DEFAULT_SCENE)
+                .map_err(|error| CliError::Scene { origin: Some("built-in scene".into()), error })?,
+        )),
+    }
+}
+
+impl RunControl {
+    fn options(&self, scene: &Scene) -> Result<RunOptions, CliError> {
+        if let Some(t) = self.until {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(CliError::Argument(format!("--until {t} is invalid: give a simulated time >= 0 s")));
+            }
+        }
+        if self.checkpoint_every == Some(0) || self.keep == Some(0) {
+            return Err(CliError::Argument("--checkpoint-every and --keep must be at least 1".into()));
+        }
+        if self.checkpoint_seconds.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
+            return Err(CliError::Argument("--checkpoint-seconds must be a positive time".into()));
+        }
+        let mut policy = scene.checkpoint;
+        if self.checkpoint_every.is_some() || self.checkpoint_seconds.is_some() {
+            policy.every_steps = self.checkpoint_every;
+            policy.every_seconds = self.checkpoint_seconds;
+        }
+        if let Some(k) = self.keep {
+            policy.keep = k;
+        }
+        Ok(RunOptions {
+            until: self.until,
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            checkpoint: Some(policy),
+            notify: |message| eprintln!("riser: {message}"),
+        })
+    }
+}
+
+fn refuse_coarse_dt(scene: &Scene, force: bool) -> Result<(), CliError> {
+    if force {
+        return Ok(());
+    }
+    scene.check_time_step().map_err(CliError::Refused)
+}
+
+fn print_summary(summary: &RunSummary, dir: &Path) {
+    let ke: f64 = summary.kinetic_energy.iter().sum();
+    println!("simulated            {:.6} s ({} steps in this invocation)", summary.simulated, summary.steps);
+    println!(
+        "wall time            {:.2} s ({:.3e} particle-steps/s, {} threads)",
+        summary.wall.as_secs_f64(),
+        summary.particle_steps_per_second,
+        rayon::current_num_threads()
+    );
+    println!("kinetic energy       {ke:.6e} J");
+    println!(
+        "total momentum       [{:.3e}, {:.3e}, {:.3e}] kg m/s",
+        summary.momentum[0], summary.momentum[1], summary.momentum[2]
+    );
+    println!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
+    println!("neighbour rebuilds   {}", summary.rebuilds);
+    println!("time series          {}", dir.join(run::SERIES_FILE).display());
+    if let Some(c) = &summary.checkpoint {
+        println!("checkpoint           {}", c.display());
+    }
+    if summary.ending == Ending::Interrupted {
+        println!("interrupted: resume with  riser resume {}", dir.display());
+    }
+}
+
+/// Prints the summary; an interrupted run ends the command with exit status 130.
+fn finish(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
+    print_summary(summary, dir);
+    match summary.ending {
+        Ending::Interrupted => Err(CliError::Interrupted),
+        Ending::Finished => Ok(()),
+    }
+}
+
+pub fn run(scene: Option<&PathBuf>, out: Option<PathBuf>, force: bool, control: &RunControl) -> Result<(), CliError> {
+    let (text, scene) = load_with_text(scene)?;
+    refuse_coarse_dt(&scene, force)?;
+    let options = control.options(&scene)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
+    eprintln!(
+        "riser run: {} ({} particles, dt = {:e} s, to t = {} s) -> {}",
+        scene.name,
+        scene.particle_count,
+        scene.dt,
+        options.until.unwrap_or(scene.duration),
+        out.display()
+    );
+    let summary = run::start(&text, scene, &out, &options)?;
+    finish(&summary, &out)
+}
+
+pub fn resume(dir: &Path, scene: Option<&PathBuf>, control: &RunControl) -> Result<(), CliError> {
+    let original = Scene::load(&dir.join(run::SCENE_FILE))?;
+    let scene = scene.map(|p| load(Some(p))).transpose()?;
+    let options = control.options(scene.as_ref().unwrap_or(&original))?;
+    let summary = run::resume(dir, scene, &options)?;
+    finish(&summary, dir)
+}
+
+pub fn analyze(dirs: &[PathBuf], out: Option<PathBuf>, no_figures: bool) -> Result<(), CliError> {
+    let runs = dirs.iter().map(|d| run::report::load_run(d)).collect::<Result<Vec<_>, _>>()?;
+    print!("{}", run::report::table(&runs));
+    if !no_figures {
+        let out = out.unwrap_or_else(|| match dirs {
+            [one] => one.join("figures"),
+            _ => PathBuf::from("figures"),
+        });
+        for path in riser::figures::draw_all(&runs, &out)? {
+            println!("figure  {}", path.display());
+        }
+    }
+    Ok(())
+}
+
+pub fn sweep(scenes: &[PathBuf], family: Option<FamilyArg>, out: &Path, control: &RunControl) -> Result<(), CliError> {
+    use riser::run::sweep::{self, Member};
+    let mut members = match family {
+        Some(FamilyArg::Size) => sweep::family(&sweep::SIZE_FAMILY),
+        Some(FamilyArg::Cohesion) => sweep::family(&sweep::COHESION_FAMILY),
+        None => Vec::new(),
+    };
+    for path in scenes {
+        let (text, scene) = load_with_text(Some(path))?;
+        members.push(Member { name: scene.name, text });
+    }
+    if members.is_empty() {
+        return Err(CliError::Argument("nothing to sweep: give scene files or --family size|cohesion".into()));
+    }
+    let first = Scene::parse(&members[0].text)?;
+    let options = control.options(&first)?;
+    let outcomes = sweep::sweep(&members, out, &options);
+    let mut failed = 0;
+    for (name, dir, outcome) in &outcomes {
+        println!("{name:<20} {:<40} {}", dir.display(), sweep::describe(outcome));
+        failed += usize::from(matches!(outcome, sweep::Outcome::Failed(_)));
+    }
+    if outcomes.iter().any(|(_, _, o)| matches!(o, sweep::Outcome::Interrupted)) {
+        return Err(CliError::Interrupted);
+    }
+    if failed > 0 {
+        return Err(CliError::SweepFailed { failed, total: outcomes.len() });
+    }
+    Ok(())
+}
+
+/// "2%" or "0.02" as a fraction.
+fn parse_tolerance(text: &str) -> Result<f64, CliError> {
+    let t = text.trim();
+    let value = match t.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().map(|v| v / 100.0),
+        None => t.parse::<f64>(),
+    };
+    match value {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(CliError::Argument(format!(
+            "--tolerance {text:?} is invalid: give a positive fraction such as 2% or 0.02"
+        ))),
+    }
+}
+
+/// Writes `text` to `path` whole or not at all.
+fn write_whole(path: &Path, text: &str) -> Result<(), CliError> {
+    riser_checkpoints::write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))
+        .map_err(|e| CliError::Io { path: path.to_path_buf(), error: e.into() })
+}
+
+pub fn tradeoff(
+    scene: Option<&PathBuf>,
+    knob: Vec<Knob>,
+    window: f64,
+    from: Option<&Path>,
+    tolerance: &str,
+    out: &Path,
+) -> Result<(), CliError> {
+    let base = load(scene)?;
+    let tolerance = parse_tolerance(tolerance)?;
+    if !(window.is_finite() && window >= 0.0) {
+        return Err(CliError::Argument(format!("--window {window} is invalid: give a simulated time >= 0 s")));
+    }
+    let knobs = if knob.is_empty() { Knob::ALL.to_vec() } else { knob };
+    let checkpoint = match from {
+        Some(dir) => {
+            let run = run::RunDir::new(dir);
+            let (c, _) = run.newest_checkpoint()?;
+            Some(c.ok_or_else(|| {
+                CliError::Argument(format!(
+                    "--from {}: no valid checkpoint in {}",
+                    dir.display(),
+                    run.checkpoint_dir().display()
+                ))
+            })?)
+        }
+        None => None,
+    };
+    let start = checkpoint
+        .as_ref()
+        .map(|c| c.access::<run::state::ArchivedSimState>(run::state::STATE_SCHEMA))
+        .transpose()?;
+    let options = tradeoff::Options { window, tolerance };
+    let study = tradeoff::study(&base, &knobs, start, &options, &|m| eprintln!("riser: {m}"));
+    std::fs::create_dir_all(out).map_err(CliError::io(out))?;
+    let csv = out.join("tradeoff.csv");
+    write_whole(&csv, &tradeoff::csv(&study))?;
+    let advice = tradeoff::recommendation(&study, tolerance);
+    let text = out.join("recommendation.txt");
+    write_whole(&text, &advice)?;
+    print!("{advice}");
+    println!("table   {}", csv.display());
+    println!("advice  {}", text.display());
+    // The table and advice stand without the figure: a study where nothing ran has
+    // nothing to plot, which is said, not an error.
+    match riser::figures::tradeoff(&study, tolerance, out) {
+        Ok(files) => files.iter().for_each(|f| println!("figure  {}", f.display())),
+        Err(e @ riser::figures::FigureError::Missing { .. }) => eprintln!("riser: {e}"),
+        Err(e) => return Err(e.into()),
+    }
+    Ok(())
+}
+
+pub fn inspect(path: &Path) -> Result<(), CliError> {
+    println!("{}", run::inspect::report(path)?);
+    Ok(())
+}
+
+pub fn snapshot(request: riser::figures::snapshot::SnapshotRequest) -> Result<(), CliError> {
+    let done = riser::figures::snapshot::snapshot_checkpoint(&request)?;
+    println!("checkpoint           {} (step {}, t = {:.6} s)", done.checkpoint.display(), done.step, done.time);
+    println!("particles            {} ({} agglomerates)", done.particles, done.agglomerates);
+    println!("snapshot             {}", done.image.display());
+    Ok(())
+}
+
+pub fn check(scene: Option<&PathBuf>, force: bool) -> Result<(), CliError> {
+    let scene = load(scene)?;
+    println!("{}", riser::studies::check::report(&scene));
+    refuse_coarse_dt(&scene, force)?;
+    println!("ok: the scene is valid");
+    Ok(())
+}
+
+/// The scene of `args` with its material overrides applied.
+fn material(args: &MaterialArgs) -> Result<Scene, CliError> {
+    let mut scene = load(args.scene.as_ref())?;
+    if let Some(e) = args.e {
+        if !(e > 0.0 && e <= 1.0) {
+            return Err(CliError::Argument(format!("--e {e} is invalid: the restitution must be in (0, 1]")));
+        }
+        scene.restitution = e;
+    }
+    if let Some(fc) = args.fc {
+        if !(fc.is_finite() && fc >= 0.0) {
+            return Err(CliError::Argument(format!(
+                "--fc {fc} is invalid: the cohesive force must be a finite force >= 0 N"
+            )));
+        }
+        scene.cohesion_force = (fc > 0.0).then_some(fc);
+    }
+    if let Some(LawArg::Linear) = args.law {
+        scene.normal_law = NormalLawSpec::Linear { stiffness: scene.linear_stiffness_matching(1.0, 1.0) };
+    }
+    Ok(scene)
+}
+
+pub fn collide(speed: f64, args: &MaterialArgs) -> Result<(), CliError> {
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(CliError::Argument(format!("--speed {speed} is invalid: give a positive impact speed in m/s")));
+    }
+    let scene = material(args)?;
+    let c = binary_collision(&scene, speed, [1.0, 0.0, 0.0], 0.5)?;
+    println!("impact speed         {speed} m/s");
+    match c.outcome {
+        Outcome::Rebound { restitution, contact_duration } => {
+            println!("outcome              rebound");
+            println!("restitution          {restitution:.6}");
+            println!("contact duration     {contact_duration:.4e} s");
+        }
+        Outcome::Stuck => {
+            println!("outcome              stuck (still in contact {STUCK_AFTER} s after impact)");
+        }
+    }
+    println!("max overlap          {:.4e} m ({:.3e} d)", c.max_overlap, c.max_overlap / scene.diameter);
+    Ok(())
+}
+
+pub fn threshold(args: &MaterialArgs, tolerance: f64) -> Result<(), CliError> {
+    let scene = material(args)?;
+    if scene.cohesion_force.is_none() {
+        return Err(CliError::Argument(
+            "no cohesion: every impact rebounds, so there is no capture speed (give --fc)".into(),
+        ));
+    }
+    let v = capture_speed(&scene, tolerance)?;
+    println!("v_a,crit (engine)    {:.5} cm/s (dt = {:e} s)", 100.0 * v, scene.dt);
+    match capture_speed_formula(&scene) {
+        Some(f) => {
+            println!("c(e) implied         {:.4}", v / f.scale);
+            println!("v_a,crit (formula)   {:.5} cm/s, c = {:.4}", 100.0 * f.speed, f.c);
+            println!("engine / formula     {:.5}", v / f.speed);
+        }
+        None => println!("(the closed formula is for the Hertz law only)"),
+    }
+    Ok(())
+}
+
+pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64) -> Result<(), CliError> {
+    let scene = material(args)?;
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(CliError::Argument(format!(
+            "--tolerance {tolerance} is invalid: give a relative bracket width in (0, 1)"
+        )));
+    }
+    if samples == 0 {
+        return Err(CliError::Argument("--samples 0 is invalid: give at least 1 configuration".into()));
+    }
+    let start = std::time::Instant::now();
+    let r = breakage::report(&scene, samples, seed, tolerance)?;
+    let cm = |t: &Threshold| match t.speed {
+        Some(v) => format!("{:.4} cm/s", 100.0 * v),
+        None => format!("none up to {} m/s", breakage::SPEED_CAP),
+    };
+    let s = &r.survey;
+    println!(
+        "delta_eq             {:.4e} m (dt = {:e} s, F_c = {:e} N)",
+        r.overlap_eq,
+        scene.dt,
+        scene.cohesion_force.unwrap_or(0.0)
+    );
+    println!("collinear C->A->B    {}", cm(&r.collinear));
+    println!("perpendicular        {}", cm(&r.perpendicular));
+    println!("random configs       {} (seed {seed}; {} redrawn because B shielded A)", s.thresholds.len(), s.redrawn);
+    println!("  mean               {:.4} cm/s", 100.0 * s.mean);
+    println!("  median             {:.4} cm/s", 100.0 * s.median);
+    println!("  std deviation      {:.4} cm/s", 100.0 * s.std_dev);
+    println!("  10th / 90th pct    {:.4} / {:.4} cm/s", 100.0 * s.p10, 100.0 * s.p90);
+    println!("  excluded           {} (no breakage up to {} m/s)", s.excluded, breakage::SPEED_CAP);
+    println!(
+        "  trials             {} ({} undecided, counted unbroken: still clustered after {} s or fragments half a box apart)",
+        s.trials,
+        s.undecided,
+        breakage::SETTLE_TIME
+    );
+    println!("wall time            {:.2} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
+
+pub fn bench(scene: Option<&PathBuf>, steps: u64, warmup: u64) -> Result<(), CliError> {
+    let scene = load(scene)?;
+    let mut sim = Simulation::new(scene)?;
+    let report = riser::studies::bench::bench(&mut sim, warmup, steps)?;
+    println!("scene                {}", sim.scene().name);
+    println!("{report}");
+    Ok(())
+}

@@ -1,0 +1,140 @@
+//! The layout of a run directory, in one place:
+//!
+//! ```text
+//! <run>/scene.toml          the scene as given at the start
+//! <run>/timeseries.csv      one row per output interval (run::series)
+//! <run>/impacts.csv         the steady window's impact histograms, with each checkpoint
+//! <run>/fluctuations.csv    the steady window's velocity-fluctuation histograms, likewise
+//! <run>/checkpoints/        checkpoint-<step>.rkyv, the newest `keep` of them
+//! <run>/snapshots/          particles-<step>.vtk and gas-<step>.vtk (`output.snapshot_interval`)
+//! ```
+//!
+//! and the discovery of its newest checkpoint that opens.
+
+use riser_checkpoints::{Checkpoint, CheckpointError};
+use std::path::{Path, PathBuf};
+
+/// Scene file inside a run directory.
+pub const SCENE_FILE: &str = "scene.toml";
+/// Time series inside a run directory.
+pub const SERIES_FILE: &str = "timeseries.csv";
+/// The window's impact histograms inside a run directory.
+pub const IMPACTS_FILE: &str = "impacts.csv";
+/// The window's velocity-fluctuation histograms inside a run directory.
+pub const FLUCTUATIONS_FILE: &str = "fluctuations.csv";
+/// Checkpoint folder inside a run directory.
+pub const CHECKPOINT_DIR: &str = "checkpoints";
+/// VTK snapshot folder inside a run directory (`[output] snapshot_interval`).
+pub const SNAPSHOT_DIR: &str = "snapshots";
+
+/// A run directory: where each of a run's files lives.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunDir {
+    root: PathBuf,
+}
+
+/// The newest checkpoint that opens, and the newer ones that did not (newest first).
+pub type Newest = (Option<Checkpoint>, Vec<CheckpointError>);
+
+impl RunDir {
+    /// The run directory at `root` (nothing is created or read).
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        Self { root: root.into() }
+    }
+
+    /// The run directory that `path` names or lies in: a folder holding `checkpoints/`,
+    /// or the run directory (with its `scene.toml`) of a checkpoint folder or of a
+    /// checkpoint file in one. `None` for a loose checkpoint.
+    #[must_use]
+    pub fn containing(path: &Path) -> Option<Self> {
+        let has_scene = |p: &&Path| p.join(SCENE_FILE).is_file();
+        if path.is_dir() {
+            if path.join(CHECKPOINT_DIR).is_dir() {
+                return Some(Self::new(path));
+            }
+            return path.parent().filter(has_scene).map(Self::new);
+        }
+        path.parent().and_then(Path::parent).filter(has_scene).map(Self::new)
+    }
+
+    /// The checkpoint folder a directory given on the command line stands for: its
+    /// `checkpoints/` when it is a run directory, else the folder itself.
+    #[must_use]
+    pub fn checkpoint_folder_of(dir: &Path) -> PathBuf {
+        let inside = dir.join(CHECKPOINT_DIR);
+        if inside.is_dir() {
+            inside
+        } else {
+            dir.to_path_buf()
+        }
+    }
+
+    /// The newest checkpoint in `folder` that opens (checksum and header verified).
+    pub fn newest_in(folder: &Path) -> Result<Newest, CheckpointError> {
+        riser_checkpoints::newest_valid(folder)
+    }
+
+    #[must_use]
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    #[must_use]
+    pub fn scene_file(&self) -> PathBuf {
+        self.root.join(SCENE_FILE)
+    }
+
+    #[must_use]
+    pub fn series_file(&self) -> PathBuf {
+        self.root.join(SERIES_FILE)
+    }
+
+    #[must_use]
+    pub fn impacts_file(&self) -> PathBuf {
+        self.root.join(IMPACTS_FILE)
+    }
+
+    #[must_use]
+    pub fn fluctuations_file(&self) -> PathBuf {
+        self.root.join(FLUCTUATIONS_FILE)
+    }
+
+    #[must_use]
+    pub fn checkpoint_dir(&self) -> PathBuf {
+        self.root.join(CHECKPOINT_DIR)
+    }
+
+    /// The checkpoint of `step`.
+    #[must_use]
+    pub fn checkpoint_file(&self, step: u64) -> PathBuf {
+        self.checkpoint_dir().join(riser_checkpoints::file_name(step))
+    }
+
+    #[must_use]
+    pub fn snapshot_dir(&self) -> PathBuf {
+        self.root.join(SNAPSHOT_DIR)
+    }
+
+    /// The VTK snapshot of `what` ("particles" or "gas") at `step`.
+    #[must_use]
+    pub fn snapshot_file(&self, what: &str, step: u64) -> PathBuf {
+        self.snapshot_dir().join(format!("{what}-{step:012}.vtk"))
+    }
+
+    /// Creates the directory and its checkpoint folder.
+    pub fn create(&self) -> std::io::Result<()> {
+        std::fs::create_dir_all(self.checkpoint_dir())
+    }
+
+    /// The checkpoint files, newest first (by step in the name; none opened).
+    pub fn checkpoints_newest_first(&self) -> Result<Vec<PathBuf>, CheckpointError> {
+        let mut files = riser_checkpoints::list(&self.checkpoint_dir())?;
+        files.reverse();
+        Ok(files)
+    }
+
+    /// The newest checkpoint of the run that opens.
+    pub fn newest_checkpoint(&self) -> Result<Newest, CheckpointError> {
+        Self::newest_in(&self.checkpoint_dir())
+    }
+}
