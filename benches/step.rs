@@ -96,7 +96,7 @@ fn dem_step(c: &mut Criterion) {
             });
             if let Some((sim, before)) = &state {
                 report(&format!("dem_step/{name}/{n}"), sim, before);
-                black_box(&sim.particles());
+                black_box(sim.particles());
             }
         }
     }

@@ -31,7 +31,7 @@ struct Fingerprint {
 
 fn fingerprint(sim: &Simulation) -> Fingerprint {
     let slots = sim.slots_by_id();
-    let p = &sim.particles();
+    let p = sim.particles();
     let columns = slots
         .iter()
         .map(|&k| {

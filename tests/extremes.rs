@@ -108,7 +108,7 @@ fn a_step_fifty_collision_times_long_stops_at_the_first_contact() {
     let mut sim = pair_sim(scene.clone(), [80.0 * D; 3], particles(&list, m));
     let mut first_contact = None;
     let error = loop {
-        if first_contact.is_none() && pair_state(&sim.particles(), &sim.periodic_box(), 0, 1).overlap > 0.0 {
+        if first_contact.is_none() && pair_state(sim.particles(), sim.periodic_box(), 0, 1).overlap > 0.0 {
             first_contact = Some(sim.clock().step);
         }
         match sim.step() {
@@ -123,7 +123,7 @@ fn a_step_fifty_collision_times_long_stops_at_the_first_contact() {
     assert_eq!(report.ids, (0, 1));
     assert!((report.ratio / 0.05 - 1.0).abs() < 1e-6, "{report:?}");
     assert!(report.rate > 10.0, "{report:?}");
-    assert!(finite(&sim.particles()), "the state is left finite");
+    assert!(finite(sim.particles()), "the state is left finite");
     let message = error.to_string();
     println!("{message}");
     for needle in [
@@ -422,7 +422,7 @@ fn a_very_stiff_material_is_refused_a_coarse_step_and_runs_with_dt_fraction() {
 
 /// Every column in id order, as bits.
 fn bits(sim: &Simulation) -> Vec<[u64; 9]> {
-    let p = &sim.particles();
+    let p = sim.particles();
     sim.slots_by_id()
         .iter()
         .map(|&k| {
@@ -487,9 +487,9 @@ fn coincident_particles_are_pushed_apart_along_x_deterministically() {
         sim
     };
     let sim = run(&list, 1);
-    assert!(finite(&sim.particles()));
+    assert!(finite(sim.particles()));
     let slots = sim.slots_by_id();
-    let p = &sim.particles();
+    let p = sim.particles();
     for k in 0..n * n * n {
         let centre = list[2 * k].1;
         let (lo, hi) = (slots[2 * k] as usize, slots[2 * k + 1] as usize);
@@ -518,11 +518,11 @@ fn nearly_coincident_particles_stay_finite() {
         let list = [(0, [c, 0.0, c], [0.0; 3]), (1, [c, gap, c], [0.0; 3])];
         let mut sim = pair_sim(scene.clone(), [8.0 * D; 3], particles(&list, m));
         sim.set_limits(NO_LIMITS);
-        let state = pair_state(&sim.particles(), &sim.periodic_box(), 0, 1);
+        let state = pair_state(sim.particles(), sim.periodic_box(), 0, 1);
         assert!(state.normal.iter().all(|v| v.is_finite()) && state.normal[axis] == 1.0, "{gap:e}: {state:?}");
         sim.step().unwrap();
-        assert!(finite(&sim.particles()), "{gap:e}");
-        let p = &sim.particles();
+        assert!(finite(sim.particles()), "{gap:e}");
+        let p = sim.particles();
         let moved = [p.vx[1] - p.vx[0], p.vy[1] - p.vy[0], p.vz[1] - p.vz[0]];
         assert!(moved[axis] > 0.0 && moved.iter().enumerate().all(|(a, v)| a == axis || *v == 0.0), "{moved:?}");
     }
@@ -582,13 +582,13 @@ fn pairs_across_the_periodic_seam_behave_like_interior_pairs() {
     };
     let a = run(&seam, 1);
     let b = run(&interior, 1);
-    assert!(finite(&a.particles()) && finite(&b.particles()));
+    assert!(finite(a.particles()) && finite(b.particles()));
     assert!(a.history().collisions >= 2 * (ny * nz / 3) as u64, "collisions {}", a.history().collisions);
     assert_eq!(a.history().collisions, b.history().collisions);
     let (sa, sb) = (a.slots_by_id(), b.slots_by_id());
     for id in 0..2 * ny * nz {
         let (i, j) = (sa[id] as usize, sb[id] as usize);
-        let (pa, pb) = (&a.particles(), &b.particles());
+        let (pa, pb) = (a.particles(), b.particles());
         let scale = pa.vx.iter().fold(1e-3f64, |x, v| x.max(v.abs()));
         assert!((pa.vx[i] - pb.vx[j]).abs() < 1e-9 * scale, "id {id}: {} vs {}", pa.vx[i], pb.vx[j]);
         let dx = riser_kernels::PeriodicBox::minimum_image(pa.x[i] - pb.x[j], l, 0.5 * l).abs();
@@ -717,11 +717,11 @@ fn one_particle_runs_checkpoints_and_resumes() {
     let text = dem_scene_text(1, 2e-4).replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0");
     let dem = straight_and_resumed("one-dem", &text, 0.77e-4, 300);
     assert_eq!(dem.particles().len(), 1);
-    assert!(finite(&dem.particles()));
+    assert!(finite(dem.particles()));
     let start = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
     assert_eq!(start.particles().vx, dem.particles().vx, "a lone particle keeps its velocity");
     let gas = straight_and_resumed("one-gas", &gas_scene_text(1, 6e-5, ""), 3e-5, 200);
-    assert!(finite(&gas.particles()));
+    assert!(finite(gas.particles()));
     assert!(gas.particles().vy[0] > 0.0, "the gas lifts it: vy = {}", gas.particles().vy[0]);
 }
 
@@ -740,7 +740,7 @@ fn a_million_particles_take_a_few_steps() {
     }
     println!("{} particles: placed and 2 steps in {:.2?}", sim.particles().len(), started.elapsed());
     assert_eq!(sim.clock().step, 2);
-    assert!(finite(&sim.particles()));
+    assert!(finite(sim.particles()));
     assert!(sim.neighbour_pairs() > 0);
 }
 
@@ -759,7 +759,7 @@ fn assert_gas_healthy(sim: &Simulation) {
         let residual = ledger.change[a] - ledger.external[a];
         assert!(residual.abs() <= 1e-10 * ledger.scale, "axis {a}: {ledger:?}");
     }
-    assert!(finite(&sim.particles()));
+    assert!(finite(sim.particles()));
 }
 
 /// 14 grains packed face-centred-cubic (nearest neighbours 1.0005 d apart, not
@@ -959,5 +959,5 @@ fn a_non_finite_gas_field_stops_the_fluid_step() {
     let message = error.to_string();
     assert!(matches!(error, SimError::Gas(_)), "{message}");
     assert!(message.contains("not finite") && message.contains("reduce gas.dt"), "{message}");
-    assert!(finite(&sim.particles()));
+    assert!(finite(sim.particles()));
 }

@@ -208,7 +208,7 @@ fn the_stretched_exponential_fit_recovers_its_parameters() {
     let centres: Vec<f64> = (0..h.bins()).map(|k| h.centre(k)).collect();
     for (a1, a2) in [(0.5, 1.2), (0.35, 0.8), (1.3, 2.5)] {
         let density: Vec<f64> = centres.iter().map(|c| a1 * (-(c / a2).abs().powf(1.5)).exp()).collect();
-        let (f1, f2) = figures::fit_stretched_exponential(&centres, &density).expect("a fit");
+        let (f1, f2) = riser::analysis::fits::fit_stretched_exponential(&centres, &density).expect("a fit");
         assert!((f1 / a1 - 1.0).abs() < 0.01, "A1 = {f1}, expected {a1}");
         assert!((f2 / a2 - 1.0).abs() < 0.01, "A2 = {f2}, expected {a2}");
     }
@@ -216,13 +216,13 @@ fn the_stretched_exponential_fit_recovers_its_parameters() {
     let mut density: Vec<f64> = centres.iter().map(|c| 0.5 * (-(c / 1.2).abs().powf(1.5)).exp()).collect();
     density[3] = 0.0;
     density[80] = f64::NAN;
-    let (f1, f2) = figures::fit_stretched_exponential(&centres, &density).expect("a fit");
+    let (f1, f2) = riser::analysis::fits::fit_stretched_exponential(&centres, &density).expect("a fit");
     assert!((f1 / 0.5 - 1.0).abs() < 0.01 && (f2 / 1.2 - 1.0).abs() < 0.01, "A1 = {f1}, A2 = {f2}");
     // Nothing to fit: too few bins, or a density that does not fall off.
-    assert_eq!(figures::fit_stretched_exponential(&[0.5], &[0.3]), None);
-    assert_eq!(figures::fit_stretched_exponential(&[1.0, 2.0], &[0.0, 0.0]), None);
-    assert_eq!(figures::fit_stretched_exponential(&[0.5, 1.5], &[0.1, 0.2]), None);
-    assert_eq!(figures::fit_stretched_exponential(&[-1.0, 1.0], &[0.1, 0.2]), None);
+    assert_eq!(riser::analysis::fits::fit_stretched_exponential(&[0.5], &[0.3]), None);
+    assert_eq!(riser::analysis::fits::fit_stretched_exponential(&[1.0, 2.0], &[0.0, 0.0]), None);
+    assert_eq!(riser::analysis::fits::fit_stretched_exponential(&[0.5, 1.5], &[0.1, 0.2]), None);
+    assert_eq!(riser::analysis::fits::fit_stretched_exponential(&[-1.0, 1.0], &[0.1, 0.2]), None);
 }
 
 #[test]
@@ -295,11 +295,11 @@ fn examples() {
     for f in figures::draw_all(&runs, &out).unwrap() {
         println!("{}", f.display());
     }
-    for f in figures::tradeoff(&synthetic_study(), 0.02, &out).unwrap() {
+    for f in riser::studies::tradeoff::figure(&synthetic_study(), 0.02, &out).unwrap() {
         println!("{}", f.display());
     }
     let failures = out.join("tradeoff_failures");
-    for f in figures::tradeoff(&failed_and_zero_study(), 0.01, &failures).unwrap() {
+    for f in riser::studies::tradeoff::figure(&failed_and_zero_study(), 0.01, &failures).unwrap() {
         println!("{}", f.display());
     }
 }
@@ -532,7 +532,7 @@ fn with_energy_error(mut t: Trial, value: f64) -> Trial {
 #[test]
 fn tradeoff_draws_png_and_svg() {
     let out = temp_dir("tradeoff");
-    let files = figures::tradeoff(&synthetic_study(), 0.02, &out).expect("tradeoff figure");
+    let files = riser::studies::tradeoff::figure(&synthetic_study(), 0.02, &out).expect("tradeoff figure");
     assert_eq!(files, vec![out.join("tradeoff.png"), out.join("tradeoff.svg")]);
     for f in &files {
         assert!(f.is_file(), "{} missing", f.display());
@@ -583,7 +583,7 @@ fn failed_and_zero_study() -> Vec<Vec<Trial>> {
 #[test]
 fn tradeoff_draws_failed_trials_and_zero_errors() {
     let out = temp_dir("tradeoff-failed");
-    let files = figures::tradeoff(&failed_and_zero_study(), 0.01, &out).expect("figure with failures and zeros");
+    let files = riser::studies::tradeoff::figure(&failed_and_zero_study(), 0.01, &out).expect("figure with failures and zeros");
     assert!(read(&files[0]).starts_with(PNG_MAGIC));
     let svg = svg_text(&out, "tradeoff");
     for text in [
@@ -600,14 +600,14 @@ fn tradeoff_draws_failed_trials_and_zero_errors() {
 
     // Nothing that ran: no figure, and the error says why.
     let nothing = vec![vec![failed(trial(Knob::Dt, "1x", 1.0, &BULK), "boom")]];
-    match figures::tradeoff(&nothing, 0.01, &temp_dir("tradeoff-none")) {
+    match riser::studies::tradeoff::figure(&nothing, 0.01, &temp_dir("tradeoff-none")) {
         Err(FigureError::Missing { figure, what }) => {
             assert_eq!(figure, "tradeoff");
             assert!(what.contains("1 failed"), "{what}");
         }
         other => panic!("expected Missing, got {other:?}"),
     }
-    assert!(matches!(figures::tradeoff(&[], 0.01, &out), Err(FigureError::Missing { .. })));
+    assert!(matches!(riser::studies::tradeoff::figure(&[], 0.01, &out), Err(FigureError::Missing { .. })));
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -85,7 +85,7 @@ fn a_single_particle_settles_at_its_terminal_slip() {
             sim.step().unwrap();
             if sim.clock().time > 0.3 {
                 let gas = sim.gas().unwrap();
-                let p = &sim.particles();
+                let p = sim.particles();
                 let w = riser_kernels::coupling::weights(&gas.grid, Scheme::LinearHat, [p.x[0], p.y[0], p.z[0]]);
                 let ug = riser_kernels::coupling::interpolate(&w, |c| {
                     riser_kernels::coupling::cell_velocity(&gas.grid, &gas.state.vel, c)[1]
@@ -100,7 +100,7 @@ fn a_single_particle_settles_at_its_terminal_slip() {
         let props = GasProperties { density: 0.97, viscosity: 1.8335e-5 };
         // The hat spreads the particle's volume over 8 cells; the gas fraction it sees
         // back is the same weighted mean, 1 - V_p Σ w² / V_cell, averaged over its path.
-        let p = &sim.particles();
+        let p = sim.particles();
         let w = riser_kernels::coupling::weights(&gas.grid, Scheme::LinearHat, [p.x[0], p.y[0], p.z[0]]);
         let eps = riser_kernels::coupling::interpolate(&w, |c| gas.state.eps[c]);
         let expected = terminal_slip(drag, &props, d, 2500.0, 9.8, eps, gas.state.mean_gradient);

@@ -66,7 +66,7 @@ proptest! {
         let start = sim.momentum();
         let scale: f64 = (0..sim.particles().len())
             .map(|k| {
-                let p = &sim.particles();
+                let p = sim.particles();
                 (p.vx[k].powi(2) + p.vy[k].powi(2) + p.vz[k].powi(2)).sqrt() / p.inv_mass[k]
             })
             .sum();
@@ -97,7 +97,7 @@ fn a_pair_across_the_seam_is_equal_and_opposite() {
     assert_eq!(sim.history().active_count(), 1, "the seam pair is in contact");
     let (f0, f1) = {
         let s = sim.slots_by_id();
-        let p = &sim.particles();
+        let p = sim.particles();
         let (a, b) = (s[0] as usize, s[1] as usize);
         ([p.fx[a], p.fy[a], p.fz[a]], [p.fx[b], p.fy[b], p.fz[b]])
     };
@@ -127,5 +127,5 @@ fn coincident_particles_stay_finite() {
     let mut sim = Simulation::from_particles(scene, p).unwrap();
     let err = sim.step().unwrap_err();
     assert!(err.to_string().contains("overlap by 100.0%"), "{err}");
-    assert!(sim.particles().x.iter().chain(&sim.particles().vx).all(|v| v.is_finite()));
+    assert!(sim.particles().x.iter().chain(sim.particles().vx).all(|v| v.is_finite()));
 }

@@ -150,9 +150,10 @@ pub struct Packing {
     pub densest_gas_fraction: f64,
 }
 
-/// The models the coupling applies: weights, drag law and the gas's properties.
+/// The coupling of one grid: its weights, drag law and the gas's properties.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coupling {
+    pub grid: PeriodicGrid,
     pub scheme: Scheme,
     pub drag: DragLaw,
     pub gas: GasProperties,
@@ -172,8 +173,8 @@ pub struct CouplingScratch {
 }
 
 impl Coupling {
-    fn weights(&self, grid: &PeriodicGrid, p: &Particles, k: usize) -> Weights {
-        weights(grid, self.scheme, [p.x[k], p.y[k], p.z[k]])
+    fn weights(&self, p: &Particles, k: usize) -> Weights {
+        weights(&self.grid, self.scheme, [p.x[k], p.y[k], p.z[k]])
     }
 
     /// Step 1 of a fluid step, particles -> cells: the gas fraction ε^n (floored at
@@ -185,7 +186,6 @@ impl Coupling {
     /// particle-gas relaxation over the fluid step, stable for any Δt_f.
     pub fn deposit(
         &self,
-        grid: &PeriodicGrid,
         vel: &[Vec<f64>; 3],
         p: &Particles,
         slots: &[u32],
@@ -193,6 +193,7 @@ impl Coupling {
         exchange: &mut Exchange,
         scratch: &mut CouplingScratch,
     ) -> Packing {
+        let grid = &self.grid;
         let volume = grid.dx.powi(3);
         let cells = exchange.eps.len();
         let solid = &mut scratch.solid;
@@ -201,7 +202,7 @@ impl Coupling {
         for &k in slots {
             let k = k as usize;
             let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
-            for (c, w) in self.weights(grid, p, k).iter() {
+            for (c, w) in self.weights(p, k).iter() {
                 solid[c] += w * vp;
             }
         }
@@ -230,7 +231,7 @@ impl Coupling {
         scratch.coefficient.resize(p.len(), 0.0);
         for (id, &k) in slots.iter().enumerate() {
             let k = k as usize;
-            let w = self.weights(grid, p, k);
+            let w = self.weights(p, k);
             let eps = interpolate(&w, |c| exchange.eps[c]);
             let ug = interpolate_vector(&w, |c| cell_velocity(grid, vel, c));
             let v = [p.vx[k], p.vy[k], p.vz[k]];
@@ -255,13 +256,13 @@ impl Coupling {
     /// round-off. `scratch` and `packing` are the deposit's of this fluid step.
     pub fn hold_gas_forces(
         &self,
-        grid: &PeriodicGrid,
         state: &GasState,
         p: &mut Particles,
         slots: &[u32],
         scratch: &CouplingScratch,
         packing: &Packing,
     ) {
+        let grid = &self.grid;
         for c in [&mut p.ax, &mut p.ay, &mut p.az] {
             c.resize(slots.len(), 0.0);
         }
@@ -269,7 +270,7 @@ impl Coupling {
         let floored = packing.floored_cells > 0;
         for (id, &k) in slots.iter().enumerate() {
             let k = k as usize;
-            let w = self.weights(grid, p, k);
+            let w = self.weights(p, k);
             let ug = interpolate_vector(&w, |c| cell_velocity(grid, &state.vel, c));
             let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
             // The unfloored path is kept separate so its bits do not change.

@@ -3,6 +3,7 @@
 
 mod measures;
 pub mod diagnostics;
+pub mod fits;
 pub mod formulas;
 
 pub use measures::*;

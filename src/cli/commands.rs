@@ -245,7 +245,7 @@ pub fn tradeoff(
     println!("advice  {}", text.display());
     // The table and advice stand without the figure: a study where nothing ran has
     // nothing to plot, which is said, not an error.
-    match riser::figures::tradeoff(&study, tolerance, out) {
+    match tradeoff::figure(&study, tolerance, out) {
         Ok(files) => files.iter().for_each(|f| println!("figure  {}", f.display())),
         Err(e @ riser::figures::FigureError::Missing { .. }) => eprintln!("riser: {e}"),
         Err(e) => return Err(e.into()),

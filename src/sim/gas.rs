@@ -142,6 +142,7 @@ impl GasPhase {
             params,
             exchange: Exchange::empty(cells),
             coupling: Coupling {
+                grid,
                 scheme: spec.coupling,
                 drag: spec.drag,
                 gas: GasProperties { density: spec.density, viscosity: spec.viscosity },
@@ -159,8 +160,8 @@ impl GasPhase {
     /// lists slots in id order (deposition sums run in id order, so they do not depend
     /// on storage order).
     pub fn advance(&mut self, p: &mut Particles, slots: &[u32], dt: f64) -> Result<(), GasError> {
-        let (grid, coupling) = (&self.grid, &self.coupling);
-        self.packing = coupling.deposit(grid, &self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
+        let coupling = &self.coupling;
+        self.packing = coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
         let (tolerance, max_iterations) = (self.params.tolerance, self.params.max_iterations);
         let report = self
             .flow
@@ -168,7 +169,7 @@ impl GasPhase {
             .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
         self.last = Some(report);
         self.fluid_steps += 1;
-        coupling.hold_gas_forces(grid, &self.state, p, slots, &self.scratch, &self.packing);
+        coupling.hold_gas_forces(&self.state, p, slots, &self.scratch, &self.packing);
         Ok(())
     }
 

@@ -37,6 +37,7 @@ use crate::sim::history::{pair_key, ContactHistory, ContactRecord};
 use crate::sim::rng::Rng;
 use crate::scene::Scene;
 use crate::sim::{SimError, Simulation};
+use glam::DVec3;
 use rayon::prelude::*;
 use riser_kernels::contact::Law;
 use riser_kernels::{Particles, PeriodicBox};
@@ -313,8 +314,9 @@ impl Doublet {
         let speed = normal_speed / config.impact_cosine();
         let centre = self.scene.box_size.map(|l| 0.5 * l);
         let s = self.separation() * d;
-        let a = [0, 1, 2].map(|k| centre[k] - 0.5 * s * config.axis[k]);
-        let b = [0, 1, 2].map(|k| centre[k] + 0.5 * s * config.axis[k]);
+        let (centre, axis) = (DVec3::from(centre), DVec3::from(config.axis));
+        let a = (centre - 0.5 * s * axis).to_array();
+        let b = (centre + 0.5 * s * axis).to_array();
         let gap = speed * self.scene.dt * 2.5;
         let c = [a[0] - config.impact_cosine() * d - gap, a[1] + config.offset[0] * d, a[2] + config.offset[1] * d];
         // Zero total momentum: C carries 2/3 of its speed, the doublet -1/3.
@@ -338,17 +340,17 @@ impl Doublet {
         let dt = self.scene.dt;
         let d = self.scene.diameter;
         let bx = *sim.periodic_box();
-        let mut track = Unwrapped::new(&sim.particles());
+        let mut track = Unwrapped::new(sim.particles());
         // Per id: the last time it was within force range of another particle [s].
         let mut last_touch = [0.0f64; 3];
         loop {
             sim.step()?;
-            track.update(&sim.particles(), &bx);
+            track.update(sim.particles(), &bx);
             let time = sim.clock().time;
             let steps = sim.clock().step;
             let done = |ending| Ok(Trial { ending, time, steps });
             // State after the step: x_{n+1}, v_{n+1/2}, and the force f_n it was kicked with.
-            let now = State::read(&sim.particles(), &track);
+            let now = State::read(sim.particles(), &track);
             for (p, q) in [(A, B), (A, C), (B, C)] {
                 if now.in_reach(p, q, d, dt) {
                     last_touch[p as usize] = time;
@@ -383,9 +385,8 @@ impl Doublet {
 
     /// Kinetic energy about the centre of mass plus all pair potentials [J].
     fn internal_energy(&self, s: &State) -> f64 {
-        let mean = [0, 1, 2].map(|k| (s.v[0][k] + s.v[1][k] + s.v[2][k]) / 3.0);
-        let kinetic: f64 =
-            s.v.iter().map(|v| 0.5 * self.mass * (0..3).map(|k| (v[k] - mean[k]).powi(2)).sum::<f64>()).sum();
+        let mean = (s.v[0] + s.v[1] + s.v[2]) / 3.0;
+        let kinetic: f64 = s.v.iter().map(|&v| 0.5 * self.mass * (v - mean).length_squared()).sum();
         kinetic
             + [(A, B), (A, C), (B, C)]
                 .iter()
@@ -407,10 +408,10 @@ impl Doublet {
             return f64::INFINITY;
         }
         let m_eff = 0.5 * self.mass;
-        let r = sub(s.x[q as usize], s.x[p as usize]);
-        let w = sub(s.v[q as usize], s.v[p as usize]);
-        let l = cross(r, w);
-        0.5 * m_eff * (dot(w, w) - dot(l, l) / (d * d)) + self.potential(s.overlap(p, q, d))
+        let r = s.x[q as usize] - s.x[p as usize];
+        let w = s.v[q as usize] - s.v[p as usize];
+        let l = r.cross(w);
+        0.5 * m_eff * (w.length_squared() - l.length_squared() / (d * d)) + self.potential(s.overlap(p, q, d))
     }
 
     /// v_n,crit of one configuration: the lowest normal speed at which it breaks, to
@@ -561,15 +562,15 @@ pub fn report(scene: &Scene, samples: usize, seed: u64, rel_tol: f64) -> Result<
 /// Unwrapped positions by id, followed step by step (each step moves a particle far
 /// less than half the box, so the minimum image of the wrapped move is the true move).
 struct Unwrapped {
-    position: [[f64; 3]; 3],
-    wrapped: [[f64; 3]; 3],
+    position: [DVec3; 3],
+    wrapped: [DVec3; 3],
 }
 
 impl Unwrapped {
     fn new(p: &Particles) -> Self {
-        let mut position = [[0.0; 3]; 3];
+        let mut position = [DVec3::ZERO; 3];
         for slot in 0..3 {
-            position[p.id[slot] as usize] = [p.x[slot], p.y[slot], p.z[slot]];
+            position[p.id[slot] as usize] = DVec3::new(p.x[slot], p.y[slot], p.z[slot]);
         }
         Self { position, wrapped: position }
     }
@@ -577,10 +578,10 @@ impl Unwrapped {
     fn update(&mut self, p: &Particles, bx: &PeriodicBox) {
         for slot in 0..3 {
             let id = p.id[slot] as usize;
-            let now = [p.x[slot], p.y[slot], p.z[slot]];
-            let moved =
-                [0, 1, 2].map(|k| PeriodicBox::minimum_image(now[k] - self.wrapped[id][k], bx.length[k], bx.half[k]));
-            self.position[id] = [0, 1, 2].map(|k| self.position[id][k] + moved[k]);
+            let now = DVec3::new(p.x[slot], p.y[slot], p.z[slot]);
+            let step = (now - self.wrapped[id]).to_array();
+            let moved = [0, 1, 2].map(|k| PeriodicBox::minimum_image(step[k], bx.length[k], bx.half[k]));
+            self.position[id] += DVec3::from(moved);
             self.wrapped[id] = now;
         }
     }
@@ -588,39 +589,38 @@ impl Unwrapped {
 
 /// The three particles by id: position, velocity, last applied force.
 struct State {
-    x: [[f64; 3]; 3],
-    v: [[f64; 3]; 3],
-    f: [[f64; 3]; 3],
+    x: [DVec3; 3],
+    v: [DVec3; 3],
+    f: [DVec3; 3],
 }
 
 impl State {
     fn read(p: &Particles, track: &Unwrapped) -> Self {
-        let mut s = Self { x: track.position, v: [[0.0; 3]; 3], f: [[0.0; 3]; 3] };
+        let mut s = Self { x: track.position, v: [DVec3::ZERO; 3], f: [DVec3::ZERO; 3] };
         for slot in 0..3 {
             let id = p.id[slot] as usize;
-            s.v[id] = [p.vx[slot], p.vy[slot], p.vz[slot]];
-            s.f[id] = [p.fx[slot], p.fy[slot], p.fz[slot]];
+            s.v[id] = DVec3::new(p.vx[slot], p.vy[slot], p.vz[slot]);
+            s.f[id] = DVec3::new(p.fx[slot], p.fy[slot], p.fz[slot]);
         }
         s
     }
 
     /// From (x_{n+1}, v_{n+1/2}, f_n) to the leapfrog's whole-step state (x_n, v_n).
     fn synchronised(&self, dt: f64, mass: f64) -> Self {
-        let x = [0, 1, 2].map(|i| [0, 1, 2].map(|k| self.x[i][k] - self.v[i][k] * dt));
-        let v = [0, 1, 2].map(|i| [0, 1, 2].map(|k| self.v[i][k] - 0.5 * dt * self.f[i][k] / mass));
+        let x = [0, 1, 2].map(|i| self.x[i] - self.v[i] * dt);
+        let v = [0, 1, 2].map(|i| self.v[i] - 0.5 * dt * self.f[i] / mass);
         Self { x, v, f: self.f }
     }
 
     fn overlap(&self, p: u64, q: u64, d: f64) -> f64 {
-        let r = sub(self.x[q as usize], self.x[p as usize]);
-        d - dot(r, r).sqrt()
+        d - (self.x[q as usize] - self.x[p as usize]).length()
     }
 
     /// Whether `p` and `q` touch or are within one step's relative travel of touching,
     /// where the kernel may apply part of the contact jump (pair.rs).
     fn in_reach(&self, p: u64, q: u64, d: f64, dt: f64) -> bool {
-        let w = sub(self.v[q as usize], self.v[p as usize]);
-        self.overlap(p, q, d) > -dt * dot(w, w).sqrt()
+        let w = self.v[q as usize] - self.v[p as usize];
+        self.overlap(p, q, d) > -dt * w.length()
     }
 
     /// Every pair apart and staying apart on straight lines for the horizon, with a
@@ -628,9 +628,9 @@ impl State {
     /// jump just before or after touching (pair.rs) cannot act either.
     fn all_free(&self, d: f64, dt: f64) -> bool {
         [(A, B), (A, C), (B, C)].iter().all(|&(p, q)| {
-            let r = sub(self.x[q as usize], self.x[p as usize]);
-            let w = sub(self.v[q as usize], self.v[p as usize]);
-            time_to_reach(r, w, d + dt * dot(w, w).sqrt()) > FREE_FLIGHT_HORIZON
+            let r = self.x[q as usize] - self.x[p as usize];
+            let w = self.v[q as usize] - self.v[p as usize];
+            time_to_reach(r, w, d + dt * w.length()) > FREE_FLIGHT_HORIZON
         })
     }
 
@@ -639,28 +639,24 @@ impl State {
     /// within d/2 of that centre, so `r` cannot touch it.
     fn left_pair(&self, p: u64, q: u64, r: u64, d: f64, dt: f64) -> bool {
         let (p, q, r) = (p as usize, q as usize, r as usize);
-        let g = [0, 1, 2].map(|k| 0.5 * (self.x[p][k] + self.x[q][k]));
-        let vg = [0, 1, 2].map(|k| 0.5 * (self.v[p][k] + self.v[q][k]));
-        let rel = sub(self.x[r], g);
-        let w = sub(self.v[r], vg);
-        time_to_reach(rel, w, 1.5 * d + dt * dot(w, w).sqrt()) > FREE_FLIGHT_HORIZON
+        let g = 0.5 * (self.x[p] + self.x[q]);
+        let vg = 0.5 * (self.v[p] + self.v[q]);
+        let (rel, w) = (self.x[r] - g, self.v[r] - vg);
+        time_to_reach(rel, w, 1.5 * d + dt * w.length()) > FREE_FLIGHT_HORIZON
     }
 
     fn largest_separation(&self) -> f64 {
         [(0, 1), (0, 2), (1, 2)]
             .iter()
-            .map(|&(p, q)| {
-                let r = sub(self.x[q], self.x[p]);
-                dot(r, r).sqrt()
-            })
+            .map(|&(p, q)| (self.x[q] - self.x[p]).length())
             .fold(0.0, f64::max)
     }
 }
 
 /// First time at which a separation `r` moving at constant `w` is no longer than
 /// `reach`: 0 if it already is, infinite if it never will be.
-fn time_to_reach(r: [f64; 3], w: [f64; 3], reach: f64) -> f64 {
-    let (rr, rw, ww) = (dot(r, r), dot(r, w), dot(w, w));
+fn time_to_reach(r: DVec3, w: DVec3, reach: f64) -> f64 {
+    let (rr, rw, ww) = (r.length_squared(), r.dot(w), w.length_squared());
     let excess = rr - reach * reach;
     if excess <= 0.0 {
         return 0.0;
@@ -672,16 +668,4 @@ fn time_to_reach(r: [f64; 3], w: [f64; 3], reach: f64) -> f64 {
     }
     // The stable form of the smaller root, excess / (-rw + √disc), avoids cancellation.
     excess / (-rw + discriminant.sqrt())
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }

@@ -4,6 +4,7 @@
 use crate::analysis::formulas::capture_speed_formula;
 use crate::scene::Scene;
 use crate::sim::{Limits, SimError, Simulation};
+use glam::DVec3;
 use riser_kernels::pair::pair_state;
 use riser_kernels::Particles;
 
@@ -54,13 +55,13 @@ pub fn binary_collision_with(
     pair_scene.gas = None;
     pair_scene.granular_temperature = None;
     let gap = speed * scene.dt * (2.0 + phase);
-    let centre = [4.0 * d; 3];
+    let (centre, direction) = (DVec3::splat(4.0 * d), DVec3::from(direction));
     let half = 0.5 * (d + gap);
     let mut particles = Particles::with_capacity(2);
     for (id, sign) in [(0u64, -1.0), (1, 1.0)] {
-        let position = [0, 1, 2].map(|a| centre[a] + sign * half * direction[a]);
-        let velocity = [0, 1, 2].map(|a| -sign * 0.5 * speed * direction[a]);
-        particles.push(id, position, velocity, 0.5 * d, scene.particle_mass());
+        let position = centre + sign * half * direction;
+        let velocity = -sign * 0.5 * speed * direction;
+        particles.push(id, position.to_array(), velocity.to_array(), 0.5 * d, scene.particle_mass());
     }
     let mut sim = Simulation::from_particles(pair_scene, particles)?;
     sim.set_limits(limits);
@@ -69,7 +70,7 @@ pub fn binary_collision_with(
     let approach_limit = 10.0 * gap / speed + 10.0 * scene.dt;
     loop {
         sim.step()?;
-        let state = pair_state(&sim.particles(), &sim.periodic_box(), 0, 1);
+        let state = pair_state(sim.particles(), sim.periodic_box(), 0, 1);
         max_overlap = max_overlap.max(state.overlap);
         if let Some(e) = sim.events().began.first() {
             onset = Some(e.1.onset_time);

@@ -11,6 +11,7 @@
 //! reported with its noise and not mistaken for bias.
 
 use crate::analysis;
+use crate::figures::{FigureError, TradeoffLadder, TradeoffPoint};
 use crate::studies::collision::{binary_collision, capture_speed, Outcome};
 use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::{DiagnosticsSpec, NormalLawSpec};
@@ -456,4 +457,85 @@ pub fn recommendation(study: &[Vec<Trial>], tolerance: f64) -> String {
         }
     }
     out
+}
+
+/// The label of a setting on the plot: its text before any parenthesis (which holds the
+/// derived step or modulus), without a trailing comma; "E x 0.3 (3.00e6 Pa, …)" → "E x 0.3".
+#[must_use]
+fn short_label(label: &str) -> &str {
+    let head = label.split('(').next().unwrap_or("").trim().trim_end_matches(',').trim_end();
+    if head.is_empty() {
+        label.trim()
+    } else {
+        head
+    }
+}
+
+/// The study as the trade-off figure draws it: per knob, each setting that ran with a
+/// finite error and cost, at its worst error.
+#[must_use]
+pub fn ladders(study: &[Vec<Trial>]) -> Vec<TradeoffLadder> {
+    study
+        .iter()
+        .filter_map(|rows| {
+            let reference = rows.first()?;
+            let mut ladder = TradeoffLadder {
+                knob: reference.setting.knob.name(),
+                colour: Knob::ALL.iter().position(|&k| k == reference.setting.knob).unwrap_or(0),
+                points: Vec::new(),
+                settings: rows.len(),
+                failed: rows.iter().filter(|r| r.failure.is_some()).count(),
+                undrawable: 0,
+                reference_failed: reference.failure.is_some(),
+            };
+            if ladder.reference_failed {
+                return Some(ladder);
+            }
+            for row in rows.iter().filter(|r| r.failure.is_none()) {
+                let lookup = |name: &str| reference.measures.iter().find(|r| r.name == name);
+                // `worst` skips measures without a finite error and reports 0 when none
+                // has one: such a setting is not "exact", it is unmeasured.
+                let measured = row.measures.iter().any(|m| error(m, lookup(m.name)).0.is_finite());
+                let cost = row.relative_cost;
+                if !(measured && cost.is_finite() && cost > 0.0) {
+                    ladder.undrawable += 1;
+                    continue;
+                }
+                let (error, stderr) = worst(row, reference);
+                ladder.points.push(TradeoffPoint {
+                    cost,
+                    error,
+                    stderr: if stderr.is_finite() { stderr.max(0.0) } else { 0.0 },
+                    label: short_label(&row.setting.label).to_string(),
+                });
+            }
+            ladder.points.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+            Some(ladder)
+        })
+        .collect()
+}
+
+
+/// Draws the study's figure into `out` (`figures::tradeoff`).
+///
+/// # Errors
+/// `FigureError::Missing` when no setting ran with a finite cost and error; drawing or
+/// writing errors.
+pub fn figure(study: &[Vec<Trial>], tolerance: f64, out: &std::path::Path) -> Result<Vec<std::path::PathBuf>, FigureError> {
+    let scene = study.iter().flatten().next().map_or_else(String::new, |t| t.setting.scene.name.clone());
+    crate::figures::tradeoff(&scene, ladders(study), tolerance, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::short_label;
+
+    #[test]
+    fn short_labels_drop_the_parenthesis() {
+        assert_eq!(short_label("4x (4.000e-7 s, 18 steps per 1 m/s collision)"), "4x");
+        assert_eq!(short_label("E x 0.3 (3.00e6 Pa, dt 1.619e-7 s)"), "E x 0.3");
+        assert_eq!(short_label("linear, t_c of Hertz at 1 m/s (dt 1.000e-7 s)"), "linear, t_c of Hertz at 1 m/s");
+        assert_eq!(short_label("hertz"), "hertz");
+        assert_eq!(short_label("(odd)"), "(odd)");
+    }
 }

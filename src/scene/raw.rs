@@ -1,0 +1,216 @@
+//! The scene file as written, before validation: serde structs that reject unknown
+//! keys, and lengths as a user writes them.
+
+use super::{invalid, SceneError};
+use serde::Deserialize;
+use std::fmt;
+
+/// A length as written in a scene: metres as a number, or a string "<x> d" (particle
+/// diameters), "<x> m", "<x> mm" or "<x> um".
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged, expecting = "a length: metres as a number, or a string such as \"30 d\", \"2 mm\", \"69 um\"")]
+pub enum Length {
+    Metres(f64),
+    Text(String),
+}
+
+impl Length {
+    pub(super) fn to_metres(&self, field: &'static str, diameter: Option<f64>) -> Result<f64, SceneError> {
+        let valid =
+            "a length: metres as a number, or a string such as \"30 d\" (particle diameters), \"2 mm\", \"69 um\"";
+        let value = match self {
+            Self::Metres(v) => *v,
+            Self::Text(text) => {
+                let t = text.trim();
+                let split = t.find(|c: char| c.is_ascii_alphabetic() && c != 'e' && c != 'E').unwrap_or(t.len());
+                let (number, unit) = (t[..split].trim(), t[split..].trim());
+                let x: f64 = number.parse().map_err(|_| invalid(field, format!("{text:?}"), valid))?;
+                match unit {
+                    "d" => match diameter {
+                        Some(d) => x * d,
+                        None => {
+                            return Err(invalid(
+                                field,
+                                format!("{text:?}"),
+                                "a length in metres (this field sets the diameter itself)",
+                            ))
+                        }
+                    },
+                    "m" => x,
+                    "mm" => x * 1e-3,
+                    "um" | "µm" => x * 1e-6,
+                    _ => return Err(invalid(field, format!("{text:?}"), valid)),
+                }
+            }
+        };
+        Ok(value)
+    }
+}
+
+impl fmt::Display for Length {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Metres(v) => write!(f, "{v}"),
+            Self::Text(t) => write!(f, "{t:?}"),
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub format: u32,
+    pub name: Option<String>,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    pub particles: Particles,
+    #[serde(rename = "box")]
+    pub domain: Domain,
+    pub contact: Contact,
+    pub cohesion: Option<Cohesion>,
+    pub gravity: Option<Gravity>,
+    pub gas: Option<Gas>,
+    pub time: Time,
+    #[serde(default)]
+    pub neighbours: Neighbours,
+    #[serde(default)]
+    pub output: Output,
+    #[serde(default)]
+    pub checkpoint: Checkpoint,
+    #[serde(default)]
+    pub diagnostics: Diagnostics,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Particles {
+    pub diameter: Length,
+    pub density: f64,
+    pub solid_fraction: Option<f64>,
+    pub count: Option<u64>,
+    pub granular_temperature: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    pub size: [Length; 3],
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalModel {
+    Hertz,
+    Linear,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Damping {
+    AntypovElliott,
+    Mfix,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contact {
+    pub model: NormalModel,
+    pub restitution: f64,
+    pub youngs_modulus: Option<f64>,
+    pub poisson_ratio: Option<f64>,
+    pub damping: Option<Damping>,
+    pub stiffness: Option<f64>,
+    pub collision_time: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CohesionModel {
+    SquareForce,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cohesion {
+    pub model: CohesionModel,
+    pub force: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gravity {
+    pub acceleration: [f64; 3],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Time {
+    pub duration: f64,
+    pub dt: Option<f64>,
+    pub dt_fraction: Option<f64>,
+    pub reference_speed: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Neighbours {
+    pub skin: Option<Length>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    pub interval: Option<f64>,
+    pub snapshot_interval: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Diagnostics {
+    pub bond_time: Option<f64>,
+    pub bin: Option<Length>,
+    pub average_from: Option<f64>,
+    pub v_a_crit: Option<f64>,
+    pub v_b_crit: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Drag {
+    Hkl,
+    WenYu,
+    Stokes,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Coupling {
+    ParticleInCell,
+    LinearHat,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gas {
+    pub density: f64,
+    pub viscosity: f64,
+    pub superficial_velocity: Option<f64>,
+    pub drag: Option<Drag>,
+    pub coupling: Option<Coupling>,
+    pub cell_size: Option<Length>,
+    pub dt: Option<f64>,
+    pub pressure_tolerance: Option<f64>,
+    pub pressure_max_iterations: Option<u64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    pub every_steps: Option<u64>,
+    pub every_seconds: Option<f64>,
+    pub keep: Option<u64>,
+}
