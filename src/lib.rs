@@ -16,11 +16,11 @@
 //!
 //! `docs/architecture.md` draws the map.
 
+pub mod analysis;
+pub mod figures;
+pub mod run;
 pub mod scene;
 pub mod sim;
-pub mod analysis;
-pub mod run;
-pub mod figures;
 pub mod studies;
 
 pub use scene::Scene;

@@ -4,8 +4,8 @@
 
 mod common;
 
-use riser::studies::breakage::{BreakageError, Configuration, Doublet, Ending, A, B, C};
 use riser::sim::history::pair_key;
+use riser::studies::breakage::{BreakageError, Configuration, Doublet, Ending, A, B, C};
 
 /// Relative bracket width of the bisections here: 0.1%, well inside the tolerances.
 const TOL: f64 = 1e-3;
@@ -54,7 +54,8 @@ fn the_doublet_starts_bonded_and_at_rest_relative_to_itself() {
     // At δ_eq the spring balances F_c: A and B keep their common velocity.
     let slot = |id| sim.particles().id.iter().position(|&i| i == id).unwrap();
     let (a, b) = (slot(A), slot(B));
-    let dv = (sim.particles().vx[a] - sim.particles().vx[b]).abs() + (sim.particles().vy[a] - sim.particles().vy[b]).abs();
+    let dv =
+        (sim.particles().vx[a] - sim.particles().vx[b]).abs() + (sim.particles().vy[a] - sim.particles().vy[b]).abs();
     assert!(dv < 1e-12, "the doublet deformed by itself: relative speed {dv} m/s");
     // Then C arrives, 2.5 steps of approach after the start, so touching at the fourth
     // force evaluation: its contact with A is the run's first collision.

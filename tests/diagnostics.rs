@@ -5,10 +5,10 @@ mod common;
 
 use common::scratch_dir;
 use riser::analysis::diagnostics::{CollisionKind, Diagnostics};
+use riser::run::state::ArchivedSimState;
+use riser::run::{start, RunOptions};
 use riser::sim::history::{ContactHistory, ContactRecord, EndedContact, StepEvents};
 use riser::sim::StepView;
-use riser::run::{start, RunOptions};
-use riser::run::state::ArchivedSimState;
 use riser::{Scene, Simulation};
 use riser_checkpoints::Checkpoint;
 

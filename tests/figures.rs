@@ -2,8 +2,8 @@
 
 mod common;
 
-use riser::analysis::{psi_model, ImpactHistogram, V_A_CRIT, V_B_CRIT};
 use riser::analysis::diagnostics::{FluctuationHistogram, ImpactSet};
+use riser::analysis::{psi_model, ImpactHistogram, V_A_CRIT, V_B_CRIT};
 use riser::figures::{self, FigureError};
 use riser::run::report::{Average, RunReport, Series};
 use std::path::{Path, PathBuf};
@@ -583,7 +583,8 @@ fn failed_and_zero_study() -> Vec<Vec<Trial>> {
 #[test]
 fn tradeoff_draws_failed_trials_and_zero_errors() {
     let out = temp_dir("tradeoff-failed");
-    let files = riser::studies::tradeoff::figure(&failed_and_zero_study(), 0.01, &out).expect("figure with failures and zeros");
+    let files =
+        riser::studies::tradeoff::figure(&failed_and_zero_study(), 0.01, &out).expect("figure with failures and zeros");
     assert!(read(&files[0]).starts_with(PNG_MAGIC));
     let svg = svg_text(&out, "tradeoff");
     for text in [

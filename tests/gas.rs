@@ -111,7 +111,8 @@ fn a_single_particle_settles_at_its_terminal_slip() {
         }
         eprintln!(
             "{drag:?}: slip {slip:.5} m/s (law {expected:.5}), particle velocity {:.5} m/s, G = {:.3} Pa/m",
-            sim.particles().vy[0], gas.state.mean_gradient
+            sim.particles().vy[0],
+            gas.state.mean_gradient
         );
     }
 }

@@ -127,5 +127,5 @@ fn coincident_particles_stay_finite() {
     let mut sim = Simulation::from_particles(scene, p).unwrap();
     let err = sim.step().unwrap_err();
     assert!(err.to_string().contains("overlap by 100.0%"), "{err}");
-    assert!(sim.particles().x.iter().chain(sim.particles().vx).all(|v| v.is_finite()));
+    assert!(sim.particles().x.iter().chain(&sim.particles().vx).all(|v| v.is_finite()));
 }

@@ -4,9 +4,9 @@
 mod common;
 
 use common::{riser, scratch_dir};
-use riser::run::{start, RunOptions};
 use riser::run::state::ArchivedSimState;
 use riser::run::sweep::{sweep, Member, Outcome};
+use riser::run::{start, RunOptions};
 use riser::studies::tradeoff::{error, ladder, study, Knob, Options};
 use riser::Scene;
 use riser_checkpoints::Checkpoint;

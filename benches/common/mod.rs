@@ -5,11 +5,11 @@
 #![allow(dead_code)]
 
 use riser::{Scene, Simulation};
-use riser_kernels::{CellGrid, NeighbourList};
 use riser_kernels::contact::{ContactLaw, Hertz, NoCohesion};
 use riser_kernels::integrate::{contact_kick, drift};
 use riser_kernels::pair::pair_forces;
 use riser_kernels::periodic::PeriodicBox;
+use riser_kernels::{CellGrid, NeighbourList};
 
 /// `count` particles at solid fraction `solid_fraction`, with square-force cohesion of
 /// `cohesion` [N] if given.

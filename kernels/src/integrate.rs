@@ -10,8 +10,8 @@
 //! `drift` streams every particle once (uniform kick from gravity, drift, wrap, and the
 //! displacement for the skin trigger).
 
-use crate::neighbours::{NeighbourList, HAS_FORCE};
 use crate::fork_join::{split_reduce, Grain, Split};
+use crate::neighbours::{NeighbourList, HAS_FORCE};
 use crate::{Particles, PeriodicBox};
 
 /// The columns a contact kick writes, from slot `base` on, and the slots with pairs

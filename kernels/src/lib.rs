@@ -9,13 +9,13 @@ pub mod cells;
 pub mod contact;
 pub mod coupling;
 pub mod drag;
+pub mod fork_join;
 pub mod gas;
 pub mod integrate;
 pub mod neighbours;
 pub mod pair;
 pub mod particles;
 pub mod periodic;
-pub mod fork_join;
 
 pub use cells::CellGrid;
 pub use neighbours::NeighbourList;

@@ -173,4 +173,3 @@ impl NeighbourList {
             + [ref_x, ref_y, ref_z].into_iter().map(crate::heap_bytes).sum::<usize>()
     }
 }
-

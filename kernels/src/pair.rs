@@ -3,9 +3,9 @@
 //! Each pair's force is computed once and stored as the force on its `j`; the
 //! integrator gives `i` exactly its negation, so Newton's third law holds to the bit.
 
-use crate::neighbours::{NeighbourList, PairForce, HAS_FORCE, IN_CONTACT, WAS_IN_CONTACT};
 use crate::contact::{effective_mass, effective_radius, Cohesion, ContactLaw, NormalLaw};
 use crate::fork_join::{split_reduce, Grain, Split};
+use crate::neighbours::{NeighbourList, PairForce, HAS_FORCE, IN_CONTACT, WAS_IN_CONTACT};
 use crate::{Particles, PeriodicBox};
 
 /// What one force evaluation saw, reduced over all pairs. Every field is a maximum (with

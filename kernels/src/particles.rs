@@ -106,7 +106,10 @@ impl Particles {
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
         let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id, ax, ay, az } = self;
-        [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, ax, ay, az].into_iter().map(crate::heap_bytes).sum::<usize>()
+        [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, ax, ay, az]
+            .into_iter()
+            .map(crate::heap_bytes)
+            .sum::<usize>()
             + crate::heap_bytes(id)
     }
 

@@ -7,8 +7,8 @@
 //! continues every histogram exactly.
 
 use crate::analysis::{self, Agglomerates, ImpactHistogram, VelocityMoments};
-use crate::sim::history::PairKey;
 use crate::scene::DiagnosticsSpec;
+use crate::sim::history::PairKey;
 use crate::sim::history::StepEvents;
 use crate::sim::StepView;
 use rkyv::{Archive, Deserialize, Serialize};

@@ -228,10 +228,8 @@ pub fn tradeoff(
         }
         None => None,
     };
-    let start = checkpoint
-        .as_ref()
-        .map(|c| c.access::<run::state::ArchivedSimState>(run::state::STATE_SCHEMA))
-        .transpose()?;
+    let start =
+        checkpoint.as_ref().map(|c| c.access::<run::state::ArchivedSimState>(run::state::STATE_SCHEMA)).transpose()?;
     let options = tradeoff::Options { window, tolerance };
     let study = tradeoff::study(&base, &knobs, start, &options, &|m| eprintln!("riser: {m}"));
     std::fs::create_dir_all(out).map_err(CliError::io(out))?;

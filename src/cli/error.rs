@@ -23,7 +23,10 @@ pub enum CliError {
     Argument(String),
     /// A scene that cannot be read or is invalid; `origin` (a path, or "built-in scene")
     /// prefixes the message when the error does not name it itself.
-    Scene { origin: Option<String>, error: SceneError },
+    Scene {
+        origin: Option<String>,
+        error: SceneError,
+    },
     /// The scene's time step is refused before running (`--force` skips this).
     Refused(String),
     Run(RunError),
@@ -32,9 +35,15 @@ pub enum CliError {
     Checkpoint(CheckpointError),
     Report(ReportError),
     Figure(FigureError),
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
     /// Members of a sweep failed (each was reported on its own line).
-    SweepFailed { failed: usize, total: usize },
+    SweepFailed {
+        failed: usize,
+        total: usize,
+    },
 }
 
 impl CliError {

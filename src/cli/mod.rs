@@ -224,7 +224,14 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Resume { dir, scene, control } => commands::resume(&dir, scene.as_ref(), &control),
         Command::Inspect { path } => commands::inspect(&path),
         Command::Snapshot { path, colour, thickness_d, out, bond_time, scene } => {
-            commands::snapshot(riser::figures::snapshot::SnapshotRequest { path, scene, colour, thickness_d, out, bond_time })
+            commands::snapshot(riser::figures::snapshot::SnapshotRequest {
+                path,
+                scene,
+                colour,
+                thickness_d,
+                out,
+                bond_time,
+            })
         }
         Command::Check { scene, force } => commands::check(scene.as_ref(), force),
         Command::Collide { speed, material } => commands::collide(speed, &material),

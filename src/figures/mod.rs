@@ -247,16 +247,19 @@ fn linear_range(values: impl IntoIterator<Item = f64>) -> Range<f64> {
     }
 }
 
-/// A decade-aligned range through the positive finite values, or None without any.
-fn log_range(values: impl IntoIterator<Item = f64>) -> Option<Range<f64>> {
+/// The smallest and the largest of the positive finite values, or None without any.
+fn positive_bounds(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.into_iter().filter(|v| v.is_finite() && *v > 0.0) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
-    if lo > hi {
-        return None;
-    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// A decade-aligned range through the positive finite values, or None without any.
+fn log_range(values: impl IntoIterator<Item = f64>) -> Option<Range<f64>> {
+    let (lo, hi) = positive_bounds(values)?;
     // A tenth of a decade of room so points do not sit on the frame.
     let a = (lo.log10() - 0.1).floor().max(-300.0);
     let b = (hi.log10() + 0.1).ceil().min(300.0).max(a + 1.0);
@@ -574,13 +577,12 @@ fn points_of(
     points
 }
 
-
 mod paper;
 mod tradeoff;
 
 pub use paper::{
-    draw_all, draw_all_report, fig2_size, fig3a_velocity_pdf, fig3bc_temperature_velocity, fig4_impacts, fig5_bond, file_stem,
-    timeseries, Drawn,
+    draw_all, draw_all_report, fig2_size, fig3a_velocity_pdf, fig3bc_temperature_velocity, fig4_impacts, fig5_bond,
+    file_stem, timeseries, Drawn,
 };
 pub use tradeoff::{pareto_front, tradeoff, TradeoffLadder, TradeoffPoint};
 

@@ -6,9 +6,9 @@
 //! view shows the detected agglomerates from a square region marked on the slice").
 
 use crate::figures::{font, significant, tick_on, write_png, write_svg, DrawFail, Figure, FigureError};
+use crate::run::state::{ArchivedSimState, STATE_SCHEMA};
 use crate::run::{RunDir, SCENE_FILE};
 use crate::scene::Scene;
-use crate::run::state::{ArchivedSimState, STATE_SCHEMA};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use riser_checkpoints::Checkpoint;

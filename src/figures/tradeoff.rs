@@ -66,14 +66,7 @@ pub struct TradeoffLadder {
 /// A log range through the positive finite values, `pad` decades wider on each side
 /// and at least one decade wide (so 1-2-5 ticks always fall inside); None without any.
 fn log_span(values: impl IntoIterator<Item = f64>, pad: f64) -> Option<Range<f64>> {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in values.into_iter().filter(|v| v.is_finite() && *v > 0.0) {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if lo > hi {
-        return None;
-    }
+    let (lo, hi) = positive_bounds(values)?;
     let (mut a, mut b) = (lo.log10() - pad, hi.log10() + pad);
     if b - a < 1.0 {
         let mid = 0.5 * (a + b);
@@ -344,7 +337,12 @@ impl TradeoffFigure {
 /// # Errors
 /// [`FigureError::Missing`] when no setting ran with a finite cost and error; drawing or
 /// writing errors.
-pub fn tradeoff(scene: &str, ladders: Vec<TradeoffLadder>, tolerance: f64, out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+pub fn tradeoff(
+    scene: &str,
+    ladders: Vec<TradeoffLadder>,
+    tolerance: f64,
+    out: &Path,
+) -> Result<Vec<PathBuf>, FigureError> {
     if ladders.iter().all(|l| l.points.is_empty()) {
         let settings: usize = ladders.iter().map(|l| l.settings).sum();
         let failed: usize = ladders.iter().map(|l| l.failed).sum();

@@ -1,7 +1,7 @@
 //! `riser inspect`: a checkpoint's vital numbers, read in place from the mapped archive.
 
-use crate::run::RunDir;
 use crate::run::state::{ArchivedSimState, STATE_SCHEMA};
+use crate::run::RunDir;
 use riser_checkpoints::{Checkpoint, CheckpointError};
 use std::fmt::Write;
 use std::path::Path;

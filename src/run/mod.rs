@@ -140,7 +140,6 @@ fn interrupted() -> &'static Arc<AtomicBool> {
     })
 }
 
-
 /// Starts a run of `scene` (parsed from `scene_text`) in `out`.
 pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -> Result<RunSummary, RunError> {
     let dir = RunDir::new(out);
@@ -281,8 +280,14 @@ fn drive(
         }
     }
     let wall = start.elapsed();
-    let mut at =
-        Products { sim, diagnostics, series: &mut series, dir, last_checkpoint: &mut last_checkpoint, notify: options.notify };
+    let mut at = Products {
+        sim,
+        diagnostics,
+        series: &mut series,
+        dir,
+        last_checkpoint: &mut last_checkpoint,
+        notify: options.notify,
+    };
     for output in &mut outputs {
         output.finish(&mut at)?;
     }

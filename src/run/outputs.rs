@@ -101,7 +101,8 @@ impl Snapshots {
         let folder = dir.snapshot_dir();
         std::fs::create_dir_all(&folder).map_err(io(folder))?;
         let step = sim.clock().step;
-        let bonds = crate::analysis::bonded_contacts(sim.history(), sim.clock().time, sim.scene().diagnostics.bond_time);
+        let bonds =
+            crate::analysis::bonded_contacts(sim.history(), sim.clock().time, sim.scene().diagnostics.bond_time);
         let labels = crate::analysis::agglomerate_labels(sim.particles().len(), bonds);
         let path = dir.snapshot_file("particles", step);
         super::vtk::write_particles(&path, sim.particles(), &labels).map_err(io(path))?;
@@ -146,16 +147,21 @@ impl Checkpoints {
     fn write_now(&mut self, at: &mut Products) -> Result<(), RunError> {
         let (sim, dir) = (at.sim, at.dir);
         at.series.sync().map_err(io(dir.series_file()))?;
-        for (path, text) in
-            [(dir.impacts_file(), at.diagnostics.impacts_csv()), (dir.fluctuations_file(), at.diagnostics.fluctuations_csv())]
-        {
+        for (path, text) in [
+            (dir.impacts_file(), at.diagnostics.impacts_csv()),
+            (dir.fluctuations_file(), at.diagnostics.fluctuations_csv()),
+        ] {
             riser_checkpoints::write_atomically(&path, |w| std::io::Write::write_all(w, text.as_bytes()))?;
         }
         let state = SimState::capture(sim, at.series.state(), &at.diagnostics.state);
         let bytes = state.to_bytes().map_err(|e| RunError::Scene(format!("cannot serialise the state: {e}")))?;
         let clock = sim.clock();
-        let meta =
-            Meta { schema_version: STATE_SCHEMA, scene_hash: sim.scene().physics_hash(), step: clock.step, time: clock.time };
+        let meta = Meta {
+            schema_version: STATE_SCHEMA,
+            scene_hash: sim.scene().physics_hash(),
+            step: clock.step,
+            time: clock.time,
+        };
         let path = dir.checkpoint_file(clock.step);
         riser_checkpoints::write(&path, &meta, &bytes).map_err(RunError::Checkpoint)?;
         riser_checkpoints::rotate(&dir.checkpoint_dir(), self.policy.keep).map_err(RunError::Checkpoint)?;

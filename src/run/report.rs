@@ -1,9 +1,9 @@
 //! What `riser analyze` knows about one run: its time series, time averages over the
 //! steady window, pooled histograms and the Eq. 1 prediction, read from a run directory.
 
-use crate::analysis::{self, PsiModel};
-use crate::analysis::formulas::agglomeration_speed;
 use crate::analysis::diagnostics::{FluctuationHistogram, ImpactSet};
+use crate::analysis::formulas::agglomeration_speed;
+use crate::analysis::{self, PsiModel};
 use crate::run::{FLUCTUATIONS_FILE, IMPACTS_FILE};
 use crate::Scene;
 use std::path::{Path, PathBuf};

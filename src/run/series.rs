@@ -1,8 +1,8 @@
 //! Run output: the time-series CSV.
 
 use crate::analysis::diagnostics::Diagnostics;
-use crate::sim::Simulation;
 use crate::run::state::SeriesState;
+use crate::sim::Simulation;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;

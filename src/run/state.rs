@@ -4,9 +4,9 @@
 //! when it was built (see `tests/determinism.rs`), so a restart simply rebuilds it.
 
 use crate::analysis::diagnostics::DiagnosticsState;
-use crate::sim::history::ContactRecord;
 use crate::scene::Scene;
 use crate::sim::history::ContactHistory;
+use crate::sim::history::ContactRecord;
 use crate::sim::{Clock, RestoredParts, SimError, Simulation};
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};

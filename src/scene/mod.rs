@@ -237,7 +237,11 @@ impl Scene {
     #[must_use]
     pub fn linear_stiffness_matching(&self, speed: f64, restitution: f64) -> f64 {
         let t = self.collision_time(speed);
-        riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(t, self.particle_mass() / 2.0, restitution)
+        riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(
+            t,
+            self.particle_mass() / 2.0,
+            restitution,
+        )
     }
 
     /// Steps per collision at 1 m/s; below 10 the run is refused without `--force`.

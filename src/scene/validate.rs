@@ -20,9 +20,9 @@ fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> 
 
 /// The validated scene of a parsed file.
 pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
-        if raw.format != SCENE_FORMAT {
-            return Err(invalid("format", raw.format, format!("this riser reads scene format {SCENE_FORMAT}")));
-        }
+    if raw.format != SCENE_FORMAT {
+        return Err(invalid("format", raw.format, format!("this riser reads scene format {SCENE_FORMAT}")));
+    }
     let p = particles(&raw.particles, &raw.domain)?;
     let (restitution, normal_law) = contact(&raw.contact, p.density * p.particle_volume)?;
     let cohesion_force = cohesion(raw.cohesion.as_ref())?;
@@ -95,7 +95,10 @@ fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection
             return Err(invalid(
                 "box.size",
                 length,
-                format!("each edge must be finite and longer than one particle diameter ({diameter:e} m); edge {} is not", ["x", "y", "z"][a]),
+                format!(
+                    "each edge must be finite and longer than one particle diameter ({diameter:e} m); edge {} is not",
+                    ["x", "y", "z"][a]
+                ),
             ));
         }
         box_size[a] = v;
@@ -140,20 +143,12 @@ fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection
             ))
         }
         (None, None) => {
-            return Err(invalid(
-                "particles",
-                "(neither count nor solid_fraction)",
-                "give `count` or `solid_fraction`",
-            ))
+            return Err(invalid("particles", "(neither count nor solid_fraction)", "give `count` or `solid_fraction`"))
         }
     };
     if let Some(t) = p.granular_temperature {
         if !(t.is_finite() && t >= 0.0) {
-            return Err(invalid(
-                "particles.granular_temperature",
-                Number(t),
-                "must be >= 0 (m^2/s^2 per component)",
-            ));
+            return Err(invalid("particles.granular_temperature", Number(t), "must be >= 0 (m^2/s^2 per component)"));
         }
     }
     Ok(ParticleSection { diameter, density, box_size, count: particle_count, particle_volume })
@@ -167,10 +162,9 @@ fn contact(c: &raw::Contact, mass: f64) -> Result<(f64, NormalLawSpec), SceneErr
     }
     let normal_law = match c.model {
         raw::NormalModel::Hertz => {
-            for (field, given) in [
-                ("contact.stiffness", c.stiffness.is_some()),
-                ("contact.collision_time", c.collision_time.is_some()),
-            ] {
+            for (field, given) in
+                [("contact.stiffness", c.stiffness.is_some()), ("contact.collision_time", c.collision_time.is_some())]
+            {
                 if given {
                     return Err(invalid(
                         field,
@@ -288,8 +282,7 @@ fn time(t: &raw::Time, scene: &mut Scene) -> Result<(), SceneError> {
                     "must be in (0, 1]: the fraction of the collision time per step",
                 ));
             }
-            let reference_speed =
-                positive("time.reference_speed", t.reference_speed.unwrap_or(1.0), "speed in m/s")?;
+            let reference_speed = positive("time.reference_speed", t.reference_speed.unwrap_or(1.0), "speed in m/s")?;
             scene.dt_rule = TimeStepRule::CollisionFraction { fraction, reference_speed };
             scene.dt = fraction * scene.collision_time(reference_speed);
         }

@@ -337,5 +337,4 @@ impl Simulation {
             gas_acceleration: self.gas.as_ref().map(|_| [p.ax[k], p.ay[k], p.az[k]]),
         }))
     }
-
 }

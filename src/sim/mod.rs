@@ -15,16 +15,16 @@ pub mod history;
 pub mod init;
 pub mod rng;
 
+use crate::scene::Scene;
 use crate::sim::gas::GasPhase;
 use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
 use crate::sim::rng::Rng;
-use crate::scene::Scene;
-use riser_kernels::neighbours::IN_CONTACT;
-use riser_kernels::gas::flow::GasState;
 pub use riser_kernels::contact::Law;
+use riser_kernels::gas::flow::GasState;
 use riser_kernels::integrate::{contact_kick, drift};
-use riser_kernels::with_law;
+use riser_kernels::neighbours::IN_CONTACT;
 use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
+use riser_kernels::with_law;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 
 pub use health::{At, Limits, NonFiniteReport, OverlapReport, SimError, StepAdvice, UnresolvedReport};

@@ -33,9 +33,9 @@
 //! B–A–C keeps hinging (its spin keeps the internal energy positive).
 //! Equal spheres of the scene's diameter and density throughout.
 
+use crate::scene::Scene;
 use crate::sim::history::{pair_key, ContactHistory, ContactRecord};
 use crate::sim::rng::Rng;
-use crate::scene::Scene;
 use crate::sim::{SimError, Simulation};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -646,10 +646,7 @@ impl State {
     }
 
     fn largest_separation(&self) -> f64 {
-        [(0, 1), (0, 2), (1, 2)]
-            .iter()
-            .map(|&(p, q)| (self.x[q] - self.x[p]).length())
-            .fold(0.0, f64::max)
+        [(0, 1), (0, 2), (1, 2)].iter().map(|&(p, q)| (self.x[q] - self.x[p]).length()).fold(0.0, f64::max)
     }
 }
 

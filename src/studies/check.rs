@@ -1,9 +1,9 @@
 //! `riser check`: the derived numbers of a scene, before anything runs.
 
 use crate::analysis::formulas::capture_speed_formula;
-use riser_kernels::coupling::MIN_GAS_FRACTION;
 use crate::scene::{FluidLimits, NormalLawSpec, Scene, TimeStepRule, FLUID_CFL, MIN_STEPS_PER_COLLISION};
 use riser_kernels::contact::Hertz;
+use riser_kernels::coupling::MIN_GAS_FRACTION;
 use std::fmt::Write;
 
 /// Bytes of state per particle, estimated as `riser bench` measures it.

@@ -11,12 +11,12 @@
 //! reported with its noise and not mistaken for bias.
 
 use crate::analysis;
-use crate::figures::{FigureError, TradeoffLadder, TradeoffPoint};
-use crate::studies::collision::{binary_collision, capture_speed, Outcome};
 use crate::analysis::diagnostics::Diagnostics;
+use crate::figures::{FigureError, TradeoffLadder, TradeoffPoint};
+use crate::run::state::ArchivedSimState;
 use crate::scene::{DiagnosticsSpec, NormalLawSpec};
 use crate::sim::{SimError, Simulation};
-use crate::run::state::ArchivedSimState;
+use crate::studies::collision::{binary_collision, capture_speed, Outcome};
 use crate::Scene;
 
 /// CPU time of this process so far [s], all threads (Linux: /proc/self/stat), so that a
@@ -94,7 +94,8 @@ pub fn ladder(knob: Knob, base: &Scene) -> Vec<Setting> {
             for speed in [1.0, 0.05] {
                 let mut s = base.clone();
                 let t = base.collision_time(speed);
-                s.normal_law = NormalLawSpec::Linear { stiffness: base.linear_stiffness_matching(speed, base.restitution) };
+                s.normal_law =
+                    NormalLawSpec::Linear { stiffness: base.linear_stiffness_matching(speed, base.restitution) };
                 // Same steps per collision as the reference has at 1 m/s.
                 s.dt = (base.dt * t / base.collision_time(1.0)).min(fluid_dt);
                 push(format!("linear, t_c of Hertz at {speed} m/s (dt {:.3e} s)", s.dt), s);
@@ -515,13 +516,16 @@ pub fn ladders(study: &[Vec<Trial>]) -> Vec<TradeoffLadder> {
         .collect()
 }
 
-
 /// Draws the study's figure into `out` (`figures::tradeoff`).
 ///
 /// # Errors
 /// `FigureError::Missing` when no setting ran with a finite cost and error; drawing or
 /// writing errors.
-pub fn figure(study: &[Vec<Trial>], tolerance: f64, out: &std::path::Path) -> Result<Vec<std::path::PathBuf>, FigureError> {
+pub fn figure(
+    study: &[Vec<Trial>],
+    tolerance: f64,
+    out: &std::path::Path,
+) -> Result<Vec<std::path::PathBuf>, FigureError> {
     let scene = study.iter().flatten().next().map_or_else(String::new, |t| t.setting.scene.name.clone());
     crate::figures::tradeoff(&scene, ladders(study), tolerance, out)
 }

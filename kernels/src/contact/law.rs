@@ -24,11 +24,11 @@ impl NormalLawSpec {
     pub fn elastic_collision_time(&self, speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
         match *self {
             Self::Hertz { youngs_modulus, poisson_ratio, .. } => {
-                Hertz::same_material(youngs_modulus, poisson_ratio, 0.0).elastic_collision_time(speed, radius_eff, mass_eff)
+                Hertz::same_material(youngs_modulus, poisson_ratio, 0.0)
+                    .elastic_collision_time(speed, radius_eff, mass_eff)
             }
-            Self::Linear { stiffness } => {
-                LinearSpringDashpot { stiffness, damping_ratio: 0.0 }.elastic_collision_time(speed, radius_eff, mass_eff)
-            }
+            Self::Linear { stiffness } => LinearSpringDashpot { stiffness, damping_ratio: 0.0 }
+                .elastic_collision_time(speed, radius_eff, mass_eff),
         }
     }
 }
