@@ -253,25 +253,24 @@ fn drive(
     outputs.push(Box::new(Progress::new(sim, end_step, options.progress)));
     let start = Instant::now();
     let mut ending = Ending::Finished;
+    let mut at = Products {
+        diagnostics,
+        series: &mut series,
+        dir,
+        last_checkpoint: &mut last_checkpoint,
+        notify: options.notify,
+    };
     while sim.clock().step < end_step {
         if let Err(error) = sim.step() {
             // The state is not written: the newest checkpoint on disk is the last good one.
             outputs.iter_mut().for_each(|o| o.abandon());
-            let _ = series.flush();
-            return Err(RunError::Sim { error, last_checkpoint });
+            let _ = at.series.flush();
+            return Err(RunError::Sim { error, last_checkpoint: at.last_checkpoint.take() });
         }
-        diagnostics.observe(sim.events());
-        let mut at = Products {
-            sim,
-            diagnostics,
-            series: &mut series,
-            dir,
-            last_checkpoint: &mut last_checkpoint,
-            notify: options.notify,
-        };
+        at.diagnostics.observe(sim.events());
         for output in &mut outputs {
-            if output.due(&at) {
-                output.write(&mut at)?;
+            if output.due(sim, &at) {
+                output.write(sim, &mut at)?;
             }
         }
         if flag.load(Ordering::Relaxed) {
@@ -280,16 +279,8 @@ fn drive(
         }
     }
     let wall = start.elapsed();
-    let mut at = Products {
-        sim,
-        diagnostics,
-        series: &mut series,
-        dir,
-        last_checkpoint: &mut last_checkpoint,
-        notify: options.notify,
-    };
     for output in &mut outputs {
-        output.finish(&mut at)?;
+        output.finish(sim, &mut at)?;
     }
     let steps = sim.clock().step - first_step;
     let n = sim.particles().len() as f64;

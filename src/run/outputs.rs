@@ -1,7 +1,8 @@
 //! What a run writes, each on its own schedule. An [`Output`] says whether it is due
 //! after a step, writes when it is, and finishes when the run ends; the drive loop is a
-//! loop over them (`run::drive`). Outputs write from the [`Products`] of the run: the
-//! simulation as it stands, its diagnostics, the time-series file and the run directory.
+//! loop over them (`run::drive`). Outputs read the simulation as it stands and write
+//! into the [`Products`] of the run: its diagnostics, the time-series file, the run
+//! directory and the newest checkpoint.
 //!
 //! Their order is the order of the old loop, and it matters twice: a checkpoint comes
 //! after the row of its step (it syncs the series first, so it never refers to rows a
@@ -18,9 +19,8 @@ use riser_checkpoints::Meta;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-/// What the outputs of a run read and write.
+/// What the outputs of a run write into (the simulation is handed to them beside it).
 pub struct Products<'a> {
-    pub sim: &'a Simulation,
     pub diagnostics: &'a mut Diagnostics,
     pub series: &'a mut TimeSeries,
     pub dir: &'a RunDir,
@@ -31,12 +31,12 @@ pub struct Products<'a> {
 
 /// One output of a run.
 pub trait Output {
-    /// Whether the output writes after the step that brought the run to `at`.
-    fn due(&self, at: &Products) -> bool;
+    /// Whether the output writes after the step that brought `sim` where it stands.
+    fn due(&self, sim: &Simulation, at: &Products) -> bool;
     /// Writes the output of the step.
-    fn write(&mut self, at: &mut Products) -> Result<(), RunError>;
+    fn write(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError>;
     /// The run has ended (finished or interrupted); write what its end needs.
-    fn finish(&mut self, _at: &mut Products) -> Result<(), RunError> {
+    fn finish(&mut self, _sim: &Simulation, _at: &mut Products) -> Result<(), RunError> {
         Ok(())
     }
     /// The run has failed: let go without writing.
@@ -67,15 +67,15 @@ impl SeriesRows {
 impl Output for SeriesRows {
     // With gas a step advances a whole fluid step, so the row falls on the first
     // fluid-step end at or after its mark.
-    fn due(&self, at: &Products) -> bool {
-        at.sim.clock().step >= at.series.state().rows * self.every
+    fn due(&self, sim: &Simulation, at: &Products) -> bool {
+        sim.clock().step >= at.series.state().rows * self.every
     }
 
-    fn write(&mut self, at: &mut Products) -> Result<(), RunError> {
-        at.series.write_row(at.sim, at.diagnostics).map_err(io(at.dir.series_file()))
+    fn write(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
+        at.series.write_row(sim, at.diagnostics).map_err(io(at.dir.series_file()))
     }
 
-    fn finish(&mut self, at: &mut Products) -> Result<(), RunError> {
+    fn finish(&mut self, _sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
         at.series.flush().map_err(io(at.dir.series_file()))
     }
 }
@@ -117,13 +117,13 @@ impl Snapshots {
 }
 
 impl Output for Snapshots {
-    fn due(&self, at: &Products) -> bool {
-        at.sim.clock().step >= self.next
+    fn due(&self, sim: &Simulation, _at: &Products) -> bool {
+        sim.clock().step >= self.next
     }
 
-    fn write(&mut self, at: &mut Products) -> Result<(), RunError> {
-        Self::write_now(at.sim, at.dir)?;
-        self.next = (at.sim.clock().step / self.every + 1) * self.every;
+    fn write(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
+        Self::write_now(sim, at.dir)?;
+        self.next = (sim.clock().step / self.every + 1) * self.every;
         Ok(())
     }
 }
@@ -144,8 +144,8 @@ impl Checkpoints {
 
     /// Writes the state as a checkpoint, after making the time series and histograms
     /// durable, and rotates old ones.
-    fn write_now(&mut self, at: &mut Products) -> Result<(), RunError> {
-        let (sim, dir) = (at.sim, at.dir);
+    fn write_now(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
+        let dir = at.dir;
         at.series.sync().map_err(io(dir.series_file()))?;
         for (path, text) in [
             (dir.impacts_file(), at.diagnostics.impacts_csv()),
@@ -173,20 +173,20 @@ impl Checkpoints {
 }
 
 impl Output for Checkpoints {
-    fn due(&self, at: &Products) -> bool {
-        let by_steps = self.policy.every_steps.is_some_and(|k| at.sim.clock().step >= self.last_step + k);
+    fn due(&self, sim: &Simulation, _at: &Products) -> bool {
+        let by_steps = self.policy.every_steps.is_some_and(|k| sim.clock().step >= self.last_step + k);
         let by_wall = self.policy.every_seconds.is_some_and(|t| self.last_wall.elapsed().as_secs_f64() >= t);
         by_steps || by_wall
     }
 
-    fn write(&mut self, at: &mut Products) -> Result<(), RunError> {
-        self.write_now(at)
+    fn write(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
+        self.write_now(sim, at)
     }
 
     // The step of the last checkpoint is known; no need to reopen the file.
-    fn finish(&mut self, at: &mut Products) -> Result<(), RunError> {
-        if at.last_checkpoint.is_none() || self.last_step != at.sim.clock().step {
-            self.write_now(at)?;
+    fn finish(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
+        if at.last_checkpoint.is_none() || self.last_step != sim.clock().step {
+            self.write_now(sim, at)?;
         }
         Ok(())
     }
@@ -219,26 +219,26 @@ impl Progress {
 }
 
 impl Output for Progress {
-    fn due(&self, _at: &Products) -> bool {
+    fn due(&self, _sim: &Simulation, _at: &Products) -> bool {
         self.shown && self.last_draw.elapsed() > Duration::from_millis(200)
     }
 
-    fn write(&mut self, at: &mut Products) -> Result<(), RunError> {
+    fn write(&mut self, sim: &Simulation, _at: &mut Products) -> Result<(), RunError> {
         self.last_draw = Instant::now();
-        let (clock, dt) = (at.sim.clock(), at.sim.scene().dt);
+        let (clock, dt) = (sim.clock(), sim.scene().dt);
         let done = clock.step - self.first_step;
         let rate = done as f64 / self.start.elapsed().as_secs_f64();
         self.bar.set_message(format!(
             "{:.4} s of {:.4} s | {:.3e} particle-steps/s",
             clock.time,
             self.end_step as f64 * dt,
-            rate * at.sim.particles().len() as f64
+            rate * sim.particles().len() as f64
         ));
         self.bar.set_position(done);
         Ok(())
     }
 
-    fn finish(&mut self, _at: &mut Products) -> Result<(), RunError> {
+    fn finish(&mut self, _sim: &Simulation, _at: &mut Products) -> Result<(), RunError> {
         self.bar.finish_and_clear();
         Ok(())
     }
@@ -255,17 +255,17 @@ pub struct PackingNotice {
 }
 
 impl Output for PackingNotice {
-    fn due(&self, at: &Products) -> bool {
-        !self.told && at.sim.gas().is_some_and(|g| g.packing.floored_cells > 0)
+    fn due(&self, sim: &Simulation, _at: &Products) -> bool {
+        !self.told && sim.gas().is_some_and(|g| g.packing.floored_cells > 0)
     }
 
-    fn write(&mut self, at: &mut Products) -> Result<(), RunError> {
+    fn write(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
         self.told = true;
-        let packing = at.sim.gas().expect("due only with gas").packing;
+        let packing = sim.gas().expect("due only with gas").packing;
         (at.notify)(&format!(
             "t = {:.6} s: {} gas cell(s) hold more particle volume than random close packing (densest: cell \
              ({}, {}, {}) at gas fraction {:.3}); their gas fraction is floored at {} (said once per run)",
-            at.sim.clock().time,
+            sim.clock().time,
             packing.floored_cells,
             packing.densest_cell[0],
             packing.densest_cell[1],
