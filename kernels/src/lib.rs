@@ -12,6 +12,7 @@ pub mod drag;
 pub mod fork_join;
 pub mod gas;
 pub mod integrate;
+pub mod multirate;
 pub mod neighbours;
 pub mod pair;
 pub mod particles;

@@ -1,0 +1,442 @@
+//! Multi-rate DEM: over an interval of DEM sub-steps (a fluid step, or a fixed number of
+//! DEM steps without gas), a particle that no other can reach is in free flight and is
+//! advanced once, exactly; only the others are sub-stepped (issue 12).
+//!
+//! Free flight under the constant accelerations a DEM step holds (gravity, the gas force
+//! held over a fluid step) is what symplectic Euler integrates exactly up to round-off:
+//! after sub-steps h_1..h_n, v = v0 + a T and x = x0 + v0 T + a S with T = Σ h_k and
+//! S = Σ_k h_k (h_1 + ... + h_k). The driver accumulates T and S along its own schedule
+//! (`FlightClock`), so a shortened last sub-step is covered too.
+//!
+//! Who is free follows from the state at the interval's start alone:
+//! - every particle moves at most `margin` = V (T + 2 dt) + A T²/2 over the interval, where
+//!   A bounds |gravity + held gas acceleration| and V = 1.25 max|v| + A T + 1 mm/s bounds
+//!   the speed of every sub-stepped particle. Free particles obey it by construction; the
+//!   sub-stepped ones are checked every step against V (`drift_active` reports a breach),
+//!   and at a breach the driver wakes every free particle (`advance_free` to that step) and
+//!   sub-steps all of them to the interval's end, so a contact is never missed;
+//! - a particle is free when it is in no contact and every candidate pair of it has a
+//!   surface gap over 2 margin (plus the law's reach beyond touching).
+//!
+//! The pairs come from the Verlet list, which holds every pair within `cutoff - 2 moved`
+//! (moved: the largest displacement since its rebuild); the driver rebuilds first when
+//! that does not cover `reach + 2 margin`. Either way the result is the same function of
+//! the positions, so trajectories do not depend on the rebuild schedule, the storage order
+//! or the thread count (every reduction here is an exact max or OR).
+
+use crate::neighbours::NeighbourList;
+use crate::integrate::Drift;
+use crate::fork_join::{split_reduce, Grain, Split};
+use crate::{Particles, PeriodicBox};
+
+/// Head room on the fastest particle's speed for the speed bound V: collisions between
+/// equal grains never make a particle faster than the faster of the two, and cohesion's
+/// well adds at most the capture speed, so 25% is a wide margin that is rarely breached.
+pub const SPEED_HEADROOM: f64 = 1.25;
+
+/// Floor of the speed bound V [m/s], so that a bed at rest still has a positive margin.
+pub const SPEED_FLOOR: f64 = 1e-3;
+
+/// Elapsed flight time T and its running integral S = Σ h_k T_k of an interval so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlightClock {
+    /// T = Σ h_k [s].
+    pub elapsed: f64,
+    /// S = Σ_k h_k T_k [s²], the weight of a constant acceleration in the position.
+    pub weighted: f64,
+}
+
+impl FlightClock {
+    /// Adds one sub-step of `h`, as the kick-then-drift integrator takes it.
+    pub fn tick(&mut self, h: f64) {
+        self.elapsed += h;
+        self.weighted += h * self.elapsed;
+    }
+}
+
+/// The motion bounds of an interval, from the state at its start.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Bounds {
+    /// Largest |v| [m/s].
+    pub fastest: f64,
+    /// Largest |gravity + held acceleration| [m/s²].
+    pub strongest: f64,
+    /// Largest displacement since the neighbour list's rebuild [m].
+    pub moved: f64,
+    /// Speed bound V of the sub-stepped particles [m/s].
+    pub speed_bound: f64,
+    /// Largest displacement of any particle over the interval, `margin` above [m].
+    pub margin: f64,
+}
+
+struct Columns<'a> {
+    x: [&'a [f64]; 3],
+    v: [&'a [f64]; 3],
+    a: [&'a [f64]; 3],
+    reference: [&'a [f32]; 3],
+}
+
+impl Split for Columns<'_> {
+    fn len(&self) -> usize {
+        self.x[0].len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        fn cut<'b, T>(c: [&'b [T]; 3], mid: usize) -> ([&'b [T]; 3], [&'b [T]; 3]) {
+            // Absent columns (no held acceleration) stay empty on both sides.
+            let halves = c.map(|s| if s.is_empty() { (s, s) } else { s.split_at(mid) });
+            (halves.map(|h| h.0), halves.map(|h| h.1))
+        }
+        let (x, v, a, r) = (cut(self.x, mid), cut(self.v, mid), cut(self.a, mid), cut(self.reference, mid));
+        (Self { x: x.0, v: v.0, a: a.0, reference: r.0 }, Self { x: x.1, v: v.1, a: a.1, reference: r.1 })
+    }
+}
+
+/// The interval's bounds: one streaming pass over every particle (exact maxima).
+/// `interval` is T, `dt` the DEM step; `gravity` is applied to all, the held
+/// acceleration columns only when present.
+#[must_use]
+pub fn bounds(p: &Particles, list: &NeighbourList, bx: &PeriodicBox, gravity: [f64; 3], interval: f64, dt: f64) -> Bounds {
+    let held = p.ax.len() == p.len();
+    let empty: &[f64] = &[];
+    let whole = Columns {
+        x: [&p.x, &p.y, &p.z],
+        v: [&p.vx, &p.vy, &p.vz],
+        a: if held { [&p.ax, &p.ay, &p.az] } else { [empty; 3] },
+        reference: [&list.ref_x, &list.ref_y, &list.ref_z],
+    };
+    let [lx, ly, lz] = bx.length;
+    let [hx, hy, hz] = bx.half;
+    let (v2, a2, d2) = split_reduce(
+        whole,
+        Grain::Stream,
+        &|_, c: Columns<'_>| {
+            let (mut v2, mut a2, mut d2) = (0.0f64, 0.0f64, 0.0f64);
+            for k in 0..c.x[0].len() {
+                let v = [c.v[0][k], c.v[1][k], c.v[2][k]];
+                v2 = v2.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                let a = if held {
+                    [gravity[0] + c.a[0][k], gravity[1] + c.a[1][k], gravity[2] + c.a[2][k]]
+                } else {
+                    gravity
+                };
+                a2 = a2.max(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+                let dx = PeriodicBox::minimum_image(c.x[0][k] - f64::from(c.reference[0][k]), lx, hx);
+                let dy = PeriodicBox::minimum_image(c.x[1][k] - f64::from(c.reference[1][k]), ly, hy);
+                let dz = PeriodicBox::minimum_image(c.x[2][k] - f64::from(c.reference[2][k]), lz, hz);
+                d2 = d2.max(dx * dx + dy * dy + dz * dz);
+            }
+            (v2, a2, d2)
+        },
+        &|a, b| (a.0.max(b.0), a.1.max(b.1), a.2.max(b.2)),
+    );
+    let (fastest, strongest) = (v2.sqrt(), a2.sqrt());
+    let speed_bound = SPEED_HEADROOM * fastest + strongest * interval + SPEED_FLOOR;
+    let margin = speed_bound * (interval + 2.0 * dt) + 0.5 * strongest * interval * interval;
+    Bounds { fastest, strongest, moved: d2.sqrt(), speed_bound, margin }
+}
+
+/// Whether the list, last rebuilt for `cutoff`, still holds every pair within
+/// `reach + 2 margin` (else rebuild, then ask again).
+#[must_use]
+pub fn list_covers(b: &Bounds, cutoff: f64, reach: f64) -> bool {
+    cutoff - 2.0 * b.moved > reach + 2.0 * b.margin
+}
+
+/// Splits the slots into `active` (sub-stepped) and `free` (ascending each) for an
+/// interval: a particle is active when a candidate pair of it is in contact (any contact
+/// bit) or within `reach + 2 margin` centre to centre. `is_active` is scratch (one flag
+/// per slot). Call only when [`list_covers`] holds.
+pub fn classify(
+    p: &Particles,
+    list: &NeighbourList,
+    bx: &PeriodicBox,
+    reach: f64,
+    margin: f64,
+    is_active: &mut Vec<bool>,
+    active: &mut Vec<u32>,
+    free: &mut Vec<u32>,
+) {
+    is_active.clear();
+    is_active.resize(p.len(), false);
+    let near = reach + 2.0 * margin;
+    let near_sq = near * near;
+    let [lx, ly, lz] = bx.length;
+    let [hx, hy, hz] = bx.half;
+    for k in 0..list.pair_count() {
+        let (i, j) = (list.pair_i[k] as usize, list.pair_j[k] as usize);
+        let dx = PeriodicBox::minimum_image(p.x[j] - p.x[i], lx, hx);
+        let dy = PeriodicBox::minimum_image(p.y[j] - p.y[i], ly, hy);
+        let dz = PeriodicBox::minimum_image(p.z[j] - p.z[i], lz, hz);
+        // A non-finite distance compares false: such a pair is kept active, where the
+        // health check will name it.
+        if list.contact[k] != 0 || !(dx * dx + dy * dy + dz * dz > near_sq) {
+            is_active[i] = true;
+            is_active[j] = true;
+        }
+    }
+    slot_lists(is_active, active, free);
+}
+
+/// Rebuilds the ascending slot lists from the per-slot flags (after a rebuild permuted
+/// the slots, the driver re-derives the flags from ids and calls this).
+pub fn slot_lists(is_active: &[bool], active: &mut Vec<u32>, free: &mut Vec<u32>) {
+    active.clear();
+    free.clear();
+    for (k, &a) in is_active.iter().enumerate() {
+        if a {
+            active.push(k as u32);
+        } else {
+            free.push(k as u32);
+        }
+    }
+}
+
+/// The columns of the slots in `slots` (ascending), from slot `base` on.
+struct Listed<'a> {
+    slots: &'a [u32],
+    base: usize,
+    x: [&'a mut [f64]; 3],
+    v: [&'a mut [f64]; 3],
+}
+
+impl Split for Listed<'_> {
+    fn len(&self) -> usize {
+        self.slots.len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let cut = self.slots[mid] as usize - self.base;
+        let (sa, sb) = self.slots.split_at(mid);
+        let [x, y, z] = self.x.map(|c| c.split_at_mut(cut));
+        let [vx, vy, vz] = self.v.map(|c| c.split_at_mut(cut));
+        (
+            Self { slots: sa, base: self.base, x: [x.0, y.0, z.0], v: [vx.0, vy.0, vz.0] },
+            Self { slots: sb, base: self.base + cut, x: [x.1, y.1, z.1], v: [vx.1, vy.1, vz.1] },
+        )
+    }
+}
+
+/// What a pass over the sub-stepped particles saw.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ActiveDrift {
+    pub drift: Drift,
+    /// Some sub-stepped particle is faster than the interval's speed bound.
+    pub beyond_speed_bound: bool,
+}
+
+/// `integrate::drift` over the slots in `active` only (kick by gravity and the held
+/// acceleration, drift, wrap, skin trigger), also reporting whether any of them is now
+/// faster than `speed_bound`.
+#[allow(clippy::too_many_arguments)]
+pub fn drift_active<const GRAVITY: bool, const EXTERNAL: bool>(
+    p: &mut Particles,
+    active: &[u32],
+    list: &NeighbourList,
+    bx: &PeriodicBox,
+    dt: f64,
+    gravity: [f64; 3],
+    trigger: f64,
+    speed_bound: f64,
+) -> ActiveDrift {
+    let whole =
+        Listed { slots: active, base: 0, x: [&mut p.x, &mut p.y, &mut p.z], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
+    let held = [&p.ax[..], &p.ay[..], &p.az[..]];
+    let reference = [&list.ref_x[..], &list.ref_y[..], &list.ref_z[..]];
+    let gravity_kick = gravity.map(|g| g * dt);
+    let (trigger_sq, bound_sq) = (trigger * trigger, speed_bound * speed_bound);
+    let [lx, ly, lz] = bx.length;
+    let [hx, hy, hz] = bx.half;
+    split_reduce(
+        whole,
+        Grain::Stream,
+        &|_, part: Listed<'_>| {
+            let Listed { slots, base, x: [x, y, z], v: [vx, vy, vz] } = part;
+            let (mut beyond, mut non_finite, mut fast) = (false, false, false);
+            for &slot in slots {
+                let (s, k) = (slot as usize, slot as usize - base);
+                if GRAVITY {
+                    vx[k] += gravity_kick[0];
+                    vy[k] += gravity_kick[1];
+                    vz[k] += gravity_kick[2];
+                }
+                if EXTERNAL {
+                    vx[k] += held[0][s] * dt;
+                    vy[k] += held[1][s] * dt;
+                    vz[k] += held[2][s] * dt;
+                }
+                x[k] = PeriodicBox::wrap(x[k] + vx[k] * dt, lx);
+                y[k] = PeriodicBox::wrap(y[k] + vy[k] * dt, ly);
+                z[k] = PeriodicBox::wrap(z[k] + vz[k] * dt, lz);
+                let dx = PeriodicBox::minimum_image(x[k] - f64::from(reference[0][s]), lx, hx);
+                let dy = PeriodicBox::minimum_image(y[k] - f64::from(reference[1][s]), ly, hy);
+                let dz = PeriodicBox::minimum_image(z[k] - f64::from(reference[2][s]), lz, hz);
+                let d2 = dx * dx + dy * dy + dz * dz;
+                beyond |= d2 > trigger_sq;
+                non_finite |= !(d2 < f64::INFINITY);
+                let v2 = vx[k] * vx[k] + vy[k] * vy[k] + vz[k] * vz[k];
+                fast |= !(v2 <= bound_sq);
+            }
+            ActiveDrift { drift: Drift { beyond_trigger: beyond, non_finite }, beyond_speed_bound: fast }
+        },
+        &|a: ActiveDrift, b: ActiveDrift| ActiveDrift {
+            drift: Drift {
+                beyond_trigger: a.drift.beyond_trigger | b.drift.beyond_trigger,
+                non_finite: a.drift.non_finite | b.drift.non_finite,
+            },
+            beyond_speed_bound: a.beyond_speed_bound | b.beyond_speed_bound,
+        },
+    )
+}
+
+/// Advances the particles in `free` (ascending slots, at rest in the interval so far) by
+/// the flight `clock` in closed form under gravity and their held acceleration, wraps
+/// them, and reports the skin trigger and finiteness as `drift` does.
+#[allow(clippy::too_many_arguments)]
+pub fn advance_free<const GRAVITY: bool, const EXTERNAL: bool>(
+    p: &mut Particles,
+    free: &[u32],
+    list: &NeighbourList,
+    bx: &PeriodicBox,
+    clock: FlightClock,
+    gravity: [f64; 3],
+    trigger: f64,
+) -> Drift {
+    let whole =
+        Listed { slots: free, base: 0, x: [&mut p.x, &mut p.y, &mut p.z], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
+    let held = [&p.ax[..], &p.ay[..], &p.az[..]];
+    let reference = [&list.ref_x[..], &list.ref_y[..], &list.ref_z[..]];
+    let FlightClock { elapsed: t, weighted: w } = clock;
+    let trigger_sq = trigger * trigger;
+    let [lx, ly, lz] = bx.length;
+    let [hx, hy, hz] = bx.half;
+    split_reduce(
+        whole,
+        Grain::Stream,
+        &|_, part: Listed<'_>| {
+            let Listed { slots, base, x: [x, y, z], v: [vx, vy, vz] } = part;
+            let (mut beyond, mut non_finite) = (false, false);
+            for &slot in slots {
+                let (s, k) = (slot as usize, slot as usize - base);
+                let mut a = if GRAVITY { gravity } else { [0.0; 3] };
+                if EXTERNAL {
+                    a = [a[0] + held[0][s], a[1] + held[1][s], a[2] + held[2][s]];
+                }
+                x[k] = PeriodicBox::wrap(x[k] + vx[k] * t + a[0] * w, lx);
+                y[k] = PeriodicBox::wrap(y[k] + vy[k] * t + a[1] * w, ly);
+                z[k] = PeriodicBox::wrap(z[k] + vz[k] * t + a[2] * w, lz);
+                vx[k] += a[0] * t;
+                vy[k] += a[1] * t;
+                vz[k] += a[2] * t;
+                let dx = PeriodicBox::minimum_image(x[k] - f64::from(reference[0][s]), lx, hx);
+                let dy = PeriodicBox::minimum_image(y[k] - f64::from(reference[1][s]), ly, hy);
+                let dz = PeriodicBox::minimum_image(z[k] - f64::from(reference[2][s]), lz, hz);
+                let d2 = dx * dx + dy * dy + dz * dz;
+                beyond |= d2 > trigger_sq;
+                non_finite |= !(d2 < f64::INFINITY);
+            }
+            Drift { beyond_trigger: beyond, non_finite }
+        },
+        &|a: Drift, b: Drift| Drift {
+            beyond_trigger: a.beyond_trigger | b.beyond_trigger,
+            non_finite: a.non_finite | b.non_finite,
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::drift;
+
+    fn lone(velocity: [f64; 3], held: [f64; 3]) -> Particles {
+        let mut p = Particles::with_capacity(1);
+        p.push(0, [1e-6, 2e-3, 3e-3], velocity, 3.45e-5, 4.3e-10);
+        p.ax = vec![held[0]];
+        p.ay = vec![held[1]];
+        p.az = vec![held[2]];
+        p
+    }
+
+    /// Free flight in closed form is what the sub-steps integrate: the same state to
+    /// round-off after 99 whole steps and a shortened last one, across the seam.
+    #[test]
+    fn closed_form_flight_matches_the_sub_steps() {
+        let bx = PeriodicBox::new([2.07e-3, 8.28e-3, 2.07e-3]);
+        let (g, held) = ([0.0, -9.8, 0.0], [0.3, 11.0, -0.7]);
+        let mut stepped = lone([-0.2, -0.5, 0.1], held);
+        let mut closed = stepped.clone();
+        let mut list = NeighbourList::default();
+        list.ref_x = vec![stepped.x[0] as f32];
+        list.ref_y = vec![stepped.y[0] as f32];
+        list.ref_z = vec![stepped.z[0] as f32];
+        let mut clock = FlightClock::default();
+        let (h, last) = (1e-7, 0.37e-7);
+        for k in 0..100 {
+            let step = if k == 99 { last } else { h };
+            drift::<true, true>(&mut stepped, &list, &bx, step, g, 1.0);
+            clock.tick(step);
+        }
+        advance_free::<true, true>(&mut closed, &[0], &list, &bx, clock, g, 1.0);
+        assert!(stepped.x[0] > 1e-3, "the particle should have crossed the x seam");
+        let seam = |a: f64, b: f64, l: f64| PeriodicBox::minimum_image(a - b, l, 0.5 * l);
+        for (a, b, scale) in [
+            (seam(stepped.x[0], closed.x[0], bx.length[0]) + 1.0, 1.0, 1e-2),
+            (stepped.y[0], closed.y[0], 1e-2),
+            (stepped.z[0], closed.z[0], 1e-2),
+            (stepped.vx[0], closed.vx[0], 1.0),
+            (stepped.vy[0], closed.vy[0], 1.0),
+            (stepped.vz[0], closed.vz[0], 1.0),
+        ] {
+            assert!((a - b).abs() < 1e-14 * scale, "stepped {a} closed {b}");
+        }
+    }
+
+    /// A particle whose pair is in contact, or within reach + 2 margin, is active; one
+    /// farther away is free; the lists are ascending and partition the slots.
+    #[test]
+    fn classification_keeps_contacts_and_close_pairs_active() {
+        let bx = PeriodicBox::new([1e-2, 1e-2, 1e-2]);
+        let mut p = Particles::with_capacity(6);
+        let r = 3.45e-5;
+        // 0-1 touching across the x seam, 2-3 close, 4-5 in a pair beyond the margin.
+        for (id, x) in [(0, [1e-2 - 0.5 * r, 5e-3, 5e-3]), (1, [1.4 * r, 5e-3, 5e-3]), (2, [3e-3, 3e-3, 3e-3]), (3, [3e-3 + 2.0 * r + 1e-6, 3e-3, 3e-3]), (4, [7e-3, 7e-3, 7e-3]), (5, [7e-3 + 2.0 * r + 1e-4, 7e-3, 7e-3])] {
+            p.push(id, x, [0.0; 3], r, 4.3e-10);
+        }
+        let list = NeighbourList {
+            pair_i: vec![0, 2, 4],
+            pair_j: vec![1, 3, 5],
+            contact: vec![crate::neighbours::IN_CONTACT, 0, 0],
+            ..NeighbourList::default()
+        };
+        let (mut flags, mut active, mut free) = (Vec::new(), Vec::new(), Vec::new());
+        classify(&p, &list, &bx, 2.0 * r, 1e-6, &mut flags, &mut active, &mut free);
+        assert_eq!(active, vec![0, 1, 2, 3]);
+        assert_eq!(free, vec![4, 5]);
+        // A wider margin takes the far pair in as well.
+        classify(&p, &list, &bx, 2.0 * r, 6e-5, &mut flags, &mut active, &mut free);
+        assert_eq!(active, vec![0, 1, 2, 3, 4, 5]);
+        assert!(free.is_empty());
+    }
+
+    /// The bounds are exact maxima and the margin covers the fastest particle's flight.
+    #[test]
+    fn bounds_cover_the_fastest_flight() {
+        let bx = PeriodicBox::new([1e-2, 1e-2, 1e-2]);
+        let mut p = lone([0.3, 0.4, 0.0], [0.0, 2.0, 0.0]);
+        p.push(1, [5e-3, 5e-3, 5e-3], [0.0, -1.0, 0.0], 3.45e-5, 4.3e-10);
+        p.ax.push(0.0);
+        p.ay.push(0.0);
+        p.az.push(0.0);
+        let list = NeighbourList {
+            ref_x: p.x.iter().map(|&x| x as f32).collect(),
+            ref_y: p.y.iter().map(|&x| x as f32).collect(),
+            ref_z: p.z.iter().map(|&x| x as f32).collect(),
+            ..NeighbourList::default()
+        };
+        let b = bounds(&p, &list, &bx, [0.0, -9.8, 0.0], 1e-5, 1e-7);
+        assert_eq!(b.fastest, 1.0);
+        assert!((b.strongest - 9.8).abs() < 1e-12);
+        assert!(b.moved < 1e-9);
+        assert!(b.margin > 1.0 * 1e-5 + 0.5 * 9.8 * 1e-10);
+        assert!(b.speed_bound > 1.0);
+    }
+}
