@@ -91,6 +91,9 @@ pub struct Scene {
     pub duration: f64,
     /// Verlet skin [m].
     pub skin: f64,
+    /// Multi-rate DEM: particles out of every other's reach over an interval fly free in
+    /// closed form (default: on with gas; off without, where it makes a step an interval).
+    pub multirate: bool,
     /// Time between time-series rows, i.e. diagnostic samples [s].
     pub output_interval: f64,
     /// Time between VTK snapshots [s], if any.

@@ -153,6 +153,7 @@ pub struct Time {
     pub dt: Option<f64>,
     pub dt_fraction: Option<f64>,
     pub reference_speed: Option<f64>,
+    pub multirate: Option<bool>,
 }
 
 #[derive(Debug, Deserialize, Default)]

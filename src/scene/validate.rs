@@ -48,6 +48,7 @@ pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
         dt_rule: TimeStepRule::Absolute,
         duration: t.duration,
         skin: 0.0,
+        multirate: false,
         output_interval: 0.0,
         snapshot_interval: None,
         diagnostics: DiagnosticsSpec {
@@ -69,6 +70,9 @@ pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
     if let Some(g) = &raw.gas {
         gas(g, &mut scene)?;
     }
+    // Multi-rate stepping is exact to round-off (kernels::multirate); without gas it
+    // makes one step() an interval of DEM steps, so there it is asked for.
+    scene.multirate = t.multirate.unwrap_or(scene.gas.is_some());
     Ok(scene)
 }
 

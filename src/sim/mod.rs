@@ -13,6 +13,7 @@ pub mod gas;
 pub mod health;
 pub mod history;
 pub mod init;
+pub mod multirate;
 pub mod rng;
 
 use crate::scene::Scene;
@@ -21,7 +22,7 @@ use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, Step
 use crate::sim::rng::Rng;
 pub use riser_kernels::contact::Law;
 use riser_kernels::gas::flow::GasState;
-use riser_kernels::integrate::{contact_kick, drift};
+use riser_kernels::integrate::contact_kick;
 use riser_kernels::neighbours::IN_CONTACT;
 use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
 use riser_kernels::with_law;
@@ -105,6 +106,8 @@ pub struct Simulation {
     began_scratch: Vec<(PairKey, ContactRecord)>,
     ended_scratch: Vec<PairKey>,
     slot_scratch: Vec<u32>,
+    /// Multi-rate stepping, when the scene asks for it.
+    multirate: Option<multirate::Multirate>,
 }
 
 impl Simulation {
@@ -208,6 +211,9 @@ impl Simulation {
     /// Zeroes the stage timers (benchmarks time only their timed steps).
     pub fn reset_timers(&mut self) {
         self.timers = StageTimers::default();
+        if let Some(m) = self.multirate.as_mut() {
+            m.stats = multirate::MultirateStats::default();
+        }
     }
 
     /// Sets the position and velocity of particle `id` as they stand (no rebuild is
@@ -240,6 +246,7 @@ impl Simulation {
     /// A simulation of given particles (ids 0..N in any storage order).
     pub fn from_particles(scene: Scene, particles: Particles) -> Result<Self, SimError> {
         let n = particles.len();
+        let multirate_on = scene.multirate;
         let mut seen = vec![false; n];
         for &id in &particles.id {
             match usize::try_from(id).ok().filter(|&i| i < n) {
@@ -276,6 +283,7 @@ impl Simulation {
             began_scratch: Vec::new(),
             ended_scratch: Vec::new(),
             slot_scratch: Vec::new(),
+            multirate: multirate_on.then(multirate::Multirate::default),
         })
     }
 
@@ -305,12 +313,23 @@ impl Simulation {
 
     /// Advances one step: with gas, one fluid step and its DEM sub-steps; without, one
     /// DEM step of `scene.dt`. `events` collects the contacts that began and ended in it.
+    ///
+    /// With multi-rate stepping (`time.multirate`), a step without gas is an interval of
+    /// [`multirate::INTERVAL_STEPS`] DEM steps, so that every step ends with every
+    /// particle at the step's time.
     pub fn step(&mut self) -> Result<(), SimError> {
         self.events.clear();
+        let dt = self.scene.dt;
         if self.gas.is_some() {
             self.fluid_step()
+        } else if self.multirate.is_some() {
+            self.begin_interval(multirate::INTERVAL_STEPS as f64 * dt, dt);
+            for _ in 0..multirate::INTERVAL_STEPS {
+                self.dem_step(dt)?;
+            }
+            self.end_interval(dt)
         } else {
-            self.dem_step(self.scene.dt)
+            self.dem_step(dt)
         }
     }
 
@@ -339,10 +358,12 @@ impl Simulation {
         let g = gas.state.mean_gradient;
         let box_volume = self.bx.volume();
         self.gas = Some(gas);
+        self.begin_interval(dt_fluid, dt);
         for k in 0..substeps {
             let h = if k + 1 == substeps { dt_fluid - (substeps - 1) as f64 * dt } else { dt };
             self.dem_step(h)?;
         }
+        self.end_interval(dt)?;
         let p = self.particles.momentum_in_order(&self.slots_by_id());
         let gas = self.gas.as_mut().expect("restored above");
         let q = gas.momentum();
@@ -398,14 +419,7 @@ impl Simulation {
         let t3 = Instant::now();
 
         contact_kick(&mut self.particles, &self.neighbours, dt);
-        let trigger = 0.5 * self.scene.skin;
-        let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
-        let drift = match (self.scene.gravity, self.gas.is_some()) {
-            (Some(g), true) => drift::<true, true>(p, list, bx, dt, g, trigger),
-            (Some(g), false) => drift::<true, false>(p, list, bx, dt, g, trigger),
-            (None, true) => drift::<false, true>(p, list, bx, dt, [0.0; 3], trigger),
-            (None, false) => drift::<false, false>(p, list, bx, dt, [0.0; 3], trigger),
-        };
+        let drift = self.drift_particles(dt);
         if drift.non_finite {
             return Err(self.non_finite(dt));
         }
@@ -441,6 +455,7 @@ impl Simulation {
             }
         }
         self.needs_rebuild = false;
+        self.remap_interval();
     }
 
     fn update_history(&mut self) {

@@ -1,0 +1,168 @@
+//! Multi-rate stepping (issue 12): each interval (a fluid step, or [`INTERVAL_STEPS`] DEM
+//! steps without gas) the particles no other can reach fly free and are advanced once in
+//! closed form; the rest are sub-stepped. The kernels and the argument for why no contact
+//! is missed are in `riser_kernels::multirate`; this is the bookkeeping around them.
+
+use super::{SimError, Simulation};
+use riser_kernels::integrate::{drift, Drift};
+use riser_kernels::multirate::{
+    advance_free, bounds, classify, drift_active, list_covers, slot_lists, Bounds, FlightClock,
+};
+
+/// DEM steps per interval in scenes without gas: 1e-5 s at the paper's step, the same
+/// interval as its fluid step.
+pub const INTERVAL_STEPS: u64 = 100;
+
+/// What multi-rate stepping did, summed since the timers were last reset.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MultirateStats {
+    /// Intervals taken.
+    pub intervals: u64,
+    /// Particles sub-stepped, summed over the intervals (divide by intervals x N).
+    pub active: u64,
+    /// Particles in the system, summed over the intervals.
+    pub particles: u64,
+    /// Intervals where a sub-stepped particle outran the speed bound, so every particle
+    /// was sub-stepped from there on.
+    pub woken: u64,
+    /// Intervals whose margin the neighbour list could not cover, so every particle was
+    /// sub-stepped.
+    pub uncovered: u64,
+}
+
+impl MultirateStats {
+    /// Mean fraction of particles sub-stepped per interval.
+    #[must_use]
+    pub fn active_fraction(&self) -> f64 {
+        self.active as f64 / self.particles.max(1) as f64
+    }
+}
+
+/// The state of the current interval.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Multirate {
+    /// Per id: sub-stepped in this interval (survives the slot permutation of a rebuild).
+    active_by_id: Vec<bool>,
+    /// Per slot, scratch of the classification.
+    is_active: Vec<bool>,
+    /// Sub-stepped and free slots, ascending.
+    active: Vec<u32>,
+    free: Vec<u32>,
+    bounds: Bounds,
+    flight: FlightClock,
+    /// Every particle is sub-stepped for the rest of the interval (none is in free flight).
+    all_active: bool,
+    pub(super) stats: MultirateStats,
+}
+
+impl Simulation {
+    /// Starts an interval of `interval` seconds of DEM steps of `dt`: classifies every
+    /// particle from the present state (rebuilding the list first when it cannot cover
+    /// the interval's margin).
+    pub(super) fn begin_interval(&mut self, interval: f64, dt: f64) {
+        let Some(mut m) = self.multirate.take() else { return };
+        if self.needs_rebuild {
+            self.rebuild();
+            self.timers.rebuilds += 1;
+        }
+        let gravity = self.scene.gravity.unwrap_or([0.0; 3]);
+        let reach = self.cutoff - self.scene.skin;
+        let mut b = bounds(&self.particles, &self.neighbours, &self.bx, gravity, interval, dt);
+        if !list_covers(&b, self.cutoff, reach) {
+            self.rebuild();
+            self.timers.rebuilds += 1;
+            b = bounds(&self.particles, &self.neighbours, &self.bx, gravity, interval, dt);
+        }
+        m.bounds = b;
+        m.flight = FlightClock::default();
+        m.all_active = !list_covers(&b, self.cutoff, reach);
+        let n = self.particles.len();
+        if m.all_active {
+            m.stats.uncovered += 1;
+            m.stats.active += n as u64;
+        } else {
+            classify(&self.particles, &self.neighbours, &self.bx, reach, b.margin, &mut m.is_active, &mut m.active, &mut m.free);
+            m.active_by_id.resize(n, false);
+            for (slot, &id) in self.particles.id.iter().enumerate() {
+                m.active_by_id[id as usize] = m.is_active[slot];
+            }
+            m.stats.active += m.active.len() as u64;
+        }
+        m.stats.intervals += 1;
+        m.stats.particles += n as u64;
+        self.multirate = Some(m);
+    }
+
+    /// After a rebuild inside an interval: the slots moved, so the lists follow the ids.
+    pub(super) fn remap_interval(&mut self) {
+        if let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active && !m.active_by_id.is_empty()) {
+            m.is_active.clear();
+            m.is_active.extend(self.particles.id.iter().map(|&id| m.active_by_id[id as usize]));
+            slot_lists(&m.is_active, &mut m.active, &mut m.free);
+        }
+    }
+
+    /// Kick and drift of one DEM step of `dt`: over the sub-stepped particles only while
+    /// an interval has free ones, else over all. A sub-stepped particle beyond the speed
+    /// bound wakes the free ones (brought to this step in closed form).
+    pub(super) fn drift_particles(&mut self, dt: f64) -> Drift {
+        let trigger = 0.5 * self.scene.skin;
+        let (gravity, held) = (self.scene.gravity, self.gas.is_some());
+        let g = gravity.unwrap_or([0.0; 3]);
+        let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
+        macro_rules! dispatch {
+            ($kernel:ident, $($arg:expr),*) => {
+                match (gravity.is_some(), held) {
+                    (true, true) => $kernel::<true, true>($($arg),*),
+                    (true, false) => $kernel::<true, false>($($arg),*),
+                    (false, true) => $kernel::<false, true>($($arg),*),
+                    (false, false) => $kernel::<false, false>($($arg),*),
+                }
+            };
+        }
+        let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else {
+            return dispatch!(drift, p, list, bx, dt, g, trigger);
+        };
+        let step = dispatch!(drift_active, p, &m.active, list, bx, dt, g, trigger, m.bounds.speed_bound);
+        m.flight.tick(dt);
+        if !step.beyond_speed_bound {
+            return step.drift;
+        }
+        let woken = dispatch!(advance_free, p, &m.free, list, bx, m.flight, g, trigger);
+        m.all_active = true;
+        m.stats.woken += 1;
+        m.stats.active += m.free.len() as u64;
+        Drift {
+            beyond_trigger: step.drift.beyond_trigger | woken.beyond_trigger,
+            non_finite: step.drift.non_finite | woken.non_finite,
+        }
+    }
+
+    /// Ends the interval: the free particles fly to its end in closed form.
+    pub(super) fn end_interval(&mut self, dt: f64) -> Result<(), SimError> {
+        let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else { return Ok(()) };
+        let trigger = 0.5 * self.scene.skin;
+        let gravity = self.scene.gravity;
+        let g = gravity.unwrap_or([0.0; 3]);
+        let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
+        let flight = m.flight;
+        let landed = match (gravity.is_some(), self.gas.is_some()) {
+            (true, true) => advance_free::<true, true>(p, &m.free, list, bx, flight, g, trigger),
+            (true, false) => advance_free::<true, false>(p, &m.free, list, bx, flight, g, trigger),
+            (false, true) => advance_free::<false, true>(p, &m.free, list, bx, flight, g, trigger),
+            (false, false) => advance_free::<false, false>(p, &m.free, list, bx, flight, g, trigger),
+        };
+        m.all_active = true;
+        self.needs_rebuild |= landed.beyond_trigger;
+        if landed.non_finite {
+            return Err(self.non_finite(dt));
+        }
+        Ok(())
+    }
+
+    /// What multi-rate stepping did since the timers were reset, when it is on.
+    #[must_use]
+    pub fn multirate_stats(&self) -> Option<MultirateStats> {
+        self.multirate.as_ref().map(|m| m.stats)
+    }
+}
