@@ -39,6 +39,8 @@ pub struct StageTimers {
     pub pair_forces: Duration,
     pub history: Duration,
     pub integrate: Duration,
+    /// Multi-rate classification and closed-form free flight.
+    pub free_flight: Duration,
     pub rebuilds: u64,
     pub steps: u64,
 }

@@ -4,6 +4,7 @@
 //! is missed are in `riser_kernels::multirate`; this is the bookkeeping around them.
 
 use super::{SimError, Simulation};
+use std::time::Instant;
 use riser_kernels::integrate::{drift, Drift};
 use riser_kernels::multirate::{
     advance_free, bounds, classify, drift_active, list_covers, slot_lists, Bounds, FlightClock,
@@ -61,16 +62,20 @@ impl Simulation {
     /// the interval's margin).
     pub(super) fn begin_interval(&mut self, interval: f64, dt: f64) {
         let Some(mut m) = self.multirate.take() else { return };
+        let start = Instant::now();
         if self.needs_rebuild {
             self.rebuild();
             self.timers.rebuilds += 1;
         }
+        let mut rebuilt = start.elapsed();
         let gravity = self.scene.gravity.unwrap_or([0.0; 3]);
         let reach = self.cutoff - self.scene.skin;
         let mut b = bounds(&self.particles, &self.neighbours, &self.bx, gravity, interval, dt);
         if !list_covers(&b, self.cutoff, reach) {
+            let again = Instant::now();
             self.rebuild();
             self.timers.rebuilds += 1;
+            rebuilt += again.elapsed();
             b = bounds(&self.particles, &self.neighbours, &self.bx, gravity, interval, dt);
         }
         m.bounds = b;
@@ -91,6 +96,8 @@ impl Simulation {
         m.stats.intervals += 1;
         m.stats.particles += n as u64;
         self.multirate = Some(m);
+        self.timers.rebuild += rebuilt;
+        self.timers.free_flight += start.elapsed() - rebuilt;
     }
 
     /// After a rebuild inside an interval: the slots moved, so the lists follow the ids.
@@ -141,6 +148,7 @@ impl Simulation {
     /// Ends the interval: the free particles fly to its end in closed form.
     pub(super) fn end_interval(&mut self, dt: f64) -> Result<(), SimError> {
         let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else { return Ok(()) };
+        let start = Instant::now();
         let trigger = 0.5 * self.scene.skin;
         let gravity = self.scene.gravity;
         let g = gravity.unwrap_or([0.0; 3]);
@@ -154,6 +162,7 @@ impl Simulation {
         };
         m.all_active = true;
         self.needs_rebuild |= landed.beyond_trigger;
+        self.timers.free_flight += start.elapsed();
         if landed.non_finite {
             return Err(self.non_finite(dt));
         }

@@ -15,6 +15,8 @@ pub struct BenchReport {
     pub candidate_pairs: usize,
     pub contacts: usize,
     pub heap_bytes: usize,
+    /// Multi-rate stepping's counts, when it is on.
+    pub multirate: Option<crate::sim::multirate::MultirateStats>,
 }
 
 /// Runs `warmup` steps untimed, then `steps` timed steps.
@@ -42,6 +44,7 @@ pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchRepor
         candidate_pairs: sim.neighbour_pairs(),
         contacts: sim.history().active_count(),
         heap_bytes: sim.heap_bytes(),
+        multirate: sim.multirate_stats(),
     })
 }
 
@@ -56,7 +59,11 @@ impl std::fmt::Display for BenchReport {
         writeln!(f, "particle-steps/s     {:.4e}", self.particle_steps_per_second)?;
         writeln!(f, "ns per particle-step {:.3}", 1e9 * total / (self.steps as f64 * self.particles as f64))?;
         writeln!(f, "stage                 us/step   share")?;
-        let dem = self.timers.rebuild + self.timers.pair_forces + self.timers.history + self.timers.integrate;
+        let dem = self.timers.rebuild
+            + self.timers.pair_forces
+            + self.timers.history
+            + self.timers.integrate
+            + self.timers.free_flight;
         let gas = self.wall.saturating_sub(dem);
         for (name, d) in [
             ("gas (fluid steps)", gas),
@@ -64,6 +71,7 @@ impl std::fmt::Display for BenchReport {
             ("pair forces", self.timers.pair_forces),
             ("contact history", self.timers.history),
             ("integration", self.timers.integrate),
+            ("free flight", self.timers.free_flight),
         ] {
             writeln!(f, "  {name:<18} {:>8.3} {:>6.1}%", per_step(d), share(d))?;
         }
@@ -80,6 +88,17 @@ impl std::fmt::Display for BenchReport {
             self.candidate_pairs as f64 / self.particles.max(1) as f64
         )?;
         writeln!(f, "contacts             {}", self.contacts)?;
+        match self.multirate {
+            Some(m) => writeln!(
+                f,
+                "multirate            on: {:.2}% of particles sub-stepped per interval ({} intervals, {} woken, {} uncovered)",
+                100.0 * m.active_fraction(),
+                m.intervals,
+                m.woken,
+                m.uncovered
+            )?,
+            None => writeln!(f, "multirate            off")?,
+        }
         write!(
             f,
             "memory               {:.1} bytes per particle (state, cell list, pair list, history)",
