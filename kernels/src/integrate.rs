@@ -45,8 +45,15 @@ impl Split for Kicked<'_> {
 /// order) and kicks its velocity by f dt / m. Particles with no candidate pair keep the
 /// zero force the rebuild gave them.
 pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
+    contact_kick_slots(p, list, &list.touched, dt);
+}
+
+/// [`contact_kick`] for the slots in `touched` only (ascending, each with candidate
+/// pairs): multi-rate stepping passes the sub-stepped ones, since a particle in free
+/// flight has no force to gather.
+pub fn contact_kick_slots(p: &mut Particles, list: &NeighbourList, touched: &[u32], dt: f64) {
     let whole = Kicked {
-        touched: &list.touched,
+        touched,
         base: 0,
         f: [&mut p.fx, &mut p.fy, &mut p.fz],
         v: [&mut p.vx, &mut p.vy, &mut p.vz],

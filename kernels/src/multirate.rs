@@ -191,6 +191,19 @@ pub fn slot_lists(is_active: &[bool], active: &mut Vec<u32>, free: &mut Vec<u32>
     }
 }
 
+/// The pairs of two sub-stepped particles and the sub-stepped slots with candidate pairs
+/// (ascending each): what the pair kernel and the contact kick visit in an interval. No
+/// other pair can touch before it ends.
+pub fn interval_lists(list: &NeighbourList, is_active: &[bool], pairs: &mut Vec<u32>, touched: &mut Vec<u32>) {
+    pairs.clear();
+    pairs.extend(
+        (0..list.pair_count() as u32)
+            .filter(|&k| is_active[list.pair_i[k as usize] as usize] && is_active[list.pair_j[k as usize] as usize]),
+    );
+    touched.clear();
+    touched.extend(list.touched.iter().copied().filter(|&slot| is_active[slot as usize]));
+}
+
 /// The columns of the slots in `slots` (ascending), from slot `base` on.
 struct Listed<'a> {
     slots: &'a [u32],

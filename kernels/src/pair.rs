@@ -147,61 +147,135 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
             let mut summary = PairSummary::default();
             for k in 0..part.pair_i.len() {
                 let (i, j) = (part.pair_i[k] as usize, part.pair_j[k] as usize);
-                let state = pair_state(p, bx, i, j);
-                let was = (part.contact[k] & IN_CONTACT) << 1;
-                let touching = state.overlap > 0.0;
-                // A jump law also acts on a pair about to touch within this kick's interval.
-                let near = ContactLaw::<N, C>::JUMPS && state.overlap > -half_dt * state.normal_speed.abs();
-                let mut bits = 0;
-                if touching || near {
-                    let r_eff = effective_radius(p.radius[i], p.radius[j]);
-                    let m_eff = effective_mass(p.inv_mass[i], p.inv_mass[j]);
-                    let n = state.normal;
-                    let (wi, wj) = (p.inv_mass[i], p.inv_mass[j]);
-                    let relative_accel = (p.fx[i] * wi - p.fx[j] * wj) * n[0]
-                        + (p.fy[i] * wi - p.fy[j] * wj) * n[1]
-                        + (p.fz[i] * wi - p.fz[j] * wj) * n[2];
-                    let normal_speed = state.normal_speed + half_dt * relative_accel;
-                    let fn_ = if ContactLaw::<N, C>::JUMPS {
-                        let travel = dt * normal_speed.abs();
-                        let fraction = if travel > 0.0 {
-                            (0.5 + state.overlap / travel).clamp(0.0, 1.0)
-                        } else {
-                            f64::from(u8::from(touching))
-                        };
-                        law.stepped_force(state.overlap, normal_speed, r_eff, m_eff, fraction)
-                    } else {
-                        law.normal_force(state.overlap, normal_speed, r_eff, m_eff)
-                    };
-                    part.force[k] = PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed };
-                    bits = HAS_FORCE;
-                    if touching {
-                        // The health check's measure: a root, a division and a compare
-                        // per contact, and contacts are rare at the paper's solid fraction
-                        // (+0.15% instructions on scenes/bench_w60.toml).
-                        let rate = dt * law.step_rate(state.overlap, r_eff, m_eff);
-                        if rate > summary.max_step_rate {
-                            summary.max_step_rate = rate;
-                            summary.max_step_rate_pair = (offset + k) as u32;
-                        }
-                    }
-                }
-                if touching {
-                    let ratio = state.overlap / (p.radius[i] + p.radius[j]);
-                    if ratio > summary.max_overlap_ratio {
-                        summary.max_overlap_ratio = ratio;
-                        summary.max_overlap_pair = (offset + k) as u32;
-                    }
-                    summary.contacts += 1;
-                    bits |= IN_CONTACT;
-                }
-                summary.changes += u32::from(((bits & IN_CONTACT) << 1) != was);
-                part.contact[k] = was | bits;
+                let pair = (offset + k) as u32;
+                evaluate(law, bx, p, i, j, dt, half_dt, pair, &mut part.contact[k], &mut part.force[k], &mut summary);
             }
             summary
         },
         &PairSummary::merge,
     )
+}
+
+/// The pairs of `pairs` (ascending indices into the list) and their outputs, from pair
+/// `base` on.
+struct ListedPairs<'a> {
+    pairs: &'a [u32],
+    base: usize,
+    contact: &'a mut [u8],
+    force: &'a mut [PairForce],
+}
+
+impl Split for ListedPairs<'_> {
+    fn len(&self) -> usize {
+        self.pairs.len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let cut = self.pairs[mid] as usize - self.base;
+        let (pa, pb) = self.pairs.split_at(mid);
+        let (ca, cb) = self.contact.split_at_mut(cut);
+        let (fa, fb) = self.force.split_at_mut(cut);
+        (
+            Self { pairs: pa, base: self.base, contact: ca, force: fa },
+            Self { pairs: pb, base: self.base + cut, contact: cb, force: fb },
+        )
+    }
+}
+
+/// [`pair_forces`] over the listed pairs only (ascending indices). Multi-rate stepping
+/// passes the pairs of two sub-stepped particles: no other pair can touch within the
+/// interval, so their state stays what a full evaluation would give (not in contact).
+pub fn pair_forces_listed<N: NormalLaw, C: Cohesion>(
+    law: &ContactLaw<N, C>,
+    bx: &PeriodicBox,
+    p: &Particles,
+    list: &mut NeighbourList,
+    pairs: &[u32],
+    dt: f64,
+) -> PairSummary {
+    let half_dt = 0.5 * dt;
+    let NeighbourList { pair_i, pair_j, contact, pair_force, .. } = list;
+    let (pair_i, pair_j) = (&pair_i[..], &pair_j[..]);
+    let whole = ListedPairs { pairs, base: 0, contact, force: pair_force };
+    split_reduce(
+        whole,
+        Grain::Pair,
+        &|_, part: ListedPairs<'_>| {
+            let mut summary = PairSummary::default();
+            for &pair in part.pairs {
+                let (k, local) = (pair as usize, pair as usize - part.base);
+                let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+                evaluate(law, bx, p, i, j, dt, half_dt, pair, &mut part.contact[local], &mut part.force[local], &mut summary);
+            }
+            summary
+        },
+        &PairSummary::merge,
+    )
+}
+
+/// One pair's evaluation: its contact bits shift, its force when it has one, and the
+/// summary's maxima and counts.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn evaluate<N: NormalLaw, C: Cohesion>(
+    law: &ContactLaw<N, C>,
+    bx: &PeriodicBox,
+    p: &Particles,
+    i: usize,
+    j: usize,
+    dt: f64,
+    half_dt: f64,
+    pair: u32,
+    contact: &mut u8,
+    force: &mut PairForce,
+    summary: &mut PairSummary,
+) {
+    let state = pair_state(p, bx, i, j);
+    let was = (*contact & IN_CONTACT) << 1;
+    let touching = state.overlap > 0.0;
+    // A jump law also acts on a pair about to touch within this kick's interval.
+    let near = ContactLaw::<N, C>::JUMPS && state.overlap > -half_dt * state.normal_speed.abs();
+    let mut bits = 0;
+    if touching || near {
+        let r_eff = effective_radius(p.radius[i], p.radius[j]);
+        let m_eff = effective_mass(p.inv_mass[i], p.inv_mass[j]);
+        let n = state.normal;
+        let (wi, wj) = (p.inv_mass[i], p.inv_mass[j]);
+        let relative_accel = (p.fx[i] * wi - p.fx[j] * wj) * n[0]
+            + (p.fy[i] * wi - p.fy[j] * wj) * n[1]
+            + (p.fz[i] * wi - p.fz[j] * wj) * n[2];
+        let normal_speed = state.normal_speed + half_dt * relative_accel;
+        let fn_ = if ContactLaw::<N, C>::JUMPS {
+            let travel = dt * normal_speed.abs();
+            let fraction =
+                if travel > 0.0 { (0.5 + state.overlap / travel).clamp(0.0, 1.0) } else { f64::from(u8::from(touching)) };
+            law.stepped_force(state.overlap, normal_speed, r_eff, m_eff, fraction)
+        } else {
+            law.normal_force(state.overlap, normal_speed, r_eff, m_eff)
+        };
+        *force = PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed };
+        bits = HAS_FORCE;
+        if touching {
+            // The health check's measure: a root, a division and a compare per contact,
+            // and contacts are rare at the paper's solid fraction (+0.15% instructions on
+            // scenes/bench_w60.toml).
+            let rate = dt * law.step_rate(state.overlap, r_eff, m_eff);
+            if rate > summary.max_step_rate {
+                summary.max_step_rate = rate;
+                summary.max_step_rate_pair = pair;
+            }
+        }
+    }
+    if touching {
+        let ratio = state.overlap / (p.radius[i] + p.radius[j]);
+        if ratio > summary.max_overlap_ratio {
+            summary.max_overlap_ratio = ratio;
+            summary.max_overlap_pair = pair;
+        }
+        summary.contacts += 1;
+        bits |= IN_CONTACT;
+    }
+    summary.changes += u32::from(((bits & IN_CONTACT) << 1) != was);
+    *contact = was | bits;
 }
 
 /// True when a pair's contact began at the last evaluation.

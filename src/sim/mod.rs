@@ -22,9 +22,9 @@ use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, Step
 use crate::sim::rng::Rng;
 pub use riser_kernels::contact::Law;
 use riser_kernels::gas::flow::GasState;
-use riser_kernels::integrate::contact_kick;
+use riser_kernels::integrate::{contact_kick, contact_kick_slots};
 use riser_kernels::neighbours::IN_CONTACT;
-use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
+use riser_kernels::pair::{contact_began, contact_ended, pair_forces, pair_forces_listed, PairSummary};
 use riser_kernels::with_law;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 
@@ -403,7 +403,10 @@ impl Simulation {
         }
         let t1 = Instant::now();
 
-        let summary = with_law!(&self.law, l => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt));
+        let summary = match self.multirate.as_ref().and_then(multirate::Multirate::listed_pairs) {
+            Some(pairs) => with_law!(&self.law, l => pair_forces_listed(l, &self.bx, &self.particles, &mut self.neighbours, pairs, dt)),
+            None => with_law!(&self.law, l => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt)),
+        };
         self.last_pairs = summary;
         let t2 = Instant::now();
 
@@ -420,7 +423,10 @@ impl Simulation {
         }
         let t3 = Instant::now();
 
-        contact_kick(&mut self.particles, &self.neighbours, dt);
+        match self.multirate.as_ref().and_then(multirate::Multirate::listed_touched) {
+            Some(touched) => contact_kick_slots(&mut self.particles, &self.neighbours, touched, dt),
+            None => contact_kick(&mut self.particles, &self.neighbours, dt),
+        }
         let drift = self.drift_particles(dt);
         if drift.non_finite {
             return Err(self.non_finite(dt));

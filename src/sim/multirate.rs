@@ -7,7 +7,7 @@ use super::{SimError, Simulation};
 use std::time::Instant;
 use riser_kernels::integrate::{drift, Drift};
 use riser_kernels::multirate::{
-    advance_free, bounds, classify, drift_active, list_covers, slot_lists, Bounds, FlightClock,
+    advance_free, bounds, classify, drift_active, interval_lists, list_covers, slot_lists, Bounds, FlightClock,
 };
 
 /// DEM steps per interval in scenes without gas: 1e-5 s at the paper's step, the same
@@ -49,11 +49,26 @@ pub(super) struct Multirate {
     /// Sub-stepped and free slots, ascending.
     active: Vec<u32>,
     free: Vec<u32>,
+    /// Pairs of two sub-stepped particles, and sub-stepped slots with pairs (ascending).
+    pairs: Vec<u32>,
+    touched: Vec<u32>,
     bounds: Bounds,
     flight: FlightClock,
     /// Every particle is sub-stepped for the rest of the interval (none is in free flight).
     all_active: bool,
     pub(super) stats: MultirateStats,
+}
+
+impl Multirate {
+    /// The pairs the pair kernel visits while some particles fly free.
+    pub(super) fn listed_pairs(&self) -> Option<&[u32]> {
+        (!self.all_active).then_some(&self.pairs[..])
+    }
+
+    /// The slots the contact kick visits while some particles fly free.
+    pub(super) fn listed_touched(&self) -> Option<&[u32]> {
+        (!self.all_active).then_some(&self.touched[..])
+    }
 }
 
 impl Simulation {
@@ -87,6 +102,7 @@ impl Simulation {
             m.stats.active += n as u64;
         } else {
             classify(&self.particles, &self.neighbours, &self.bx, reach, b.margin, &mut m.is_active, &mut m.active, &mut m.free);
+            interval_lists(&self.neighbours, &m.is_active, &mut m.pairs, &mut m.touched);
             m.active_by_id.resize(n, false);
             for (slot, &id) in self.particles.id.iter().enumerate() {
                 m.active_by_id[id as usize] = m.is_active[slot];
@@ -106,8 +122,11 @@ impl Simulation {
             m.is_active.clear();
             m.is_active.extend(self.particles.id.iter().map(|&id| m.active_by_id[id as usize]));
             slot_lists(&m.is_active, &mut m.active, &mut m.free);
+            interval_lists(&self.neighbours, &m.is_active, &mut m.pairs, &mut m.touched);
         }
     }
+
+
 
     /// Kick and drift of one DEM step of `dt`: over the sub-stepped particles only while
     /// an interval has free ones, else over all. A sub-stepped particle beyond the speed
