@@ -130,9 +130,19 @@ pub fn bounds(p: &Particles, list: &NeighbourList, bx: &PeriodicBox, gravity: [f
         &|a, b| (a.0.max(b.0), a.1.max(b.1), a.2.max(b.2)),
     );
     let (fastest, strongest) = (v2.sqrt(), a2.sqrt());
+    let (speed_bound, margin) = margin(fastest, strongest, interval, dt);
+    // The reference positions are f32: their rounding (half an ulp per coordinate) is
+    // part of the displacement the list has to cover.
+    let rounding = 3f64.sqrt() * 0.5 * f64::from(f32::EPSILON) * bx.length.iter().fold(0.0f64, |a, &l| a.max(l));
+    Bounds { fastest, strongest, moved: d2.sqrt() + rounding, speed_bound, margin }
+}
+
+/// The speed bound V and the margin (the farthest any particle moves in the interval) for
+/// the fastest speed and strongest acceleration at its start.
+#[must_use]
+pub fn margin(fastest: f64, strongest: f64, interval: f64, dt: f64) -> (f64, f64) {
     let speed_bound = SPEED_HEADROOM * fastest + strongest * interval + SPEED_FLOOR;
-    let margin = speed_bound * (interval + 2.0 * dt) + 0.5 * strongest * interval * interval;
-    Bounds { fastest, strongest, moved: d2.sqrt(), speed_bound, margin }
+    (speed_bound, speed_bound * (interval + 2.0 * dt) + 0.5 * strongest * interval * interval)
 }
 
 /// Whether the list, last rebuilt for `cutoff`, still holds every pair within

@@ -14,10 +14,11 @@ use std::path::Path;
 /// agglomerates A and their mean size a (bonds older than 59 µs), granular temperatures
 /// T_i [m²/s²] about the domain-mean velocity v_i [m/s]; then the row's new
 /// singlet–singlet and singlet–doublet collisions and the agglomerate size distribution
-/// as space-separated `size:count` (e.g. `2:14 3:2 7:1`).
+/// as space-separated `size:count` (e.g. `2:14 3:2 7:1`); last, the fraction of particles
+/// sub-stepped in the last multi-rate interval (empty when `time.multirate` is off).
 pub const TIME_SERIES_HEADER: &str =
     "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions,mean_pressure_gradient,\
-D,A,a,T_x,T_y,T_z,v_x,v_y,v_z,new_singlet_singlet,new_singlet_doublet,agglomerate_sizes";
+D,A,a,T_x,T_y,T_z,v_x,v_y,v_z,new_singlet_singlet,new_singlet_doublet,agglomerate_sizes,active_fraction";
 
 /// Writes one row per output interval.
 pub struct TimeSeries {
@@ -78,7 +79,7 @@ impl TimeSeries {
         let last = self.state;
         writeln!(
             self.file,
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{}",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{},{}",
             sim.clock().time,
             sim.clock().step,
             ke[0],
@@ -102,6 +103,7 @@ impl TimeSeries {
             tagged[0] - last.tagged_at_last_row[0],
             tagged[1] - last.tagged_at_last_row[1],
             sizes.join(" "),
+            sim.active_fraction().map_or(String::new(), |f| format!("{f:.6e}")),
         )?;
         self.state = SeriesState {
             rows: last.rows + 1,

@@ -14,6 +14,21 @@ use riser_kernels::multirate::{
 /// interval as its fluid step.
 pub const INTERVAL_STEPS: u64 = 100;
 
+/// The fraction of particles a multi-rate interval sub-steps, estimated for `scene` with
+/// the fastest particle at `fastest` [m/s]: the chance that another centre lies within
+/// reach + 2 margin of a particle placed at random (Poisson, outside contact), not
+/// counting particles already in agglomerates, which are always sub-stepped.
+#[must_use]
+pub fn estimated_active_fraction(scene: &crate::scene::Scene, fastest: f64) -> f64 {
+    let interval = scene.gas.map_or(INTERVAL_STEPS as f64 * scene.dt, |g| g.dt);
+    let strongest = scene.gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt());
+    let (_, margin) = riser_kernels::multirate::margin(fastest, strongest, interval, scene.dt);
+    let d = scene.diameter;
+    let reach = d + 2.0 * margin;
+    let density = scene.particle_count as f64 / (scene.box_size[0] * scene.box_size[1] * scene.box_size[2]);
+    1.0 - (-density * 4.0 / 3.0 * std::f64::consts::PI * (reach.powi(3) - d.powi(3))).exp()
+}
+
 /// What multi-rate stepping did, summed since the timers were last reset.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MultirateStats {
@@ -56,6 +71,8 @@ pub(super) struct Multirate {
     flight: FlightClock,
     /// Every particle is sub-stepped for the rest of the interval (none is in free flight).
     all_active: bool,
+    /// Fraction of the particles classified as sub-stepped at the last interval's start.
+    last_active_fraction: f64,
     pub(super) stats: MultirateStats,
 }
 
@@ -109,6 +126,7 @@ impl Simulation {
             }
             m.stats.active += m.active.len() as u64;
         }
+        m.last_active_fraction = if m.all_active { 1.0 } else { m.active.len() as f64 / n.max(1) as f64 };
         m.stats.intervals += 1;
         m.stats.particles += n as u64;
         self.multirate = Some(m);
@@ -186,6 +204,13 @@ impl Simulation {
             return Err(self.non_finite(dt));
         }
         Ok(())
+    }
+
+    /// Fraction of the particles sub-stepped in the last interval (classified at its
+    /// start, a function of the state alone), when multi-rate stepping is on.
+    #[must_use]
+    pub fn active_fraction(&self) -> Option<f64> {
+        self.multirate.as_ref().map(|m| m.last_active_fraction)
     }
 
     /// What multi-rate stepping did since the timers were reset, when it is on.

@@ -126,6 +126,24 @@ pub fn report(scene: &Scene) -> String {
         scene.skin / scene.diameter,
         scene.neighbour_cutoff()
     );
+    if scene.multirate {
+        // The fastest grain: 4.5 standard deviations of the initial temperature, or, for
+        // grains starting at rest in gas, 0.5 m/s (developed riser flow here reaches
+        // about that: <v_y> 0.15 m/s plus fluctuations of 0.05 m/s, measured at W = 30 d).
+        let fastest = match (scene.granular_temperature, scene.gas) {
+            (Some(t), _) => 4.5 * t.sqrt(),
+            (None, Some(_)) => 0.5,
+            (None, None) => 0.0,
+        };
+        let _ = writeln!(
+            s,
+            "multirate             on: about {:.1}% of grains sub-stepped per interval with the fastest at {fastest} m/s \
+             (plus those in agglomerates)",
+            100.0 * crate::sim::multirate::estimated_active_fraction(scene, fastest)
+        );
+    } else {
+        let _ = writeln!(s, "multirate             off: every grain sub-stepped");
+    }
     let _ =
         write!(s, "memory estimate       {:.1} MB", scene.particle_count as f64 * BYTES_PER_PARTICLE_ESTIMATE / 1e6);
     s

@@ -47,6 +47,8 @@ pub enum Knob {
     FluidDt,
     /// The pressure solver's relative residual.
     PressureTolerance,
+    /// Multi-rate DEM (free flight in closed form) against full sub-stepping.
+    Multirate,
 }
 
 impl Knob {
@@ -57,8 +59,8 @@ impl Knob {
     }
 
     /// Every knob, in report order.
-    pub const ALL: [Self; 6] =
-        [Self::Dt, Self::Law, Self::Softening, Self::Skin, Self::FluidDt, Self::PressureTolerance];
+    pub const ALL: [Self; 7] =
+        [Self::Dt, Self::Law, Self::Softening, Self::Skin, Self::FluidDt, Self::PressureTolerance, Self::Multirate];
 }
 
 /// One rung of a knob's ladder: a label and the scene it makes.
@@ -129,6 +131,13 @@ pub fn ladder(knob: Knob, base: &Scene) -> Vec<Setting> {
                     s.dt = base.dt.min(gas.dt);
                     push(format!("{f}x ({:.2e} s)", gas.dt), s);
                 }
+            }
+        }
+        Knob::Multirate => {
+            for on in [false, true] {
+                let mut s = base.clone();
+                s.multirate = on;
+                push(if on { "on".into() } else { "off (every particle sub-stepped)".into() }, s);
             }
         }
         Knob::PressureTolerance => {
