@@ -115,6 +115,8 @@ fn main() {
             superficial_velocity: Some(0.43),
             tolerance: 1e-10,
             max_iterations: 2000,
+            projection: riser_kernels::gas::flow::Projection::from_name(args.get(5).map_or("split", String::as_str))
+                .expect("projection: split or exact"),
         };
         let mut ex = Exchange::empty(cells);
         exchange(&grid, &blobs, &lone, 0, dt, &mut ex);

@@ -10,14 +10,69 @@
 //!   velocity, explicit. Viscous stress τ = μ(∇u + ∇uᵀ) - (2/3)μ(∇·u)I without ε
 //!   (MFiX default), explicit: μ∇²u + (μ/3)∇(∇·u).
 //! - Drag implicit in the gas velocity (K on the diagonal, M on the right).
-//! - Projection with the consistent coefficient C_f = ε_f / a_f, a_f = ε_f ρ/Δt + K_f,
-//!   then the mean gradient G chosen so that ⟨ε v⟩ = U exactly (a Lagrange multiplier,
-//!   physics.md §7.2 step 3), with a second pressure solve.
+//!
+//! Two projections ([`Projection`]):
+//! - [`Projection::Exact`], physics.md §7.2 as written: the consistent coefficient
+//!   C_f = ε_f / a_f, a_f = ε_f ρ/Δt + K_f, solved by PCG, then the mean gradient G chosen
+//!   so that ⟨ε v⟩ = U exactly with a second pressure solve (step 3).
+//! - [`Projection::Split`] (the default), a deviation from §7.2 for speed: the predictor
+//!   is the same (drag implicit, so u* is the drag-relaxed velocity), but the pressure
+//!   increment φ and the gradient increment ΔG then act on the gas alone, as if the
+//!   particles' share of them arrived one step later: ε_f ρ (u^{n+1} - u*)/Δt = -∇φ + ΔG ŷ.
+//!   The projection coefficient is then the constant Δt/ρ, so φ is one FFT solve with no
+//!   iterations, continuity is exact to round-off, and ΔG has the closed form
+//!   (U - ⟨ε v*⟩) ρ/Δt (a uniform gradient creates no divergence at constant
+//!   coefficient). The momentum ledger stays exact because the particles are handed the
+//!   counterpart of what the gas felt ([`Flow::coupling`]): drag against u*, and the
+//!   pressure p'^n and gradient G^n from before the increment. A steady state (φ = 0,
+//!   u* = u^{n+1}) is the exact projection's. Where the drag dominates (K Δt ≫ ε ρ, the
+//!   dense clusters) the increment a step applies is a fraction ε/(1 + KΔt/(ερ)) of the
+//!   consistent one, so there the pressure relaxes over about (1 + KΔt/(ερ))/ε steps,
+//!   ≈ 16 at ε_s = 0.5, K = 3.5e5, Δt = 1e-5 s (physics.md §7.2's "pressure lags").
 //!
 //! Layout: cell c = (k ny + j) nx + i; `vel[a][c]` is velocity component a on the face
-//! between cell c and its +a neighbour; scalars at cell centres.
+//! between cell c and its +a neighbour; scalars at cell centres. Every pass streams the
+//! grid row by row (x lines as slices; the x neighbours from a row copy with periodic
+//! ghosts) over fixed blocks of z-planes, in parallel; the sums are per-row partials
+//! folded by a fixed tree, so the results are the same bits for any thread count.
 
-use super::poisson::{PeriodicGrid, PoissonSolver, SolveError, SolveReport};
+use std::time::{Duration, Instant};
+
+use super::blocks::{for_blocks, pairwise_sum, Blocks};
+use super::grid::{wrap, PeriodicGrid};
+use super::poisson::{PoissonSolver, SolveError, SolveReport};
+
+/// How the pressure projection is done (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Projection {
+    /// Drag on the predicted velocity, the pressure and gradient increments on the gas
+    /// alone: one FFT solve, continuity and the flux exact, no iterations.
+    #[default]
+    Split,
+    /// physics.md §7.2: the consistent coefficient ε_f/(ε_f ρ/Δt + K_f), PCG, and a
+    /// second solve for the flux constraint.
+    Exact,
+}
+
+impl Projection {
+    /// All projections, in the order of [`Projection::name`]'s list.
+    pub const ALL: [Self; 2] = [Self::Split, Self::Exact];
+
+    /// The name in scene files.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Split => "split",
+            Self::Exact => "exact",
+        }
+    }
+
+    /// The projection of a scene-file name.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
 
 /// Gas properties and the flow target.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,10 +85,12 @@ pub struct GasParameters {
     pub gravity: [f64; 3],
     /// Superficial velocity U held in +y [m/s], or `None` for no flux control (G fixed).
     pub superficial_velocity: Option<f64>,
-    /// Relative residual of the pressure solves.
+    /// Relative residual of the pressure solves (exact projection).
     pub tolerance: f64,
-    /// Iteration limit of the pressure solves.
+    /// Iteration limit of the pressure solves (exact projection).
     pub max_iterations: usize,
+    /// The projection.
+    pub projection: Projection,
 }
 
 /// The gas state that evolves (everything a checkpoint needs).
@@ -81,95 +138,489 @@ impl Exchange {
     }
 }
 
+/// Wall time of the stages of one fluid step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FlowTimers {
+    /// Divergence of u^n and the momentum predictor (with the exact projection's
+    /// coefficients).
+    pub predictor: Duration,
+    /// Right-hand side and the pressure solve (FFT, or PCG for the exact projection).
+    pub pressure: Duration,
+    /// Velocity and pressure correction (with the split projection's closed-form flux
+    /// control).
+    pub correction: Duration,
+    /// The exact projection's flux-constraint solve and correction (zero for the split).
+    pub flux: Duration,
+    /// Continuity residual, CFL and measured flux; the gas fraction handed on.
+    pub diagnostics: Duration,
+}
+
+impl FlowTimers {
+    /// All stages.
+    #[must_use]
+    pub fn total(&self) -> Duration {
+        self.predictor + self.pressure + self.correction + self.flux + self.diagnostics
+    }
+}
+
 /// What one fluid step did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FlowReport {
+    /// The projection used.
+    pub projection: Projection,
+    /// The pressure solve: PCG's iterations and residual, or for the split projection 0
+    /// iterations and the residual ‖∇·(ε u) + ∂ε/∂t‖₂ / ‖rhs‖₂ measured after the step.
     pub pressure: SolveReport,
-    /// The flux-constraint solve, when the superficial velocity is held.
+    /// The exact projection's flux-constraint solve, when the superficial velocity is held.
     pub flux: Option<SolveReport>,
+    /// ⟨ε v⟩ over the y-faces after the step [m/s] (U when it is held).
+    pub superficial_velocity: f64,
     /// Largest |velocity| Δt / Δ after the step.
     pub cfl: f64,
     /// max |∇·(ε u) + ∂ε/∂t| Δt after the step (dimensionless).
     pub continuity_error: f64,
+    /// Stage wall times.
+    pub timers: FlowTimers,
 }
 
-/// Periodic neighbour tables: `plus[a][c]` and `minus[a][c]` are the cells next to c
-/// along axis a (built once; the step reads them instead of dividing indices).
-#[derive(Clone, Debug)]
-struct Index {
-    plus: [Vec<u32>; 3],
-    minus: [Vec<u32>; 3],
+/// The fields the particles are coupled to after a step: the momentum ledger balances
+/// when they feel drag against `velocity` and the pressure forces of `pressure` and
+/// `mean_gradient`.
+#[derive(Clone, Copy, Debug)]
+pub struct Coupling<'a> {
+    /// Face velocities the gas drag acted on [m/s].
+    pub velocity: &'a [Vec<f64>; 3],
+    /// Periodic pressure p' [Pa].
+    pub pressure: &'a [f64],
+    /// Mean gradient G [Pa/m].
+    pub mean_gradient: f64,
 }
 
-impl Index {
-    fn new(n: [usize; 3]) -> Self {
-        let cells = n[0] * n[1] * n[2];
-        let table = |a: usize, d: isize| -> Vec<u32> {
-            (0..cells)
-                .map(|c| {
-                    let mut x = [c % n[0], (c / n[0]) % n[1], c / (n[0] * n[1])];
-                    let m = n[a] as isize;
-                    x[a] = ((x[a] as isize + d).rem_euclid(m)) as usize;
-                    ((x[2] * n[1] + x[1]) * n[0] + x[0]) as u32
-                })
-                .collect()
-        };
-        Self { plus: [table(0, 1), table(1, 1), table(2, 1)], minus: [table(0, -1), table(1, -1), table(2, -1)] }
-    }
+/// Ghosted row copies (`nx + 3` values, value at i in slot i + 1) of a block's scratch.
+const EPS: usize = 0; // ε^{n-1} on row (j, k)
+const EPS_Y: usize = 1; // ε^{n-1} on row (j + 1, k)
+const EPS_Z: usize = 2; // ε^{n-1} on row (j, k + 1)
+const VEL: usize = 3; // u, v, w on row (j, k): 3, 4, 5
+const NEW: usize = 6; // ε^n
+const DRAG: usize = 7; // K
+const DRAG_X: usize = 8; // M_x
+const PRESSURE: usize = 9; // p'^n (or φ in the corrections)
+const DIVERGENCE: usize = 10; // ∇·u^n
+const GHOSTS: usize = 11;
 
-    /// Cell c moved by `d` ∈ {-1, 1, 2} cells along axis `a` (periodic).
-    #[inline]
-    fn shift(&self, c: usize, a: usize, d: isize) -> usize {
-        match d {
-            1 => self.plus[a][c] as usize,
-            -1 => self.minus[a][c] as usize,
-            2 => self.plus[a][self.plus[a][c] as usize] as usize,
-            _ => unreachable!("shifts of -1, 1 or 2 cells only"),
+/// One block's scratch.
+struct Scratch {
+    ghost: [Vec<f64>; GHOSTS],
+    /// One row of fluxes.
+    flux: Vec<f64>,
+    /// One row of the convective term.
+    convection: Vec<f64>,
+    /// F_ay on the row below, per component a.
+    below_y: [Vec<f64>; 3],
+    /// F_az on the plane below, per component a.
+    below_z: [Vec<f64>; 3],
+}
+
+impl Scratch {
+    fn new(g: &PeriodicGrid) -> Self {
+        let row = || vec![0.0; g.nx];
+        Self {
+            ghost: std::array::from_fn(|_| vec![0.0; g.nx + 3]),
+            flux: row(),
+            convection: row(),
+            below_y: [row(), row(), row()],
+            below_z: std::array::from_fn(|_| vec![0.0; g.nx * g.ny]),
         }
     }
 }
 
-/// Linear upwind value transported across a face with mass flux `flux`, from the
-/// upstream pair (`up`, `up_up`) or the downstream pair.
+/// Copies `src` (one row) into `dst` with periodic ghosts: dst[1 + i] = src[i] for
+/// i ∈ [-1, nx + 1].
 #[inline]
-fn upwind(flux: f64, up: f64, up_up: f64, down: f64, down_down: f64) -> f64 {
-    if flux >= 0.0 {
+fn ghost(dst: &mut [f64], src: &[f64]) {
+    let n = src.len();
+    dst[0] = src[n - 1];
+    dst[1..=n].copy_from_slice(src);
+    dst[n + 1] = src[0];
+    dst[n + 2] = src[1 % n];
+}
+
+/// The ghosted row seen shifted by `d` ∈ [-1, 2]: element i is the value at i + d.
+#[inline(always)]
+fn shifted(ghosted: &[f64], d: isize, n: usize) -> &[f64] {
+    let start = (1 + d) as usize;
+    &ghosted[start..start + n]
+}
+
+/// Linear upwind value transported across a face with mass flux `mass`, from the
+/// upstream pair (`up`, `up_up`) or the downstream pair.
+#[inline(always)]
+fn upwind(mass: f64, up: f64, up_up: f64, down: f64, down_down: f64) -> f64 {
+    if mass >= 0.0 {
         1.5 * up - 0.5 * up_up
     } else {
         1.5 * down - 0.5 * down_down
     }
 }
 
+/// Flux of a-momentum along a at the cell centre between faces c and c + e_a:
+/// ρ ε (u_c + u_{c+a})/2 times the upwinded u. `eps` is ε at that centre; `u` the a
+/// velocity at c, c - a, c + a, c + 2a.
+#[inline]
+fn centre_flux(out: &mut [f64], rho: f64, eps: &[f64], u: [&[f64]; 4]) {
+    let n = out.len();
+    let (eps, [u0, um, up, upp]) = (&eps[..n], u.map(|s| &s[..n]));
+    for i in 0..n {
+        let mass = rho * eps[i] * 0.5 * (u0[i] + up[i]);
+        out[i] = mass * upwind(mass, u0[i], um[i], up[i], upp[i]);
+    }
+}
+
+/// Flux of a-momentum along b ≠ a at the edge between faces (c, a) and (c + e_b, a):
+/// ρ ε_edge v_b times the upwinded u. `eps` at c, c + a, c + b, c + a + b; `vb` the b
+/// velocity at c and c + a; `u` the a velocity at c, c - b, c + b, c + 2b.
+#[inline]
+fn edge_flux(out: &mut [f64], rho: f64, eps: [&[f64]; 4], vb: [&[f64]; 2], u: [&[f64]; 4]) {
+    let n = out.len();
+    let ([e0, ea, eb, eab], [v0, va], [u0, um, up, upp]) = (eps.map(|s| &s[..n]), vb.map(|s| &s[..n]), u.map(|s| &s[..n]));
+    for i in 0..n {
+        let eps = 0.25 * (e0[i] + ea[i] + eb[i] + eab[i]);
+        let mass = rho * eps * (0.5 * (v0[i] + va[i]));
+        out[i] = mass * upwind(mass, u0[i], um[i], up[i], upp[i]);
+    }
+}
+
+/// The inputs of the predictor, read by every block.
+struct Inputs<'a> {
+    g: PeriodicGrid,
+    vel: &'a [Vec<f64>; 3],
+    eps_old: &'a [f64],
+    eps_new: &'a [f64],
+    drag: &'a [f64],
+    drag_velocity: &'a [Vec<f64>; 3],
+    pressure: &'a [f64],
+    divergence: &'a [f64],
+    rho: f64,
+    mu: f64,
+    dt: f64,
+    gravity: [f64; 3],
+    mean_gradient: f64,
+}
+
+/// Row (j + dj, k + dk) of a cell field (periodic).
+#[inline(always)]
+fn row<'b>(g: &PeriodicGrid, f: &'b [f64], j: usize, dj: isize, k: usize, dk: isize) -> &'b [f64] {
+    let start = g.row(wrap(j, dj, g.ny), wrap(k, dk, g.nz));
+    &f[start..start + g.nx]
+}
+
+impl<'a> Inputs<'a> {
+    /// Ghost rows the fluxes of row (j, k) read.
+    fn fill_flux_ghosts(&self, ghosts: &mut [Vec<f64>; GHOSTS], j: usize, k: usize) {
+        let g = &self.g;
+        ghost(&mut ghosts[EPS], row(g, self.eps_old, j, 0, k, 0));
+        ghost(&mut ghosts[EPS_Y], row(g, self.eps_old, j, 1, k, 0));
+        ghost(&mut ghosts[EPS_Z], row(g, self.eps_old, j, 0, k, 1));
+        for a in 0..3 {
+            ghost(&mut ghosts[VEL + a], row(g, &self.vel[a], j, 0, k, 0));
+        }
+    }
+
+    /// Ghost rows the predictor of row (j, k) reads besides the fluxes'.
+    fn fill_predictor_ghosts(&self, ghosts: &mut [Vec<f64>; GHOSTS], j: usize, k: usize) {
+        let g = &self.g;
+        ghost(&mut ghosts[NEW], row(g, self.eps_new, j, 0, k, 0));
+        ghost(&mut ghosts[DRAG], row(g, self.drag, j, 0, k, 0));
+        ghost(&mut ghosts[DRAG_X], row(g, &self.drag_velocity[0], j, 0, k, 0));
+        ghost(&mut ghosts[PRESSURE], row(g, self.pressure, j, 0, k, 0));
+        ghost(&mut ghosts[DIVERGENCE], row(g, self.divergence, j, 0, k, 0));
+    }
+
+    /// F_ab on row (j, k): the flux of a-momentum out of the control volume of face
+    /// (c, a) through its +b side (its -b side is F_ab at c - e_b). Reads the flux ghosts
+    /// of row (j, k).
+    fn flux<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], a: usize, b: usize, j: usize, k: usize, out: &mut [f64]) {
+        let g = &self.g;
+        let n = g.nx;
+        let x = |slot: usize, d: isize| shifted(&ghosts[slot], d, n);
+        let r = |f: &'b [f64], dj: isize, dk: isize| -> &'b [f64] { row(g, f, j, dj, k, dk) };
+        let (e, [u, v, w]) = (self.eps_old, [&self.vel[0][..], &self.vel[1][..], &self.vel[2][..]]);
+        let rho = self.rho;
+        let (gu, gv, gw) = (VEL, VEL + 1, VEL + 2);
+        match (a, b) {
+            (0, 0) => centre_flux(out, rho, x(EPS, 1), [x(gu, 0), x(gu, -1), x(gu, 1), x(gu, 2)]),
+            (1, 1) => centre_flux(out, rho, r(e, 1, 0), [r(v, 0, 0), r(v, -1, 0), r(v, 1, 0), r(v, 2, 0)]),
+            (2, 2) => centre_flux(out, rho, r(e, 0, 1), [r(w, 0, 0), r(w, 0, -1), r(w, 0, 1), r(w, 0, 2)]),
+            (0, 1) => edge_flux(
+                out,
+                rho,
+                [x(EPS, 0), x(EPS, 1), x(EPS_Y, 0), x(EPS_Y, 1)],
+                [x(gv, 0), x(gv, 1)],
+                [r(u, 0, 0), r(u, -1, 0), r(u, 1, 0), r(u, 2, 0)],
+            ),
+            (0, 2) => edge_flux(
+                out,
+                rho,
+                [x(EPS, 0), x(EPS, 1), x(EPS_Z, 0), x(EPS_Z, 1)],
+                [x(gw, 0), x(gw, 1)],
+                [r(u, 0, 0), r(u, 0, -1), r(u, 0, 1), r(u, 0, 2)],
+            ),
+            (1, 0) => edge_flux(
+                out,
+                rho,
+                [x(EPS, 0), x(EPS_Y, 0), x(EPS, 1), x(EPS_Y, 1)],
+                [r(u, 0, 0), r(u, 1, 0)],
+                [x(gv, 0), x(gv, -1), x(gv, 1), x(gv, 2)],
+            ),
+            (1, 2) => edge_flux(
+                out,
+                rho,
+                [r(e, 0, 0), r(e, 1, 0), r(e, 0, 1), r(e, 1, 1)],
+                [r(w, 0, 0), r(w, 1, 0)],
+                [r(v, 0, 0), r(v, 0, -1), r(v, 0, 1), r(v, 0, 2)],
+            ),
+            (2, 0) => edge_flux(
+                out,
+                rho,
+                [x(EPS, 0), x(EPS_Z, 0), x(EPS, 1), x(EPS_Z, 1)],
+                [r(u, 0, 0), r(u, 0, 1)],
+                [x(gw, 0), x(gw, -1), x(gw, 1), x(gw, 2)],
+            ),
+            (2, 1) => edge_flux(
+                out,
+                rho,
+                [r(e, 0, 0), r(e, 0, 1), r(e, 1, 0), r(e, 1, 1)],
+                [r(v, 0, 0), r(v, 0, 1)],
+                [r(w, 0, 0), r(w, -1, 0), r(w, 1, 0), r(w, 2, 0)],
+            ),
+            _ => unreachable!("axes are 0, 1, 2"),
+        }
+    }
+
+    /// u* on row (j, k) of component a, from the row's convective term; reads all the
+    /// ghosts of row (j, k).
+    fn predict<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], convection: &[f64], a: usize, j: usize, k: usize, out: &mut [f64]) {
+        let g = &self.g;
+        let n = g.nx;
+        let x = |slot: usize, d: isize| shifted(&ghosts[slot], d, n);
+        let here = |f: &'b [f64]| -> &'b [f64] { row(g, f, j, 0, k, 0) };
+        // The field at c + e_a: from the ghost row along x, the next row or plane otherwise.
+        let next = |f: &'b [f64], slot: usize| -> &'b [f64] {
+            match a {
+                0 => shifted(&ghosts[slot], 1, n),
+                1 => row(g, f, j, 1, k, 0),
+                _ => row(g, f, j, 0, k, 1),
+            }
+        };
+        let u = &self.vel[a][..];
+        let u0 = x(VEL + a, 0);
+        let (uxm, uxp) = (x(VEL + a, -1), x(VEL + a, 1));
+        let (uym, uyp) = (row(g, u, j, -1, k, 0), row(g, u, j, 1, k, 0));
+        let (uzm, uzp) = (row(g, u, j, 0, k, -1), row(g, u, j, 0, k, 1));
+        let eps_old_next = match a {
+            0 => x(EPS, 1),
+            1 => x(EPS_Y, 0),
+            _ => x(EPS_Z, 0),
+        };
+        let (eo, eo_a) = (here(self.eps_old), eps_old_next);
+        let (en, en_a) = (here(self.eps_new), next(self.eps_new, NEW));
+        let (kd, kd_a) = (here(self.drag), next(self.drag, DRAG));
+        let m = &self.drag_velocity[a][..];
+        let (md, md_a) = (here(m), next(m, DRAG_X));
+        let (p, p_a) = (here(self.pressure), next(self.pressure, PRESSURE));
+        let (dv, dv_a) = (here(self.divergence), next(self.divergence, DIVERGENCE));
+        let (rho, mu) = (self.rho, self.mu);
+        let (inv_h, rho_dt) = (1.0 / g.dx, rho / self.dt);
+        let (inv_h2, mu_3) = (inv_h * inv_h, mu / 3.0);
+        let weight = rho * self.gravity[a] + if a == 1 { self.mean_gradient } else { 0.0 };
+        let out = &mut out[..n];
+        let conv = &convection[..n];
+        for i in 0..n {
+            let eps_old_f = 0.5 * (eo[i] + eo_a[i]);
+            let eps_new_f = 0.5 * (en[i] + en_a[i]);
+            let laplacian = (uxp[i] + uxm[i]) + (uyp[i] + uym[i]) + (uzp[i] + uzm[i]) - 6.0 * u0[i];
+            let viscous = mu * laplacian * inv_h2 + mu_3 * (dv_a[i] - dv[i]) * inv_h;
+            let body = eps_new_f * (weight - (p_a[i] - p[i]) * inv_h);
+            let implicit = eps_new_f * rho_dt + 0.5 * (kd[i] + kd_a[i]);
+            let explicit =
+                eps_old_f * rho_dt * u0[i] - conv[i] * inv_h + viscous + body + 0.5 * (md[i] + md_a[i]);
+            out[i] = explicit / implicit;
+        }
+    }
+
+    /// The predictor on the planes of `block`: u* into `star` (this block's chunks).
+    fn predictor_block(&self, first_plane: usize, star: [&mut [f64]; 3], s: &mut Scratch) {
+        let PeriodicGrid { nx, ny, nz, .. } = self.g;
+        let planes = star[0].len() / (nx * ny);
+        // z-fluxes through the top of the plane below the block.
+        let below = wrap(first_plane, -1, nz);
+        for j in 0..ny {
+            self.fill_flux_ghosts(&mut s.ghost, j, below);
+            for a in 0..3 {
+                self.flux(&s.ghost, a, 2, j, below, &mut s.below_z[a][j * nx..(j + 1) * nx]);
+            }
+        }
+        for q in 0..planes {
+            let k = first_plane + q;
+            // y-fluxes through the top of the last row (the row below row 0).
+            self.fill_flux_ghosts(&mut s.ghost, ny - 1, k);
+            for a in 0..3 {
+                self.flux(&s.ghost, a, 1, ny - 1, k, &mut s.below_y[a]);
+            }
+            for j in 0..ny {
+                self.fill_flux_ghosts(&mut s.ghost, j, k);
+                self.fill_predictor_ghosts(&mut s.ghost, j, k);
+                let at = (q * ny + j) * nx;
+                for a in 0..3 {
+                    let conv = &mut s.convection;
+                    self.flux(&s.ghost, a, 0, j, k, &mut s.flux);
+                    conv[0] = s.flux[0] - s.flux[nx - 1];
+                    for i in 1..nx {
+                        conv[i] = s.flux[i] - s.flux[i - 1];
+                    }
+                    self.flux(&s.ghost, a, 1, j, k, &mut s.flux);
+                    for ((c, f), below) in conv.iter_mut().zip(&s.flux).zip(s.below_y[a].iter_mut()) {
+                        *c += f - *below;
+                        *below = *f;
+                    }
+                    self.flux(&s.ghost, a, 2, j, k, &mut s.flux);
+                    let below_z = &mut s.below_z[a][j * nx..(j + 1) * nx];
+                    for ((c, f), below) in conv.iter_mut().zip(&s.flux).zip(below_z.iter_mut()) {
+                        *c += f - *below;
+                        *below = *f;
+                    }
+                    self.predict(&s.ghost, &s.convection, a, j, k, &mut star[a][at..at + nx]);
+                }
+            }
+        }
+    }
+}
+
+/// ε_f v on the +a faces of row (j, k) into `out`, with ε_f the face mean of `eps`
+/// (`eps_ghost` its ghosted row (j, k)) and `v` the a velocity; for row offsets (dj, dk).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn face_flux(
+    g: &PeriodicGrid,
+    eps: &[f64],
+    eps_ghost: &[f64],
+    v: &[f64],
+    a: usize,
+    j: usize,
+    k: usize,
+    out: &mut [f64],
+) {
+    let n = g.nx;
+    let e0 = row(g, eps, j, 0, k, 0);
+    let ea = match a {
+        0 => shifted(eps_ghost, 1, n),
+        1 => row(g, eps, j, 1, k, 0),
+        _ => row(g, eps, j, 0, k, 1),
+    };
+    let v = row(g, v, j, 0, k, 0);
+    for i in 0..n {
+        out[i] = 0.5 * (e0[i] + ea[i]) * v[i];
+    }
+}
+
+/// Divergence ∇·(ε_f v) of a face field on row (j, k) into `out`, plus ∂ε/∂t when given;
+/// returns Σ of the row's +y face fluxes. Uses `flux` as scratch and the ghost slots NEW
+/// (for ε, filled here).
+#[allow(clippy::too_many_arguments)]
+fn divergence_row(
+    g: &PeriodicGrid,
+    eps: &[f64],
+    vel: [&[f64]; 3],
+    ghosts: &mut [Vec<f64>; GHOSTS],
+    flux: &mut [f64],
+    j: usize,
+    k: usize,
+    out: &mut [f64],
+) -> f64 {
+    let n = g.nx;
+    let inv_h = 1.0 / g.dx;
+    ghost(&mut ghosts[NEW], row(g, eps, j, 0, k, 0));
+    // Fluxes through the -y and -z faces are those of the rows below, recomputed.
+    let e0 = row(g, eps, j, 0, k, 0);
+    let (ey, ez) = (row(g, eps, j, 1, k, 0), row(g, eps, j, 0, k, 1));
+    let (eym, ezm) = (row(g, eps, j, -1, k, 0), row(g, eps, j, 0, k, -1));
+    let (v, vm) = (row(g, vel[1], j, 0, k, 0), row(g, vel[1], j, -1, k, 0));
+    let (w, wm) = (row(g, vel[2], j, 0, k, 0), row(g, vel[2], j, 0, k, -1));
+    face_flux(g, eps, &ghosts[NEW], vel[0], 0, j, k, flux);
+    let mut through_top = 0.0;
+    for i in 0..n {
+        let fx_minus = if i == 0 { flux[n - 1] } else { flux[i - 1] };
+        let fy = 0.5 * (e0[i] + ey[i]) * v[i];
+        let fy_minus = 0.5 * (eym[i] + e0[i]) * vm[i];
+        let fz = 0.5 * (e0[i] + ez[i]) * w[i];
+        let fz_minus = 0.5 * (ezm[i] + e0[i]) * wm[i];
+        out[i] = ((flux[i] - fx_minus) + (fy - fy_minus) + (fz - fz_minus)) * inv_h;
+        through_top += fy;
+    }
+    through_top
+}
+
 /// Scratch of a fluid step, allocated once.
 pub struct Flow {
     pub grid: PeriodicGrid,
+    blocks: Blocks,
     solver: PoissonSolver,
-    idx: Index,
+    scratch: Vec<Scratch>,
+    /// u*, which the split projection's drag acted on.
     star: [Vec<f64>; 3],
+    /// The exact projection's C_f and ε_f C_f (allocated on its first step).
     coeff: [Vec<f64>; 3],
     op: [Vec<f64>; 3],
     rhs: Vec<f64>,
     phi: Vec<f64>,
     psi: Vec<f64>,
     divergence: Vec<f64>,
+    /// p'^n and G^n, what the particles see after a split step.
+    pressure_before: Vec<f64>,
+    gradient_before: f64,
+    /// Per-row partial sums.
+    row_sums: [Vec<f64>; 3],
+    /// ‖rhs − mean‖₂ of the last split solve.
+    rhs_norm: f64,
+    /// The projection of the last step (None before the first).
+    last: Option<Projection>,
 }
 
 impl Flow {
-    /// Scratch for `grid`.
+    /// Scratch for `grid`, its z-planes in the default blocks.
     pub fn new(grid: PeriodicGrid) -> Result<Self, SolveError> {
-        let n = grid.nx * grid.ny * grid.nz;
+        grid.validate()?;
+        Self::with_blocks(grid, Blocks::new(&grid))
+    }
+
+    /// As [`Flow::new`] with blocks of `planes` z-planes (the results do not depend on
+    /// them; tests use small blocks to make small grids run in parallel).
+    pub fn with_block_planes(grid: PeriodicGrid, planes: usize) -> Result<Self, SolveError> {
+        grid.validate()?;
+        Self::with_blocks(grid, Blocks::with_planes(&grid, planes))
+    }
+
+    fn with_blocks(grid: PeriodicGrid, blocks: Blocks) -> Result<Self, SolveError> {
+        let n = grid.len();
         let col = || vec![0.0; n];
+        let rows = || vec![0.0; grid.ny * grid.nz];
         Ok(Self {
             solver: PoissonSolver::new(grid)?,
-            idx: Index::new([grid.nx, grid.ny, grid.nz]),
+            scratch: (0..blocks.count).map(|_| Scratch::new(&grid)).collect(),
+            blocks,
             grid,
             star: [col(), col(), col()],
-            coeff: [col(), col(), col()],
-            op: [col(), col(), col()],
+            coeff: Default::default(),
+            op: Default::default(),
             rhs: col(),
             phi: col(),
-            psi: col(),
+            psi: Vec::new(),
             divergence: col(),
+            pressure_before: col(),
+            gradient_before: 0.0,
+            row_sums: [rows(), rows(), rows()],
+            rhs_norm: 0.0,
+            last: None,
         })
     }
 
@@ -179,7 +630,24 @@ impl Flow {
         self.rhs.len()
     }
 
+    /// The fields the particles must feel after the last step (see [`Coupling`]): for
+    /// the exact projection, the new state itself.
+    #[must_use]
+    pub fn coupling<'a>(&'a self, state: &'a GasState) -> Coupling<'a> {
+        match self.last {
+            Some(Projection::Split) => Coupling {
+                velocity: &self.star,
+                pressure: &self.pressure_before,
+                mean_gradient: self.gradient_before,
+            },
+            _ => Coupling { velocity: &state.vel, pressure: &state.pressure, mean_gradient: state.mean_gradient },
+        }
+    }
+
     /// Advances `state` by `dt` with the exchange fields `ex` (ε^n, K, M).
+    ///
+    /// # Panics
+    /// If a field's length differs from the grid's cell count.
     pub fn step(
         &mut self,
         state: &mut GasState,
@@ -188,76 +656,284 @@ impl Flow {
         dt: f64,
     ) -> Result<FlowReport, SolveError> {
         let n = self.cells();
-        let h = self.grid.dx;
-        let (rho, mu) = (gas.density, gas.viscosity);
-        let idx = &self.idx;
-        let face = |f: &[f64], c: usize, a: usize| 0.5 * (f[c] + f[idx.shift(c, a, 1)]);
-
-        // Cell divergence of the old velocity, for the viscous term.
-        for c in 0..n {
-            self.divergence[c] = (0..3).map(|b| state.vel[b][c] - state.vel[b][idx.shift(c, b, -1)]).sum::<f64>() / h;
+        for (name, len) in [
+            ("state.vel[0]", state.vel[0].len()),
+            ("state.vel[1]", state.vel[1].len()),
+            ("state.vel[2]", state.vel[2].len()),
+            ("state.pressure", state.pressure.len()),
+            ("state.eps", state.eps.len()),
+            ("exchange.eps", ex.eps.len()),
+            ("exchange.drag", ex.drag.len()),
+            ("exchange.drag_velocity[0]", ex.drag_velocity[0].len()),
+            ("exchange.drag_velocity[1]", ex.drag_velocity[1].len()),
+            ("exchange.drag_velocity[2]", ex.drag_velocity[2].len()),
+        ] {
+            assert_eq!(len, n, "Flow::step: {name} has {len} values, the grid has {n} cells");
         }
+        let mut timers = FlowTimers::default();
+        let start = Instant::now();
+        self.predictor(state, ex, gas, dt);
+        let predicted = Instant::now();
+        timers.predictor = predicted - start;
+        let (pressure, flux) = match gas.projection {
+            Projection::Split => (self.split_projection(state, ex, gas, dt, &mut timers), None),
+            Projection::Exact => self.exact_projection(state, ex, gas, dt, &mut timers)?,
+        };
+        let checked = Instant::now();
+        let (continuity, fastest, superficial, residual) = self.diagnostics(state, ex, dt);
+        timers.diagnostics = checked.elapsed();
+        self.last = Some(gas.projection);
+        let pressure = match gas.projection {
+            // The split solve is direct: its residual is the continuity residual (both
+            // norms carry the factor Δt).
+            Projection::Split => SolveReport {
+                relative_residual: if self.rhs_norm > 0.0 { residual / (self.rhs_norm * dt) } else { 0.0 },
+                ..pressure
+            },
+            Projection::Exact => pressure,
+        };
+        Ok(FlowReport {
+            projection: gas.projection,
+            pressure,
+            flux,
+            superficial_velocity: superficial,
+            cfl: fastest * dt / self.grid.dx,
+            continuity_error: continuity,
+            timers,
+        })
+    }
 
-        // Predictor.
+    /// ∇·u^n, then u* on every face (and for the exact projection C_f, ε_f C_f).
+    fn predictor(&mut self, state: &GasState, ex: &Exchange, gas: &GasParameters, dt: f64) {
+        let g = self.grid;
+        let b = self.blocks;
+        let vel = [&state.vel[0][..], &state.vel[1][..], &state.vel[2][..]];
+        let inv_h = 1.0 / g.dx;
+        for_blocks(
+            b.count,
+            [b.cells()],
+            [self.divergence.as_mut_slice()],
+            &mut self.scratch,
+            &|block, [out], _| {
+                for q in 0..out.len() / (g.nx * g.ny) {
+                    let k = block * b.planes + q;
+                    for j in 0..g.ny {
+                        let at = (q * g.ny + j) * g.nx;
+                        let (u, v, w) = (row(&g, vel[0], j, 0, k, 0), row(&g, vel[1], j, 0, k, 0), row(&g, vel[2], j, 0, k, 0));
+                        let (vm, wm) = (row(&g, vel[1], j, -1, k, 0), row(&g, vel[2], j, 0, k, -1));
+                        for i in 0..g.nx {
+                            let um = if i == 0 { u[g.nx - 1] } else { u[i - 1] };
+                            out[at + i] = ((u[i] - um) + (v[i] - vm[i]) + (w[i] - wm[i])) * inv_h;
+                        }
+                    }
+                }
+            },
+            &|(), ()| (),
+        );
+        let inputs = Inputs {
+            g,
+            vel: &state.vel,
+            eps_old: &state.eps,
+            eps_new: &ex.eps,
+            drag: &ex.drag,
+            drag_velocity: &ex.drag_velocity,
+            pressure: &state.pressure,
+            divergence: &self.divergence,
+            rho: gas.density,
+            mu: gas.viscosity,
+            dt,
+            gravity: gas.gravity,
+            mean_gradient: state.mean_gradient,
+        };
+        let [s0, s1, s2] = &mut self.star;
+        for_blocks(
+            b.count,
+            [b.cells(); 3],
+            [s0.as_mut_slice(), s1.as_mut_slice(), s2.as_mut_slice()],
+            &mut self.scratch,
+            &|block, star, scratch| inputs.predictor_block(block * b.planes, star, scratch),
+            &|(), ()| (),
+        );
+    }
+
+    /// ∇·(ε^n u*) + (ε^n - ε^{n-1})/Δt into `rhs`; returns (⟨ε v*⟩, Σ rhs, Σ rhs²).
+    fn right_hand_side(&mut self, state: &GasState, ex: &Exchange, dt: f64) -> (f64, f64, f64) {
+        let g = self.grid;
+        let b = self.blocks;
+        let star = [&self.star[0][..], &self.star[1][..], &self.star[2][..]];
+        let inv_dt = 1.0 / dt;
+        let [top, sum, squares] = &mut self.row_sums;
+        for_blocks(
+            b.count,
+            [b.cells(), b.rows(), b.rows(), b.rows()],
+            [self.rhs.as_mut_slice(), top.as_mut_slice(), sum.as_mut_slice(), squares.as_mut_slice()],
+            &mut self.scratch,
+            &|block, [rhs, top, sum, squares], s| {
+                for q in 0..rhs.len() / (g.nx * g.ny) {
+                    let k = block * b.planes + q;
+                    for j in 0..g.ny {
+                        let (at, r) = ((q * g.ny + j) * g.nx, q * g.ny + j);
+                        let out = &mut rhs[at..at + g.nx];
+                        top[r] = divergence_row(&g, &ex.eps, star, &mut s.ghost, &mut s.flux, j, k, out);
+                        let (en, eo) = (row(&g, &ex.eps, j, 0, k, 0), row(&g, &state.eps, j, 0, k, 0));
+                        let (mut total, mut total2) = (0.0, 0.0);
+                        for i in 0..g.nx {
+                            out[i] += (en[i] - eo[i]) * inv_dt;
+                            total += out[i];
+                            total2 += out[i] * out[i];
+                        }
+                        (sum[r], squares[r]) = (total, total2);
+                    }
+                }
+            },
+            &|(), ()| (),
+        );
+        let n = g.len() as f64;
+        (pairwise_sum(top) / n, pairwise_sum(sum), pairwise_sum(squares))
+    }
+
+    /// The split projection (module docs): one FFT solve and the closed-form ΔG.
+    fn split_projection(
+        &mut self,
+        state: &mut GasState,
+        ex: &Exchange,
+        gas: &GasParameters,
+        dt: f64,
+        timers: &mut FlowTimers,
+    ) -> SolveReport {
+        let start = Instant::now();
+        let g = self.grid;
+        let n = g.len() as f64;
+        let (predicted_flux, sum, squares) = self.right_hand_side(state, ex, dt);
+        // (Δt/ρ) ∇²φ = rhs: the FFT drops the mean of rhs (round-off when deposition
+        // conserves volume).
+        self.solver.solve_constant(dt / gas.density, &self.rhs, &mut self.phi);
+        let rhs_mean = sum / n;
+        let rhs_norm = (squares - n * rhs_mean * rhs_mean).max(0.0).sqrt();
+        let solved = Instant::now();
+        timers.pressure = solved - start;
+
+        // u = u* - Δt/(ρ ε_f) (∇φ - ΔG ŷ): ⟨ε_f Δt/(ρ ε_f)⟩ = Δt/ρ and ⟨∂_y φ⟩ = 0, so ΔG
+        // from ⟨ε v*⟩ holds ⟨ε v⟩ = U to round-off.
+        let delta = gas.superficial_velocity.map_or(0.0, |target| (target - predicted_flux) * gas.density / dt);
+        self.gradient_before = state.mean_gradient;
+        state.mean_gradient += delta;
+        let b = self.blocks;
+        let (star, phi, eps) = (&self.star, &self.phi[..], &ex.eps[..]);
+        let dt_rho = dt / gas.density;
+        let inv_h = 1.0 / g.dx;
+        let [u, v, w] = &mut state.vel;
+        for_blocks(
+            b.count,
+            [b.cells(); 5],
+            [
+                u.as_mut_slice(),
+                v.as_mut_slice(),
+                w.as_mut_slice(),
+                state.pressure.as_mut_slice(),
+                self.pressure_before.as_mut_slice(),
+            ],
+            &mut self.scratch,
+            &|block, [u, v, w, pressure, before], s| {
+                let mut vel = [u, v, w];
+                for q in 0..pressure.len() / (g.nx * g.ny) {
+                    let k = block * b.planes + q;
+                    for j in 0..g.ny {
+                        let at = (q * g.ny + j) * g.nx;
+                        ghost(&mut s.ghost[NEW], row(&g, eps, j, 0, k, 0));
+                        ghost(&mut s.ghost[PRESSURE], row(&g, phi, j, 0, k, 0));
+                        let (e0, p0) = (row(&g, eps, j, 0, k, 0), row(&g, phi, j, 0, k, 0));
+                        for (a, vel) in vel.iter_mut().enumerate() {
+                            let (ea, pa) = match a {
+                                0 => (shifted(&s.ghost[NEW], 1, g.nx), shifted(&s.ghost[PRESSURE], 1, g.nx)),
+                                1 => (row(&g, eps, j, 1, k, 0), row(&g, phi, j, 1, k, 0)),
+                                _ => (row(&g, eps, j, 0, k, 1), row(&g, phi, j, 0, k, 1)),
+                            };
+                            let lift = if a == 1 { delta } else { 0.0 };
+                            let st = row(&g, &star[a], j, 0, k, 0);
+                            let out = &mut vel[at..at + g.nx];
+                            for i in 0..g.nx {
+                                let eps_f = 0.5 * (e0[i] + ea[i]);
+                                out[i] = st[i] - dt_rho / eps_f * ((pa[i] - p0[i]) * inv_h - lift);
+                            }
+                        }
+                        let (p, old) = (&mut pressure[at..at + g.nx], &mut before[at..at + g.nx]);
+                        for i in 0..g.nx {
+                            old[i] = p[i];
+                            p[i] += p0[i];
+                        }
+                    }
+                }
+            },
+            &|(), ()| (),
+        );
+        timers.correction = solved.elapsed();
+        self.rhs_norm = rhs_norm;
+        // The residual is measured after the correction (in `step`).
+        SolveReport { iterations: 0, relative_residual: f64::NAN, rhs_mean }
+    }
+
+    /// physics.md §7.2 as written: PCG with the consistent coefficient, then the second
+    /// solve for the flux constraint.
+    fn exact_projection(
+        &mut self,
+        state: &mut GasState,
+        ex: &Exchange,
+        gas: &GasParameters,
+        dt: f64,
+        timers: &mut FlowTimers,
+    ) -> Result<(SolveReport, Option<SolveReport>), SolveError> {
+        let start = Instant::now();
+        let g = self.grid;
+        let n = g.len();
+        if self.coeff[0].len() != n {
+            self.coeff = std::array::from_fn(|_| vec![0.0; n]);
+            self.op = std::array::from_fn(|_| vec![0.0; n]);
+            self.psi = vec![0.0; n];
+        }
+        let rho_dt = gas.density / dt;
+        let h = g.dx;
+        let plus = |c: usize, a: usize| {
+            let mut x = g.cell(c);
+            x[a] = (x[a] + 1) % [g.nx, g.ny, g.nz][a];
+            g.index(x[0], x[1], x[2])
+        };
+        let face = |f: &[f64], c: usize, a: usize| 0.5 * (f[c] + f[plus(c, a)]);
         for a in 0..3 {
             for c in 0..n {
-                let u = &state.vel[a];
-                let eps_old = face(&state.eps, c, a);
-                let eps_new = face(&ex.eps, c, a);
-                let mut convection = 0.0;
-                for b in 0..3 {
-                    convection +=
-                        (self.flux(state, a, b, c, rho) - self.flux(state, a, b, idx.shift(c, b, -1), rho)) / h;
-                }
-                let mut laplacian = -6.0 * u[c];
-                for b in 0..3 {
-                    laplacian += u[idx.shift(c, b, 1)] + u[idx.shift(c, b, -1)];
-                }
-                let viscous = mu * laplacian / (h * h)
-                    + mu / 3.0 * (self.divergence[idx.shift(c, a, 1)] - self.divergence[c]) / h;
-                let grad_p = (state.pressure[idx.shift(c, a, 1)] - state.pressure[c]) / h;
-                let mut body = eps_new * rho * gas.gravity[a] - eps_new * grad_p;
-                if a == 1 {
-                    body += eps_new * state.mean_gradient;
-                }
-                let drag = face(&ex.drag, c, a);
-                let implicit = eps_new * rho / dt + drag;
-                let explicit =
-                    eps_old * rho / dt * u[c] - convection + viscous + body + face(&ex.drag_velocity[a], c, a);
-                self.star[a][c] = explicit / implicit;
-                self.coeff[a][c] = eps_new / implicit;
-                self.op[a][c] = eps_new * self.coeff[a][c];
+                let eps_f = face(&ex.eps, c, a);
+                self.coeff[a][c] = eps_f / (eps_f * rho_dt + face(&ex.drag, c, a));
+                self.op[a][c] = eps_f * self.coeff[a][c];
             }
         }
-
-        // Pressure correction: ∇·(ε C ∇φ) = ∇·(ε u*) + (ε^n - ε^{n-1})/Δt.
-        for c in 0..n {
-            let mut div = 0.0;
-            for b in 0..3 {
-                let m = idx.shift(c, b, -1);
-                div += (face(&ex.eps, c, b) * self.star[b][c] - face(&ex.eps, m, b) * self.star[b][m]) / h;
-            }
-            self.rhs[c] = div + (ex.eps[c] - state.eps[c]) / dt;
-        }
+        self.right_hand_side(state, ex, dt);
         self.phi.fill(0.0);
         let [ox, oy, oz] = &self.op;
         let pressure = self.solver.solve(ox, oy, oz, &self.rhs, &mut self.phi, gas.tolerance, gas.max_iterations)?;
+        let solved = Instant::now();
+        timers.pressure = solved - start;
         for a in 0..3 {
             for c in 0..n {
-                let grad = (self.phi[idx.shift(c, a, 1)] - self.phi[c]) / h;
+                let grad = (self.phi[plus(c, a)] - self.phi[c]) / h;
                 state.vel[a][c] = self.star[a][c] - self.coeff[a][c] * grad;
             }
         }
         for c in 0..n {
             state.pressure[c] += self.phi[c];
         }
+        let corrected = Instant::now();
+        timers.correction = corrected - solved;
 
         // Mean-flux constraint: G += ΔG with ⟨ε v⟩ = U; a uniform gradient increment is
         // projected too, ∇·(ε C ∇ψ) = ∇·(ε C ŷ).
         let mut flux = None;
         if let Some(target) = gas.superficial_velocity {
+            let minus = |c: usize| {
+                let [i, j, k] = g.cell(c);
+                g.index(i, wrap(j, -1, g.ny), k)
+            };
             for c in 0..n {
-                let m = idx.shift(c, 1, -1);
+                let m = minus(c);
                 self.rhs[c] = (face(&ex.eps, c, 1) * self.coeff[1][c] - face(&ex.eps, m, 1) * self.coeff[1][m]) / h;
             }
             self.psi.fill(0.0);
@@ -266,14 +942,14 @@ impl Flow {
             let (mut now, mut per_unit) = (0.0, 0.0);
             for c in 0..n {
                 let eps_f = face(&ex.eps, c, 1);
-                let dpsi = (self.psi[idx.shift(c, 1, 1)] - self.psi[c]) / h;
+                let dpsi = (self.psi[plus(c, 1)] - self.psi[c]) / h;
                 now += eps_f * state.vel[1][c];
                 per_unit += eps_f * self.coeff[1][c] * (1.0 - dpsi);
             }
             let delta = (target - now / n as f64) / (per_unit / n as f64);
             for a in 0..3 {
                 for c in 0..n {
-                    let dpsi = (self.psi[idx.shift(c, a, 1)] - self.psi[c]) / h;
+                    let dpsi = (self.psi[plus(c, a)] - self.psi[c]) / h;
                     let unit = if a == 1 { 1.0 } else { 0.0 };
                     state.vel[a][c] += delta * self.coeff[a][c] * (unit - dpsi);
                 }
@@ -283,58 +959,83 @@ impl Flow {
             }
             state.mean_gradient += delta;
         }
-
-        // Diagnostics: continuity residual and CFL.
-        let mut continuity = 0.0f64;
-        let mut fastest = 0.0f64;
-        for c in 0..n {
-            let mut div = 0.0;
-            for b in 0..3 {
-                let m = idx.shift(c, b, -1);
-                div += (face(&ex.eps, c, b) * state.vel[b][c] - face(&ex.eps, m, b) * state.vel[b][m]) / h;
-                fastest = fastest.max(state.vel[b][c].abs());
-            }
-            continuity = continuity.max(((div + (ex.eps[c] - state.eps[c]) / dt) * dt).abs());
-        }
-        state.eps.copy_from_slice(&ex.eps);
-        Ok(FlowReport { pressure, flux, cfl: fastest * dt / h, continuity_error: continuity })
+        timers.flux = corrected.elapsed();
+        Ok((pressure, flux))
     }
 
-    /// Convective flux of momentum component `a` in direction `b`: for b = a at the
-    /// centre of cell `shift(c, a, 1)`... expressed so that the flux out of the control
-    /// volume of face (c, a) through its +b side is `flux(a, b, c)` and through its -b
-    /// side is `flux(a, b, shift(c, b, -1))`.
-    fn flux(&self, s: &GasState, a: usize, b: usize, c: usize, rho: f64) -> f64 {
-        let idx = &self.idx;
-        let u = &s.vel[a];
-        if a == b {
-            // At the centre of cell c + e_a, between faces c and c + e_a.
-            let centre = idx.shift(c, a, 1);
-            let mass = rho * s.eps[centre] * 0.5 * (u[c] + u[centre]);
-            mass * upwind(mass, u[c], u[idx.shift(c, a, -1)], u[centre], u[idx.shift(c, a, 2)])
-        } else {
-            // At the edge between faces (c, a) and (c + e_b, a).
-            let (cb, ca, cab) = (idx.shift(c, b, 1), idx.shift(c, a, 1), idx.shift(idx.shift(c, a, 1), b, 1));
-            let eps = 0.25 * (s.eps[c] + s.eps[ca] + s.eps[cb] + s.eps[cab]);
-            let v = 0.5 * (s.vel[b][c] + s.vel[b][ca]);
-            let mass = rho * eps * v;
-            mass * upwind(mass, u[c], u[idx.shift(c, b, -1)], u[cb], u[idx.shift(c, b, 2)])
-        }
+    /// Continuity residual max |·|Δt, fastest |u|, ⟨ε v⟩ and ‖∇·(εu) + ∂ε/∂t‖₂ Δt after the
+    /// step; hands ε^n on as the state's fraction.
+    fn diagnostics(&mut self, state: &mut GasState, ex: &Exchange, dt: f64) -> (f64, f64, f64, f64) {
+        let g = self.grid;
+        let b = self.blocks;
+        let vel = [&state.vel[0][..], &state.vel[1][..], &state.vel[2][..]];
+        let inv_dt = 1.0 / dt;
+        let [top, squares, _] = &mut self.row_sums;
+        let (continuity, fastest) = for_blocks(
+            b.count,
+            [b.cells(), b.rows(), b.rows()],
+            [state.eps.as_mut_slice(), top.as_mut_slice(), squares.as_mut_slice()],
+            &mut self.scratch,
+            &|block, [eps, top, squares], s| {
+                let (mut worst, mut fastest) = (0.0f64, 0.0f64);
+                for q in 0..eps.len() / (g.nx * g.ny) {
+                    let k = block * b.planes + q;
+                    for j in 0..g.ny {
+                        let (at, r) = ((q * g.ny + j) * g.nx, q * g.ny + j);
+                        top[r] = divergence_row(&g, &ex.eps, vel, &mut s.ghost, &mut s.flux, j, k, &mut s.convection);
+                        let residual = &s.convection;
+                        let en = row(&g, &ex.eps, j, 0, k, 0);
+                        let eo = &mut eps[at..at + g.nx];
+                        let mut total2 = 0.0;
+                        for i in 0..g.nx {
+                            let e = (residual[i] + (en[i] - eo[i]) * inv_dt) * dt;
+                            worst = worst.max(e.abs());
+                            total2 += e * e;
+                            eo[i] = en[i];
+                        }
+                        squares[r] = total2;
+                        for v in vel {
+                            for &x in row(&g, v, j, 0, k, 0) {
+                                fastest = fastest.max(x.abs());
+                            }
+                        }
+                    }
+                }
+                (worst, fastest)
+            },
+            &|a: (f64, f64), c: (f64, f64)| (a.0.max(c.0), a.1.max(c.1)),
+        );
+        let n = g.len() as f64;
+        (continuity, fastest, pairwise_sum(top) / n, pairwise_sum(squares).sqrt())
     }
 
     /// Total gas momentum Σ_faces ρ ε_f u_f V_cell [kg m/s], with ε the fraction the
-    /// velocities belong to.
+    /// velocities belong to (sums in index order).
     #[must_use]
     pub fn momentum(&self, state: &GasState, density: f64) -> [f64; 3] {
-        let volume = self.grid.dx.powi(3);
-        let idx = &self.idx;
-        [0, 1, 2].map(|a| {
-            (0..self.cells())
-                .map(|c| 0.5 * (state.eps[c] + state.eps[idx.shift(c, a, 1)]) * state.vel[a][c])
-                .sum::<f64>()
-                * density
-                * volume
-        })
+        let g = &self.grid;
+        let volume = g.dx.powi(3);
+        let mut total = [0.0; 3];
+        for k in 0..g.nz {
+            for j in 0..g.ny {
+                let e0 = row(g, &state.eps, j, 0, k, 0);
+                for (a, total) in total.iter_mut().enumerate() {
+                    let u = row(g, &state.vel[a], j, 0, k, 0);
+                    if a == 0 {
+                        for i in 0..g.nx {
+                            let east = if i + 1 == g.nx { e0[0] } else { e0[i + 1] };
+                            *total += 0.5 * (e0[i] + east) * u[i];
+                        }
+                    } else {
+                        let ea = if a == 1 { row(g, &state.eps, j, 1, k, 0) } else { row(g, &state.eps, j, 0, k, 1) };
+                        for i in 0..g.nx {
+                            *total += 0.5 * (e0[i] + ea[i]) * u[i];
+                        }
+                    }
+                }
+            }
+        }
+        total.map(|t| t * density * volume)
     }
 }
 
@@ -342,7 +1043,7 @@ impl Flow {
 mod tests {
     use super::*;
 
-    fn still_air() -> GasParameters {
+    fn still_air(projection: Projection) -> GasParameters {
         GasParameters {
             density: 0.97,
             viscosity: 1.8335e-5,
@@ -350,15 +1051,16 @@ mod tests {
             superficial_velocity: None,
             tolerance: 1e-12,
             max_iterations: 500,
+            projection,
         }
     }
 
     /// Decay rate of a 2D Taylor-Green vortex of wavelength L on an n x n grid,
     /// relative to the analytic 2 ν k².
-    fn taylor_green_rate_error(n: usize) -> f64 {
+    fn taylor_green_rate_error(n: usize, projection: Projection) -> f64 {
         let length = 1e-3;
         let grid = PeriodicGrid::new(n, n, 1, length / n as f64).unwrap();
-        let gas = still_air();
+        let gas = still_air(projection);
         let (k, u0) = (std::f64::consts::TAU / length, 1e-3);
         let mut state = GasState::uniform(&grid, 1.0, [0.0; 3], 0.0);
         let h = grid.dx;
@@ -387,62 +1089,183 @@ mod tests {
 
     #[test]
     fn taylor_green_decays_at_the_viscous_rate_with_second_order_error() {
-        let errors: Vec<f64> = [8, 16, 32].iter().map(|&n| taylor_green_rate_error(n)).collect();
-        eprintln!("Taylor-Green decay-rate errors at 8, 16, 32 cells: {errors:?}");
-        assert!(errors[2] < 0.01, "{errors:?}");
-        for w in errors.windows(2) {
-            let order = (w[0] / w[1]).log2();
-            assert!(order > 1.8, "errors {errors:?}, order {order}");
+        for projection in Projection::ALL {
+            let errors: Vec<f64> = [8, 16, 32].iter().map(|&n| taylor_green_rate_error(n, projection)).collect();
+            eprintln!("{projection:?}: Taylor-Green decay-rate errors at 8, 16, 32 cells: {errors:?}");
+            assert!(errors[2] < 0.01, "{errors:?}");
+            for w in errors.windows(2) {
+                let order = (w[0] / w[1]).log2();
+                assert!(order > 1.8, "errors {errors:?}, order {order}");
+            }
         }
     }
 
     #[test]
     fn uniform_flow_stays_uniform_to_round_off() {
-        let grid = PeriodicGrid::new(6, 10, 4, 1e-4).unwrap();
-        let n = 240;
-        let gas = still_air();
-        let mut state = GasState::uniform(&grid, 0.9, [0.01, 0.43, -0.02], 0.0);
-        let mut ex = Exchange::empty(n);
-        ex.eps.fill(0.9);
-        let mut flow = Flow::new(grid).unwrap();
-        for _ in 0..20 {
-            flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
+        for projection in Projection::ALL {
+            let grid = PeriodicGrid::new(6, 10, 4, 1e-4).unwrap();
+            let n = 240;
+            let gas = still_air(projection);
+            let mut state = GasState::uniform(&grid, 0.9, [0.01, 0.43, -0.02], 0.0);
+            let mut ex = Exchange::empty(n);
+            ex.eps.fill(0.9);
+            let mut flow = Flow::with_block_planes(grid, 1).unwrap();
+            for _ in 0..20 {
+                flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
+            }
+            for (a, v) in [0.01, 0.43, -0.02].iter().enumerate() {
+                assert!(state.vel[a].iter().all(|u| (u - v).abs() < 1e-15), "{projection:?} component {a}");
+            }
+            assert!(state.pressure.iter().all(|p| p.abs() < 1e-12), "{projection:?}");
         }
-        for (a, v) in [0.01, 0.43, -0.02].iter().enumerate() {
-            assert!(state.vel[a].iter().all(|u| (u - v).abs() < 1e-15), "component {a}");
-        }
-        assert!(state.pressure.iter().all(|p| p.abs() < 1e-12));
     }
 
-    /// A prescribed change of gas fraction is met by ∇·(ε u) = -∂ε/∂t to tolerance, and
-    /// the flux constraint holds ⟨ε v⟩ = U exactly.
-    #[test]
-    fn continuity_and_superficial_velocity_hold() {
-        let grid = PeriodicGrid::new(8, 12, 6, 1.38e-4).unwrap();
-        let n = 8 * 12 * 6;
-        let mut gas = still_air();
-        gas.superficial_velocity = Some(0.43);
-        gas.gravity = [0.0, -9.8, 0.0];
-        let mut state = GasState::uniform(&grid, 0.99, [0.0, 0.43 / 0.99, 0.0], 0.0);
-        let mut ex = Exchange::empty(n);
-        let mut flow = Flow::new(grid).unwrap();
-        for step in 0..10 {
-            // Solids move between cells: ε changes with zero mean change.
-            for c in 0..n {
-                let x = (c as f64 * 0.37 + step as f64).sin();
-                ex.eps[c] = 0.99 + 0.005 * x - 0.005 * ((c + 1) as f64 * 0.37 + step as f64).sin() * 0.0;
-            }
-            let mean: f64 = ex.eps.iter().sum::<f64>() / n as f64;
-            ex.eps.iter_mut().for_each(|e| *e += 0.99 - mean);
-            let report = flow.step(&mut state, &ex, &gas, 2e-5).unwrap();
-            assert!(report.continuity_error < 1e-10, "{report:?}");
-            let superficial: f64 = (0..n)
-                .map(|c| 0.5 * (state.eps[c] + state.eps[flow.idx.shift(c, 1, 1)]) * state.vel[1][c])
-                .sum::<f64>()
-                / n as f64;
-            assert!((superficial / 0.43 - 1.0).abs() < 1e-12, "{superficial}");
+    /// A moving cluster-like exchange field on `grid` at step `step`: gas fraction down
+    /// to 0.5 in two blobs falling through the box (their volume conserved: the mean gas
+    /// fraction is held at 0.97), HKL-scale drag K up to ≈ 3.5e5 kg/(m³ s) there, and
+    /// particles moving at `particles` [m/s] in y.
+    fn clusters(grid: &PeriodicGrid, step: usize, particles: f64, ex: &mut Exchange) {
+        let n = [grid.nx, grid.ny, grid.nz].map(|m| m as f64);
+        let centres = [[0.3, 0.2 + 0.01 * step as f64, 0.6], [0.7, 0.65 - 0.013 * step as f64, 0.25]];
+        for c in 0..grid.len() {
+            let x = grid.cell(c);
+            let s: f64 = centres
+                .iter()
+                .map(|centre| {
+                    let d2: f64 = (0..3)
+                        .map(|a| {
+                            let d = (x[a] as f64 + 0.5 - centre[a] * n[a]).rem_euclid(n[a]);
+                            d.min(n[a] - d).powi(2)
+                        })
+                        .sum();
+                    2.0 * (-d2 / 3.0).exp()
+                })
+                .sum();
+            ex.eps[c] = 1.0 - 0.5 * s.min(1.0);
         }
-        // Without particles the mean gradient carries the gas weight: G = ε̄ ρ g.
-        assert!((state.mean_gradient / (0.99 * 0.97 * 9.8) - 1.0).abs() < 0.05, "G = {}", state.mean_gradient);
+        let shift = 0.97 - ex.eps.iter().sum::<f64>() / grid.len() as f64;
+        for c in 0..grid.len() {
+            ex.eps[c] += shift;
+            let phi = 1.0 - ex.eps[c];
+            ex.drag[c] = 0.875e5 * phi / (1.0 - phi).powi(3);
+            ex.drag_velocity = [0, 1, 2].map(|a| {
+                let mut m = std::mem::take(&mut ex.drag_velocity[a]);
+                m[c] = if a == 1 { particles * ex.drag[c] } else { 0.0 };
+                m
+            });
+        }
+    }
+
+    fn upflow(projection: Projection) -> GasParameters {
+        GasParameters {
+            superficial_velocity: Some(0.43),
+            gravity: [0.0, -9.8, 0.0],
+            tolerance: 1e-12,
+            ..still_air(projection)
+        }
+    }
+
+    /// Continuity ∇·(ε u) = -∂ε/∂t holds to round-off after every step and the flux
+    /// ⟨ε v⟩ = U to 1e-12 of U every step (the issue asks 1e-6 every step and 1e-9 on
+    /// average), with moving dense clusters, for both projections.
+    #[test]
+    fn continuity_and_superficial_velocity_hold_with_moving_clusters() {
+        for projection in Projection::ALL {
+            let grid = PeriodicGrid::new(8, 16, 6, 1.38e-4).unwrap();
+            let gas = upflow(projection);
+            let mut ex = Exchange::empty(grid.len());
+            clusters(&grid, 0, -0.1, &mut ex);
+            let mut state = GasState::uniform(&grid, 0.97, [0.0, 0.43 / 0.97, 0.0], 0.0);
+            state.eps.copy_from_slice(&ex.eps);
+            let mut flow = Flow::with_block_planes(grid, 2).unwrap();
+            let mut bias = 0.0;
+            let steps = 30;
+            for step in 1..=steps {
+                clusters(&grid, step, -0.1, &mut ex);
+                let report = flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
+                assert!(report.continuity_error < 1e-12, "{projection:?} step {step}: {report:?}");
+                let plus_y = |c: usize| {
+                    let [i, j, k] = grid.cell(c);
+                    grid.index(i, (j + 1) % grid.ny, k)
+                };
+                let superficial: f64 = (0..grid.len())
+                    .map(|c| 0.5 * (state.eps[c] + state.eps[plus_y(c)]) * state.vel[1][c])
+                    .sum::<f64>()
+                    / grid.len() as f64;
+                let error = superficial / 0.43 - 1.0;
+                assert!(error.abs() < 1e-12, "{projection:?} step {step}: flux error {error:e}");
+                assert!((report.superficial_velocity / superficial - 1.0).abs() < 1e-13, "{report:?}");
+                bias += error / steps as f64;
+                if projection == Projection::Split {
+                    assert!(report.pressure.iterations == 0 && report.pressure.relative_residual < 1e-10, "{report:?}");
+                }
+            }
+            assert!(bias.abs() < 1e-13, "{projection:?}: mean flux error {bias:e}");
+        }
+    }
+
+    /// Without particles to carry a share, the mean gradient carries the gas weight alone:
+    /// ε G = ε ρ g. (The split projection reaches it over the steps: each hands on the
+    /// share (1 - ε) of the increment it leaves to the particles.)
+    #[test]
+    fn the_mean_gradient_carries_the_gas_weight() {
+        for projection in Projection::ALL {
+            let grid = PeriodicGrid::new(4, 8, 4, 1.38e-4).unwrap();
+            let gas = upflow(projection);
+            let mut ex = Exchange::empty(grid.len());
+            ex.eps.fill(0.99);
+            let mut state = GasState::uniform(&grid, 0.99, [0.0, 0.43 / 0.99, 0.0], 0.0);
+            let mut flow = Flow::new(grid).unwrap();
+            for _ in 0..10 {
+                flow.step(&mut state, &ex, &gas, 2e-5).unwrap();
+            }
+            let weight = 0.97 * 9.8;
+            assert!((state.mean_gradient / weight - 1.0).abs() < 1e-12, "{projection:?}: G = {}", state.mean_gradient);
+        }
+    }
+
+    /// Same bits for 1, 2 and 3 threads and for any block size: the blocks and the
+    /// reduction trees depend on the grid alone.
+    #[test]
+    fn results_are_identical_for_any_thread_count_and_blocks() {
+        let grid = PeriodicGrid::new(7, 10, 9, 1.38e-4).unwrap();
+        let run = |threads: usize, planes: usize, projection: Projection| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let gas = upflow(projection);
+                let mut ex = Exchange::empty(grid.len());
+                clusters(&grid, 0, -0.1, &mut ex);
+                let mut state = GasState::uniform(&grid, 0.97, [0.01, 0.43 / 0.97, 0.0], 0.0);
+                state.eps.copy_from_slice(&ex.eps);
+                let mut flow = Flow::with_block_planes(grid, planes).unwrap();
+                let mut reports = Vec::new();
+                for step in 1..=6 {
+                    clusters(&grid, step, -0.1, &mut ex);
+                    let report = flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
+                    reports.push(FlowReport { timers: FlowTimers::default(), ..report });
+                }
+                let coupling = flow.coupling(&state);
+                let handed = (coupling.velocity.clone(), coupling.pressure.to_vec(), coupling.mean_gradient);
+                let momentum = flow.momentum(&state, 0.97);
+                (state, reports, handed, momentum)
+            })
+        };
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for projection in Projection::ALL {
+            let reference = run(1, 9, projection);
+            for (threads, planes) in [(2, 1), (3, 2), (2, 4), (1, 3), (3, 9)] {
+                let other = run(threads, planes, projection);
+                let what = format!("{projection:?}, {threads} threads, blocks of {planes} planes");
+                for a in 0..3 {
+                    assert_eq!(bits(&reference.0.vel[a]), bits(&other.0.vel[a]), "{what}: velocity {a}");
+                    assert_eq!(bits(&reference.2 .0[a]), bits(&other.2 .0[a]), "{what}: coupling velocity {a}");
+                }
+                assert_eq!(bits(&reference.0.pressure), bits(&other.0.pressure), "{what}: pressure");
+                assert_eq!(bits(&reference.2 .1), bits(&other.2 .1), "{what}: coupling pressure");
+                assert_eq!(reference.0.mean_gradient.to_bits(), other.0.mean_gradient.to_bits(), "{what}");
+                assert_eq!(reference.1, other.1, "{what}: reports");
+                assert_eq!(bits(&reference.3), bits(&other.3), "{what}: momentum");
+            }
+        }
     }
 }

@@ -27,9 +27,11 @@
 //! S L₀⁻¹ S, S = diag(c_cell^{−1/2}) with c_cell the mean of a cell's active face
 //! coefficients, is available as [`Preconditioner::ScaledFft`].
 //!
-//! Everything is serial and in a fixed order, so results are bitwise reproducible run to
-//! run on a given machine and build (rustfft picks its SIMD kernels at run time, so a
-//! machine without AVX may round differently). All buffers are allocated in
+//! The FFT stages run over fixed blocks of lines in parallel and the conjugate-gradient
+//! sums run serially in index order, so results are bitwise reproducible run to run and
+//! for any thread count on a given machine and build (rustfft picks its SIMD kernels at
+//! run time, so a machine without AVX may round differently). For a constant coefficient
+//! [`PoissonSolver::solve_constant`] is the direct solve, one transform pair. All buffers are allocated in
 //! [`PoissonSolver::new`]; [`PoissonSolver::solve`] does not allocate.
 
 use std::fmt;
@@ -38,72 +40,11 @@ use std::sync::Arc;
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 
+use super::blocks::for_blocks;
+
 type C64 = Complex<f64>;
 
-/// A fully periodic grid of `nx × ny × nz` cubic cells of width `dx` [m].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PeriodicGrid {
-    /// Cells along x (the fastest index).
-    pub nx: usize,
-    /// Cells along y.
-    pub ny: usize,
-    /// Cells along z (the slowest index).
-    pub nz: usize,
-    /// Cell width Δ [m].
-    pub dx: f64,
-}
-
-impl PeriodicGrid {
-    /// A validated grid: every count at least 1, `dx` finite and positive.
-    pub fn new(nx: usize, ny: usize, nz: usize, dx: f64) -> Result<Self, SolveError> {
-        let grid = Self { nx, ny, nz, dx };
-        grid.validate()?;
-        Ok(grid)
-    }
-
-    /// Checks the invariants of [`PeriodicGrid::new`] (the fields are public).
-    pub fn validate(&self) -> Result<(), SolveError> {
-        let cells = self.nx.checked_mul(self.ny).and_then(|p| p.checked_mul(self.nz));
-        if self.nx == 0 || self.ny == 0 || self.nz == 0 || cells.is_none() || !(self.dx.is_finite() && self.dx > 0.0) {
-            return Err(SolveError::InvalidGrid { nx: self.nx, ny: self.ny, nz: self.nz, dx: self.dx });
-        }
-        Ok(())
-    }
-
-    /// Number of cells.
-    #[inline(always)]
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.nx * self.ny * self.nz
-    }
-
-    /// True when the grid has no cells (never for a validated grid).
-    #[inline(always)]
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Index of cell (i, j, k).
-    #[inline(always)]
-    #[must_use]
-    pub fn index(&self, i: usize, j: usize, k: usize) -> usize {
-        (k * self.ny + j) * self.nx + i
-    }
-
-    /// Cell (i, j, k) of an index.
-    #[inline(always)]
-    #[must_use]
-    pub fn cell(&self, index: usize) -> [usize; 3] {
-        [index % self.nx, (index / self.nx) % self.ny, index / (self.nx * self.ny)]
-    }
-
-    /// Which axes have more than one cell (the others carry no coupling).
-    #[must_use]
-    pub fn active_axes(&self) -> [bool; 3] {
-        [self.nx > 1, self.ny > 1, self.nz > 1]
-    }
-}
+pub use super::grid::PeriodicGrid;
 
 /// (Lφ)_c = Σ_faces c_f (φ_nb − φ_c)/Δ² on every cell; see the module docs for the layout.
 ///
@@ -247,13 +188,12 @@ pub struct PoissonSolver {
     preconditioner: Preconditioner,
     /// Forward and inverse plans along x, y, z.
     fft: [[Arc<dyn Fft<f64>>; 2]; 3],
-    fft_scratch: Vec<C64>,
+    /// FFT scratch and packed x lines, one per block of lines.
+    fft_scratch: Vec<FftScratch>,
     /// 1/λ_k with λ_k = −(4/Δ²) Σ_d sin²(π k_d/N_d) (0 for k = 0) on the half spectrum
     /// k_x ≤ nx/2, in the z-fastest layout `(k_y·(nx/2+1) + k_x)·nz + k_z` that the forward
     /// transform leaves.
     inv_eigen: Vec<f64>,
-    /// Pairs of x lines packed as complex lines: ⌈ny·nz/2⌉ · nx values.
-    pack: Vec<C64>,
     /// Half-spectrum work buffers: (nx/2+1) · ny · nz values each.
     spec_a: Vec<C64>,
     spec_b: Vec<C64>,
@@ -271,6 +211,21 @@ impl fmt::Debug for PoissonSolver {
     }
 }
 
+/// Blocks of lines the FFT stages run in parallel.
+const FFT_BLOCKS: usize = 8;
+
+/// One block's FFT scratch and its pairs of x lines packed as complex lines.
+struct FftScratch {
+    fft: Vec<C64>,
+    pack: Vec<C64>,
+}
+
+/// `items` lines in blocks: (number of blocks, lines per block), by the count alone.
+fn fft_block(items: usize) -> (usize, usize) {
+    let per = items.div_ceil(FFT_BLOCKS.min(items).max(1)).max(1);
+    (items.div_ceil(per), per)
+}
+
 const FORWARD: usize = 0;
 const INVERSE: usize = 1;
 
@@ -284,6 +239,7 @@ impl PoissonSolver {
     pub fn with_preconditioner(grid: PeriodicGrid, preconditioner: Preconditioner) -> Result<Self, SolveError> {
         grid.validate()?;
         let n = grid.len();
+        let pairs = (grid.ny * grid.nz).div_ceil(2);
         let mut planner = FftPlanner::<f64>::new();
         let mut plan = |len: usize| [planner.plan_fft_forward(len), planner.plan_fft_inverse(len)];
         let fft = [plan(grid.nx), plan(grid.ny), plan(grid.nz)];
@@ -309,9 +265,13 @@ impl PoissonSolver {
             grid,
             preconditioner: Preconditioner::MeanFft,
             fft,
-            fft_scratch: vec![C64::default(); scratch_len],
+            fft_scratch: (0..FFT_BLOCKS)
+                .map(|_| FftScratch {
+                    fft: vec![C64::default(); scratch_len],
+                    pack: vec![C64::default(); fft_block(pairs).1 * grid.nx],
+                })
+                .collect(),
             inv_eigen,
-            pack: vec![C64::default(); (grid.ny * grid.nz).div_ceil(2) * grid.nx],
             spec_a: vec![C64::default(); half],
             spec_b: vec![C64::default(); half],
             r: vec![0.0; n],
@@ -584,96 +544,186 @@ impl PoissonSolver {
     /// z is real, so only the half spectrum k_x ∈ [0, nx/2] is formed: pairs of x lines
     /// are transformed as one complex line a + ib and separated by Hermitian symmetry,
     /// then y and z transforms run on the half spectrum, and the inverse reverses it.
+    /// Five stages, each over fixed blocks of lines in parallel (every line is transformed
+    /// alone, so the bits do not depend on the blocks or the threads):
+    /// 1. pairs of x lines: pack, x transform, separate into `spec_a` [k][j][kx];
+    /// 2. blocks of k: transpose to `spec_b` [k][kx][j], y transforms;
+    /// 3. blocks of j: transpose to `spec_a` [j][kx][k], z transform, 1/λ, inverse z;
+    /// 4. blocks of k: transpose to `spec_b` [k][kx][j], inverse y transforms;
+    /// 5. pairs of x lines: gather from `spec_b`, rebuild, inverse x transform, unpack.
     fn inverse_laplacian(&mut self, factor: f64) {
         let PeriodicGrid { nx, ny, nz, .. } = self.grid;
         let nh = nx / 2 + 1;
         let lines = ny * nz;
-        let scratch = &mut self.fft_scratch;
-        let run = |plan: &Arc<dyn Fft<f64>>, buf: &mut [C64], scratch: &mut [C64]| {
+        let pairs = lines.div_ceil(2);
+        let Self { fft, fft_scratch, inv_eigen, spec_a, spec_b, z, .. } = self;
+        let run = |plan: &Arc<dyn Fft<f64>>, buf: &mut [C64], scratch: &mut FftScratch| {
             let need = plan.get_inplace_scratch_len();
-            plan.process_with_scratch(buf, &mut scratch[..need]);
+            plan.process_with_scratch(buf, &mut scratch.fft[..need]);
         };
+        let blocks = fft_block;
 
-        // Pack x lines 2p and 2p+1 as one complex line.
-        for (p, packed) in self.pack.chunks_exact_mut(nx).enumerate() {
-            let a = &self.z[2 * p * nx..(2 * p + 1) * nx];
-            if 2 * p + 1 < lines {
-                let b = &self.z[(2 * p + 1) * nx..(2 * p + 2) * nx];
-                for ((w, &a), &b) in packed.iter_mut().zip(a).zip(b) {
-                    *w = C64::new(a, b);
-                }
-            } else {
-                for (w, &a) in packed.iter_mut().zip(a) {
-                    *w = C64::new(a, 0.0);
-                }
-            }
-        }
-        run(&self.fft[0][FORWARD], &mut self.pack, scratch);
-        // Separate: A_k = (Z_k + conj Z_{−k})/2, B_k = −i (Z_k − conj Z_{−k})/2, into [k][j][kx].
-        for (p, packed) in self.pack.chunks_exact(nx).enumerate() {
-            let second = 2 * p + 1 < lines;
-            for m in 0..nh {
-                let zk = packed[m];
-                let zc = packed[(nx - m) % nx].conj();
-                self.spec_a[2 * p * nh + m] = (zk + zc) * 0.5;
-                if second {
-                    self.spec_a[(2 * p + 1) * nh + m] = (zk - zc) * C64::new(0.0, -0.5);
-                }
-            }
-        }
-        // → [k][kx][j], y lines.
-        for k in 0..nz {
-            let base = k * ny * nh;
-            transpose(&self.spec_a, base, nh, &mut self.spec_b, base, ny, ny, nh);
-        }
-        run(&self.fft[1][FORWARD], &mut self.spec_b, scratch);
-        // → [j][kx][k], z lines.
-        for m in 0..nh {
-            transpose(&self.spec_b, m * ny, nh * ny, &mut self.spec_a, m * nz, nh * nz, nz, ny);
-        }
-        run(&self.fft[2][FORWARD], &mut self.spec_a, scratch);
-        for (a, &e) in self.spec_a.iter_mut().zip(&self.inv_eigen) {
-            *a *= e * factor;
-        }
-        run(&self.fft[2][INVERSE], &mut self.spec_a, scratch);
-        for m in 0..nh {
-            transpose(&self.spec_a, m * nz, nh * nz, &mut self.spec_b, m * ny, nh * ny, ny, nz);
-        }
-        run(&self.fft[1][INVERSE], &mut self.spec_b, scratch);
-        for k in 0..nz {
-            let base = k * ny * nh;
-            transpose(&self.spec_b, base, ny, &mut self.spec_a, base, nh, nh, ny);
-        }
-        // Rebuild Z = A + iB on the full x spectrum (A_{−k} = conj A_k; the k = 0 and
-        // Nyquist modes of a real line are real), invert, and split real and imaginary.
-        for (p, packed) in self.pack.chunks_exact_mut(nx).enumerate() {
-            let a = &self.spec_a[2 * p * nh..(2 * p + 1) * nh];
-            let b = if 2 * p + 1 < lines { Some(&self.spec_a[(2 * p + 1) * nh..(2 * p + 2) * nh]) } else { None };
-            for (m, w) in packed.iter_mut().enumerate() {
-                let (am, bm) = if m < nh {
-                    let bm = b.map_or(C64::default(), |b| b[m]);
-                    if m == 0 || 2 * m == nx {
-                        (C64::new(a[m].re, 0.0), C64::new(bm.re, 0.0))
+        // 1. Pack x lines 2p and 2p+1 as one complex line, transform, separate:
+        //    A_k = (Z_k + conj Z_{−k})/2, B_k = −i (Z_k − conj Z_{−k})/2.
+        let (count, per) = blocks(pairs);
+        let z_in: &[f64] = z;
+        for_blocks(
+            count,
+            [2 * per * nh],
+            [spec_a.as_mut_slice()],
+            fft_scratch,
+            &|block, [spectrum], scratch| {
+                let first = block * per;
+                let mut packed = std::mem::take(&mut scratch.pack);
+                let used = (pairs - first).min(per) * nx;
+                for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
+                    let p = first + q;
+                    let a = &z_in[2 * p * nx..(2 * p + 1) * nx];
+                    if 2 * p + 1 < lines {
+                        let b = &z_in[(2 * p + 1) * nx..(2 * p + 2) * nx];
+                        for ((w, &a), &b) in line.iter_mut().zip(a).zip(b) {
+                            *w = C64::new(a, b);
+                        }
                     } else {
-                        (a[m], bm)
+                        for (w, &a) in line.iter_mut().zip(a) {
+                            *w = C64::new(a, 0.0);
+                        }
                     }
-                } else {
-                    (a[nx - m].conj(), b.map_or(C64::default(), |b| b[nx - m].conj()))
-                };
-                *w = am + C64::new(-bm.im, bm.re);
-            }
-        }
-        run(&self.fft[0][INVERSE], &mut self.pack, scratch);
-        for (p, packed) in self.pack.chunks_exact(nx).enumerate() {
-            for (z, w) in self.z[2 * p * nx..(2 * p + 1) * nx].iter_mut().zip(packed) {
-                *z = w.re;
-            }
-            if 2 * p + 1 < lines {
-                for (z, w) in self.z[(2 * p + 1) * nx..(2 * p + 2) * nx].iter_mut().zip(packed) {
-                    *z = w.im;
                 }
-            }
-        }
+                run(&fft[0][FORWARD], &mut packed[..used], scratch);
+                for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
+                    let second = 2 * (first + q) + 1 < lines;
+                    for m in 0..nh {
+                        let zk = line[m];
+                        let zc = line[(nx - m) % nx].conj();
+                        spectrum[2 * q * nh + m] = (zk + zc) * 0.5;
+                        if second {
+                            spectrum[(2 * q + 1) * nh + m] = (zk - zc) * C64::new(0.0, -0.5);
+                        }
+                    }
+                }
+                scratch.pack = packed;
+            },
+            &|(), ()| (),
+        );
+        // 2. → [k][kx][j], y lines.
+        let (count, per) = blocks(nz);
+        let a_in: &[C64] = spec_a;
+        for_blocks(
+            count,
+            [per * ny * nh],
+            [spec_b.as_mut_slice()],
+            fft_scratch,
+            &|block, [out], scratch| {
+                for (q, plane) in out.chunks_exact_mut(ny * nh).enumerate() {
+                    let base = (block * per + q) * ny * nh;
+                    transpose(a_in, base, nh, plane, 0, ny, ny, nh);
+                }
+                run(&fft[1][FORWARD], out, scratch);
+            },
+            &|(), ()| (),
+        );
+        // 3. → [j][kx][k], z lines: forward, 1/λ (times factor), inverse.
+        let (count, per) = blocks(ny);
+        let b_in: &[C64] = spec_b;
+        let eigen: &[f64] = inv_eigen;
+        for_blocks(
+            count,
+            [per * nh * nz],
+            [spec_a.as_mut_slice()],
+            fft_scratch,
+            &|block, [out], scratch| {
+                let (j0, rows) = (block * per, out.len() / (nh * nz));
+                for m in 0..nh {
+                    transpose(b_in, m * ny + j0, nh * ny, out, m * nz, nh * nz, nz, rows);
+                }
+                run(&fft[2][FORWARD], out, scratch);
+                for (a, &e) in out.iter_mut().zip(&eigen[j0 * nh * nz..]) {
+                    *a *= e * factor;
+                }
+                run(&fft[2][INVERSE], out, scratch);
+            },
+            &|(), ()| (),
+        );
+        // 4. → [k][kx][j], inverse y lines.
+        let (count, per) = blocks(nz);
+        let a_in: &[C64] = spec_a;
+        for_blocks(
+            count,
+            [per * nh * ny],
+            [spec_b.as_mut_slice()],
+            fft_scratch,
+            &|block, [out], scratch| {
+                let (k0, planes) = (block * per, out.len() / (nh * ny));
+                for m in 0..nh {
+                    transpose(a_in, m * nz + k0, nh * nz, out, m * ny, nh * ny, ny, planes);
+                }
+                run(&fft[1][INVERSE], out, scratch);
+            },
+            &|(), ()| (),
+        );
+        // 5. Rebuild Z = A + iB on the full x spectrum (A_{−k} = conj A_k; the k = 0 and
+        //    Nyquist modes of a real line are real), invert, and split real and imaginary.
+        let (count, per) = blocks(pairs);
+        let b_in: &[C64] = spec_b;
+        // Half-spectrum value m of x line l, from the [k][kx][j] layout.
+        let at = |l: usize, m: usize| b_in[((l / ny) * nh + m) * ny + l % ny];
+        for_blocks(
+            count,
+            [2 * per * nx],
+            [z.as_mut_slice()],
+            fft_scratch,
+            &|block, [z_out], scratch| {
+                let mut packed = std::mem::take(&mut scratch.pack);
+                let used = (pairs - block * per).min(per) * nx;
+                for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
+                    let p = block * per + q;
+                    let second = 2 * p + 1 < lines;
+                    for (m, w) in line.iter_mut().enumerate() {
+                        let (am, bm) = if m < nh {
+                            let (a, b) = (at(2 * p, m), if second { at(2 * p + 1, m) } else { C64::default() });
+                            if m == 0 || 2 * m == nx {
+                                (C64::new(a.re, 0.0), C64::new(b.re, 0.0))
+                            } else {
+                                (a, b)
+                            }
+                        } else {
+                            let b = if second { at(2 * p + 1, nx - m).conj() } else { C64::default() };
+                            (at(2 * p, nx - m).conj(), b)
+                        };
+                        *w = am + C64::new(-bm.im, bm.re);
+                    }
+                }
+                run(&fft[0][INVERSE], &mut packed[..used], scratch);
+                for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
+                    for (z, w) in z_out[2 * q * nx..(2 * q + 1) * nx].iter_mut().zip(line) {
+                        *z = w.re;
+                    }
+                    if let Some(second) = z_out.get_mut((2 * q + 1) * nx..(2 * q + 2) * nx) {
+                        for (z, w) in second.iter_mut().zip(line) {
+                            *z = w.im;
+                        }
+                    }
+                }
+                scratch.pack = packed;
+            },
+            &|(), ()| (),
+        );
+    }
+
+    /// Solves the constant-coefficient problem `coefficient`·L₀ φ = rhs − mean(rhs) with one
+    /// FFT transform pair: no iterations, exact to round-off. φ has zero mean (the k = 0 mode
+    /// is dropped). `coefficient` must be finite and positive; not validated (this is the
+    /// gas step's inner solve, whose inputs are its own).
+    ///
+    /// # Panics
+    /// If a slice's length differs from the grid's.
+    pub fn solve_constant(&mut self, coefficient: f64, rhs: &[f64], phi: &mut [f64]) {
+        let n = self.grid.len();
+        assert!(rhs.len() == n && phi.len() == n, "solve_constant: slices of {} and {}, grid of {n}", rhs.len(), phi.len());
+        self.z.copy_from_slice(rhs);
+        self.inverse_laplacian(1.0 / (coefficient * n as f64));
+        phi.copy_from_slice(&self.z);
     }
 }
 

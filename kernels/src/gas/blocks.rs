@@ -1,0 +1,196 @@
+//! Deterministic fork-join over fixed blocks of a grid (runs of z-planes, of FFT lines).
+//!
+//! The blocks depend only on the grid's size, and every block computes its cells the
+//! same way whoever runs it, so a pass gives the same bits for any thread count. Sums
+//! never run across blocks: a pass leaves one partial per grid row (each summed in index
+//! order) and [`pairwise_sum`] folds the rows by a fixed tree, which is independent of the
+//! blocks too. As in [`crate::split`], idle workers are expected to be kept awake by the
+//! driver's [`crate::split::Spinners`].
+
+use super::grid::PeriodicGrid;
+
+/// The partition of a grid's z-planes into blocks of `planes` planes (the last may be
+/// shorter).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Blocks {
+    /// Planes per block.
+    pub planes: usize,
+    /// Number of blocks.
+    pub count: usize,
+    /// Cells per plane.
+    pub plane_cells: usize,
+    /// Rows per plane.
+    pub plane_rows: usize,
+}
+
+/// Cells a block should have at least: a few tens of µs of work, so that a block costs
+/// far more than the steal that hands it to another worker.
+const MIN_BLOCK_CELLS: usize = 4096;
+/// At most this many blocks: each block recomputes the z-fluxes of the plane below it.
+const MAX_BLOCKS: usize = 8;
+
+impl Blocks {
+    /// The default partition for `grid`: an even number of blocks (balanced on 2 workers)
+    /// up to [`MAX_BLOCKS`], of at least [`MIN_BLOCK_CELLS`] cells when the grid allows.
+    #[must_use]
+    pub fn new(grid: &PeriodicGrid) -> Self {
+        let mut count = (grid.len() / MIN_BLOCK_CELLS).clamp(1, MAX_BLOCKS);
+        if count > 1 && count % 2 == 1 {
+            count += 1;
+        }
+        Self::with_planes(grid, grid.nz.div_ceil(count))
+    }
+
+    /// Blocks of `planes` planes (at least 1, at most all).
+    #[must_use]
+    pub fn with_planes(grid: &PeriodicGrid, planes: usize) -> Self {
+        let planes = planes.clamp(1, grid.nz);
+        Self { planes, count: grid.nz.div_ceil(planes), plane_cells: grid.nx * grid.ny, plane_rows: grid.ny }
+    }
+
+    /// Cells per block (the chunk length of a cell field).
+    #[must_use]
+    pub fn cells(&self) -> usize {
+        self.planes * self.plane_cells
+    }
+
+    /// Rows per block (the chunk length of a per-row field).
+    #[must_use]
+    pub fn rows(&self) -> usize {
+        self.planes * self.plane_rows
+    }
+}
+
+/// Runs `leaf(block, chunks, scratch)` for blocks `0..count` and folds the results with
+/// `combine` up a fixed halving tree. Output `i` is cut into chunks of `sizes[i]` items,
+/// one per block (the last chunk takes what is left); `scratch` has one entry per block.
+/// Blocks run in parallel (`rayon::join`) when the pool has more than one thread.
+///
+/// # Panics
+/// If `scratch` has fewer than `count` entries.
+pub fn for_blocks<T, S, R, const N: usize>(
+    count: usize,
+    sizes: [usize; N],
+    outputs: [&mut [T]; N],
+    scratch: &mut [S],
+    leaf: &(impl Fn(usize, [&mut [T]; N], &mut S) -> R + Sync),
+    combine: &(impl Fn(R, R) -> R + Sync),
+) -> R
+where
+    T: Send,
+    S: Send,
+    R: Send,
+{
+    assert!(count >= 1 && scratch.len() >= count, "for_blocks: {count} blocks, {} scratch entries", scratch.len());
+    let parallel = rayon::current_num_threads() > 1;
+    recurse(0, count, sizes, outputs, &mut scratch[..count], parallel, leaf, combine)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn recurse<T, S, R, const N: usize>(
+    first: usize,
+    count: usize,
+    sizes: [usize; N],
+    outputs: [&mut [T]; N],
+    scratch: &mut [S],
+    parallel: bool,
+    leaf: &(impl Fn(usize, [&mut [T]; N], &mut S) -> R + Sync),
+    combine: &(impl Fn(R, R) -> R + Sync),
+) -> R
+where
+    T: Send,
+    S: Send,
+    R: Send,
+{
+    if count == 1 {
+        return leaf(first, outputs, &mut scratch[0]);
+    }
+    let half = count / 2;
+    let (low, high) = split_all(outputs, sizes.map(|s| s * half));
+    let (scratch_low, scratch_high) = scratch.split_at_mut(half);
+    let (a, b) = if parallel {
+        rayon::join(
+            || recurse(first, half, sizes, low, scratch_low, parallel, leaf, combine),
+            || recurse(first + half, count - half, sizes, high, scratch_high, parallel, leaf, combine),
+        )
+    } else {
+        (
+            recurse(first, half, sizes, low, scratch_low, parallel, leaf, combine),
+            recurse(first + half, count - half, sizes, high, scratch_high, parallel, leaf, combine),
+        )
+    };
+    combine(a, b)
+}
+
+/// Cuts every slice at its own index (clamped to its length).
+fn split_all<'a, T, const N: usize>(
+    mut outputs: [&'a mut [T]; N],
+    at: [usize; N],
+) -> ([&'a mut [T]; N], [&'a mut [T]; N]) {
+    let mut low: [&mut [T]; N] = std::array::from_fn(|_| <&mut [T]>::default());
+    let mut high: [&mut [T]; N] = std::array::from_fn(|_| <&mut [T]>::default());
+    for i in 0..N {
+        let whole = std::mem::take(&mut outputs[i]);
+        let (l, h) = whole.split_at_mut(at[i].min(whole.len()));
+        low[i] = l;
+        high[i] = h;
+    }
+    (low, high)
+}
+
+/// Sum by a fixed pairwise tree (leaves of up to 8 values summed in order): the same bits
+/// whatever computed the values.
+#[must_use]
+pub fn pairwise_sum(v: &[f64]) -> f64 {
+    if v.len() <= 8 {
+        return v.iter().sum();
+    }
+    let (a, b) = v.split_at(v.len() / 2);
+    pairwise_sum(a) + pairwise_sum(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_cover_the_planes_and_run_every_block_once() {
+        for (nx, ny, nz, planes) in [(3, 4, 7, 2), (30, 120, 30, 4), (5, 5, 1, 1), (2, 2, 9, 9)] {
+            let grid = PeriodicGrid::new(nx, ny, nz, 1.0).unwrap();
+            let b = Blocks::with_planes(&grid, planes);
+            let mut owner = vec![usize::MAX; grid.len()];
+            let mut scratch = vec![0usize; b.count];
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+            let total = pool.install(|| {
+                for_blocks(
+                    b.count,
+                    [b.cells()],
+                    [owner.as_mut_slice()],
+                    &mut scratch,
+                    &|block, [chunk], runs| {
+                        *runs += 1;
+                        chunk.fill(block);
+                        chunk.len()
+                    },
+                    &|a, c| a + c,
+                )
+            });
+            assert_eq!(total, grid.len());
+            assert!(scratch.iter().all(|&r| r == 1), "{scratch:?}");
+            for (c, &o) in owner.iter().enumerate() {
+                assert_eq!(o, grid.cell(c)[2] / b.planes, "cell {c}");
+            }
+        }
+        let w60 = PeriodicGrid::new(30, 120, 30, 1.0).unwrap();
+        assert_eq!(Blocks::new(&w60).count, 8);
+    }
+
+    #[test]
+    fn pairwise_sum_is_a_fixed_tree() {
+        let v: Vec<f64> = (0..1000).map(|i| 1.0 / (1.0 + f64::from(i)).powf(1.7)).collect();
+        let direct: f64 = v.iter().sum();
+        assert!((pairwise_sum(&v) - direct).abs() < 1e-14);
+        let (a, b) = v.split_at(500);
+        assert_eq!(pairwise_sum(&v).to_bits(), (pairwise_sum(a) + pairwise_sum(b)).to_bits());
+    }
+}
