@@ -161,6 +161,7 @@ impl GasPhase {
             superficial_velocity: spec.superficial_velocity,
             tolerance: spec.pressure_tolerance,
             max_iterations: scene.pressure_max_iterations,
+            projection: spec.projection,
         };
         let cells = grid.nx * grid.ny * grid.nz;
         Ok(Self {
@@ -252,23 +253,26 @@ impl GasPhase {
         for c in [&mut p.ax, &mut p.ay, &mut p.az] {
             c.resize(slots.len(), 0.0);
         }
-        let g = self.state.mean_gradient;
+        // The fields the gas's drag and pressure forces acted with (for the split
+        // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
+        let coupled = self.flow.coupling(&self.state);
+        let g = coupled.mean_gradient;
         let floored = self.packing.floored_cells > 0;
         for (id, &k) in slots.iter().enumerate() {
             let k = k as usize;
             let w = self.weights(p, k);
-            let ug = interpolate_vector(&w, |c| cell_velocity(&self.grid, &self.state.vel, c));
+            let ug = interpolate_vector(&w, |c| cell_velocity(&self.grid, coupled.velocity, c));
             let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
             // (-∇p' + G ŷ) V_p, with V_p shared out in floored cells (see MIN_GAS_FRACTION);
             // the unfloored path is kept separate so its bits do not change.
             let (grad, lift) = if floored {
                 let share = &self.pressure_share;
                 let grad = interpolate_vector(&w, |c| {
-                    cell_gradient(&self.grid, &self.state.pressure, c).map(|x| share[c] * x)
+                    cell_gradient(&self.grid, coupled.pressure, c).map(|x| share[c] * x)
                 });
                 (grad, vp * g * interpolate(&w, |c| share[c]))
             } else {
-                (interpolate_vector(&w, |c| cell_gradient(&self.grid, &self.state.pressure, c)), vp * g)
+                (interpolate_vector(&w, |c| cell_gradient(&self.grid, coupled.pressure, c)), vp * g)
             };
             let f = self.coefficient[id];
             let v = [p.vx[k], p.vy[k], p.vz[k]];

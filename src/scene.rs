@@ -242,6 +242,13 @@ pub mod raw {
         LinearHat,
     }
 
+    #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+    #[serde(rename_all = "snake_case")]
+    pub enum Projection {
+        Split,
+        Exact,
+    }
+
     #[derive(Debug, Deserialize)]
     #[serde(deny_unknown_fields)]
     pub struct Gas {
@@ -254,6 +261,7 @@ pub mod raw {
         pub dt: Option<f64>,
         pub pressure_tolerance: Option<f64>,
         pub pressure_max_iterations: Option<u64>,
+        pub projection: Option<Projection>,
     }
 
     #[derive(Debug, Deserialize, Default)]
@@ -345,8 +353,11 @@ pub struct GasSpec {
     /// Fluid step [s]. Scene loading refuses one above the smallest [`FluidLimits`]
     /// (advection, viscous, particle displacement) rather than run it.
     pub dt: f64,
-    /// Relative residual of the pressure solves.
+    /// Relative residual of the pressure solves (exact projection).
     pub pressure_tolerance: f64,
+    /// The pressure projection (riser_kernels::gas::flow's docs): `split` (the default,
+    /// one FFT solve per fluid step) or `exact` (physics.md §7.2's consistent coefficient).
+    pub projection: riser_kernels::gas::flow::Projection,
 }
 
 impl GasSpec {
@@ -945,6 +956,10 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
         cell_size,
         dt,
         pressure_tolerance,
+        projection: match g.projection.unwrap_or(raw::Projection::Split) {
+            raw::Projection::Split => riser_kernels::gas::flow::Projection::Split,
+            raw::Projection::Exact => riser_kernels::gas::flow::Projection::Exact,
+        },
     };
     // A fluid step beyond a stability limit is refused here, at load, rather than run:
     // the explicit advection and viscous terms blow up past theirs, and past the

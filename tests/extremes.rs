@@ -895,7 +895,8 @@ proptest! {
 #[test]
 fn a_pressure_solve_that_does_not_converge_stops_and_keeps_the_checkpoint() {
     let dir = scratch_dir("unconverged");
-    let text = gas_scene_text(40, 3e-4, "");
+    // The exact projection's PCG (the split projection's solve is direct).
+    let text = gas_scene_text(40, 3e-4, "projection = \"exact\"");
     let run = dir.join("run");
     riser::run::start(&text, Scene::parse(&text).unwrap(), &run, &options(Some(4e-5), 200)).unwrap();
     let checkpoints = riser_checkpoints::list(&run.join("checkpoints")).unwrap();
@@ -931,7 +932,8 @@ fn a_pressure_solve_that_does_not_converge_stops_and_keeps_the_checkpoint() {
 #[test]
 fn an_unreachable_pressure_tolerance_stops_the_first_fluid_step() {
     let dir = scratch_dir("tolerance");
-    let text = gas_scene_text(40, 3e-4, "").replace("pressure_tolerance = 1.0e-10", "pressure_tolerance = 1.0e-300");
+    let text = gas_scene_text(40, 3e-4, "projection = \"exact\"")
+        .replace("pressure_tolerance = 1.0e-10", "pressure_tolerance = 1.0e-300");
     let error =
         riser::run::start(&text, Scene::parse(&text).unwrap(), &dir.join("run"), &options(None, 200)).unwrap_err();
     let message = error.to_string();

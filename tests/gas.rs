@@ -31,6 +31,7 @@ fn gas_scene(
         cell_size: cell_diameters * d,
         dt: 1e-5,
         pressure_tolerance: 1e-12,
+        projection: riser_kernels::gas::flow::Projection::default(),
     });
     s
 }

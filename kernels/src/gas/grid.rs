@@ -78,9 +78,18 @@ impl PeriodicGrid {
     }
 }
 
-/// `i + d` on a periodic axis of `n` cells (any `d`).
+/// `i + d` on a periodic axis of `n` cells, for `i < n` and small |d| (no division: the
+/// streaming kernels call this for every row they read).
 #[inline(always)]
 #[must_use]
 pub fn wrap(i: usize, d: isize, n: usize) -> usize {
-    (i as isize + d).rem_euclid(n as isize) as usize
+    let n = n as isize;
+    let mut s = i as isize + d;
+    while s < 0 {
+        s += n;
+    }
+    while s >= n {
+        s -= n;
+    }
+    s as usize
 }
