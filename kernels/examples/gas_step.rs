@@ -2,15 +2,16 @@
 //! grids, in nanoseconds per cell per fluid step, inside a rayon pool with the workers
 //! kept awake (as `riser run` and `riser bench` do):
 //!
-//!     cargo run --release -p riser-kernels --example gas_step -- [threads] [nx] [steps] [case]
+//!     cargo run --release -p riser-kernels --example gas_step -- [threads] [nx] [steps] [case] [projection]
 //!
 //! `case` is `clusters` (a developed-looking state: blobs of local solid fraction up to
 //! 0.5 with the HKL-scale K ≈ 3.5e5 kg/(m³ s) in their cores, falling at 0.1 m/s, so the
 //! gas fraction changes every step) or `rest` (the start: lone particles in 15% of the
 //! cells, φ = π/48 there). The grid is nx × 4nx × nx cells of 2 d = 138 µm, Δt = 1e-5 s
 //! (nx = 30 is W = 60 d, 55 is W = 110 d). Exchange fields are built outside the timing.
+//! `projection` is `split` (the default) or `exact`. Prints the stage timers too.
 
-use riser_kernels::gas::flow::{Exchange, Flow, GasParameters, GasState};
+use riser_kernels::gas::flow::{Exchange, Flow, FlowTimers, GasParameters, GasState};
 use riser_kernels::gas::poisson::PeriodicGrid;
 use std::time::Instant;
 
@@ -126,6 +127,7 @@ fn main() {
         let mut flow = Flow::new(grid).expect("flow");
         let warm = 3;
         let (mut wall, mut iterations) = (0.0, 0usize);
+        let mut stages = FlowTimers::default();
         for step in 1..=warm + steps {
             exchange(&grid, &blobs, &lone, step, dt, &mut ex);
             let t = Instant::now();
@@ -134,6 +136,12 @@ fn main() {
             if step > warm {
                 wall += seconds;
                 iterations += report.pressure.iterations + report.flux.map_or(0, |f| f.iterations);
+                let t = report.timers;
+                stages.predictor += t.predictor;
+                stages.pressure += t.pressure;
+                stages.correction += t.correction;
+                stages.flux += t.flux;
+                stages.diagnostics += t.diagnostics;
             }
             if step == warm + steps {
                 eprintln!("last step: {report:?}");
@@ -148,6 +156,15 @@ fn main() {
             wall / (steps * cells) as f64 * 1e9,
             wall / steps as f64 * 1e3,
             iterations as f64 / steps as f64
+        );
+        let per_cell = |d: std::time::Duration| d.as_secs_f64() / (steps * cells) as f64 * 1e9;
+        println!(
+            "  stages, ns per cell: predictor {:.1}, pressure {:.1}, correction {:.1}, flux {:.1}, diagnostics {:.1}",
+            per_cell(stages.predictor),
+            per_cell(stages.pressure),
+            per_cell(stages.correction),
+            per_cell(stages.flux),
+            per_cell(stages.diagnostics)
         );
     });
 }

@@ -256,11 +256,11 @@ fn shifted(ghosted: &[f64], d: isize, n: usize) -> &[f64] {
 /// upstream pair (`up`, `up_up`) or the downstream pair.
 #[inline(always)]
 fn upwind(mass: f64, up: f64, up_up: f64, down: f64, down_down: f64) -> f64 {
-    if mass >= 0.0 {
-        1.5 * up - 0.5 * up_up
-    } else {
-        1.5 * down - 0.5 * down_down
-    }
+    // Both sides computed, then one taken by a bit mask (exactly the chosen value), so
+    // the row loops vectorise: a branch or a select on a comparison keeps them scalar.
+    let (from_up, from_down) = (1.5 * up - 0.5 * up_up, 1.5 * down - 0.5 * down_down);
+    let take_up = u64::from(mass >= 0.0).wrapping_neg();
+    f64::from_bits((from_up.to_bits() & take_up) | (from_down.to_bits() & !take_up))
 }
 
 /// Flux of a-momentum along a at the cell centre between faces c and c + e_a:
@@ -307,43 +307,58 @@ struct Inputs<'a> {
     mean_gradient: f64,
 }
 
-/// Row (j + dj, k + dk) of a cell field (periodic).
-#[inline(always)]
-fn row<'b>(g: &PeriodicGrid, f: &'b [f64], j: usize, dj: isize, k: usize, dk: isize) -> &'b [f64] {
-    let start = g.row(wrap(j, dj, g.ny), wrap(k, dk, g.nz));
-    &f[start..start + g.nx]
+/// The rows around row (j, k): where rows (j + dj, k + dk) start, dj, dk ∈ [-1, 2]
+/// (periodic), computed once per row.
+#[derive(Clone, Copy, Debug)]
+struct Around {
+    nx: usize,
+    ny: usize,
+    ys: [usize; 4],
+    zs: [usize; 4],
+}
+
+impl Around {
+    fn new(g: &PeriodicGrid, j: usize, k: usize) -> Self {
+        let (ys, zs) = ([-1, 0, 1, 2].map(|d| wrap(j, d, g.ny)), [-1, 0, 1, 2].map(|d| wrap(k, d, g.nz)));
+        Self { nx: g.nx, ny: g.ny, ys, zs }
+    }
+
+    /// Row (j + dj, k + dk) of a cell field.
+    #[inline(always)]
+    fn row<'b>(&self, f: &'b [f64], dj: isize, dk: isize) -> &'b [f64] {
+        let start = (self.zs[(dk + 1) as usize] * self.ny + self.ys[(dj + 1) as usize]) * self.nx;
+        &f[start..start + self.nx]
+    }
 }
 
 impl<'a> Inputs<'a> {
     /// Ghost rows the fluxes of row (j, k) read.
-    fn fill_flux_ghosts(&self, ghosts: &mut [Vec<f64>; GHOSTS], j: usize, k: usize) {
-        let g = &self.g;
-        ghost(&mut ghosts[EPS], row(g, self.eps_old, j, 0, k, 0));
-        ghost(&mut ghosts[EPS_Y], row(g, self.eps_old, j, 1, k, 0));
-        ghost(&mut ghosts[EPS_Z], row(g, self.eps_old, j, 0, k, 1));
+    fn fill_flux_ghosts(&self, ghosts: &mut [Vec<f64>; GHOSTS], at: &Around) {
+        ghost(&mut ghosts[EPS], at.row(self.eps_old, 0, 0));
+        ghost(&mut ghosts[EPS_Y], at.row(self.eps_old, 1, 0));
+        ghost(&mut ghosts[EPS_Z], at.row(self.eps_old, 0, 1));
         for a in 0..3 {
-            ghost(&mut ghosts[VEL + a], row(g, &self.vel[a], j, 0, k, 0));
+            ghost(&mut ghosts[VEL + a], at.row(&self.vel[a], 0, 0));
         }
     }
 
     /// Ghost rows the predictor of row (j, k) reads besides the fluxes'.
-    fn fill_predictor_ghosts(&self, ghosts: &mut [Vec<f64>; GHOSTS], j: usize, k: usize) {
-        let g = &self.g;
-        ghost(&mut ghosts[NEW], row(g, self.eps_new, j, 0, k, 0));
-        ghost(&mut ghosts[DRAG], row(g, self.drag, j, 0, k, 0));
-        ghost(&mut ghosts[DRAG_X], row(g, &self.drag_velocity[0], j, 0, k, 0));
-        ghost(&mut ghosts[PRESSURE], row(g, self.pressure, j, 0, k, 0));
-        ghost(&mut ghosts[DIVERGENCE], row(g, self.divergence, j, 0, k, 0));
+    fn fill_predictor_ghosts(&self, ghosts: &mut [Vec<f64>; GHOSTS], at: &Around) {
+        ghost(&mut ghosts[NEW], at.row(self.eps_new, 0, 0));
+        ghost(&mut ghosts[DRAG], at.row(self.drag, 0, 0));
+        ghost(&mut ghosts[DRAG_X], at.row(&self.drag_velocity[0], 0, 0));
+        ghost(&mut ghosts[PRESSURE], at.row(self.pressure, 0, 0));
+        ghost(&mut ghosts[DIVERGENCE], at.row(self.divergence, 0, 0));
     }
 
     /// F_ab on row (j, k): the flux of a-momentum out of the control volume of face
     /// (c, a) through its +b side (its -b side is F_ab at c - e_b). Reads the flux ghosts
     /// of row (j, k).
-    fn flux<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], a: usize, b: usize, j: usize, k: usize, out: &mut [f64]) {
+    fn flux<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], a: usize, b: usize, at: &Around, out: &mut [f64]) {
         let g = &self.g;
         let n = g.nx;
         let x = |slot: usize, d: isize| shifted(&ghosts[slot], d, n);
-        let r = |f: &'b [f64], dj: isize, dk: isize| -> &'b [f64] { row(g, f, j, dj, k, dk) };
+        let r = |f: &'b [f64], dj: isize, dk: isize| -> &'b [f64] { at.row(f, dj, dk) };
         let (e, [u, v, w]) = (self.eps_old, [&self.vel[0][..], &self.vel[1][..], &self.vel[2][..]]);
         let rho = self.rho;
         let (gu, gv, gw) = (VEL, VEL + 1, VEL + 2);
@@ -399,24 +414,24 @@ impl<'a> Inputs<'a> {
 
     /// u* on row (j, k) of component a, from the row's convective term; reads all the
     /// ghosts of row (j, k).
-    fn predict<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], convection: &[f64], a: usize, j: usize, k: usize, out: &mut [f64]) {
+    fn predict<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], convection: &[f64], a: usize, at: &Around, out: &mut [f64]) {
         let g = &self.g;
         let n = g.nx;
         let x = |slot: usize, d: isize| shifted(&ghosts[slot], d, n);
-        let here = |f: &'b [f64]| -> &'b [f64] { row(g, f, j, 0, k, 0) };
+        let here = |f: &'b [f64]| -> &'b [f64] { at.row(f, 0, 0) };
         // The field at c + e_a: from the ghost row along x, the next row or plane otherwise.
         let next = |f: &'b [f64], slot: usize| -> &'b [f64] {
             match a {
                 0 => shifted(&ghosts[slot], 1, n),
-                1 => row(g, f, j, 1, k, 0),
-                _ => row(g, f, j, 0, k, 1),
+                1 => at.row(f, 1, 0),
+                _ => at.row(f, 0, 1),
             }
         };
         let u = &self.vel[a][..];
         let u0 = x(VEL + a, 0);
         let (uxm, uxp) = (x(VEL + a, -1), x(VEL + a, 1));
-        let (uym, uyp) = (row(g, u, j, -1, k, 0), row(g, u, j, 1, k, 0));
-        let (uzm, uzp) = (row(g, u, j, 0, k, -1), row(g, u, j, 0, k, 1));
+        let (uym, uyp) = (at.row(u, -1, 0), at.row(u, 1, 0));
+        let (uzm, uzp) = (at.row(u, 0, -1), at.row(u, 0, 1));
         let eps_old_next = match a {
             0 => x(EPS, 1),
             1 => x(EPS_Y, 0),
@@ -435,6 +450,10 @@ impl<'a> Inputs<'a> {
         let weight = rho * self.gravity[a] + if a == 1 { self.mean_gradient } else { 0.0 };
         let out = &mut out[..n];
         let conv = &convection[..n];
+        // Cut to the row length so the loop has no bounds checks and vectorises.
+        let [u0, uxm, uxp, uym, uyp, uzm, uzp] = [u0, uxm, uxp, uym, uyp, uzm, uzp].map(|s| &s[..n]);
+        let [eo, eo_a, en, en_a, kd, kd_a, md, md_a] = [eo, eo_a, en, en_a, kd, kd_a, md, md_a].map(|s| &s[..n]);
+        let [p, p_a, dv, dv_a] = [p, p_a, dv, dv_a].map(|s| &s[..n]);
         for i in 0..n {
             let eps_old_f = 0.5 * (eo[i] + eo_a[i]);
             let eps_new_f = 0.5 * (en[i] + en_a[i]);
@@ -455,41 +474,44 @@ impl<'a> Inputs<'a> {
         // z-fluxes through the top of the plane below the block.
         let below = wrap(first_plane, -1, nz);
         for j in 0..ny {
-            self.fill_flux_ghosts(&mut s.ghost, j, below);
+            let at = Around::new(&self.g, j, below);
+            self.fill_flux_ghosts(&mut s.ghost, &at);
             for a in 0..3 {
-                self.flux(&s.ghost, a, 2, j, below, &mut s.below_z[a][j * nx..(j + 1) * nx]);
+                self.flux(&s.ghost, a, 2, &at, &mut s.below_z[a][j * nx..(j + 1) * nx]);
             }
         }
         for q in 0..planes {
             let k = first_plane + q;
             // y-fluxes through the top of the last row (the row below row 0).
-            self.fill_flux_ghosts(&mut s.ghost, ny - 1, k);
+            let last = Around::new(&self.g, ny - 1, k);
+            self.fill_flux_ghosts(&mut s.ghost, &last);
             for a in 0..3 {
-                self.flux(&s.ghost, a, 1, ny - 1, k, &mut s.below_y[a]);
+                self.flux(&s.ghost, a, 1, &last, &mut s.below_y[a]);
             }
             for j in 0..ny {
-                self.fill_flux_ghosts(&mut s.ghost, j, k);
-                self.fill_predictor_ghosts(&mut s.ghost, j, k);
+                let around = Around::new(&self.g, j, k);
+                self.fill_flux_ghosts(&mut s.ghost, &around);
+                self.fill_predictor_ghosts(&mut s.ghost, &around);
                 let at = (q * ny + j) * nx;
                 for a in 0..3 {
                     let conv = &mut s.convection;
-                    self.flux(&s.ghost, a, 0, j, k, &mut s.flux);
+                    self.flux(&s.ghost, a, 0, &around, &mut s.flux);
                     conv[0] = s.flux[0] - s.flux[nx - 1];
                     for i in 1..nx {
                         conv[i] = s.flux[i] - s.flux[i - 1];
                     }
-                    self.flux(&s.ghost, a, 1, j, k, &mut s.flux);
+                    self.flux(&s.ghost, a, 1, &around, &mut s.flux);
                     for ((c, f), below) in conv.iter_mut().zip(&s.flux).zip(s.below_y[a].iter_mut()) {
                         *c += f - *below;
                         *below = *f;
                     }
-                    self.flux(&s.ghost, a, 2, j, k, &mut s.flux);
+                    self.flux(&s.ghost, a, 2, &around, &mut s.flux);
                     let below_z = &mut s.below_z[a][j * nx..(j + 1) * nx];
                     for ((c, f), below) in conv.iter_mut().zip(&s.flux).zip(below_z.iter_mut()) {
                         *c += f - *below;
                         *below = *f;
                     }
-                    self.predict(&s.ghost, &s.convection, a, j, k, &mut star[a][at..at + nx]);
+                    self.predict(&s.ghost, &s.convection, a, &around, &mut star[a][at..at + nx]);
                 }
             }
         }
@@ -506,18 +528,17 @@ fn face_flux(
     eps_ghost: &[f64],
     v: &[f64],
     a: usize,
-    j: usize,
-    k: usize,
+    at: &Around,
     out: &mut [f64],
 ) {
     let n = g.nx;
-    let e0 = row(g, eps, j, 0, k, 0);
+    let e0 = at.row(eps, 0, 0);
     let ea = match a {
         0 => shifted(eps_ghost, 1, n),
-        1 => row(g, eps, j, 1, k, 0),
-        _ => row(g, eps, j, 0, k, 1),
+        1 => at.row(eps, 1, 0),
+        _ => at.row(eps, 0, 1),
     };
-    let v = row(g, v, j, 0, k, 0);
+    let v = at.row(v, 0, 0);
     for i in 0..n {
         out[i] = 0.5 * (e0[i] + ea[i]) * v[i];
     }
@@ -533,29 +554,35 @@ fn divergence_row(
     vel: [&[f64]; 3],
     ghosts: &mut [Vec<f64>; GHOSTS],
     flux: &mut [f64],
-    j: usize,
-    k: usize,
+    at: &Around,
     out: &mut [f64],
 ) -> f64 {
     let n = g.nx;
     let inv_h = 1.0 / g.dx;
-    ghost(&mut ghosts[NEW], row(g, eps, j, 0, k, 0));
+    ghost(&mut ghosts[NEW], at.row(eps, 0, 0));
     // Fluxes through the -y and -z faces are those of the rows below, recomputed.
-    let e0 = row(g, eps, j, 0, k, 0);
-    let (ey, ez) = (row(g, eps, j, 1, k, 0), row(g, eps, j, 0, k, 1));
-    let (eym, ezm) = (row(g, eps, j, -1, k, 0), row(g, eps, j, 0, k, -1));
-    let (v, vm) = (row(g, vel[1], j, 0, k, 0), row(g, vel[1], j, -1, k, 0));
-    let (w, wm) = (row(g, vel[2], j, 0, k, 0), row(g, vel[2], j, 0, k, -1));
-    face_flux(g, eps, &ghosts[NEW], vel[0], 0, j, k, flux);
+    let e0 = at.row(eps, 0, 0);
+    let (ey, ez) = (at.row(eps, 1, 0), at.row(eps, 0, 1));
+    let (eym, ezm) = (at.row(eps, -1, 0), at.row(eps, 0, -1));
+    let (v, vm) = (at.row(vel[1], 0, 0), at.row(vel[1], -1, 0));
+    let (w, wm) = (at.row(vel[2], 0, 0), at.row(vel[2], 0, -1));
+    face_flux(g, eps, &ghosts[NEW], vel[0], 0, at, flux);
+    let (flux, out) = (&flux[..n], &mut out[..n]);
+    let [e0, ey, ez, eym, ezm, v, vm, w, wm] = [e0, ey, ez, eym, ezm, v, vm, w, wm].map(|s| &s[..n]);
     let mut through_top = 0.0;
     for i in 0..n {
-        let fx_minus = if i == 0 { flux[n - 1] } else { flux[i - 1] };
         let fy = 0.5 * (e0[i] + ey[i]) * v[i];
         let fy_minus = 0.5 * (eym[i] + e0[i]) * vm[i];
         let fz = 0.5 * (e0[i] + ez[i]) * w[i];
         let fz_minus = 0.5 * (ezm[i] + e0[i]) * wm[i];
-        out[i] = ((flux[i] - fx_minus) + (fy - fy_minus) + (fz - fz_minus)) * inv_h;
+        out[i] = (fy - fy_minus) + (fz - fz_minus);
         through_top += fy;
+    }
+    // The x fluxes last, in the order (x + (y + z)) for every cell, the first one's
+    // -x face being the row's last.
+    out[0] = ((flux[0] - flux[n - 1]) + out[0]) * inv_h;
+    for i in 1..n {
+        out[i] = ((flux[i] - flux[i - 1]) + out[i]) * inv_h;
     }
     through_top
 }
@@ -718,9 +745,10 @@ impl Flow {
                 for q in 0..out.len() / (g.nx * g.ny) {
                     let k = block * b.planes + q;
                     for j in 0..g.ny {
+                        let around = Around::new(&g, j, k);
                         let at = (q * g.ny + j) * g.nx;
-                        let (u, v, w) = (row(&g, vel[0], j, 0, k, 0), row(&g, vel[1], j, 0, k, 0), row(&g, vel[2], j, 0, k, 0));
-                        let (vm, wm) = (row(&g, vel[1], j, -1, k, 0), row(&g, vel[2], j, 0, k, -1));
+                        let (u, v, w) = (around.row(vel[0], 0, 0), around.row(vel[1], 0, 0), around.row(vel[2], 0, 0));
+                        let (vm, wm) = (around.row(vel[1], -1, 0), around.row(vel[2], 0, -1));
                         for i in 0..g.nx {
                             let um = if i == 0 { u[g.nx - 1] } else { u[i - 1] };
                             out[at + i] = ((u[i] - um) + (v[i] - vm[i]) + (w[i] - wm[i])) * inv_h;
@@ -774,8 +802,9 @@ impl Flow {
                     for j in 0..g.ny {
                         let (at, r) = ((q * g.ny + j) * g.nx, q * g.ny + j);
                         let out = &mut rhs[at..at + g.nx];
-                        top[r] = divergence_row(&g, &ex.eps, star, &mut s.ghost, &mut s.flux, j, k, out);
-                        let (en, eo) = (row(&g, &ex.eps, j, 0, k, 0), row(&g, &state.eps, j, 0, k, 0));
+                        let around = Around::new(&g, j, k);
+                        top[r] = divergence_row(&g, &ex.eps, star, &mut s.ghost, &mut s.flux, &around, out);
+                        let (en, eo) = (around.row(&ex.eps, 0, 0), around.row(&state.eps, 0, 0));
                         let (mut total, mut total2) = (0.0, 0.0);
                         for i in 0..g.nx {
                             out[i] += (en[i] - eo[i]) * inv_dt;
@@ -839,19 +868,21 @@ impl Flow {
                 for q in 0..pressure.len() / (g.nx * g.ny) {
                     let k = block * b.planes + q;
                     for j in 0..g.ny {
+                        let around = Around::new(&g, j, k);
                         let at = (q * g.ny + j) * g.nx;
-                        ghost(&mut s.ghost[NEW], row(&g, eps, j, 0, k, 0));
-                        ghost(&mut s.ghost[PRESSURE], row(&g, phi, j, 0, k, 0));
-                        let (e0, p0) = (row(&g, eps, j, 0, k, 0), row(&g, phi, j, 0, k, 0));
+                        ghost(&mut s.ghost[NEW], around.row(eps, 0, 0));
+                        ghost(&mut s.ghost[PRESSURE], around.row(phi, 0, 0));
+                        let (e0, p0) = (around.row(eps, 0, 0), around.row(phi, 0, 0));
                         for (a, vel) in vel.iter_mut().enumerate() {
                             let (ea, pa) = match a {
                                 0 => (shifted(&s.ghost[NEW], 1, g.nx), shifted(&s.ghost[PRESSURE], 1, g.nx)),
-                                1 => (row(&g, eps, j, 1, k, 0), row(&g, phi, j, 1, k, 0)),
-                                _ => (row(&g, eps, j, 0, k, 1), row(&g, phi, j, 0, k, 1)),
+                                1 => (around.row(eps, 1, 0), around.row(phi, 1, 0)),
+                                _ => (around.row(eps, 0, 1), around.row(phi, 0, 1)),
                             };
                             let lift = if a == 1 { delta } else { 0.0 };
-                            let st = row(&g, &star[a], j, 0, k, 0);
+                            let st = around.row(&star[a], 0, 0);
                             let out = &mut vel[at..at + g.nx];
+                            let [e0, ea, p0, pa] = [e0, ea, p0, pa].map(|s| &s[..g.nx]);
                             for i in 0..g.nx {
                                 let eps_f = 0.5 * (e0[i] + ea[i]);
                                 out[i] = st[i] - dt_rho / eps_f * ((pa[i] - p0[i]) * inv_h - lift);
@@ -982,9 +1013,10 @@ impl Flow {
                     let k = block * b.planes + q;
                     for j in 0..g.ny {
                         let (at, r) = ((q * g.ny + j) * g.nx, q * g.ny + j);
-                        top[r] = divergence_row(&g, &ex.eps, vel, &mut s.ghost, &mut s.flux, j, k, &mut s.convection);
+                        let around = Around::new(&g, j, k);
+                        top[r] = divergence_row(&g, &ex.eps, vel, &mut s.ghost, &mut s.flux, &around, &mut s.convection);
                         let residual = &s.convection;
-                        let en = row(&g, &ex.eps, j, 0, k, 0);
+                        let en = around.row(&ex.eps, 0, 0);
                         let eo = &mut eps[at..at + g.nx];
                         let mut total2 = 0.0;
                         for i in 0..g.nx {
@@ -995,7 +1027,7 @@ impl Flow {
                         }
                         squares[r] = total2;
                         for v in vel {
-                            for &x in row(&g, v, j, 0, k, 0) {
+                            for &x in around.row(v, 0, 0) {
                                 fastest = fastest.max(x.abs());
                             }
                         }
@@ -1018,16 +1050,17 @@ impl Flow {
         let mut total = [0.0; 3];
         for k in 0..g.nz {
             for j in 0..g.ny {
-                let e0 = row(g, &state.eps, j, 0, k, 0);
+                let around = Around::new(g, j, k);
+                let e0 = around.row(&state.eps, 0, 0);
                 for (a, total) in total.iter_mut().enumerate() {
-                    let u = row(g, &state.vel[a], j, 0, k, 0);
+                    let u = around.row(&state.vel[a], 0, 0);
                     if a == 0 {
                         for i in 0..g.nx {
                             let east = if i + 1 == g.nx { e0[0] } else { e0[i + 1] };
                             *total += 0.5 * (e0[i] + east) * u[i];
                         }
                     } else {
-                        let ea = if a == 1 { row(g, &state.eps, j, 1, k, 0) } else { row(g, &state.eps, j, 0, k, 1) };
+                        let ea = if a == 1 { around.row(&state.eps, 1, 0) } else { around.row(&state.eps, 0, 1) };
                         for i in 0..g.nx {
                             *total += 0.5 * (e0[i] + ea[i]) * u[i];
                         }

@@ -666,8 +666,9 @@ impl PoissonSolver {
         //    Nyquist modes of a real line are real), invert, and split real and imaginary.
         let (count, per) = blocks(pairs);
         let b_in: &[C64] = spec_b;
-        // Half-spectrum value m of x line l, from the [k][kx][j] layout.
-        let at = |l: usize, m: usize| b_in[((l / ny) * nh + m) * ny + l % ny];
+        // The half spectrum of x line l = k ny + j, from the [k][kx][j] layout: value m at
+        // start + m ny.
+        let start = |l: usize| (l / ny) * nh * ny + l % ny;
         for_blocks(
             count,
             [2 * per * nx],
@@ -679,17 +680,19 @@ impl PoissonSolver {
                 for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
                     let p = block * per + q;
                     let second = 2 * p + 1 < lines;
+                    let (first_line, second_line) = (start(2 * p), if second { start(2 * p + 1) } else { 0 });
+                    let a_at = |m: usize| b_in[first_line + m * ny];
+                    let b_at = |m: usize| if second { b_in[second_line + m * ny] } else { C64::default() };
                     for (m, w) in line.iter_mut().enumerate() {
                         let (am, bm) = if m < nh {
-                            let (a, b) = (at(2 * p, m), if second { at(2 * p + 1, m) } else { C64::default() });
+                            let (a, b) = (a_at(m), b_at(m));
                             if m == 0 || 2 * m == nx {
                                 (C64::new(a.re, 0.0), C64::new(b.re, 0.0))
                             } else {
                                 (a, b)
                             }
                         } else {
-                            let b = if second { at(2 * p + 1, nx - m).conj() } else { C64::default() };
-                            (at(2 * p, nx - m).conj(), b)
+                            (a_at(nx - m).conj(), b_at(nx - m).conj())
                         };
                         *w = am + C64::new(-bm.im, bm.re);
                     }
