@@ -454,16 +454,18 @@ impl<'a> Inputs<'a> {
         let [u0, uxm, uxp, uym, uyp, uzm, uzp] = [u0, uxm, uxp, uym, uyp, uzm, uzp].map(|s| &s[..n]);
         let [eo, eo_a, en, en_a, kd, kd_a, md, md_a] = [eo, eo_a, en, en_a, kd, kd_a, md, md_a].map(|s| &s[..n]);
         let [p, p_a, dv, dv_a] = [p, p_a, dv, dv_a].map(|s| &s[..n]);
+        // Two simple loops (the explicit terms, then body forces and the implicit divide)
+        // vectorise where one long one does not.
         for i in 0..n {
-            let eps_old_f = 0.5 * (eo[i] + eo_a[i]);
-            let eps_new_f = 0.5 * (en[i] + en_a[i]);
             let laplacian = (uxp[i] + uxm[i]) + (uyp[i] + uym[i]) + (uzp[i] + uzm[i]) - 6.0 * u0[i];
             let viscous = mu * laplacian * inv_h2 + mu_3 * (dv_a[i] - dv[i]) * inv_h;
+            out[i] = 0.5 * (eo[i] + eo_a[i]) * rho_dt * u0[i] - conv[i] * inv_h + viscous + 0.5 * (md[i] + md_a[i]);
+        }
+        for i in 0..n {
+            let eps_new_f = 0.5 * (en[i] + en_a[i]);
             let body = eps_new_f * (weight - (p_a[i] - p[i]) * inv_h);
             let implicit = eps_new_f * rho_dt + 0.5 * (kd[i] + kd_a[i]);
-            let explicit =
-                eps_old_f * rho_dt * u0[i] - conv[i] * inv_h + viscous + body + 0.5 * (md[i] + md_a[i]);
-            out[i] = explicit / implicit;
+            out[i] = (out[i] + body) / implicit;
         }
     }
 
@@ -703,7 +705,7 @@ impl Flow {
         let predicted = Instant::now();
         timers.predictor = predicted - start;
         let (pressure, flux) = match gas.projection {
-            Projection::Split => (self.split_projection(state, ex, gas, dt, &mut timers), None),
+            Projection::Split => (self.split_projection(state, ex, gas, dt, &mut timers)?, None),
             Projection::Exact => self.exact_projection(state, ex, gas, dt, &mut timers)?,
         };
         let checked = Instant::now();
@@ -829,11 +831,18 @@ impl Flow {
         gas: &GasParameters,
         dt: f64,
         timers: &mut FlowTimers,
-    ) -> SolveReport {
+    ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
         let g = self.grid;
         let n = g.len() as f64;
         let (predicted_flux, sum, squares) = self.right_hand_side(state, ex, dt);
+        // A non-finite input anywhere reaches the right-hand side (or the flux): stop here,
+        // before the state changes, as the exact projection's input check does.
+        if !(sum.is_finite() && squares.is_finite() && predicted_flux.is_finite()) {
+            let (index, &value) =
+                self.rhs.iter().enumerate().find(|(_, x)| !x.is_finite()).unwrap_or((0, &predicted_flux));
+            return Err(SolveError::NonFinite { field: "rhs", index, cell: g.cell(index), value });
+        }
         // (Δt/ρ) ∇²φ = rhs: the FFT drops the mean of rhs (round-off when deposition
         // conserves volume).
         self.solver.solve_constant(dt / gas.density, &self.rhs, &mut self.phi);
@@ -901,7 +910,7 @@ impl Flow {
         timers.correction = solved.elapsed();
         self.rhs_norm = rhs_norm;
         // The residual is measured after the correction (in `step`).
-        SolveReport { iterations: 0, relative_residual: f64::NAN, rhs_mean }
+        Ok(SolveReport { iterations: 0, relative_residual: f64::NAN, rhs_mean })
     }
 
     /// physics.md §7.2 as written: PCG with the consistent coefficient, then the second
@@ -1254,6 +1263,25 @@ mod tests {
             }
             let weight = 0.97 * 9.8;
             assert!((state.mean_gradient / weight - 1.0).abs() < 1e-12, "{projection:?}: G = {}", state.mean_gradient);
+        }
+    }
+
+    /// A non-finite velocity stops the step with an error naming the field, and leaves the
+    /// state as it was, for both projections.
+    #[test]
+    fn a_non_finite_velocity_is_an_error_before_the_state_changes() {
+        for projection in Projection::ALL {
+            let grid = PeriodicGrid::new(5, 6, 4, 1.38e-4).unwrap();
+            let mut state = GasState::uniform(&grid, 0.97, [0.0, 0.43 / 0.97, 0.0], 1.0);
+            state.vel[0][17] = f64::NAN;
+            let before = state.clone();
+            let mut flow = Flow::new(grid).unwrap();
+            let mut ex = Exchange::empty(grid.len());
+            ex.eps.fill(0.97);
+            let error = flow.step(&mut state, &ex, &upflow(projection), 1e-5).unwrap_err();
+            assert!(error.to_string().contains("not finite"), "{projection:?}: {error}");
+            assert!(matches!(error, SolveError::NonFinite { field: "rhs", .. }), "{projection:?}: {error:?}");
+            assert_eq!(format!("{state:?}"), format!("{before:?}"), "{projection:?}");
         }
     }
 

@@ -552,6 +552,12 @@ impl PoissonSolver {
     /// 4. blocks of k: transpose to `spec_b` [k][kx][j], inverse y transforms;
     /// 5. pairs of x lines: gather from `spec_b`, rebuild, inverse x transform, unpack.
     fn inverse_laplacian(&mut self, factor: f64) {
+        self.inverse_laplacian_of(factor, None, None);
+    }
+
+    /// As [`PoissonSolver::inverse_laplacian`], reading `src` and writing `dst` instead of
+    /// z where given (no copies on the direct solve).
+    fn inverse_laplacian_of(&mut self, factor: f64, src: Option<&[f64]>, dst: Option<&mut [f64]>) {
         let PeriodicGrid { nx, ny, nz, .. } = self.grid;
         let nh = nx / 2 + 1;
         let lines = ny * nz;
@@ -566,7 +572,7 @@ impl PoissonSolver {
         // 1. Pack x lines 2p and 2p+1 as one complex line, transform, separate:
         //    A_k = (Z_k + conj Z_{−k})/2, B_k = −i (Z_k − conj Z_{−k})/2.
         let (count, per) = blocks(pairs);
-        let z_in: &[f64] = z;
+        let z_in: &[f64] = src.unwrap_or(z);
         for_blocks(
             count,
             [2 * per * nh],
@@ -672,7 +678,7 @@ impl PoissonSolver {
         for_blocks(
             count,
             [2 * per * nx],
-            [z.as_mut_slice()],
+            [dst.unwrap_or(z.as_mut_slice())],
             fft_scratch,
             &|block, [z_out], scratch| {
                 let mut packed = std::mem::take(&mut scratch.pack);
@@ -724,9 +730,7 @@ impl PoissonSolver {
     pub fn solve_constant(&mut self, coefficient: f64, rhs: &[f64], phi: &mut [f64]) {
         let n = self.grid.len();
         assert!(rhs.len() == n && phi.len() == n, "solve_constant: slices of {} and {}, grid of {n}", rhs.len(), phi.len());
-        self.z.copy_from_slice(rhs);
-        self.inverse_laplacian(1.0 / (coefficient * n as f64));
-        phi.copy_from_slice(&self.z);
+        self.inverse_laplacian_of(1.0 / (coefficient * n as f64), Some(rhs), Some(phi));
     }
 }
 
@@ -962,6 +966,30 @@ mod tests {
                 prop_assert!((b - (x - shift)).abs() <= 1e-12, "{b} vs {}", x - shift);
             }
             prop_assert!(mean(&solver.z).abs() <= 1e-12 * (1.0 + max_abs(&solver.z)));
+        }
+    }
+
+    /// The direct constant-coefficient solve inverts c L₀ on the mean-free fields: c L₀ φ =
+    /// rhs − mean(rhs) to round-off, φ of zero mean, on odd, even and degenerate axes.
+    #[test]
+    fn the_constant_coefficient_solve_is_exact() {
+        for (nx, ny, nz) in [(1, 1, 1), (3, 4, 5), (2, 7, 1), (8, 6, 4), (15, 60, 15)] {
+            let g = grid(nx, ny, nz, 1.38e-4);
+            let n = g.len();
+            let rhs = Rng(n as u64).uniform(n, -1.0, 1.0);
+            let c = 1e-5 / 0.97;
+            let mut solver = PoissonSolver::new(g).unwrap();
+            let mut phi = vec![0.0; n];
+            solver.solve_constant(c, &rhs, &mut phi);
+            let faces = vec![c; n];
+            let mut back = vec![0.0; n];
+            apply_operator(&g, &faces, &faces, &faces, &phi, &mut back);
+            let shift = mean(&rhs);
+            let scale = max_abs(&rhs);
+            for (b, r) in back.iter().zip(&rhs) {
+                assert!((b - (r - shift)).abs() <= 1e-12 * scale, "{nx}x{ny}x{nz}: {b} vs {}", r - shift);
+            }
+            assert!(mean(&phi).abs() <= 1e-12 * max_abs(&phi).max(1e-300), "{nx}x{ny}x{nz}");
         }
     }
 
