@@ -8,8 +8,8 @@
 //! parts on the periodic grid.
 
 use crate::drag::{particle_drag_coefficient, DragLaw, GasProperties};
-use crate::gas::flow::{Exchange, GasState};
-use crate::gas::poisson::PeriodicGrid;
+use crate::gas::flow::{Exchange, HeldFields};
+use crate::gas::grid::PeriodicGrid;
 use crate::Particles;
 
 /// How particles and cells share weights.
@@ -256,7 +256,7 @@ impl Coupling {
     /// round-off. `scratch` and `packing` are the deposit's of this fluid step.
     pub fn hold_gas_forces(
         &self,
-        state: &GasState,
+        fields: &HeldFields<'_>,
         p: &mut Particles,
         slots: &[u32],
         scratch: &CouplingScratch,
@@ -266,20 +266,20 @@ impl Coupling {
         for c in [&mut p.ax, &mut p.ay, &mut p.az] {
             c.resize(slots.len(), 0.0);
         }
-        let g = state.mean_gradient;
+        let g = fields.mean_gradient;
         let floored = packing.floored_cells > 0;
         for (id, &k) in slots.iter().enumerate() {
             let k = k as usize;
             let w = self.weights(p, k);
-            let ug = interpolate_vector(&w, |c| cell_velocity(grid, &state.vel, c));
+            let ug = interpolate_vector(&w, |c| cell_velocity(grid, fields.velocity, c));
             let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
             // The unfloored path is kept separate so its bits do not change.
             let (grad, lift) = if floored {
                 let share = &scratch.pressure_share;
-                let grad = interpolate_vector(&w, |c| cell_gradient(grid, &state.pressure, c).map(|x| share[c] * x));
+                let grad = interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c).map(|x| share[c] * x));
                 (grad, vp * g * interpolate(&w, |c| share[c]))
             } else {
-                (interpolate_vector(&w, |c| cell_gradient(grid, &state.pressure, c)), vp * g)
+                (interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c)), vp * g)
             };
             let f = scratch.coefficient[id];
             let v = [p.vx[k], p.vy[k], p.vz[k]];

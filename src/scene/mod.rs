@@ -128,8 +128,11 @@ pub struct GasSpec {
     /// Fluid step [s]. Scene loading refuses one above the smallest [`FluidLimits`]
     /// (advection, viscous, particle displacement) rather than run it.
     pub dt: f64,
-    /// Relative residual of the pressure solves.
+    /// Relative residual of the pressure solves (exact projection).
     pub pressure_tolerance: f64,
+    /// The pressure projection (riser_kernels::gas::flow's docs): `split` (the default,
+    /// one FFT solve per fluid step) or `exact` (physics.md §7.2's consistent coefficient).
+    pub projection: riser_kernels::gas::flow::Projection,
 }
 
 impl GasSpec {

@@ -466,6 +466,10 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
         cell_size,
         dt,
         pressure_tolerance,
+        projection: match g.projection.unwrap_or(raw::Projection::Split) {
+            raw::Projection::Split => riser_kernels::gas::flow::Projection::Split,
+            raw::Projection::Exact => riser_kernels::gas::flow::Projection::Exact,
+        },
     };
     // A fluid step beyond a stability limit is refused here, at load, rather than run:
     // the explicit advection and viscous terms blow up past theirs, and past the

@@ -132,6 +132,7 @@ impl GasPhase {
             superficial_velocity: spec.superficial_velocity,
             tolerance: spec.pressure_tolerance,
             max_iterations: scene.pressure_max_iterations,
+            projection: spec.projection,
         };
         let cells = grid.nx * grid.ny * grid.nz;
         Ok(Self {
@@ -169,7 +170,9 @@ impl GasPhase {
             .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
         self.last = Some(report);
         self.fluid_steps += 1;
-        coupling.hold_gas_forces(&self.state, p, slots, &self.scratch, &self.packing);
+        // The fields the gas's drag and pressure forces acted with (for the split
+        // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
+        coupling.hold_gas_forces(&self.flow.held_fields(&self.state), p, slots, &self.scratch, &self.packing);
         Ok(())
     }
 
