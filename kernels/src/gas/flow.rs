@@ -520,8 +520,8 @@ impl<'a> Inputs<'a> {
     }
 }
 
-/// ε_f v on the +a faces of row (j, k) into `out`, with ε_f the face mean of `eps`
-/// (`eps_ghost` its ghosted row (j, k)) and `v` the a velocity; for row offsets (dj, dk).
+/// ε_f v on the +a faces of the row `at` into `out`, with ε_f the face mean of `eps`
+/// (`eps_ghost` its ghosted row) and `v` the a velocity.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn face_flux(
@@ -546,9 +546,9 @@ fn face_flux(
     }
 }
 
-/// Divergence ∇·(ε_f v) of a face field on row (j, k) into `out`, plus ∂ε/∂t when given;
-/// returns Σ of the row's +y face fluxes. Uses `flux` as scratch and the ghost slots NEW
-/// (for ε, filled here).
+/// Divergence ∇·(ε_f v) of a face field on the row `at` into `out`; returns Σ of the row's
+/// +y face fluxes ε_f v. Uses `flux` as scratch and the ghost slot NEW (for ε, filled
+/// here).
 #[allow(clippy::too_many_arguments)]
 fn divergence_row(
     g: &PeriodicGrid,
