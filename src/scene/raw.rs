@@ -194,6 +194,13 @@ pub enum Coupling {
     LinearHat,
 }
 
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Projection {
+    Split,
+    Exact,
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gas {
@@ -206,6 +213,7 @@ pub struct Gas {
     pub dt: Option<f64>,
     pub pressure_tolerance: Option<f64>,
     pub pressure_max_iterations: Option<u64>,
+    pub projection: Option<Projection>,
 }
 
 #[derive(Debug, Deserialize, Default)]
