@@ -89,7 +89,7 @@ fn main() {
     let case = args.get(4).map_or("clusters", String::as_str);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("rayon pool");
     pool.install(|| {
-        let _awake = riser_kernels::split::Spinners::start();
+        let _awake = riser_kernels::fork_join::Spinners::start();
         let grid = PeriodicGrid::new(nx, 4 * nx, nx, 2.0 * 69e-6).expect("grid");
         let cells = grid.len();
         let dt = 1e-5;

@@ -4,8 +4,8 @@
 //! same way whoever runs it, so a pass gives the same bits for any thread count. Sums
 //! never run across blocks: a pass leaves one partial per grid row (each summed in index
 //! order) and [`pairwise_sum`] folds the rows by a fixed tree, which is independent of the
-//! blocks too. As in [`crate::split`], idle workers are expected to be kept awake by the
-//! driver's [`crate::split::Spinners`].
+//! blocks too. As in [`crate::fork_join`], idle workers are expected to be kept awake by the
+//! driver's [`crate::fork_join::Spinners`].
 
 use super::grid::PeriodicGrid;
 
