@@ -1305,7 +1305,7 @@ mod tests {
                     let report = flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
                     reports.push(FlowReport { timers: FlowTimers::default(), ..report });
                 }
-                let coupling = flow.coupling(&state);
+                let coupling = flow.held_fields(&state);
                 let handed = (coupling.velocity.clone(), coupling.pressure.to_vec(), coupling.mean_gradient);
                 let momentum = flow.momentum(&state, 0.97);
                 (state, reports, handed, momentum)
