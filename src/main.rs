@@ -20,7 +20,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            if !matches!(error, cli::CliError::Interrupted) {
+            if !matches!(error, cli::CliError::Interrupted | cli::CliError::ClosedStdout) {
                 eprintln!("error: {error}");
             }
             error.exit_code()

@@ -62,6 +62,11 @@ pub enum CheckpointError {
     PayloadChecksum { path: PathBuf },
     WrongSchema { path: PathBuf, found: u32, expected: u32 },
     Invalid { path: PathBuf, reason: String },
+    /// Not a regular file (a FIFO, a device, a directory): never opened, so never waited on.
+    NotAFile { path: PathBuf },
+    /// Checksums and archive are valid but the reader refuses the content (what it means
+    /// is the reader's business: `reason` names the field and the value).
+    Refused { path: PathBuf, reason: String },
 }
 
 impl fmt::Display for CheckpointError {
@@ -93,6 +98,8 @@ impl fmt::Display for CheckpointError {
                 path.display()
             ),
             Self::Invalid { path, reason } => write!(f, "checkpoint {} fails archive validation: {reason}", path.display()),
+            Self::NotAFile { path } => write!(f, "{} is not a regular file, so not a checkpoint", path.display()),
+            Self::Refused { path, reason } => write!(f, "checkpoint {} holds an impossible state: {reason}", path.display()),
         }
     }
 }
@@ -214,7 +221,15 @@ impl Checkpoint {
     /// Maps `path` and verifies magic, format version, header checksum, length and
     /// payload checksum. The payload's rkyv validation is `access`'s job.
     pub fn open(path: &Path) -> Result<Self, CheckpointError> {
+        // Opening a FIFO blocks until a writer comes: look before opening, and look again
+        // at what was opened.
+        if !fs::metadata(path).map_err(io(path))?.is_file() {
+            return Err(CheckpointError::NotAFile { path: path.to_path_buf() });
+        }
         let file = File::open(path).map_err(io(path))?;
+        if !file.metadata().map_err(io(path))?.is_file() {
+            return Err(CheckpointError::NotAFile { path: path.to_path_buf() });
+        }
         // SAFETY: the map is read-only and private to this process. riser never
         // modifies a checkpoint in place (it writes a new file and renames it), so the
         // bytes cannot change under the map unless something outside riser truncates

@@ -10,6 +10,22 @@ use riser::studies::tradeoff::{self, Knob};
 use riser::Simulation;
 use std::path::{Path, PathBuf};
 
+/// `println!` that ends the command quietly when stdout is closed (`riser inspect | head`).
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout(), $($arg)*).map_err(CliError::stdout)?
+    }};
+}
+
+/// `print!`, likewise.
+macro_rules! say_raw {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout(), $($arg)*).map_err(CliError::stdout)?
+    }};
+}
+
 fn load(scene: Option<&PathBuf>) -> Result<Scene, CliError> {
     load_with_text(scene).map(|(_, scene)| scene)
 }
@@ -63,6 +79,7 @@ impl RunControl {
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
             checkpoint: Some(policy),
             notify: |message| eprintln!("riser: {message}"),
+            overwrite: false,
         })
     }
 }
@@ -74,44 +91,53 @@ fn refuse_coarse_dt(scene: &Scene, force: bool) -> Result<(), CliError> {
     scene.check_time_step().map_err(CliError::Refused)
 }
 
-fn print_summary(summary: &RunSummary, dir: &Path) {
+fn print_summary(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
     let ke: f64 = summary.kinetic_energy.iter().sum();
-    println!("simulated            {:.6} s ({} steps in this invocation)", summary.simulated, summary.steps);
-    println!(
+    say!("simulated            {:.6} s ({} steps in this invocation)", summary.simulated, summary.steps);
+    say!(
         "wall time            {:.2} s ({:.3e} particle-steps/s, {} threads)",
         summary.wall.as_secs_f64(),
         summary.particle_steps_per_second,
         rayon::current_num_threads()
     );
-    println!("kinetic energy       {ke:.6e} J");
-    println!(
+    say!("kinetic energy       {ke:.6e} J");
+    say!(
         "total momentum       [{:.3e}, {:.3e}, {:.3e}] kg m/s",
         summary.momentum[0], summary.momentum[1], summary.momentum[2]
     );
-    println!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
-    println!("neighbour rebuilds   {}", summary.rebuilds);
-    println!("time series          {}", dir.join(run::SERIES_FILE).display());
+    say!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
+    say!("neighbour rebuilds   {}", summary.rebuilds);
+    say!("time series          {}", dir.join(run::SERIES_FILE).display());
     if let Some(c) = &summary.checkpoint {
-        println!("checkpoint           {}", c.display());
+        say!("checkpoint           {}", c.display());
     }
     if summary.ending == Ending::Interrupted {
-        println!("interrupted: resume with  riser resume {}", dir.display());
+        say!("interrupted: resume with  riser resume {}", dir.display());
     }
+    Ok(())
 }
 
 /// Prints the summary; an interrupted run ends the command with exit status 130.
 fn finish(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
-    print_summary(summary, dir);
+    print_summary(summary, dir)?;
     match summary.ending {
         Ending::Interrupted => Err(CliError::Interrupted),
         Ending::Finished => Ok(()),
     }
 }
 
-pub fn run(scene: Option<&PathBuf>, out: Option<PathBuf>, force: bool, control: &RunControl) -> Result<(), CliError> {
+pub fn run(
+    scene: Option<&PathBuf>,
+    out: Option<PathBuf>,
+    force: bool,
+    overwrite: bool,
+    control: &RunControl,
+) -> Result<(), CliError> {
+    // Before set-up, so a stop during it is a clean stop (exit 130), not a kill.
+    run::catch_interrupts();
     let (text, scene) = load_with_text(scene)?;
     refuse_coarse_dt(&scene, force)?;
-    let options = control.options(&scene)?;
+    let options = RunOptions { overwrite, ..control.options(&scene)? };
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
     eprintln!(
         "riser run: {} ({} particles, dt = {:e} s, to t = {} s) -> {}",
@@ -126,6 +152,7 @@ pub fn run(scene: Option<&PathBuf>, out: Option<PathBuf>, force: bool, control: 
 }
 
 pub fn resume(dir: &Path, scene: Option<&PathBuf>, control: &RunControl) -> Result<(), CliError> {
+    run::catch_interrupts();
     let original = Scene::load(&dir.join(run::SCENE_FILE))?;
     let scene = scene.map(|p| load(Some(p))).transpose()?;
     let options = control.options(scene.as_ref().unwrap_or(&original))?;
@@ -135,14 +162,14 @@ pub fn resume(dir: &Path, scene: Option<&PathBuf>, control: &RunControl) -> Resu
 
 pub fn analyze(dirs: &[PathBuf], out: Option<PathBuf>, no_figures: bool) -> Result<(), CliError> {
     let runs = dirs.iter().map(|d| run::report::load_run(d)).collect::<Result<Vec<_>, _>>()?;
-    print!("{}", run::report::table(&runs));
+    say_raw!("{}", run::report::table(&runs));
     if !no_figures {
         let out = out.unwrap_or_else(|| match dirs {
             [one] => one.join("figures"),
             _ => PathBuf::from("figures"),
         });
         for path in riser::figures::draw_all(&runs, &out)? {
-            println!("figure  {}", path.display());
+            say!("figure  {}", path.display());
         }
     }
     Ok(())
@@ -150,6 +177,7 @@ pub fn analyze(dirs: &[PathBuf], out: Option<PathBuf>, no_figures: bool) -> Resu
 
 pub fn sweep(scenes: &[PathBuf], family: Option<FamilyArg>, out: &Path, control: &RunControl) -> Result<(), CliError> {
     use riser::run::sweep::{self, Member};
+    run::catch_interrupts();
     let mut members = match family {
         Some(FamilyArg::Size) => sweep::family(&sweep::SIZE_FAMILY),
         Some(FamilyArg::Cohesion) => sweep::family(&sweep::COHESION_FAMILY),
@@ -167,7 +195,7 @@ pub fn sweep(scenes: &[PathBuf], family: Option<FamilyArg>, out: &Path, control:
     let outcomes = sweep::sweep(&members, out, &options);
     let mut failed = 0;
     for (name, dir, outcome) in &outcomes {
-        println!("{name:<20} {:<40} {}", dir.display(), sweep::describe(outcome));
+        say!("{name:<20} {:<40} {}", dir.display(), sweep::describe(outcome));
         failed += usize::from(matches!(outcome, sweep::Outcome::Failed(_)));
     }
     if outcomes.iter().any(|(_, _, o)| matches!(o, sweep::Outcome::Interrupted)) {
@@ -238,13 +266,17 @@ pub fn tradeoff(
     let advice = tradeoff::recommendation(&study, tolerance);
     let text = out.join("recommendation.txt");
     write_whole(&text, &advice)?;
-    print!("{advice}");
-    println!("table   {}", csv.display());
-    println!("advice  {}", text.display());
+    say_raw!("{advice}");
+    say!("table   {}", csv.display());
+    say!("advice  {}", text.display());
     // The table and advice stand without the figure: a study where nothing ran has
     // nothing to plot, which is said, not an error.
     match tradeoff::figure(&study, tolerance, out) {
-        Ok(files) => files.iter().for_each(|f| println!("figure  {}", f.display())),
+        Ok(files) => {
+            for f in files {
+                say!("figure  {}", f.display());
+            }
+        }
         Err(e @ riser::figures::FigureError::Missing { .. }) => eprintln!("riser: {e}"),
         Err(e) => return Err(e.into()),
     }
@@ -252,23 +284,23 @@ pub fn tradeoff(
 }
 
 pub fn inspect(path: &Path) -> Result<(), CliError> {
-    println!("{}", run::inspect::report(path)?);
+    say!("{}", run::inspect::report(path)?);
     Ok(())
 }
 
 pub fn snapshot(request: riser::figures::snapshot::SnapshotRequest) -> Result<(), CliError> {
     let done = riser::figures::snapshot::snapshot_checkpoint(&request)?;
-    println!("checkpoint           {} (step {}, t = {:.6} s)", done.checkpoint.display(), done.step, done.time);
-    println!("particles            {} ({} agglomerates)", done.particles, done.agglomerates);
-    println!("snapshot             {}", done.image.display());
+    say!("checkpoint           {} (step {}, t = {:.6} s)", done.checkpoint.display(), done.step, done.time);
+    say!("particles            {} ({} agglomerates)", done.particles, done.agglomerates);
+    say!("snapshot             {}", done.image.display());
     Ok(())
 }
 
 pub fn check(scene: Option<&PathBuf>, force: bool) -> Result<(), CliError> {
     let scene = load(scene)?;
-    println!("{}", riser::studies::check::report(&scene));
+    say!("{}", riser::studies::check::report(&scene));
     refuse_coarse_dt(&scene, force)?;
-    println!("ok: the scene is valid");
+    say!("ok: the scene is valid");
     Ok(())
 }
 
@@ -301,18 +333,18 @@ pub fn collide(speed: f64, args: &MaterialArgs) -> Result<(), CliError> {
     }
     let scene = material(args)?;
     let c = binary_collision(&scene, speed, [1.0, 0.0, 0.0], 0.5)?;
-    println!("impact speed         {speed} m/s");
+    say!("impact speed         {speed} m/s");
     match c.outcome {
         Outcome::Rebound { restitution, contact_duration } => {
-            println!("outcome              rebound");
-            println!("restitution          {restitution:.6}");
-            println!("contact duration     {contact_duration:.4e} s");
+            say!("outcome              rebound");
+            say!("restitution          {restitution:.6}");
+            say!("contact duration     {contact_duration:.4e} s");
         }
         Outcome::Stuck => {
-            println!("outcome              stuck (still in contact {STUCK_AFTER} s after impact)");
+            say!("outcome              stuck (still in contact {STUCK_AFTER} s after impact)");
         }
     }
-    println!("max overlap          {:.4e} m ({:.3e} d)", c.max_overlap, c.max_overlap / scene.diameter);
+    say!("max overlap          {:.4e} m ({:.3e} d)", c.max_overlap, c.max_overlap / scene.diameter);
     Ok(())
 }
 
@@ -324,14 +356,14 @@ pub fn threshold(args: &MaterialArgs, tolerance: f64) -> Result<(), CliError> {
         ));
     }
     let v = capture_speed(&scene, tolerance)?;
-    println!("v_a,crit (engine)    {:.5} cm/s (dt = {:e} s)", 100.0 * v, scene.dt);
+    say!("v_a,crit (engine)    {:.5} cm/s (dt = {:e} s)", 100.0 * v, scene.dt);
     match capture_speed_formula(&scene) {
         Some(f) => {
-            println!("c(e) implied         {:.4}", v / f.scale);
-            println!("v_a,crit (formula)   {:.5} cm/s, c = {:.4}", 100.0 * f.speed, f.c);
-            println!("engine / formula     {:.5}", v / f.speed);
+            say!("c(e) implied         {:.4}", v / f.scale);
+            say!("v_a,crit (formula)   {:.5} cm/s, c = {:.4}", 100.0 * f.speed, f.c);
+            say!("engine / formula     {:.5}", v / f.speed);
         }
-        None => println!("(the closed formula is for the Hertz law only)"),
+        None => say!("(the closed formula is for the Hertz law only)"),
     }
     Ok(())
 }
@@ -353,27 +385,27 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64) 
         None => format!("none up to {} m/s", breakage::SPEED_CAP),
     };
     let s = &r.survey;
-    println!(
+    say!(
         "delta_eq             {:.4e} m (dt = {:e} s, F_c = {:e} N)",
         r.overlap_eq,
         scene.dt,
         scene.cohesion_force.unwrap_or(0.0)
     );
-    println!("collinear C->A->B    {}", cm(&r.collinear));
-    println!("perpendicular        {}", cm(&r.perpendicular));
-    println!("random configs       {} (seed {seed}; {} redrawn because B shielded A)", s.thresholds.len(), s.redrawn);
-    println!("  mean               {:.4} cm/s", 100.0 * s.mean);
-    println!("  median             {:.4} cm/s", 100.0 * s.median);
-    println!("  std deviation      {:.4} cm/s", 100.0 * s.std_dev);
-    println!("  10th / 90th pct    {:.4} / {:.4} cm/s", 100.0 * s.p10, 100.0 * s.p90);
-    println!("  excluded           {} (no breakage up to {} m/s)", s.excluded, breakage::SPEED_CAP);
-    println!(
+    say!("collinear C->A->B    {}", cm(&r.collinear));
+    say!("perpendicular        {}", cm(&r.perpendicular));
+    say!("random configs       {} (seed {seed}; {} redrawn because B shielded A)", s.thresholds.len(), s.redrawn);
+    say!("  mean               {:.4} cm/s", 100.0 * s.mean);
+    say!("  median             {:.4} cm/s", 100.0 * s.median);
+    say!("  std deviation      {:.4} cm/s", 100.0 * s.std_dev);
+    say!("  10th / 90th pct    {:.4} / {:.4} cm/s", 100.0 * s.p10, 100.0 * s.p90);
+    say!("  excluded           {} (no breakage up to {} m/s)", s.excluded, breakage::SPEED_CAP);
+    say!(
         "  trials             {} ({} undecided, counted unbroken: still clustered after {} s or fragments half a box apart)",
         s.trials,
         s.undecided,
         breakage::SETTLE_TIME
     );
-    println!("wall time            {:.2} s", start.elapsed().as_secs_f64());
+    say!("wall time            {:.2} s", start.elapsed().as_secs_f64());
     Ok(())
 }
 
@@ -381,7 +413,7 @@ pub fn bench(scene: Option<&PathBuf>, steps: u64, warmup: u64) -> Result<(), Cli
     let scene = load(scene)?;
     let mut sim = Simulation::new(scene)?;
     let report = riser::studies::bench::bench(&mut sim, warmup, steps)?;
-    println!("scene                {}", sim.scene().name);
-    println!("{report}");
+    say!("scene                {}", sim.scene().name);
+    say!("{report}");
     Ok(())
 }

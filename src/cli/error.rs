@@ -17,6 +17,9 @@ pub enum CliError {
     /// A run stopped cleanly by SIGINT or SIGTERM after writing its checkpoint: exit 130,
     /// as a shell reports an interrupted command, with nothing more to say.
     Interrupted,
+    /// Standard output was closed by its reader (`riser inspect DIR | head`): the reader
+    /// has what it wanted, so the command ends quietly with exit 0.
+    ClosedStdout,
     /// The arguments cannot be used (before any work): exit 2, like clap's own errors.
     Usage(String),
     /// An argument outside its valid range; the message names it and what is valid.
@@ -51,9 +54,20 @@ impl CliError {
     #[must_use]
     pub fn exit_code(&self) -> ExitCode {
         match self {
-            Self::Interrupted => ExitCode::from(130),
+            Self::Interrupted | Self::Run(RunError::Interrupted) => ExitCode::from(130),
+            Self::ClosedStdout => ExitCode::SUCCESS,
             Self::Usage(_) => ExitCode::from(2),
             _ => ExitCode::FAILURE,
+        }
+    }
+
+    /// The error of a write to standard output.
+    #[must_use]
+    pub fn stdout(error: std::io::Error) -> Self {
+        if error.kind() == std::io::ErrorKind::BrokenPipe {
+            Self::ClosedStdout
+        } else {
+            Self::Io { path: PathBuf::from("<standard output>"), error }
         }
     }
 
@@ -67,6 +81,7 @@ impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Interrupted => write!(f, "interrupted"),
+            Self::ClosedStdout => write!(f, "standard output closed"),
             Self::Usage(m) | Self::Argument(m) | Self::Refused(m) => write!(f, "{m}"),
             Self::Scene { origin: Some(origin), error } => write!(f, "{origin}: {error}"),
             Self::Scene { origin: None, error } => write!(f, "{error}"),

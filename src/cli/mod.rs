@@ -34,6 +34,11 @@ pub enum Command {
         /// (the run still stops at the first contact its step cannot resolve).
         #[arg(long)]
         force: bool,
+        /// Delete the run the directory holds (its scene, time series, histograms,
+        /// checkpoints, snapshots and figures) and start again. A directory a live run
+        /// holds (locked) is never cleared.
+        #[arg(long)]
+        overwrite: bool,
         #[command(flatten)]
         control: RunControl,
     },
@@ -220,7 +225,9 @@ pub struct MaterialArgs {
 /// Runs one parsed command.
 pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        Command::Run { scene, out, force, control } => commands::run(scene.as_ref(), out, force, &control),
+        Command::Run { scene, out, force, overwrite, control } => {
+            commands::run(scene.as_ref(), out, force, overwrite, &control)
+        }
         Command::Resume { dir, scene, control } => commands::resume(&dir, scene.as_ref(), &control),
         Command::Inspect { path } => commands::inspect(&path),
         Command::Snapshot { path, colour, thickness_d, out, bond_time, scene } => {

@@ -1,21 +1,30 @@
 //! The layout of a run directory, in one place:
 //!
 //! ```text
-//! <run>/scene.toml          the scene as given at the start
+//! <run>/scene.toml          the scene as given at the start (`riser resume` reads it)
+//! <run>/scene.original.toml the same, kept as the physics the checkpoints belong to
 //! <run>/timeseries.csv      one row per output interval (run::series)
 //! <run>/impacts.csv         the steady window's impact histograms, with each checkpoint
 //! <run>/fluctuations.csv    the steady window's velocity-fluctuation histograms, likewise
 //! <run>/checkpoints/        checkpoint-<step>.rkyv, the newest `keep` of them
+//! <run>/riser.lock          the pid of the process writing the run (locked while it lives)
 //! <run>/snapshots/          particles-<step>.vtk and gas-<step>.vtk (`output.snapshot_interval`)
 //! ```
 //!
-//! and the discovery of its newest checkpoint that opens.
+//! and the discovery of its newest checkpoint that opens, and the directory's rules: a
+//! directory "holds a run" when it has a scene file, a `timeseries.csv` or a
+//! `checkpoints/` folder; one process at a time writes it, holding `riser.lock`.
 
+use super::RunError;
 use riser_checkpoints::{Checkpoint, CheckpointError};
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// Scene file inside a run directory.
 pub const SCENE_FILE: &str = "scene.toml";
+/// The scene the run started with, inside a run directory.
+pub const ORIGINAL_SCENE_FILE: &str = "scene.original.toml";
 /// Time series inside a run directory.
 pub const SERIES_FILE: &str = "timeseries.csv";
 /// The window's impact histograms inside a run directory.
@@ -26,6 +35,16 @@ pub const FLUCTUATIONS_FILE: &str = "fluctuations.csv";
 pub const CHECKPOINT_DIR: &str = "checkpoints";
 /// VTK snapshot folder inside a run directory (`[output] snapshot_interval`).
 pub const SNAPSHOT_DIR: &str = "snapshots";
+
+/// The lock file inside a run directory.
+pub const LOCK_FILE: &str = "riser.lock";
+
+/// This process's exclusive hold on a run directory (an advisory lock on `riser.lock`,
+/// released when the process ends, however it ends).
+#[derive(Debug)]
+pub struct RunLock {
+    _file: File,
+}
 
 /// A run directory: where each of a run's files lives.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -119,6 +138,93 @@ impl RunDir {
     #[must_use]
     pub fn snapshot_file(&self, what: &str, step: u64) -> PathBuf {
         self.snapshot_dir().join(format!("{what}-{step:012}.vtk"))
+    }
+
+    #[must_use]
+    pub fn lock_file(&self) -> PathBuf {
+        self.root.join(LOCK_FILE)
+    }
+
+    /// The scene the run started with: what an edited `scene.toml` or a `--scene` is
+    /// compared with.
+    #[must_use]
+    pub fn original_scene_file(&self) -> PathBuf {
+        self.root.join(ORIGINAL_SCENE_FILE)
+    }
+
+    /// The run's own scene: the original copy, or `scene.toml` for runs written before
+    /// the copy existed.
+    #[must_use]
+    pub fn own_scene_file(&self) -> PathBuf {
+        let original = self.original_scene_file();
+        if original.is_file() {
+            original
+        } else {
+            self.scene_file()
+        }
+    }
+
+    /// Whether the directory holds a run (a scene, a `timeseries.csv` or a
+    /// `checkpoints/` folder; other files, and the lock, do not count).
+    #[must_use]
+    pub fn holds_run(&self) -> bool {
+        [self.scene_file(), self.original_scene_file(), self.series_file(), self.checkpoint_dir()]
+            .iter()
+            .any(|p| p.exists())
+    }
+
+    /// Takes the directory for this process (creating it), or names the process that
+    /// holds it.
+    pub fn lock(&self) -> Result<RunLock, RunError> {
+        let failed = |path: PathBuf| move |error| RunError::Io { path, error };
+        std::fs::create_dir_all(&self.root).map_err(failed(self.root.clone()))?;
+        let path = self.lock_file();
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(failed(path.clone()))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                return Err(RunError::Locked { dir: self.root.clone(), holder: holder.trim().to_owned() });
+            }
+            Err(std::fs::TryLockError::Error(error)) => return Err(RunError::Io { path, error }),
+        }
+        file.set_len(0).map_err(failed(path.clone()))?;
+        file.write_all(format!("{}\n", std::process::id()).as_bytes()).map_err(failed(path))?;
+        Ok(RunLock { _file: file })
+    }
+
+    /// Deletes the run's files (`--overwrite`): the scenes, the time series, the
+    /// histograms, `checkpoints/`, `snapshots/` and `figures/`. Other files are left
+    /// alone; the caller holds the lock.
+    pub fn clear(&self, _lock: &RunLock) -> Result<(), RunError> {
+        let files = [
+            self.scene_file(),
+            self.original_scene_file(),
+            self.series_file(),
+            self.impacts_file(),
+            self.fluctuations_file(),
+        ];
+        let folders = [self.checkpoint_dir(), self.snapshot_dir(), self.root.join("figures")];
+        for path in files {
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(RunError::Io { path, error: e }),
+                _ => {}
+            }
+        }
+        for path in folders {
+            match std::fs::remove_dir_all(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(RunError::Io { path, error: e }),
+                _ => {}
+            }
+        }
+        Ok(())
     }
 
     /// Creates the directory and its checkpoint folder.

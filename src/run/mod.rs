@@ -12,7 +12,7 @@ pub mod state;
 pub mod sweep;
 pub mod vtk;
 
-pub use dir::{RunDir, CHECKPOINT_DIR, FLUCTUATIONS_FILE, IMPACTS_FILE, SCENE_FILE, SERIES_FILE, SNAPSHOT_DIR};
+pub use dir::{RunDir, RunLock, CHECKPOINT_DIR, FLUCTUATIONS_FILE, IMPACTS_FILE, LOCK_FILE, ORIGINAL_SCENE_FILE, SCENE_FILE, SERIES_FILE, SNAPSHOT_DIR};
 
 use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::{CheckpointPolicy, Scene};
@@ -20,7 +20,7 @@ use crate::sim::{SimError, Simulation};
 use outputs::{Checkpoints, Output, PackingNotice, Products, Progress, SeriesRows, Snapshots};
 use riser_checkpoints::{Checkpoint, CheckpointError};
 use series::TimeSeries;
-use state::{ArchivedSimState, SeriesState, STATE_SCHEMA};
+use state::{SeriesState, STATE_SCHEMA};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
@@ -70,6 +70,17 @@ pub enum RunError {
         dir: PathBuf,
         skipped: Vec<String>,
     },
+    /// Another process holds the run directory's lock.
+    Locked {
+        dir: PathBuf,
+        /// What the lock file says: the holder's pid.
+        holder: String,
+    },
+    /// The directory holds a run that this command would destroy; the message says
+    /// whose and what to do instead.
+    Occupied(String),
+    /// SIGINT or SIGTERM came during set-up, before anything was written.
+    Interrupted,
 }
 
 impl std::fmt::Display for RunError {
@@ -85,6 +96,14 @@ impl std::fmt::Display for RunError {
             Self::Io { path, error } => write!(f, "{}: {error}", path.display()),
             Self::Checkpoint(e) => write!(f, "{e}"),
             Self::Scene(e) => write!(f, "{e}"),
+            Self::Locked { dir, holder } => write!(
+                f,
+                "{} is in use by riser process {holder} (it holds {}); wait for it to end or stop it first",
+                dir.display(),
+                dir.join(LOCK_FILE).display()
+            ),
+            Self::Occupied(message) => write!(f, "{message}"),
+            Self::Interrupted => write!(f, "interrupted during set-up; nothing was written"),
             Self::NoCheckpoint { dir, skipped } => {
                 write!(f, "no valid checkpoint in {}", dir.display())?;
                 for s in skipped {
@@ -119,12 +138,22 @@ pub struct RunOptions {
     pub checkpoint: Option<CheckpointPolicy>,
     /// Messages for the user (fallbacks, where a run stands) go here.
     pub notify: fn(&str),
+    /// `start` into a directory that holds a run deletes that run first (never one
+    /// whose lock another process holds).
+    pub overwrite: bool,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        Self { until: None, progress: false, checkpoint: None, notify: |_| {} }
+        Self { until: None, progress: false, checkpoint: None, notify: |_| {}, overwrite: false }
     }
+}
+
+/// Catches SIGINT and SIGTERM from now on: a run stops cleanly at the next step (after
+/// a checkpoint), or before writing anything when set-up is still under way. Call it
+/// before set-up; `start` and `resume` call it too.
+pub fn catch_interrupts() {
+    interrupted();
 }
 
 /// Set by SIGINT or SIGTERM; the run loop checks it after every step.
@@ -140,13 +169,27 @@ fn interrupted() -> &'static Arc<AtomicBool> {
     })
 }
 
-/// Starts a run of `scene` (parsed from `scene_text`) in `out`.
+/// Starts a run of `scene` (parsed from `scene_text`) in `out`, holding its lock. A
+/// directory that holds a run is refused (naming whose run it is) unless
+/// `options.overwrite`, which deletes that run first.
 pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -> Result<RunSummary, RunError> {
+    let flag = interrupted();
     let dir = RunDir::new(out);
-    dir.create().map_err(io(out))?;
-    let scene_path = dir.scene_file();
-    riser_checkpoints::write_atomically(&scene_path, |w| std::io::Write::write_all(w, scene_text.as_bytes()))?;
+    let lock = dir.lock()?;
+    if dir.holds_run() {
+        if !options.overwrite {
+            return Err(RunError::Occupied(occupied(&dir, &scene)));
+        }
+        dir.clear(&lock)?;
+    }
     let mut sim = Simulation::new(scene).map_err(|error| RunError::Sim { error, last_checkpoint: None })?;
+    if flag.load(Ordering::Relaxed) {
+        return Err(RunError::Interrupted);
+    }
+    dir.create().map_err(io(out))?;
+    for path in [dir.scene_file(), dir.original_scene_file()] {
+        riser_checkpoints::write_atomically(&path, |w| std::io::Write::write_all(w, scene_text.as_bytes()))?;
+    }
     let series_path = dir.series_file();
     let mut series = TimeSeries::create(&series_path).map_err(io(&series_path))?;
     let mut diagnostics = Diagnostics::new(&sim.view(), sim.scene().diagnostics);
@@ -157,32 +200,74 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
     drive(&mut sim, &mut diagnostics, series, &dir, options, None)
 }
 
-/// Continues the run in `dir` from its newest valid checkpoint (falling back, with a
-/// message, past any that fail to open). With `scene`, the physics must equal the
-/// run's own; output settings may differ and take effect.
-pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<RunSummary, RunError> {
-    let run = RunDir::new(dir);
-    let scene_path = run.scene_file();
-    let original = Scene::load(&scene_path).map_err(|e| RunError::Scene(e.to_string()))?;
-    let scene = match scene {
-        None => original,
-        Some(new) => {
-            let differences = original.physics_differences(&new);
-            if !differences.is_empty() {
+/// Why `dir`, which holds a run, is refused to `scene`: whose run it is and what to do.
+fn occupied(dir: &RunDir, scene: &Scene) -> String {
+    let root = dir.root().display();
+    let own_path = dir.own_scene_file();
+    let ways = format!(
+        "continue that run with `riser resume {root}`, run elsewhere with --out, or delete it and start again \
+         with --overwrite"
+    );
+    match Scene::load(&own_path) {
+        Ok(own) => {
+            let differences = own.physics_differences(scene);
+            if differences.is_empty() {
+                format!("{root} already holds a run of this scene ({:?}): {ways}", scene.name)
+            } else {
                 let mut message = format!(
-                    "refusing to resume {} with a scene whose physics differs from the run's ({}):",
-                    dir.display(),
-                    scene_path.display()
+                    "{root} holds a run of another scene: {:?} ({}) differs in physics from this scene {:?}:",
+                    own.name,
+                    own_path.display(),
+                    scene.name
                 );
                 for (field, was, now) in differences {
-                    message.push_str(&format!("\n  {field}: run has {was}, scene has {now}"));
+                    message.push_str(&format!("\n  {field}: the run has {was}, this scene has {now}"));
                 }
-                return Err(RunError::Scene(message));
+                message.push_str(&format!("\n{ways}"));
+                message
             }
-            new
+        }
+        Err(e) => format!("{root} holds a run (its scene {} cannot be read: {e}): {ways}", own_path.display()),
+    }
+}
+
+/// Continues the run in `dir` from its newest valid checkpoint (falling back, with a
+/// message, past any that fail to open or hold an impossible state), holding its lock.
+/// The scene (`scene`, else `dir/scene.toml`) must have the physics of the run's own
+/// scene (`scene.original.toml`); output settings may differ and take effect.
+pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<RunSummary, RunError> {
+    let flag = interrupted();
+    let run = RunDir::new(dir);
+    if !run.holds_run() {
+        return Err(RunError::Occupied(format!("{} holds no run to resume (start one with `riser run`)", dir.display())));
+    }
+    let _lock = run.lock()?;
+    let own_path = run.own_scene_file();
+    let own = Scene::load(&own_path).map_err(|e| RunError::Scene(e.to_string()))?;
+    let (label, scene) = match scene {
+        Some(given) => ("the given scene".to_owned(), given),
+        None => {
+            let path = run.scene_file();
+            (path.display().to_string(), Scene::load(&path).map_err(|e| RunError::Scene(e.to_string()))?)
         }
     };
+    let differences = own.physics_differences(&scene);
+    if !differences.is_empty() {
+        let mut message = format!(
+            "refusing to resume {}: {label} differs in physics from the run's own scene ({}):",
+            dir.display(),
+            own_path.display()
+        );
+        for (field, was, now) in differences {
+            message.push_str(&format!("\n  {field}: the run has {was}, {label} has {now}"));
+        }
+        message.push_str("\n(undo the change, or give the run's scene with --scene)");
+        return Err(RunError::Scene(message));
+    }
     let (checkpoint, mut sim, series_state, mut diagnostics) = restore_newest(&run, &scene, options.notify)?;
+    if flag.load(Ordering::Relaxed) {
+        return Err(RunError::Interrupted);
+    }
     let series_path = run.series_file();
     let series = TimeSeries::resume(&series_path, series_state).map_err(io(&series_path))?;
     (options.notify)(&format!(
@@ -211,7 +296,7 @@ fn restore_newest(
                 path.display(),
                 c.meta().scene_hash
             ),
-            Ok(c) => match c.access::<ArchivedSimState>(STATE_SCHEMA) {
+            Ok(c) => match state::open_state(&c, Some(scene)) {
                 Ok(state) => {
                     let sim = state
                         .restore(scene.clone())

@@ -52,26 +52,38 @@ fn every(interval: f64, dt: f64) -> u64 {
     ((interval / dt).round() as u64).max(1)
 }
 
-/// A time-series row on the grid of `output.interval`.
+/// A time-series row on the grid of `output.interval` (multiples of it from t = 0).
+/// The schedule starts from where the simulation stands: the first row is at the
+/// first mark after the current step, so a resume with another interval neither
+/// repeats nor skips a stretch, and one with the same interval continues the grid.
 pub struct SeriesRows {
     every: u64,
+    next: u64,
 }
 
 impl SeriesRows {
+    /// The rows after the step `sim` stands at (its own row is written by then).
     #[must_use]
     pub fn new(sim: &Simulation) -> Self {
-        Self { every: every(sim.scene().output_interval, sim.scene().dt) }
+        let every = every(sim.scene().output_interval, sim.scene().dt);
+        Self { every, next: next_mark(sim.clock().step, every) }
     }
+}
+
+/// The first multiple of `every` after `step`.
+fn next_mark(step: u64, every: u64) -> u64 {
+    (step / every).saturating_add(1).saturating_mul(every)
 }
 
 impl Output for SeriesRows {
     // With gas a step advances a whole fluid step, so the row falls on the first
     // fluid-step end at or after its mark.
-    fn due(&self, sim: &Simulation, at: &Products) -> bool {
-        sim.clock().step >= at.series.state().rows * self.every
+    fn due(&self, sim: &Simulation, _at: &Products) -> bool {
+        sim.clock().step >= self.next
     }
 
     fn write(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
+        self.next = next_mark(sim.clock().step, self.every);
         at.series.write_row(sim, at.diagnostics).map_err(io(at.dir.series_file()))
     }
 
@@ -91,7 +103,7 @@ impl Snapshots {
     #[must_use]
     pub fn new(sim: &Simulation) -> Option<Self> {
         let every = every(sim.scene().snapshot_interval?, sim.scene().dt);
-        Some(Self { every, next: (sim.clock().step / every + 1) * every })
+        Some(Self { every, next: next_mark(sim.clock().step, every) })
     }
 
     /// Writes `snapshots/particles-<step>.vtk` (and `gas-<step>.vtk` with gas):
@@ -123,7 +135,7 @@ impl Output for Snapshots {
 
     fn write(&mut self, sim: &Simulation, at: &mut Products) -> Result<(), RunError> {
         Self::write_now(sim, at.dir)?;
-        self.next = (sim.clock().step / self.every + 1) * self.every;
+        self.next = next_mark(sim.clock().step, self.every);
         Ok(())
     }
 }

@@ -8,6 +8,7 @@ use crate::scene::Scene;
 use crate::sim::history::ContactHistory;
 use crate::sim::history::ContactRecord;
 use crate::sim::{Clock, RestoredParts, SimError, Simulation};
+use riser_checkpoints::{Checkpoint, CheckpointError};
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};
 
@@ -134,15 +135,148 @@ fn native(column: &rkyv::vec::ArchivedVec<rkyv::rend::f64_le>) -> Vec<f64> {
     column.iter().map(|v| v.to_native()).collect()
 }
 
+/// The largest step a state may hold: beyond 2^53 the step no longer converts to f64
+/// exactly and the simulated time cannot resolve one step.
+pub const MAX_STEP: u64 = 1 << 53;
+
+/// The state of `checkpoint`, archive-validated and checked for meaning
+/// ([`ArchivedSimState::check`]) against `scene` when it is known.
+pub fn open_state<'a>(checkpoint: &'a Checkpoint, scene: Option<&Scene>) -> Result<&'a ArchivedSimState, CheckpointError> {
+    let state = checkpoint.access::<ArchivedSimState>(STATE_SCHEMA)?;
+    let refused = |reason: String| CheckpointError::Refused { path: checkpoint.path().to_path_buf(), reason };
+    let meta = checkpoint.meta();
+    if meta.step != state.step.to_native() || meta.time.to_bits() != state.time.to_native().to_bits() {
+        return Err(refused(format!(
+            "the header says step {} at t = {:e} s, the state step {} at t = {:e} s",
+            meta.step,
+            meta.time,
+            state.step.to_native(),
+            state.time.to_native()
+        )));
+    }
+    state.check(scene).map_err(refused)?;
+    Ok(state)
+}
+
+/// `Err` naming `field`, its `value` and what is valid, unless `ok`.
+fn require(ok: bool, field: impl FnOnce() -> String, value: impl std::fmt::Display, valid: &str) -> Result<(), String> {
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("{} = {value} (valid: {valid})", field()))
+    }
+}
+
 impl ArchivedSimState {
+    /// Checks that the state means something before anything uses it (a writer bug or
+    /// a flipped bit in memory passes every checksum): columns of one length, a finite
+    /// non-negative time consistent with the step, finite positive radii and inverse
+    /// masses, finite velocities and forces, contacts between existing particles,
+    /// finite gas fields; with the scene, also the particle count, the positions inside
+    /// the box and the time equal to step x dt. The error names the field and value.
+    pub fn check(&self, scene: Option<&Scene>) -> Result<(), String> {
+        let n = self.x.len();
+        let step = self.step.to_native();
+        let time = self.time.to_native();
+        require(step <= MAX_STEP, || "step".into(), step, "at most 2^53")?;
+        require(time.is_finite() && time >= 0.0, || "time".into(), time, "a finite time >= 0 s")?;
+        let columns = [
+            ("y", &self.y),
+            ("z", &self.z),
+            ("vx", &self.vx),
+            ("vy", &self.vy),
+            ("vz", &self.vz),
+            ("fx", &self.fx),
+            ("fy", &self.fy),
+            ("fz", &self.fz),
+            ("radius", &self.radius),
+            ("inv_mass", &self.inv_mass),
+        ];
+        for (name, column) in columns {
+            let what = format!("as many entries as x ({n})");
+            require(column.len() == n, || format!("length of {name}"), column.len(), &what)?;
+        }
+        for (name, column) in [("vx", &self.vx), ("vy", &self.vy), ("vz", &self.vz), ("fx", &self.fx), ("fy", &self.fy), ("fz", &self.fz)] {
+            for (k, v) in column.iter().enumerate() {
+                let v = v.to_native();
+                require(v.is_finite(), || format!("{name}[{k}]"), v, "a finite number")?;
+            }
+        }
+        for (name, column) in [("radius", &self.radius), ("inv_mass", &self.inv_mass)] {
+            for (k, v) in column.iter().enumerate() {
+                let v = v.to_native();
+                require(v.is_finite() && v > 0.0, || format!("{name}[{k}]"), v, "a finite number > 0")?;
+            }
+        }
+        for (name, column) in [("x", &self.x), ("y", &self.y), ("z", &self.z)] {
+            for (k, v) in column.iter().enumerate() {
+                let v = v.to_native();
+                require(v.is_finite(), || format!("{name}[{k}]"), v, "a finite position in m")?;
+            }
+        }
+        for (k, c) in self.contacts.iter().enumerate() {
+            let (lower, higher) = (c.lower_id.to_native(), c.higher_id.to_native());
+            let ids = format!("ids a < b < {n}");
+            require(lower < higher && higher < n as u64, || format!("contacts[{k}] ids"), format!("({lower}, {higher})"), &ids)?;
+            let onset = c.onset_step.to_native();
+            require(onset <= step, || format!("contacts[{k}].onset_step"), onset, "at most the state's step")?;
+            let t = c.onset_time.to_native();
+            require(t.is_finite() && t >= 0.0, || format!("contacts[{k}].onset_time"), t, "a finite time >= 0 s")?;
+            let v = c.impact_speed.to_native();
+            require(v.is_finite() && v >= 0.0, || format!("contacts[{k}].impact_speed"), v, "a finite speed >= 0 m/s")?;
+        }
+        if let Some(g) = self.gas.as_ref() {
+            let cells = g.pressure.len();
+            for (name, column) in [("gas.vel_x", &g.vel_x), ("gas.vel_y", &g.vel_y), ("gas.vel_z", &g.vel_z), ("gas.eps", &g.eps)] {
+                let what = format!("as many entries as gas.pressure ({cells})");
+                require(column.len() == cells, || format!("length of {name}"), column.len(), &what)?;
+            }
+            for (name, column) in [("gas.vel_x", &g.vel_x), ("gas.vel_y", &g.vel_y), ("gas.vel_z", &g.vel_z), ("gas.pressure", &g.pressure)] {
+                for (k, v) in column.iter().enumerate() {
+                    let v = v.to_native();
+                    require(v.is_finite(), || format!("{name}[{k}]"), v, "a finite number")?;
+                }
+            }
+            for (k, v) in g.eps.iter().enumerate() {
+                let v = v.to_native();
+                require(v > 0.0 && v <= 1.0, || format!("gas.eps[{k}]"), v, "a gas fraction in (0, 1]")?;
+            }
+            let m = g.mean_gradient.to_native();
+            require(m.is_finite(), || "gas.mean_gradient".into(), m, "a finite pressure gradient")?;
+        }
+        for (k, counts) in self.diagnostics.fluctuations.counts.iter().enumerate() {
+            let bins = crate::analysis::diagnostics::FLUCTUATION_BINS;
+            require(counts.len() == bins, || format!("length of diagnostics.fluctuations.counts[{k}]"), counts.len(), &bins.to_string())?;
+        }
+        let Some(scene) = scene else { return Ok(()) };
+        let count = format!("the scene's particle count {}", scene.particle_count);
+        require(n == scene.particle_count, || "particle count".into(), n, &count)?;
+        let expected = step as f64 * scene.dt;
+        // The clock adds dt once per step, so its rounding grows with the step count.
+        let slack = 1e-9 * expected + 0.5 * scene.dt;
+        let consistent = format!("step x dt = {expected:e} s (step {step}, dt {:e} s)", scene.dt);
+        require((time - expected).abs() <= slack, || "time".into(), time, &consistent)?;
+        for (axis, (name, column)) in [("x", &self.x), ("y", &self.y), ("z", &self.z)].into_iter().enumerate() {
+            let length = scene.box_size[axis];
+            let inside = format!("inside the box, 0 to {length:e} m");
+            for (k, v) in column.iter().enumerate() {
+                let v = v.to_native();
+                require((0.0..=length).contains(&v), || format!("{name}[{k}]"), v, &inside)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Number of particles.
     #[must_use]
     pub fn particle_count(&self) -> usize {
         self.x.len()
     }
 
-    /// The simulation of `scene` continuing this state exactly.
+    /// The simulation of `scene` continuing this state exactly (the state is checked for
+    /// meaning first, see [`ArchivedSimState::check`]).
     pub fn restore(&self, scene: Scene) -> Result<Simulation, SimError> {
+        self.check(Some(&scene)).map_err(SimError::BadState)?;
         let parts = RestoredParts {
             particles: self.particles(),
             history: ContactHistory::restored(self.contacts(), self.collisions.to_native()),

@@ -87,9 +87,17 @@ fn run_member(member: &Member, dir: &Path, options: &RunOptions) -> Outcome {
     let result = match reached_step(dir) {
         Some(step) if step >= end_step => return Outcome::AlreadyDone,
         Some(_) => resume(dir, Some(scene), options).map(|s| (s, true)),
-        None => start(&member.text, scene, dir, options).map(|s| (s, false)),
+        // No checkpoint file at all: whatever the directory holds (a scene, rows of a run
+        // stopped before its first checkpoint) cannot be resumed, so the member starts
+        // over. Checkpoints that do not open are kept, and `start` refuses.
+        None => {
+            let nothing_to_keep = RunDir::new(dir).checkpoints_newest_first().is_ok_and(|c| c.is_empty());
+            let options = RunOptions { overwrite: options.overwrite || nothing_to_keep, ..options.clone() };
+            start(&member.text, scene, dir, &options).map(|s| (s, false))
+        }
     };
     match result {
+        Err(RunError::Interrupted) => Outcome::Interrupted,
         Ok((summary, _)) if summary.ending == Ending::Interrupted => Outcome::Interrupted,
         Ok((_, resumed)) => Outcome::Finished { resumed },
         Err(e) => Outcome::Failed(e),
