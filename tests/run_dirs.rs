@@ -72,7 +72,8 @@ fn two_scenes_with_one_name_do_not_share_a_directory() {
         .map(|o| (o.status.success(), (), String::from_utf8_lossy(&o.stderr).into_owned()))
         .unwrap();
     assert!(ok, "{stderr}");
-    let out = Command::new(env!("CARGO_BIN_EXE_riser")).current_dir(&dir).args(["run", "second.toml"]).output().unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_riser")).current_dir(&dir).args(["run", "second.toml"]).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "the second scene took over the first's directory");
     assert!(stderr.contains("another scene") && stderr.contains("restitution"), "{stderr}");
@@ -130,7 +131,9 @@ fn row_times(run: &Path) -> Vec<f64> {
 /// step on the new interval, never repeating or skipping a stretch.
 #[test]
 fn resume_with_another_output_interval_restarts_the_row_schedule() {
-    for (new_interval, expected_after) in [("2.0e-3", vec![0.004, 0.006]), ("5.0e-4", vec![0.0025, 0.003, 0.0035, 0.004, 0.0045, 0.005, 0.0055, 0.006])] {
+    for (new_interval, expected_after) in
+        [("2.0e-3", vec![0.004, 0.006]), ("5.0e-4", vec![0.0025, 0.003, 0.0035, 0.004, 0.0045, 0.005, 0.0055, 0.006])]
+    {
         let dir = scratch_dir(&format!("interval-{new_interval}"));
         let scene = scene_file(&dir, "a.toml", "a", "0.002");
         let out = dir.join("run");
@@ -293,7 +296,8 @@ fn forged_checkpoints_with_valid_checksums_are_refused() {
     let newest = checkpoints(&run).pop().unwrap();
     let opened = riser_checkpoints::Checkpoint::open(&newest).unwrap();
     let archived = opened.access::<ArchivedSimState>(STATE_SCHEMA).unwrap();
-    let state: SimState = riser_checkpoints::rkyv::deserialize::<SimState, riser_checkpoints::rkyv::rancor::Error>(archived).unwrap();
+    let state: SimState =
+        riser_checkpoints::rkyv::deserialize::<SimState, riser_checkpoints::rkyv::rancor::Error>(archived).unwrap();
     let gas = |edit: fn(&mut GasSnapshot)| {
         move |s: &mut SimState| {
             let cells = 8;
@@ -312,7 +316,13 @@ fn forged_checkpoints_with_valid_checksums_are_refused() {
     };
     type Forgery = (&'static str, Box<dyn Fn(&mut SimState)>, &'static str);
     let forgeries: Vec<Forgery> = vec![
-        ("short column", Box::new(|s| { s.vx.pop(); }), "length of vx"),
+        (
+            "short column",
+            Box::new(|s| {
+                s.vx.pop();
+            }),
+            "length of vx",
+        ),
         ("long column", Box::new(|s| s.inv_mass.push(1.0)), "length of inv_mass"),
         ("NaN time", Box::new(|s| s.time = f64::NAN), "time = NaN"),
         ("negative time", Box::new(|s| s.time = -1.0e-3), "time = -0.001"),
@@ -325,17 +335,29 @@ fn forged_checkpoints_with_valid_checksums_are_refused() {
         ("negative inverse mass", Box::new(|s| s.inv_mass[5] = -1.0e9), "inv_mass[5] = -1000000000"),
         ("far particle", Box::new(|s| s.x[7] = 1.0e10), "x[7] = 10000000000"),
         ("infinite velocity", Box::new(|s| s.vy[2] = f64::INFINITY), "vy[2] = inf"),
-        ("contact with no particle", Box::new(|s| s.contacts.push(riser::run::state::ContactState {
-            lower_id: 0,
-            higher_id: 1 << 40,
-            onset_step: 0,
-            onset_time: 0.0,
-            impact_speed: 0.1,
-        })), "contacts["),
+        (
+            "contact with no particle",
+            Box::new(|s| {
+                s.contacts.push(riser::run::state::ContactState {
+                    lower_id: 0,
+                    higher_id: 1 << 40,
+                    onset_step: 0,
+                    onset_time: 0.0,
+                    impact_speed: 0.1,
+                })
+            }),
+            "contacts[",
+        ),
         ("NaN gas velocity", Box::new(gas(|g| g.vel_x[2] = f64::NAN)), "gas.vel_x[2] = NaN"),
         ("infinite gas pressure", Box::new(gas(|g| g.pressure[1] = f64::INFINITY)), "gas.pressure[1] = inf"),
         ("gas fraction above one", Box::new(gas(|g| g.eps[0] = 2.0)), "gas.eps[0] = 2"),
-        ("short gas column", Box::new(gas(|g| { g.eps.pop(); })), "length of gas.eps"),
+        (
+            "short gas column",
+            Box::new(gas(|g| {
+                g.eps.pop();
+            })),
+            "length of gas.eps",
+        ),
     ];
     for (k, (what, forge, expected)) in forgeries.into_iter().enumerate() {
         let mut forged = state.clone();

@@ -49,7 +49,10 @@ pub struct Meta {
     pub time: f64,
 }
 
-/// Why a checkpoint could not be written or opened.
+/// Why a checkpoint could not be written or opened. `NotAFile`: a FIFO, a device or a
+/// directory, never opened, so never waited on. `Refused`: checksums and archive are
+/// valid but the reader refuses the content (what it means is the reader's business;
+/// `reason` names the field and the value).
 #[derive(Debug)]
 pub enum CheckpointError {
     Io { path: PathBuf, error: std::io::Error },
@@ -62,10 +65,7 @@ pub enum CheckpointError {
     PayloadChecksum { path: PathBuf },
     WrongSchema { path: PathBuf, found: u32, expected: u32 },
     Invalid { path: PathBuf, reason: String },
-    /// Not a regular file (a FIFO, a device, a directory): never opened, so never waited on.
     NotAFile { path: PathBuf },
-    /// Checksums and archive are valid but the reader refuses the content (what it means
-    /// is the reader's business: `reason` names the field and the value).
     Refused { path: PathBuf, reason: String },
 }
 

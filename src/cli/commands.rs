@@ -103,7 +103,9 @@ fn print_summary(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
     say!("kinetic energy       {ke:.6e} J");
     say!(
         "total momentum       [{:.3e}, {:.3e}, {:.3e}] kg m/s",
-        summary.momentum[0], summary.momentum[1], summary.momentum[2]
+        summary.momentum[0],
+        summary.momentum[1],
+        summary.momentum[2]
     );
     say!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
     say!("neighbour rebuilds   {}", summary.rebuilds);

@@ -37,7 +37,11 @@ pub fn report(path: &Path) -> Result<String, CheckpointError> {
 }
 
 /// The report of one opened checkpoint, after the newer ones `skipped`.
-fn describe(checkpoint: &Checkpoint, scene: Option<&Scene>, skipped: &[CheckpointError]) -> Result<String, CheckpointError> {
+fn describe(
+    checkpoint: &Checkpoint,
+    scene: Option<&Scene>,
+    skipped: &[CheckpointError],
+) -> Result<String, CheckpointError> {
     let state = open_state(checkpoint, scene)?;
     let meta = checkpoint.meta();
     let (energy, momentum) = state.energy_and_momentum();

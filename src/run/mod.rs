@@ -12,7 +12,10 @@ pub mod state;
 pub mod sweep;
 pub mod vtk;
 
-pub use dir::{RunDir, RunLock, CHECKPOINT_DIR, FLUCTUATIONS_FILE, IMPACTS_FILE, LOCK_FILE, ORIGINAL_SCENE_FILE, SCENE_FILE, SERIES_FILE, SNAPSHOT_DIR};
+pub use dir::{
+    RunDir, RunLock, CHECKPOINT_DIR, FLUCTUATIONS_FILE, IMPACTS_FILE, LOCK_FILE, ORIGINAL_SCENE_FILE, SCENE_FILE,
+    SERIES_FILE, SNAPSHOT_DIR,
+};
 
 use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::{CheckpointPolicy, Scene};
@@ -239,7 +242,10 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
     let flag = interrupted();
     let run = RunDir::new(dir);
     if !run.holds_run() {
-        return Err(RunError::Occupied(format!("{} holds no run to resume (start one with `riser run`)", dir.display())));
+        return Err(RunError::Occupied(format!(
+            "{} holds no run to resume (start one with `riser run`)",
+            dir.display()
+        )));
     }
     let _lock = run.lock()?;
     let own_path = run.own_scene_file();

@@ -141,7 +141,10 @@ pub const MAX_STEP: u64 = 1 << 53;
 
 /// The state of `checkpoint`, archive-validated and checked for meaning
 /// ([`ArchivedSimState::check`]) against `scene` when it is known.
-pub fn open_state<'a>(checkpoint: &'a Checkpoint, scene: Option<&Scene>) -> Result<&'a ArchivedSimState, CheckpointError> {
+pub fn open_state<'a>(
+    checkpoint: &'a Checkpoint,
+    scene: Option<&Scene>,
+) -> Result<&'a ArchivedSimState, CheckpointError> {
     let state = checkpoint.access::<ArchivedSimState>(STATE_SCHEMA)?;
     let refused = |reason: String| CheckpointError::Refused { path: checkpoint.path().to_path_buf(), reason };
     let meta = checkpoint.meta();
@@ -196,7 +199,9 @@ impl ArchivedSimState {
             let what = format!("as many entries as x ({n})");
             require(column.len() == n, || format!("length of {name}"), column.len(), &what)?;
         }
-        for (name, column) in [("vx", &self.vx), ("vy", &self.vy), ("vz", &self.vz), ("fx", &self.fx), ("fy", &self.fy), ("fz", &self.fz)] {
+        for (name, column) in
+            [("vx", &self.vx), ("vy", &self.vy), ("vz", &self.vz), ("fx", &self.fx), ("fy", &self.fy), ("fz", &self.fz)]
+        {
             for (k, v) in column.iter().enumerate() {
                 let v = v.to_native();
                 require(v.is_finite(), || format!("{name}[{k}]"), v, "a finite number")?;
@@ -217,7 +222,12 @@ impl ArchivedSimState {
         for (k, c) in self.contacts.iter().enumerate() {
             let (lower, higher) = (c.lower_id.to_native(), c.higher_id.to_native());
             let ids = format!("ids a < b < {n}");
-            require(lower < higher && higher < n as u64, || format!("contacts[{k}] ids"), format!("({lower}, {higher})"), &ids)?;
+            require(
+                lower < higher && higher < n as u64,
+                || format!("contacts[{k}] ids"),
+                format!("({lower}, {higher})"),
+                &ids,
+            )?;
             let onset = c.onset_step.to_native();
             require(onset <= step, || format!("contacts[{k}].onset_step"), onset, "at most the state's step")?;
             let t = c.onset_time.to_native();
@@ -227,11 +237,18 @@ impl ArchivedSimState {
         }
         if let Some(g) = self.gas.as_ref() {
             let cells = g.pressure.len();
-            for (name, column) in [("gas.vel_x", &g.vel_x), ("gas.vel_y", &g.vel_y), ("gas.vel_z", &g.vel_z), ("gas.eps", &g.eps)] {
+            for (name, column) in
+                [("gas.vel_x", &g.vel_x), ("gas.vel_y", &g.vel_y), ("gas.vel_z", &g.vel_z), ("gas.eps", &g.eps)]
+            {
                 let what = format!("as many entries as gas.pressure ({cells})");
                 require(column.len() == cells, || format!("length of {name}"), column.len(), &what)?;
             }
-            for (name, column) in [("gas.vel_x", &g.vel_x), ("gas.vel_y", &g.vel_y), ("gas.vel_z", &g.vel_z), ("gas.pressure", &g.pressure)] {
+            for (name, column) in [
+                ("gas.vel_x", &g.vel_x),
+                ("gas.vel_y", &g.vel_y),
+                ("gas.vel_z", &g.vel_z),
+                ("gas.pressure", &g.pressure),
+            ] {
                 for (k, v) in column.iter().enumerate() {
                     let v = v.to_native();
                     require(v.is_finite(), || format!("{name}[{k}]"), v, "a finite number")?;
@@ -246,7 +263,12 @@ impl ArchivedSimState {
         }
         for (k, counts) in self.diagnostics.fluctuations.counts.iter().enumerate() {
             let bins = crate::analysis::diagnostics::FLUCTUATION_BINS;
-            require(counts.len() == bins, || format!("length of diagnostics.fluctuations.counts[{k}]"), counts.len(), &bins.to_string())?;
+            require(
+                counts.len() == bins,
+                || format!("length of diagnostics.fluctuations.counts[{k}]"),
+                counts.len(),
+                &bins.to_string(),
+            )?;
         }
         let Some(scene) = scene else { return Ok(()) };
         let count = format!("the scene's particle count {}", scene.particle_count);
