@@ -178,6 +178,19 @@ impl ArchivedSimState {
     /// finite gas fields; with the scene, also the particle count, the positions inside
     /// the box and the time equal to step x dt. The error names the field and value.
     pub fn check(&self, scene: Option<&Scene>) -> Result<(), String> {
+        self.check_alone()?;
+        let Some(scene) = scene else { return Ok(()) };
+        self.check_fits(scene)?;
+        let (step, time) = (self.step.to_native(), self.time.to_native());
+        let expected = step as f64 * scene.dt;
+        // The clock adds dt once per step, so its rounding grows with the step count.
+        let slack = 1e-9 * expected + 0.5 * scene.dt;
+        let consistent = format!("step x dt = {expected:e} s (step {step}, dt {:e} s)", scene.dt);
+        require((time - expected).abs() <= slack, || "time".into(), time, &consistent)
+    }
+
+    /// What can be checked without a scene (see [`ArchivedSimState::check`]).
+    fn check_alone(&self) -> Result<(), String> {
         let n = self.x.len();
         let step = self.step.to_native();
         let time = self.time.to_native();
@@ -270,14 +283,14 @@ impl ArchivedSimState {
                 &bins.to_string(),
             )?;
         }
-        let Some(scene) = scene else { return Ok(()) };
+        Ok(())
+    }
+
+    /// Whether the state fits `scene`: its particle count, positions inside its box.
+    fn check_fits(&self, scene: &Scene) -> Result<(), String> {
+        let n = self.x.len();
         let count = format!("the scene's particle count {}", scene.particle_count);
         require(n == scene.particle_count, || "particle count".into(), n, &count)?;
-        let expected = step as f64 * scene.dt;
-        // The clock adds dt once per step, so its rounding grows with the step count.
-        let slack = 1e-9 * expected + 0.5 * scene.dt;
-        let consistent = format!("step x dt = {expected:e} s (step {step}, dt {:e} s)", scene.dt);
-        require((time - expected).abs() <= slack, || "time".into(), time, &consistent)?;
         for (axis, (name, column)) in [("x", &self.x), ("y", &self.y), ("z", &self.z)].into_iter().enumerate() {
             let length = scene.box_size[axis];
             let inside = format!("inside the box, 0 to {length:e} m");
@@ -298,7 +311,9 @@ impl ArchivedSimState {
     /// The simulation of `scene` continuing this state exactly (the state is checked for
     /// meaning first, see [`ArchivedSimState::check`]).
     pub fn restore(&self, scene: Scene) -> Result<Simulation, SimError> {
-        self.check(Some(&scene)).map_err(SimError::BadState)?;
+        // Not the clock against this scene's dt: a study may continue a state with
+        // another time step (`riser tradeoff --from`).
+        self.check_alone().and_then(|()| self.check_fits(&scene)).map_err(SimError::BadState)?;
         let parts = RestoredParts {
             particles: self.particles(),
             history: ContactHistory::restored(self.contacts(), self.collisions.to_native()),
