@@ -90,6 +90,12 @@ fn print_summary(summary: &RunSummary, dir: &Path) {
     );
     println!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
     println!("neighbour rebuilds   {}", summary.rebuilds);
+    if let Some(r) = summary.ledger_residual {
+        println!("momentum ledger      {r:.3e} of the momentum scale at worst (gas + particles vs external impulse)");
+    }
+    if let Some(peak) = riser::studies::check::peak_memory() {
+        println!("peak memory          {:.1} MB (VmHWM)", peak / 1e6);
+    }
     println!("time series          {}", dir.join(run::SERIES_FILE).display());
     if let Some(c) = &summary.checkpoint {
         println!("checkpoint           {}", c.display());
@@ -111,6 +117,7 @@ fn finish(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
 pub fn run(scene: Option<&PathBuf>, out: Option<PathBuf>, force: bool, control: &RunControl) -> Result<(), CliError> {
     let (text, scene) = load_with_text(scene)?;
     refuse_coarse_dt(&scene, force)?;
+    riser::studies::check::refuse_beyond_memory(&scene).map_err(CliError::Refused)?;
     let options = control.options(&scene)?;
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
     eprintln!(
@@ -268,6 +275,7 @@ pub fn check(scene: Option<&PathBuf>, force: bool) -> Result<(), CliError> {
     let scene = load(scene)?;
     println!("{}", riser::studies::check::report(&scene));
     refuse_coarse_dt(&scene, force)?;
+    riser::studies::check::refuse_beyond_memory(&scene).map_err(CliError::Refused)?;
     println!("ok: the scene is valid");
     Ok(())
 }
@@ -300,6 +308,15 @@ pub fn collide(speed: f64, args: &MaterialArgs) -> Result<(), CliError> {
         return Err(CliError::Argument(format!("--speed {speed} is invalid: give a positive impact speed in m/s")));
     }
     let scene = material(args)?;
+    let fastest = riser::studies::collision::fastest_impact(&scene, 0.5);
+    if speed >= fastest {
+        return Err(CliError::Argument(format!(
+            "--speed {speed} is too fast for a binary collision at time.dt = {:e} s: the pair starts 2.5 steps of \
+             travel apart, which must fit its {} d box; give --speed below {fastest:.4e} m/s (or a smaller time.dt)",
+            scene.dt,
+            riser::studies::collision::PAIR_BOX_DIAMETERS
+        )));
+    }
     let c = binary_collision(&scene, speed, [1.0, 0.0, 0.0], 0.5)?;
     println!("impact speed         {speed} m/s");
     match c.outcome {
@@ -379,6 +396,7 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64) 
 
 pub fn bench(scene: Option<&PathBuf>, steps: u64, warmup: u64) -> Result<(), CliError> {
     let scene = load(scene)?;
+    riser::studies::check::refuse_beyond_memory(&scene).map_err(CliError::Refused)?;
     let mut sim = Simulation::new(scene)?;
     let report = riser::studies::bench::bench(&mut sim, warmup, steps)?;
     println!("scene                {}", sim.scene().name);

@@ -48,6 +48,10 @@ pub struct RunSummary {
     pub collisions: u64,
     pub contacts: usize,
     pub rebuilds: u64,
+    /// The largest gas-particle momentum ledger residual of this invocation's fluid
+    /// steps, relative to the momentum scale (`sim::gas::Ledger::residual`); `None`
+    /// without gas.
+    pub ledger_residual: Option<f64>,
     /// The last checkpoint written.
     pub checkpoint: Option<PathBuf>,
 }
@@ -295,6 +299,7 @@ fn drive(
         collisions: sim.history().collisions,
         contacts: sim.history().active_count(),
         rebuilds: sim.timers().rebuilds,
+        ledger_residual: sim.gas().map(|g| g.worst_residual),
         checkpoint: last_checkpoint,
     })
 }

@@ -42,7 +42,7 @@ pub struct RunReport {
     pub dir: PathBuf,
     /// Box width W in particle diameters (x edge / d).
     pub width_d: f64,
-    /// Granular Bond number Bo = F_c/(m g) (0 without cohesion or gravity).
+    /// Granular Bond number, [`Scene::bond_number`] (0 without cohesion).
     pub bond_number: f64,
     /// Particle diameter [m].
     pub diameter: f64,
@@ -83,6 +83,9 @@ pub enum ReportError {
         line: usize,
         problem: String,
     },
+    /// No time-series row lies at or after `diagnostics.average_from`, so there is
+    /// nothing to average (a short run, or one still before its steady window).
+    EmptyWindow { dir: PathBuf, average_from: f64, last_row: Option<f64> },
 }
 
 impl std::fmt::Display for ReportError {
@@ -91,6 +94,19 @@ impl std::fmt::Display for ReportError {
             Self::Io { path, error } => write!(f, "{}: {error}", path.display()),
             Self::Scene(e) => write!(f, "{e}"),
             Self::Format { path, line, problem } => write!(f, "{}, line {line}: {problem}", path.display()),
+            Self::EmptyWindow { dir, average_from, last_row } => {
+                let last = last_row.map_or("it has no rows yet".to_string(), |t| format!("its last row is at t = {t} s"));
+                write!(
+                    f,
+                    "{}: the averaging window is empty: it starts at diagnostics.average_from = {average_from} s and {last}; \
+                     run longer (riser resume {} --until T), or set `average_from` in the [diagnostics] section of {} \
+                     to a time inside the run{}",
+                    dir.display(),
+                    dir.display(),
+                    dir.join(crate::run::SCENE_FILE).display(),
+                    last_row.map_or(String::new(), |t| format!(" (e.g. average_from = {})", t / 2.0))
+                )
+            }
         }
     }
 }
@@ -230,7 +246,8 @@ fn read_fluctuations(path: &Path) -> Result<FluctuationHistogram, ReportError> {
 
 /// Reads and analyses the run in `dir` (`scene.toml`, `timeseries.csv`, `impacts.csv`,
 /// `fluctuations.csv`). The window starts at the scene's `diagnostics.average_from`;
-/// a run that has not reached it yet gets NaN averages and no model.
+/// a run that has not reached it is refused ([`ReportError::EmptyWindow`]) rather than
+/// averaged into NaN.
 pub fn load_run(dir: &Path) -> Result<RunReport, ReportError> {
     let scene = Scene::load(&dir.join(crate::run::SCENE_FILE)).map_err(|e| ReportError::Scene(e.to_string()))?;
     let path = dir.join(crate::run::SERIES_FILE);
@@ -255,6 +272,13 @@ pub fn load_run(dir: &Path) -> Result<RunReport, ReportError> {
     } else {
         FluctuationHistogram::default()
     };
+    if rows.is_empty() {
+        return Err(ReportError::EmptyWindow {
+            dir: dir.to_path_buf(),
+            average_from: spec.average_from,
+            last_row: series.time.last().copied(),
+        });
+    }
     let v_a_crit = agglomeration_speed(&scene).unwrap_or(f64::NAN);
     let (model, tagged_model) = if v_a_crit.is_nan() {
         (None, None)
@@ -265,11 +289,7 @@ pub fn load_run(dir: &Path) -> Result<RunReport, ReportError> {
                 .ok(),
         )
     };
-    let g = scene.gravity.map_or(0.0, |g| g.iter().map(|c| c * c).sum::<f64>().sqrt());
-    let bond_number = match scene.cohesion_force {
-        Some(f) if g > 0.0 => f / (scene.particle_mass() * g),
-        _ => 0.0,
-    };
+    let bond_number = scene.bond_number().unwrap_or(0.0);
     Ok(RunReport {
         name: scene.name.clone(),
         dir: dir.to_path_buf(),

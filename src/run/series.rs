@@ -14,10 +14,12 @@ use std::path::Path;
 /// agglomerates A and their mean size a (bonds older than 59 µs), granular temperatures
 /// T_i [m²/s²] about the domain-mean velocity v_i [m/s]; then the row's new
 /// singlet–singlet and singlet–doublet collisions and the agglomerate size distribution
-/// as space-separated `size:count` (e.g. `2:14 3:2 7:1`).
+/// as space-separated `size:count` (e.g. `2:14 3:2 7:1`); last, the gas-particle
+/// momentum ledger's residual of the latest fluid step relative to the momentum scale
+/// (`Ledger::residual`: round-off when the exchange balances; 0 without gas).
 pub const TIME_SERIES_HEADER: &str =
     "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions,mean_pressure_gradient,\
-D,A,a,T_x,T_y,T_z,v_x,v_y,v_z,new_singlet_singlet,new_singlet_doublet,agglomerate_sizes";
+D,A,a,T_x,T_y,T_z,v_x,v_y,v_z,new_singlet_singlet,new_singlet_doublet,agglomerate_sizes,ledger_residual";
 
 /// Writes one row per output interval.
 pub struct TimeSeries {
@@ -78,7 +80,7 @@ impl TimeSeries {
         let last = self.state;
         writeln!(
             self.file,
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{}",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{},{:.3e}",
             sim.clock().time,
             sim.clock().step,
             ke[0],
@@ -102,6 +104,7 @@ impl TimeSeries {
             tagged[0] - last.tagged_at_last_row[0],
             tagged[1] - last.tagged_at_last_row[1],
             sizes.join(" "),
+            sim.gas().map_or(0.0, |g| g.ledger.residual()),
         )?;
         self.state = SeriesState {
             rows: last.rows + 1,

@@ -15,6 +15,9 @@ pub use raw::Length;
 use std::fmt;
 use std::path::Path;
 
+/// g [m/s²] of the Bond number when a scene has no gravity (physics.md's 9.8).
+pub const STANDARD_GRAVITY: f64 = 9.8;
+
 /// The scene format this riser reads.
 pub const SCENE_FORMAT: u32 = 1;
 
@@ -205,6 +208,16 @@ impl Scene {
         validate::scene(raw)
     }
 
+    /// Granular Bond number Bo = F_c / (m g) (`None` without cohesion), with g the
+    /// scene's gravity, or [`STANDARD_GRAVITY`] when it has none (a DEM-only cooling
+    /// scene has the paper's Bo of its material). `check` and `analyze` both print this.
+    #[must_use]
+    pub fn bond_number(&self) -> Option<f64> {
+        let g = self.gravity.map_or(0.0, |g| g.iter().map(|c| c * c).sum::<f64>().sqrt());
+        let g = if g > 0.0 { g } else { STANDARD_GRAVITY };
+        self.cohesion_force.map(|f| f / (self.particle_mass() * g))
+    }
+
     /// Particle mass [kg].
     #[must_use]
     pub fn particle_mass(&self) -> f64 {
@@ -262,7 +275,7 @@ impl Scene {
         }
         let t = self.collision_time(1.0);
         Err(format!(
-            "time.dt = {:e} s resolves a 1 m/s collision ({t:.3e} s) in {steps:.1} steps, fewer than \
+            "scene field `time.dt` is too coarse: time.dt = {:e} s resolves a 1 m/s collision ({t:.3e} s) in {steps:.1} steps, fewer than \
              {MIN_STEPS_PER_COLLISION}: lower time.dt to <= {:.3e} s, or use time.dt_fraction <= {} (50 steps per \
              collision at time.reference_speed), or pass --force to run anyway (the run still stops at the first \
              contact its step cannot resolve)",

@@ -6,7 +6,7 @@ use serde::Deserialize;
 use std::fmt;
 
 /// A length as written in a scene: metres as a number, or a string "<x> d" (particle
-/// diameters), "<x> m", "<x> mm" or "<x> um".
+/// diameters), "<x> m", "<x> mm" or "<x> um" (or "<x> µm").
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(untagged, expecting = "a length: metres as a number, or a string such as \"30 d\", \"2 mm\", \"69 um\"")]
 pub enum Length {
@@ -22,7 +22,10 @@ impl Length {
             Self::Metres(v) => *v,
             Self::Text(text) => {
                 let t = text.trim();
-                let split = t.find(|c: char| c.is_ascii_alphabetic() && c != 'e' && c != 'E').unwrap_or(t.len());
+                // The number ends at the first character a float cannot hold ('µ' is not ASCII).
+                let split = t
+                    .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c) || c.is_whitespace()))
+                    .unwrap_or(t.len());
                 let (number, unit) = (t[..split].trim(), t[split..].trim());
                 let x: f64 = number.parse().map_err(|_| invalid(field, format!("{text:?}"), valid))?;
                 match unit {
@@ -98,7 +101,8 @@ pub struct Particles {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Domain {
-    pub size: [Length; 3],
+    /// Three edges; a list of another length is refused by name in validation, not cut.
+    pub size: Vec<Length>,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -143,7 +147,8 @@ pub struct Cohesion {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gravity {
-    pub acceleration: [f64; 3],
+    /// Three components; a list of another length is refused by name in validation.
+    pub acceleration: Vec<f64>,
 }
 
 #[derive(Debug, Deserialize)]

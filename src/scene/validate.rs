@@ -6,7 +6,7 @@
 use super::raw;
 use super::{
     invalid, CheckpointPolicy, DiagnosticsSpec, FluidLimits, GasSpec, NormalLawSpec, Number, Scene, SceneError,
-    TimeStepRule, DEFAULT_AVERAGE_FROM, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
+    TimeStepRule, DEFAULT_AVERAGE_FROM, STANDARD_GRAVITY, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
     DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL, SCENE_FORMAT,
 };
 
@@ -18,14 +18,76 @@ fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> 
     }
 }
 
+/// `v` if it lies in the physically meaningful range [`lo`, `hi`] (in `unit`), else an
+/// error naming the field and the range.
+fn within(field: &'static str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, SceneError> {
+    if v >= lo && v <= hi {
+        Ok(v)
+    } else {
+        let range = if lo == 0.0 {
+            format!("must be >= 0 {unit} and at most {hi:e} {unit}")
+        } else if lo > 0.0 {
+            format!("must be positive, in [{lo:e}, {hi:e}] {unit}")
+        } else {
+            format!("must be finite, in [{lo:e}, {hi:e}] {unit}")
+        };
+        Err(invalid(field, Number(v), range))
+    }
+}
+
+/// Ranges of the physical parameters: wide enough for any granular material, gas and box
+/// riser can simulate, narrow enough that every derived number (masses, stiffnesses,
+/// collision times, step counts) stays finite and non-zero in f64.
+pub const DIAMETER_RANGE: (f64, f64) = (1e-9, 1.0);
+pub const PARTICLE_DENSITY_RANGE: (f64, f64) = (1.0, 1e5);
+pub const YOUNGS_MODULUS_RANGE: (f64, f64) = (1e3, 1e13);
+pub const GRAVITY_RANGE: f64 = 1e4;
+pub const GAS_DENSITY_RANGE: (f64, f64) = (1e-6, 1e4);
+pub const GAS_VISCOSITY_RANGE: (f64, f64) = (1e-7, 1e3);
+/// Largest speed (granular sqrt(T), superficial gas, reference) [m/s].
+pub const SPEED_LIMIT: f64 = 1e3;
+/// Most particles a scene may ask for before the memory check, so that every count
+/// derived from it fits in usize arithmetic.
+pub const MAX_PARTICLES: f64 = 1e12;
+/// Most bins of the heterogeneity index (one u64 counter each, 80 MB).
+pub const MAX_HETEROGENEITY_BINS: f64 = 1e7;
+/// Most gas cells (several f64 fields each); the memory check bounds them further.
+pub const MAX_GAS_CELLS: f64 = 1e10;
+/// Most DEM steps a run may take (a u64 step counter with room to spare).
+pub const MAX_STEPS: f64 = 1e15;
+
+/// A scene name is a plain file-name component (it names `runs/<name>`): not empty, not
+/// `.` or `..`, no path separator, no control character, at most 255 bytes.
+pub(super) fn name(name: &str) -> Result<(), SceneError> {
+    let plain = !name.is_empty()
+        && name.len() <= 255
+        && name != "."
+        && name != ".."
+        && !name.contains(['/', '\\'])
+        && !name.chars().any(char::is_control);
+    if plain {
+        Ok(())
+    } else {
+        Err(invalid(
+            "name",
+            format!("{name:?}"),
+            "must be a plain file-name component (it names the run directory runs/<name>): not empty, \
+             not \".\" or \"..\", no '/' or '\\', no control characters, at most 255 bytes",
+        ))
+    }
+}
+
 /// The validated scene of a parsed file.
 pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
     if raw.format != SCENE_FORMAT {
         return Err(invalid("format", raw.format, format!("this riser reads scene format {SCENE_FORMAT}")));
     }
+    if let Some(n) = &raw.name {
+        name(n)?;
+    }
     let p = particles(&raw.particles, &raw.domain)?;
     let (restitution, normal_law) = contact(&raw.contact, p.density * p.particle_volume)?;
-    let cohesion_force = cohesion(raw.cohesion.as_ref())?;
+    let cohesion_force = cohesion(raw.cohesion.as_ref(), p.density * p.particle_volume)?;
     let gravity = gravity(raw.gravity.as_ref())?;
     let t = &raw.time;
     if !(t.duration.is_finite() && t.duration >= 0.0) {
@@ -61,10 +123,29 @@ pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
         gas: None,
         pressure_max_iterations: DEFAULT_PRESSURE_MAX_ITERATIONS,
     };
+    // However the law was given, a 1 m/s collision must take a finite, non-zero time.
+    let tc = scene.collision_time(1.0);
+    if !(tc.is_finite() && tc > 0.0) {
+        let field = match normal_law {
+            NormalLawSpec::Hertz { .. } => "contact.youngs_modulus",
+            NormalLawSpec::Linear { .. } => "contact.stiffness",
+        };
+        return Err(invalid(field, format!("(collision time {tc:e} s at 1 m/s)"), "must give a finite, non-zero collision time"));
+    }
     time(t, &mut scene)?;
+    let steps = scene.duration / scene.dt;
+    if steps > MAX_STEPS {
+        return Err(invalid(
+            "time.duration",
+            Number(scene.duration),
+            format!("is {steps:.3e} steps of {:e} s; at most {MAX_STEPS:e} steps", scene.dt),
+        ));
+    }
     neighbours(&raw.neighbours, &raw.domain, &mut scene)?;
     output(&raw.output, &mut scene)?;
-    diagnostics(&raw.diagnostics, &mut scene.diagnostics, diameter)?;
+    let mut spec = scene.diagnostics;
+    diagnostics(&raw.diagnostics, &mut spec, &scene)?;
+    scene.diagnostics = spec;
     scene.checkpoint = checkpoint(&raw.checkpoint)?;
     if let Some(g) = &raw.gas {
         gas(g, &mut scene)?;
@@ -84,10 +165,24 @@ struct ParticleSection {
 /// `[particles]` and `[box]`.
 fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection, SceneError> {
     let diameter = p.diameter.to_metres("particles.diameter", None)?;
-    let diameter = positive("particles.diameter", diameter, "length in metres")
-        .map_err(|_| invalid("particles.diameter", &p.diameter, "must be a positive, finite length in metres"))?;
-    let density = positive("particles.density", p.density, "density in kg/m^3")?;
+    let (lo, hi) = DIAMETER_RANGE;
+    if !(diameter >= lo && diameter <= hi) {
+        return Err(invalid(
+            "particles.diameter",
+            &p.diameter,
+            format!("must be a positive length in [{lo:e}, {hi:e}] m"),
+        ));
+    }
+    let (lo, hi) = PARTICLE_DENSITY_RANGE;
+    let density = within("particles.density", p.density, lo, hi, "kg/m^3")?;
 
+    if domain.size.len() != 3 {
+        return Err(invalid(
+            "box.size",
+            format!("({} entries)", domain.size.len()),
+            "must be three edges [x, y, z], e.g. [\"30 d\", \"120 d\", \"30 d\"]",
+        ));
+    }
     let mut box_size = [0.0; 3];
     for (a, length) in domain.size.iter().enumerate() {
         let v = length.to_metres("box.size", Some(diameter))?;
@@ -115,6 +210,13 @@ fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection
                 ));
             }
             let count = (phi * volume / particle_volume).floor();
+            if count > MAX_PARTICLES {
+                return Err(invalid(
+                    "particles.solid_fraction",
+                    Number(phi),
+                    format!("gives {count:.3e} particles in this box; at most {MAX_PARTICLES:e}: use a smaller box"),
+                ));
+            }
             if count < 1.0 {
                 return Err(invalid(
                     "particles.solid_fraction",
@@ -126,6 +228,9 @@ fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection
         }
         (None, Some(n)) => {
             let phi = n as f64 * particle_volume / volume;
+            if n as f64 > MAX_PARTICLES {
+                return Err(invalid("particles.count", n, format!("must be at most {MAX_PARTICLES:e}")));
+            }
             if phi >= 0.6 {
                 return Err(invalid(
                     "particles.count",
@@ -147,9 +252,7 @@ fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection
         }
     };
     if let Some(t) = p.granular_temperature {
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(invalid("particles.granular_temperature", Number(t), "must be >= 0 (m^2/s^2 per component)"));
-        }
+        within("particles.granular_temperature", t, 0.0, SPEED_LIMIT * SPEED_LIMIT, "m^2/s^2 per component")?;
     }
     Ok(ParticleSection { diameter, density, box_size, count: particle_count, particle_volume })
 }
@@ -176,7 +279,8 @@ fn contact(c: &raw::Contact, mass: f64) -> Result<(f64, NormalLawSpec), SceneErr
             let youngs_modulus = c.youngs_modulus.ok_or_else(|| {
                 invalid("contact.youngs_modulus", "(missing)", "a Hertz contact needs a Young's modulus in Pa")
             })?;
-            let youngs_modulus = positive("contact.youngs_modulus", youngs_modulus, "modulus in Pa")?;
+            let (lo, hi) = YOUNGS_MODULUS_RANGE;
+            let youngs_modulus = within("contact.youngs_modulus", youngs_modulus, lo, hi, "Pa")?;
             let poisson_ratio = c.poisson_ratio.unwrap_or(0.22);
             if !(poisson_ratio > -1.0 && poisson_ratio < 0.5) {
                 return Err(invalid("contact.poisson_ratio", Number(poisson_ratio), "must be in (-1, 0.5)"));
@@ -231,14 +335,15 @@ fn contact(c: &raw::Contact, mass: f64) -> Result<(f64, NormalLawSpec), SceneErr
 }
 
 /// `[cohesion]`: the square-force F_c [N].
-fn cohesion(cohesion: Option<&raw::Cohesion>) -> Result<Option<f64>, SceneError> {
+fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64) -> Result<Option<f64>, SceneError> {
     Ok(match cohesion {
         None => None,
         Some(coh) => {
             let raw::CohesionModel::SquareForce = coh.model;
-            if !(coh.force.is_finite() && coh.force >= 0.0) {
-                return Err(invalid("cohesion.force", Number(coh.force), "must be a finite force >= 0 N"));
-            }
+            // Up to a million times the grain's weight at 9.8 m/s^2 (the paper's Bo is 161):
+            // beyond that no step resolves the cohesive well.
+            let limit = 1e6 * mass * STANDARD_GRAVITY;
+            within("cohesion.force", coh.force, 0.0, limit, "N (Bond number <= 1e6)")?;
             Some(coh.force)
         }
     })
@@ -249,14 +354,21 @@ fn gravity(gravity: Option<&raw::Gravity>) -> Result<Option<[f64; 3]>, SceneErro
     Ok(match gravity {
         None => None,
         Some(g) => {
-            if g.acceleration.iter().any(|a| !a.is_finite()) {
+            let [x, y, z] = g.acceleration[..] else {
                 return Err(invalid(
                     "gravity.acceleration",
                     format!("{:?}", g.acceleration),
-                    "must be three finite numbers in m/s^2",
+                    "must be three components [x, y, z] in m/s^2",
+                ));
+            };
+            if g.acceleration.iter().any(|a| !(a.abs() <= GRAVITY_RANGE)) {
+                return Err(invalid(
+                    "gravity.acceleration",
+                    format!("{:?}", g.acceleration),
+                    format!("each component must be finite and in [-{GRAVITY_RANGE:e}, {GRAVITY_RANGE:e}] m/s^2"),
                 ));
             }
-            Some(g.acceleration)
+            Some([x, y, z])
         }
     })
 }
@@ -283,6 +395,7 @@ fn time(t: &raw::Time, scene: &mut Scene) -> Result<(), SceneError> {
                 ));
             }
             let reference_speed = positive("time.reference_speed", t.reference_speed.unwrap_or(1.0), "speed in m/s")?;
+            within("time.reference_speed", reference_speed, 0.0, SPEED_LIMIT, "m/s")?;
             scene.dt_rule = TimeStepRule::CollisionFraction { fraction, reference_speed };
             scene.dt = fraction * scene.collision_time(reference_speed);
         }
@@ -337,7 +450,8 @@ fn output(o: &raw::Output, scene: &mut Scene) -> Result<(), SceneError> {
 }
 
 /// `[diagnostics]` (physics.md §10).
-fn diagnostics(d: &raw::Diagnostics, spec: &mut DiagnosticsSpec, diameter: f64) -> Result<(), SceneError> {
+fn diagnostics(d: &raw::Diagnostics, spec: &mut DiagnosticsSpec, scene: &Scene) -> Result<(), SceneError> {
+    let diameter = scene.diameter;
     if let Some(t) = d.bond_time {
         spec.bond_time = positive("diagnostics.bond_time", t, "contact duration in s")?;
     }
@@ -345,6 +459,37 @@ fn diagnostics(d: &raw::Diagnostics, spec: &mut DiagnosticsSpec, diameter: f64) 
         let side = bin.to_metres("diagnostics.bin", Some(diameter))?;
         spec.bin = positive("diagnostics.bin", side, "length")
             .map_err(|_| invalid("diagnostics.bin", bin, "must be a positive length, e.g. \"10 d\""))?;
+        // The heterogeneity index needs a whole number of bins per edge and a counter per
+        // bin: bound the count in f64 before anything allocates it.
+        let per_axis = scene.box_size.map(|l| l / spec.bin);
+        let total: f64 = per_axis.iter().product();
+        if total > MAX_HETEROGENEITY_BINS {
+            let smallest = (scene.box_size.iter().product::<f64>() / MAX_HETEROGENEITY_BINS).cbrt();
+            return Err(invalid(
+                "diagnostics.bin",
+                bin,
+                format!(
+                    "gives {total:.3e} bins ({:.3e} x {:.3e} x {:.3e}); at most {MAX_HETEROGENEITY_BINS:e} \
+                     (one counter each): use a bin of at least {smallest:.3e} m ({:.2} d)",
+                    per_axis[0],
+                    per_axis[1],
+                    per_axis[2],
+                    smallest / diameter
+                ),
+            ));
+        }
+        if let Some(a) = per_axis.iter().position(|&n| (n - n.round()).abs() > 1e-9 * n || n.round() < 1.0) {
+            return Err(invalid(
+                "diagnostics.bin",
+                bin,
+                format!(
+                    "box edge {} ({:e} m) must be a whole number of bins; it is {:.4} bins",
+                    ["x", "y", "z"][a],
+                    scene.box_size[a],
+                    per_axis[a]
+                ),
+            ));
+        }
     }
     if let Some(t) = d.average_from {
         if !(t.is_finite() && t >= 0.0) {
@@ -404,13 +549,13 @@ fn gas(g: &raw::Gas, scene: &mut Scene) -> Result<(), SceneError> {
 }
 
 fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
-    let density = positive("gas.density", g.density, "density in kg/m^3")?;
-    let viscosity = positive("gas.viscosity", g.viscosity, "viscosity in Pa s")?;
+    let (lo, hi) = GAS_DENSITY_RANGE;
+    let density = within("gas.density", g.density, lo, hi, "kg/m^3")?;
+    let (lo, hi) = GAS_VISCOSITY_RANGE;
+    let viscosity = within("gas.viscosity", g.viscosity, lo, hi, "Pa s")?;
     let superficial_velocity = match g.superficial_velocity {
-        Some(u) if !u.is_finite() => {
-            return Err(invalid("gas.superficial_velocity", Number(u), "must be finite (m/s)"))
-        }
-        other => other,
+        Some(u) => Some(within("gas.superficial_velocity", u, -SPEED_LIMIT, SPEED_LIMIT, "m/s")?),
+        None => None,
     };
     let cell_size = match &g.cell_size {
         Some(l) => l.to_metres("gas.cell_size", Some(scene.diameter))?,
@@ -422,6 +567,14 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
             "gas.cell_size",
             Number(cell_size),
             format!("must be at least one particle diameter ({:e} m)", scene.diameter),
+        ));
+    }
+    let cells: f64 = scene.box_size.iter().map(|l| l / cell_size).product();
+    if cells > MAX_GAS_CELLS {
+        return Err(invalid(
+            "gas.cell_size",
+            Number(cell_size),
+            format!("gives {cells:.3e} gas cells; at most {MAX_GAS_CELLS:e}: use larger cells or a smaller box"),
         ));
     }
     for (a, &l) in scene.box_size.iter().enumerate() {

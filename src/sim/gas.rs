@@ -74,6 +74,20 @@ pub struct Ledger {
     pub scale: f64,
 }
 
+impl Ledger {
+    /// The step's residual |change − external| (largest axis) relative to the momentum
+    /// scale: round-off (≲ 1e-13) when the exchange balances, 0 before any fluid step.
+    #[must_use]
+    pub fn residual(&self) -> f64 {
+        let worst = (0..3).map(|a| (self.change[a] - self.external[a]).abs()).fold(0.0, f64::max);
+        if self.scale > 0.0 {
+            worst / self.scale
+        } else {
+            worst
+        }
+    }
+}
+
 /// The gas fields, their solver and the coupling scratch.
 pub struct GasPhase {
     pub spec: GasSpec,
@@ -88,6 +102,9 @@ pub struct GasPhase {
     /// Cells floored at `riser_kernels::coupling::MIN_GAS_FRACTION` in the last fluid step.
     pub packing: Packing,
     pub ledger: Ledger,
+    /// The largest [`Ledger::residual`] of the fluid steps since this phase was built
+    /// (a run's start or resume), for the run summary.
+    pub worst_residual: f64,
     pub fluid_steps: u64,
 }
 
@@ -105,6 +122,7 @@ impl Clone for GasPhase {
             last: self.last,
             packing: self.packing,
             ledger: self.ledger,
+            worst_residual: self.worst_residual,
             fluid_steps: self.fluid_steps,
         }
     }
@@ -151,8 +169,20 @@ impl GasPhase {
             last: None,
             packing: Packing::default(),
             ledger: Ledger::default(),
+            worst_residual: 0.0,
             fluid_steps: 0,
         })
+    }
+
+    /// Sets the gas fraction to the one the particles deposit, so that the first
+    /// projection's d(ε)/dt is that of the particles' motion alone. (Left at the uniform
+    /// mean, the first step saw (ε_deposited − ε̄)/Δt_f, about −5,500 1/s in every
+    /// occupied cell, as a spurious continuity source that kicked the gas.) The gas
+    /// velocity stays the uniform U/ε̄.
+    pub fn deposit_gas_fraction(&mut self, p: &Particles, slots: &[u32]) {
+        let dt = self.spec.dt;
+        let _ = self.coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
+        self.state.eps.copy_from_slice(&self.exchange.eps);
     }
 
     /// Steps 1-3 of a fluid step: deposit, advance the gas by `dt`, and set each

@@ -253,7 +253,15 @@ impl Simulation {
         let largest = particles.radius.iter().fold(0.5 * scene.diameter, |a, &r| a.max(r));
         let cutoff = law.reach(largest) + scene.skin;
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
-        let gas = scene.gas.map(|spec| GasPhase::new(&scene, spec)).transpose().map_err(SimError::Gas)?;
+        let mut gas = scene.gas.map(|spec| GasPhase::new(&scene, spec)).transpose().map_err(SimError::Gas)?;
+        if let Some(gas) = gas.as_mut() {
+            // The ids were checked above to be 0..n once each.
+            let mut slots = vec![0u32; n];
+            for (slot, &id) in particles.id.iter().enumerate() {
+                slots[id as usize] = slot as u32;
+            }
+            gas.deposit_gas_fraction(&particles, &slots);
+        }
         Ok(Self {
             gas,
             law,
@@ -351,6 +359,7 @@ impl Simulation {
             .map(|a| (weight[a] + particle_mass * gravity[a] + if a == 1 { g * box_volume } else { 0.0 }) * dt_fluid);
         gas.ledger =
             crate::sim::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - before.0[a]), external, scale: before.1 };
+        gas.worst_residual = gas.worst_residual.max(gas.ledger.residual());
         Ok(())
     }
 

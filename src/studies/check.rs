@@ -6,8 +6,59 @@ use riser_kernels::contact::Hertz;
 use riser_kernels::coupling::MIN_GAS_FRACTION;
 use std::fmt::Write;
 
-/// Bytes of state per particle, estimated as `riser bench` measures it.
-pub const BYTES_PER_PARTICLE_ESTIMATE: f64 = 170.0;
+/// The peak memory of a run (its VmHWM, which falls while the final checkpoint is
+/// written: the state, its serialised copy and the write buffer) as
+/// base + per particle + per gas cell + per heterogeneity bin. Measured with VmHWM on
+/// 2 cores (cooling_w30, bench_w60, default, paper_w80): about 5.4 MB + 457 B per
+/// particle + 400 B per gas cell; the constants below are those with a 1.5x margin.
+pub const BASE_BYTES: f64 = 16e6;
+pub const BYTES_PER_PARTICLE: f64 = 700.0;
+pub const BYTES_PER_GAS_CELL: f64 = 600.0;
+pub const BYTES_PER_BIN: f64 = 8.0;
+
+/// The estimated peak memory of a run of `scene` [bytes].
+#[must_use]
+pub fn memory_estimate(scene: &Scene) -> f64 {
+    let cells = scene.gas.map_or(0.0, |g| g.cells(scene.box_size).iter().map(|&n| n as f64).product());
+    let bins: f64 = scene.box_size.iter().map(|l| (l / scene.diagnostics.bin).round()).product();
+    BASE_BYTES + scene.particle_count as f64 * BYTES_PER_PARTICLE + cells * BYTES_PER_GAS_CELL + bins * BYTES_PER_BIN
+}
+
+/// A `kB` entry of a /proc status file [bytes].
+fn proc_kilobytes(path: &str, key: &str) -> Option<f64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    let kb: f64 = line[key.len()..].trim().trim_end_matches("kB").trim().parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// This machine's memory (MemTotal of /proc/meminfo) [bytes]; `None` where unknown.
+#[must_use]
+pub fn machine_memory() -> Option<f64> {
+    proc_kilobytes("/proc/meminfo", "MemTotal:")
+}
+
+/// This process's peak resident memory so far (VmHWM of /proc/self/status) [bytes].
+#[must_use]
+pub fn peak_memory() -> Option<f64> {
+    proc_kilobytes("/proc/self/status", "VmHWM:")
+}
+
+/// Refuses a scene whose estimated peak memory exceeds this machine's, with both numbers
+/// and how to lower the estimate.
+pub fn refuse_beyond_memory(scene: &Scene) -> Result<(), String> {
+    let need = memory_estimate(scene);
+    match machine_memory() {
+        Some(have) if need > have => Err(format!(
+            "memory: a run of this scene needs about {:.3e} bytes at its peak ({} particles x {BYTES_PER_PARTICLE} B, \
+             gas cells x {BYTES_PER_GAS_CELL} B, heterogeneity bins x {BYTES_PER_BIN} B, + {BASE_BYTES:e} B), more \
+             than this machine's {:.3e} bytes (MemTotal in /proc/meminfo): use a smaller `box.size`, a lower \
+             `particles.solid_fraction` or `particles.count`, a larger `gas.cell_size` or `diagnostics.bin`",
+            need, scene.particle_count, have
+        )),
+        _ => Ok(()),
+    }
+}
 
 /// A human-readable report of a scene's derived numbers.
 #[must_use]
@@ -50,15 +101,14 @@ pub fn report(scene: &Scene) -> String {
     for v in [0.005, 0.05, 0.5] {
         let _ = writeln!(s, "collision time {:>4} cm/s  {:.4e} s", v * 100.0, scene.collision_time(v));
     }
-    match scene.cohesion_force {
-        Some(f) => {
-            let _ =
-                writeln!(s, "cohesion              square-force, F_c = {f:.4e} N, Bond number {:.2}", f / (m * 9.8));
+    match (scene.cohesion_force, scene.bond_number()) {
+        (Some(f), Some(bo)) => {
+            let _ = writeln!(s, "cohesion              square-force, F_c = {f:.4e} N, Bond number {bo:.2}");
             if let Some(t) = capture_speed_formula(scene) {
                 let _ = writeln!(s, "v_a,crit (formula)    {:.5} cm/s (c = {:.4})", 100.0 * t.speed, t.c);
             }
         }
-        None => {
+        _ => {
             let _ = writeln!(s, "cohesion              none");
         }
     }
@@ -126,7 +176,9 @@ pub fn report(scene: &Scene) -> String {
         scene.skin / scene.diameter,
         scene.neighbour_cutoff()
     );
-    let _ =
-        write!(s, "memory estimate       {:.1} MB", scene.particle_count as f64 * BYTES_PER_PARTICLE_ESTIMATE / 1e6);
+    let _ = write!(s, "memory estimate       {:.1} MB at the peak", memory_estimate(scene) / 1e6);
+    if let Some(have) = machine_memory() {
+        let _ = write!(s, " (this machine has {:.1} MB)", have / 1e6);
+    }
     s
 }

@@ -30,6 +30,17 @@ pub struct Collision {
     pub steps: u64,
 }
 
+/// The box a binary collision runs in, in particle diameters per edge.
+pub const PAIR_BOX_DIAMETERS: f64 = 8.0;
+
+/// The fastest impact a binary collision can start at `phase`: the pair starts
+/// speed·dt·(2 + phase) apart, and its centres must stay nearer than half the box
+/// (4 d) or the periodic images meet first, so the gap is at most 3 d [m/s].
+#[must_use]
+pub fn fastest_impact(scene: &Scene, phase: f64) -> f64 {
+    (0.5 * PAIR_BOX_DIAMETERS - 1.0) * scene.diameter / (scene.dt * (2.0 + phase))
+}
+
 /// Two particles of `scene`'s material approaching head-on along the unit vector
 /// `direction` at relative speed `speed` [m/s]. `phase` in [0, 1) shifts where contact
 /// begins within a step, so tests can sample it. The box is 8 d on a side, centred on
@@ -48,9 +59,18 @@ pub fn binary_collision_with(
     limits: Limits,
 ) -> Result<Collision, SimError> {
     let d = scene.diameter;
+    if !(speed > 0.0 && speed < fastest_impact(scene, phase)) {
+        return Err(SimError::BadState(format!(
+            "impact speed {speed} m/s: a binary collision needs a speed in (0, {:e}) m/s at time.dt = {:e} s \
+             (the pair starts speed x dt x {} apart, which must stay below 3 d in its {PAIR_BOX_DIAMETERS} d box)",
+            fastest_impact(scene, phase),
+            scene.dt,
+            2.0 + phase
+        )));
+    }
     let mut pair_scene = scene.clone();
     pair_scene.particle_count = 2;
-    pair_scene.box_size = [8.0 * d; 3];
+    pair_scene.box_size = [PAIR_BOX_DIAMETERS * d; 3];
     pair_scene.gravity = None;
     pair_scene.gas = None;
     pair_scene.granular_temperature = None;
@@ -87,7 +107,7 @@ pub fn binary_collision_with(
                 return Ok(Collision { outcome: Outcome::Stuck, max_overlap, steps: sim.clock().step })
             }
             None if sim.clock().time > approach_limit => {
-                unreachable!("particles set {gap:e} m apart at {speed} m/s never met")
+                return Err(SimError::BadState(format!("particles set {gap:e} m apart at {speed} m/s never met")))
             }
             _ => {}
         }
