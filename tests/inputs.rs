@@ -61,8 +61,7 @@ fn check_refuses_what_run_cannot_allocate() {
         let (code, stderr) = riser_bounded(&["check", s(&path)], Duration::from_secs(60));
         assert_ne!(code, Some(0), "{label}: check said ok");
         assert!(stderr.contains(field), "{label}: {stderr}");
-        let (code, stderr) =
-            riser_bounded(&["run", s(&path), "--out", s(&dir.join("run"))], Duration::from_secs(60));
+        let (code, stderr) = riser_bounded(&["run", s(&path), "--out", s(&dir.join("run"))], Duration::from_secs(60));
         assert_ne!(code, Some(0), "{label}: run started: {stderr}");
     }
 }
@@ -81,9 +80,22 @@ fn collide_refuses_speeds_the_box_cannot_hold() {
 fn meaningless_values_are_refused_and_the_micro_sign_is_a_length() {
     let dir = scratch_dir("meaningless");
     for (label, text, field) in [
-        ("denormal E", riser::COOLING_SCENE.replace("youngs_modulus = 1.0e7", "youngs_modulus = 5e-324"), "contact.youngs_modulus"),
-        ("4-entry gravity", format!("{}\n[gravity]\nacceleration = [0.0, 0.0, 0.0, 0.0]\n", riser::COOLING_SCENE), "gravity.acceleration"),
-        ("4-entry box", riser::COOLING_SCENE.replace(r#"size = ["30 d", "120 d", "30 d"]"#, r#"size = ["30 d", "120 d", "30 d", "1 d"]"#), "box.size"),
+        (
+            "denormal E",
+            riser::COOLING_SCENE.replace("youngs_modulus = 1.0e7", "youngs_modulus = 5e-324"),
+            "contact.youngs_modulus",
+        ),
+        (
+            "4-entry gravity",
+            format!("{}\n[gravity]\nacceleration = [0.0, 0.0, 0.0, 0.0]\n", riser::COOLING_SCENE),
+            "gravity.acceleration",
+        ),
+        (
+            "4-entry box",
+            riser::COOLING_SCENE
+                .replace(r#"size = ["30 d", "120 d", "30 d"]"#, r#"size = ["30 d", "120 d", "30 d", "1 d"]"#),
+            "box.size",
+        ),
     ] {
         let path = write(&dir, "a.toml", &text);
         let (ok, _, stderr) = riser(&["check", s(&path)]);
@@ -110,7 +122,14 @@ fn analyze_of_a_run_shorter_than_the_window_says_so() {
     assert!(!(ok && all.contains("NaN")), "NaN with exit 0:\n{all}");
     assert!(all.contains("diagnostics.average_from"), "no hint how to set the window:\n{all}");
     // With the window inside the run, analyze gives numbers, and the Bond number check gives.
-    let opened = write(&dir, "b.toml", &format!("{}\n[diagnostics]\naverage_from = 0.002\n", std::fs::read_to_string(&scene).unwrap().replace("duration = 0.002", "duration = 0.012")));
+    let opened = write(
+        &dir,
+        "b.toml",
+        &format!(
+            "{}\n[diagnostics]\naverage_from = 0.002\n",
+            std::fs::read_to_string(&scene).unwrap().replace("duration = 0.002", "duration = 0.012")
+        ),
+    );
     let out = dir.join("run-opened");
     let (ok, _, stderr) = riser(&["run", s(&opened), "--out", s(&out)]);
     assert!(ok, "{stderr}");
@@ -172,10 +191,34 @@ fn mutate(text: &str, line: usize, value: &str) -> String {
 
 fn values() -> impl Strategy<Value = &'static str> {
     prop::sample::select(vec![
-        "<delete>", "nan", "inf", "-inf", "-1.0", "0", "0.0", "1e308", "-1e308", "5e-324", "1e-300", "1e30",
-        "\"banana\"", "\"1e-15 d\"", "\"0 d\"", "\"-3 d\"", "\"1e9 d\"", "\"3 furlongs\"", "\"µm\"", "true",
-        "[1.0]", "[1.0, 2.0, 3.0, 4.0]", "[\"1 m\", \"1 m\", \"1 m\"]", "[]", "{}", "18446744073709551615",
-        "-9223372036854775808", "\"\"",
+        "<delete>",
+        "nan",
+        "inf",
+        "-inf",
+        "-1.0",
+        "0",
+        "0.0",
+        "1e308",
+        "-1e308",
+        "5e-324",
+        "1e-300",
+        "1e30",
+        "\"banana\"",
+        "\"1e-15 d\"",
+        "\"0 d\"",
+        "\"-3 d\"",
+        "\"1e9 d\"",
+        "\"3 furlongs\"",
+        "\"µm\"",
+        "true",
+        "[1.0]",
+        "[1.0, 2.0, 3.0, 4.0]",
+        "[\"1 m\", \"1 m\", \"1 m\"]",
+        "[]",
+        "{}",
+        "18446744073709551615",
+        "-9223372036854775808",
+        "\"\"",
     ])
 }
 

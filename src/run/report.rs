@@ -85,7 +85,11 @@ pub enum ReportError {
     },
     /// No time-series row lies at or after `diagnostics.average_from`, so there is
     /// nothing to average (a short run, or one still before its steady window).
-    EmptyWindow { dir: PathBuf, average_from: f64, last_row: Option<f64> },
+    EmptyWindow {
+        dir: PathBuf,
+        average_from: f64,
+        last_row: Option<f64>,
+    },
 }
 
 impl std::fmt::Display for ReportError {
@@ -95,7 +99,8 @@ impl std::fmt::Display for ReportError {
             Self::Scene(e) => write!(f, "{e}"),
             Self::Format { path, line, problem } => write!(f, "{}, line {line}: {problem}", path.display()),
             Self::EmptyWindow { dir, average_from, last_row } => {
-                let last = last_row.map_or("it has no rows yet".to_string(), |t| format!("its last row is at t = {t} s"));
+                let last =
+                    last_row.map_or("it has no rows yet".to_string(), |t| format!("its last row is at t = {t} s"));
                 write!(
                     f,
                     "{}: the averaging window is empty: it starts at diagnostics.average_from = {average_from} s and {last}; \

@@ -6,8 +6,9 @@
 use super::raw;
 use super::{
     invalid, CheckpointPolicy, DiagnosticsSpec, FluidLimits, GasSpec, NormalLawSpec, Number, Scene, SceneError,
-    TimeStepRule, DEFAULT_AVERAGE_FROM, STANDARD_GRAVITY, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
+    TimeStepRule, DEFAULT_AVERAGE_FROM, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
     DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL, SCENE_FORMAT,
+    STANDARD_GRAVITY,
 };
 
 fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> {
@@ -130,7 +131,11 @@ pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
             NormalLawSpec::Hertz { .. } => "contact.youngs_modulus",
             NormalLawSpec::Linear { .. } => "contact.stiffness",
         };
-        return Err(invalid(field, format!("(collision time {tc:e} s at 1 m/s)"), "must give a finite, non-zero collision time"));
+        return Err(invalid(
+            field,
+            format!("(collision time {tc:e} s at 1 m/s)"),
+            "must give a finite, non-zero collision time",
+        ));
     }
     time(t, &mut scene)?;
     let steps = scene.duration / scene.dt;
