@@ -28,6 +28,7 @@ fn lone_particle(u: f64) -> Scene {
         cell_size: 2.0 * d,
         dt: 1e-5,
         pressure_tolerance: 1e-12,
+        projection: riser_kernels::gas::flow::Projection::default(),
     });
     s
 }
