@@ -67,7 +67,14 @@ fn compare(label: &str, a: &Outcome, b: &Outcome) -> Result<(), TestCaseError> {
     for (k, (v, w)) in a.velocities.iter().zip(&b.velocities).enumerate() {
         for axis in 0..3 {
             let d = (v[axis] - w[axis]).abs();
-            prop_assert!(d < 1e-9 * (1.0 + v[axis].abs()), "{}: particle {} velocity {} differs by {:e}", label, k, axis, d);
+            prop_assert!(
+                d < 1e-9 * (1.0 + v[axis].abs()),
+                "{}: particle {} velocity {} differs by {:e}",
+                label,
+                k,
+                axis,
+                d
+            );
         }
     }
     Ok(())

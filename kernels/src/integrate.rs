@@ -52,12 +52,7 @@ pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
 /// pairs): multi-rate stepping passes the sub-stepped ones, since a particle in free
 /// flight has no force to gather.
 pub fn contact_kick_slots(p: &mut Particles, list: &NeighbourList, touched: &[u32], dt: f64) {
-    let whole = Kicked {
-        touched,
-        base: 0,
-        f: [&mut p.fx, &mut p.fy, &mut p.fz],
-        v: [&mut p.vx, &mut p.vy, &mut p.vz],
-    };
+    let whole = Kicked { touched, base: 0, f: [&mut p.fx, &mut p.fy, &mut p.fz], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
     let inv_mass = &p.inv_mass;
     split_reduce(
         whole,

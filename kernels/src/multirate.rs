@@ -24,9 +24,9 @@
 //! the positions, so trajectories do not depend on the rebuild schedule, the storage order
 //! or the thread count (every reduction here is an exact max or OR).
 
-use crate::neighbours::NeighbourList;
-use crate::integrate::Drift;
 use crate::fork_join::{split_reduce, Grain, Split};
+use crate::integrate::Drift;
+use crate::neighbours::NeighbourList;
 use crate::{Particles, PeriodicBox};
 
 /// Head room on the fastest particle's speed for the speed bound V: collisions between
@@ -95,7 +95,14 @@ impl Split for Columns<'_> {
 /// `interval` is T, `dt` the DEM step; `gravity` is applied to all, the held
 /// acceleration columns only when present.
 #[must_use]
-pub fn bounds(p: &Particles, list: &NeighbourList, bx: &PeriodicBox, gravity: [f64; 3], interval: f64, dt: f64) -> Bounds {
+pub fn bounds(
+    p: &Particles,
+    list: &NeighbourList,
+    bx: &PeriodicBox,
+    gravity: [f64; 3],
+    interval: f64,
+    dt: f64,
+) -> Bounds {
     let held = p.ax.len() == p.len();
     let empty: &[f64] = &[];
     let whole = Columns {
@@ -421,7 +428,14 @@ mod tests {
         let mut p = Particles::with_capacity(6);
         let r = 3.45e-5;
         // 0-1 touching across the x seam, 2-3 close, 4-5 in a pair beyond the margin.
-        for (id, x) in [(0, [1e-2 - 0.5 * r, 5e-3, 5e-3]), (1, [1.4 * r, 5e-3, 5e-3]), (2, [3e-3, 3e-3, 3e-3]), (3, [3e-3 + 2.0 * r + 1e-6, 3e-3, 3e-3]), (4, [7e-3, 7e-3, 7e-3]), (5, [7e-3 + 2.0 * r + 1e-4, 7e-3, 7e-3])] {
+        for (id, x) in [
+            (0, [1e-2 - 0.5 * r, 5e-3, 5e-3]),
+            (1, [1.4 * r, 5e-3, 5e-3]),
+            (2, [3e-3, 3e-3, 3e-3]),
+            (3, [3e-3 + 2.0 * r + 1e-6, 3e-3, 3e-3]),
+            (4, [7e-3, 7e-3, 7e-3]),
+            (5, [7e-3 + 2.0 * r + 1e-4, 7e-3, 7e-3]),
+        ] {
             p.push(id, x, [0.0; 3], r, 4.3e-10);
         }
         let list = NeighbourList {

@@ -204,7 +204,19 @@ pub fn pair_forces_listed<N: NormalLaw, C: Cohesion>(
             for &pair in part.pairs {
                 let (k, local) = (pair as usize, pair as usize - part.base);
                 let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                evaluate(law, bx, p, i, j, dt, half_dt, pair, &mut part.contact[local], &mut part.force[local], &mut summary);
+                evaluate(
+                    law,
+                    bx,
+                    p,
+                    i,
+                    j,
+                    dt,
+                    half_dt,
+                    pair,
+                    &mut part.contact[local],
+                    &mut part.force[local],
+                    &mut summary,
+                );
             }
             summary
         },
@@ -246,8 +258,11 @@ fn evaluate<N: NormalLaw, C: Cohesion>(
         let normal_speed = state.normal_speed + half_dt * relative_accel;
         let fn_ = if ContactLaw::<N, C>::JUMPS {
             let travel = dt * normal_speed.abs();
-            let fraction =
-                if travel > 0.0 { (0.5 + state.overlap / travel).clamp(0.0, 1.0) } else { f64::from(u8::from(touching)) };
+            let fraction = if travel > 0.0 {
+                (0.5 + state.overlap / travel).clamp(0.0, 1.0)
+            } else {
+                f64::from(u8::from(touching))
+            };
             law.stepped_force(state.overlap, normal_speed, r_eff, m_eff, fraction)
         } else {
             law.normal_force(state.overlap, normal_speed, r_eff, m_eff)

@@ -413,7 +413,9 @@ impl Simulation {
         let t1 = Instant::now();
 
         let summary = match self.multirate.as_ref().and_then(multirate::Multirate::listed_pairs) {
-            Some(pairs) => with_law!(&self.law, l => pair_forces_listed(l, &self.bx, &self.particles, &mut self.neighbours, pairs, dt)),
+            Some(pairs) => {
+                with_law!(&self.law, l => pair_forces_listed(l, &self.bx, &self.particles, &mut self.neighbours, pairs, dt))
+            }
             None => with_law!(&self.law, l => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt)),
         };
         self.last_pairs = summary;

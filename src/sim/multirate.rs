@@ -4,11 +4,11 @@
 //! is missed are in `riser_kernels::multirate`; this is the bookkeeping around them.
 
 use super::{SimError, Simulation};
-use std::time::Instant;
 use riser_kernels::integrate::{drift, Drift};
 use riser_kernels::multirate::{
     advance_free, bounds, classify, drift_active, interval_lists, list_covers, slot_lists, Bounds, FlightClock,
 };
+use std::time::Instant;
 
 /// DEM steps per interval in scenes without gas: 1e-5 s at the paper's step, the same
 /// interval as its fluid step.
@@ -118,7 +118,16 @@ impl Simulation {
             m.stats.uncovered += 1;
             m.stats.active += n as u64;
         } else {
-            classify(&self.particles, &self.neighbours, &self.bx, reach, b.margin, &mut m.is_active, &mut m.active, &mut m.free);
+            classify(
+                &self.particles,
+                &self.neighbours,
+                &self.bx,
+                reach,
+                b.margin,
+                &mut m.is_active,
+                &mut m.active,
+                &mut m.free,
+            );
             interval_lists(&self.neighbours, &m.is_active, &mut m.pairs, &mut m.touched);
             m.active_by_id.resize(n, false);
             for (slot, &id) in self.particles.id.iter().enumerate() {
@@ -143,8 +152,6 @@ impl Simulation {
             interval_lists(&self.neighbours, &m.is_active, &mut m.pairs, &mut m.touched);
         }
     }
-
-
 
     /// Kick and drift of one DEM step of `dt`: over the sub-stepped particles only while
     /// an interval has free ones, else over all. A sub-stepped particle beyond the speed

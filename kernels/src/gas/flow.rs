@@ -282,7 +282,8 @@ fn centre_flux(out: &mut [f64], rho: f64, eps: &[f64], u: [&[f64]; 4]) {
 #[inline]
 fn edge_flux(out: &mut [f64], rho: f64, eps: [&[f64]; 4], vb: [&[f64]; 2], u: [&[f64]; 4]) {
     let n = out.len();
-    let ([e0, ea, eb, eab], [v0, va], [u0, um, up, upp]) = (eps.map(|s| &s[..n]), vb.map(|s| &s[..n]), u.map(|s| &s[..n]));
+    let ([e0, ea, eb, eab], [v0, va], [u0, um, up, upp]) =
+        (eps.map(|s| &s[..n]), vb.map(|s| &s[..n]), u.map(|s| &s[..n]));
     for i in 0..n {
         let eps = 0.25 * (e0[i] + ea[i] + eb[i] + eab[i]);
         let mass = rho * eps * (0.5 * (v0[i] + va[i]));
@@ -414,7 +415,14 @@ impl<'a> Inputs<'a> {
 
     /// u* on row (j, k) of component a, from the row's convective term; reads all the
     /// ghosts of row (j, k).
-    fn predict<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], convection: &[f64], a: usize, at: &Around, out: &mut [f64]) {
+    fn predict<'b>(
+        &'b self,
+        ghosts: &'b [Vec<f64>; GHOSTS],
+        convection: &[f64],
+        a: usize,
+        at: &Around,
+        out: &mut [f64],
+    ) {
         let g = &self.g;
         let n = g.nx;
         let x = |slot: usize, d: isize| shifted(&ghosts[slot], d, n);
@@ -524,15 +532,7 @@ impl<'a> Inputs<'a> {
 /// (`eps_ghost` its ghosted row) and `v` the a velocity.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn face_flux(
-    g: &PeriodicGrid,
-    eps: &[f64],
-    eps_ghost: &[f64],
-    v: &[f64],
-    a: usize,
-    at: &Around,
-    out: &mut [f64],
-) {
+fn face_flux(g: &PeriodicGrid, eps: &[f64], eps_ghost: &[f64], v: &[f64], a: usize, at: &Around, out: &mut [f64]) {
     let n = g.nx;
     let e0 = at.row(eps, 0, 0);
     let ea = match a {
@@ -1023,7 +1023,8 @@ impl Flow {
                     for j in 0..g.ny {
                         let (at, r) = ((q * g.ny + j) * g.nx, q * g.ny + j);
                         let around = Around::new(&g, j, k);
-                        top[r] = divergence_row(&g, &ex.eps, vel, &mut s.ghost, &mut s.flux, &around, &mut s.convection);
+                        top[r] =
+                            divergence_row(&g, &ex.eps, vel, &mut s.ghost, &mut s.flux, &around, &mut s.convection);
                         let residual = &s.convection;
                         let en = around.row(&ex.eps, 0, 0);
                         let eo = &mut eps[at..at + g.nx];
@@ -1230,10 +1231,9 @@ mod tests {
                     let [i, j, k] = grid.cell(c);
                     grid.index(i, (j + 1) % grid.ny, k)
                 };
-                let superficial: f64 = (0..grid.len())
-                    .map(|c| 0.5 * (state.eps[c] + state.eps[plus_y(c)]) * state.vel[1][c])
-                    .sum::<f64>()
-                    / grid.len() as f64;
+                let superficial: f64 =
+                    (0..grid.len()).map(|c| 0.5 * (state.eps[c] + state.eps[plus_y(c)]) * state.vel[1][c]).sum::<f64>()
+                        / grid.len() as f64;
                 let error = superficial / 0.43 - 1.0;
                 assert!(error.abs() < 1e-12, "{projection:?} step {step}: flux error {error:e}");
                 assert!((report.superficial_velocity / superficial - 1.0).abs() < 1e-13, "{report:?}");

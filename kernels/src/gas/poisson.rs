@@ -729,7 +729,12 @@ impl PoissonSolver {
     /// If a slice's length differs from the grid's.
     pub fn solve_constant(&mut self, coefficient: f64, rhs: &[f64], phi: &mut [f64]) {
         let n = self.grid.len();
-        assert!(rhs.len() == n && phi.len() == n, "solve_constant: slices of {} and {}, grid of {n}", rhs.len(), phi.len());
+        assert!(
+            rhs.len() == n && phi.len() == n,
+            "solve_constant: slices of {} and {}, grid of {n}",
+            rhs.len(),
+            phi.len()
+        );
         self.inverse_laplacian_of(1.0 / (coefficient * n as f64), Some(rhs), Some(phi));
     }
 }
