@@ -98,7 +98,9 @@ pub struct Drift {
 }
 
 impl Drift {
-    fn merge(a: Self, b: Self) -> Self {
+    /// Either pass's flags (an exact OR, so the same for any split).
+    #[must_use]
+    pub fn merge(a: Self, b: Self) -> Self {
         Self { beyond_trigger: a.beyond_trigger | b.beyond_trigger, non_finite: a.non_finite | b.non_finite }
     }
 }

@@ -308,10 +308,7 @@ pub fn drift_active<const GRAVITY: bool, const EXTERNAL: bool>(
             ActiveDrift { drift: Drift { beyond_trigger: beyond, non_finite }, beyond_speed_bound: fast }
         },
         &|a: ActiveDrift, b: ActiveDrift| ActiveDrift {
-            drift: Drift {
-                beyond_trigger: a.drift.beyond_trigger | b.drift.beyond_trigger,
-                non_finite: a.drift.non_finite | b.drift.non_finite,
-            },
+            drift: Drift::merge(a.drift, b.drift),
             beyond_speed_bound: a.beyond_speed_bound | b.beyond_speed_bound,
         },
     )
@@ -365,10 +362,7 @@ pub fn advance_free<const GRAVITY: bool, const EXTERNAL: bool>(
             }
             Drift { beyond_trigger: beyond, non_finite }
         },
-        &|a: Drift, b: Drift| Drift {
-            beyond_trigger: a.beyond_trigger | b.beyond_trigger,
-            non_finite: a.non_finite | b.non_finite,
-        },
+        &Drift::merge,
     )
 }
 

@@ -76,6 +76,19 @@ pub(super) struct Multirate {
     pub(super) stats: MultirateStats,
 }
 
+/// Calls a kernel generic over <GRAVITY, HELD> with the flags of the run: the model is
+/// chosen here, once, outside the kernel's loop.
+macro_rules! dispatch {
+    ($gravity:expr, $held:expr, $kernel:ident, $($arg:expr),*) => {
+        match ($gravity, $held) {
+            (true, true) => $kernel::<true, true>($($arg),*),
+            (true, false) => $kernel::<true, false>($($arg),*),
+            (false, true) => $kernel::<false, true>($($arg),*),
+            (false, false) => $kernel::<false, false>($($arg),*),
+        }
+    };
+}
+
 impl Multirate {
     /// The pairs the pair kernel visits while some particles fly free.
     pub(super) fn listed_pairs(&self) -> Option<&[u32]> {
@@ -161,32 +174,31 @@ impl Simulation {
         let (gravity, held) = (self.scene.gravity, self.gas.is_some());
         let g = gravity.unwrap_or([0.0; 3]);
         let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
-        macro_rules! dispatch {
-            ($kernel:ident, $($arg:expr),*) => {
-                match (gravity.is_some(), held) {
-                    (true, true) => $kernel::<true, true>($($arg),*),
-                    (true, false) => $kernel::<true, false>($($arg),*),
-                    (false, true) => $kernel::<false, true>($($arg),*),
-                    (false, false) => $kernel::<false, false>($($arg),*),
-                }
-            };
-        }
         let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else {
-            return dispatch!(drift, p, list, bx, dt, g, trigger);
+            return dispatch!(gravity.is_some(), held, drift, p, list, bx, dt, g, trigger);
         };
-        let step = dispatch!(drift_active, p, &m.active, list, bx, dt, g, trigger, m.bounds.speed_bound);
+        let step = dispatch!(
+            gravity.is_some(),
+            held,
+            drift_active,
+            p,
+            &m.active,
+            list,
+            bx,
+            dt,
+            g,
+            trigger,
+            m.bounds.speed_bound
+        );
         m.flight.tick(dt);
         if !step.beyond_speed_bound {
             return step.drift;
         }
-        let woken = dispatch!(advance_free, p, &m.free, list, bx, m.flight, g, trigger);
+        let woken = dispatch!(gravity.is_some(), held, advance_free, p, &m.free, list, bx, m.flight, g, trigger);
         m.all_active = true;
         m.stats.woken += 1;
         m.stats.active += m.free.len() as u64;
-        Drift {
-            beyond_trigger: step.drift.beyond_trigger | woken.beyond_trigger,
-            non_finite: step.drift.non_finite | woken.non_finite,
-        }
+        Drift::merge(step.drift, woken)
     }
 
     /// Ends the interval: the free particles fly to its end in closed form.
@@ -198,12 +210,8 @@ impl Simulation {
         let g = gravity.unwrap_or([0.0; 3]);
         let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
         let flight = m.flight;
-        let landed = match (gravity.is_some(), self.gas.is_some()) {
-            (true, true) => advance_free::<true, true>(p, &m.free, list, bx, flight, g, trigger),
-            (true, false) => advance_free::<true, false>(p, &m.free, list, bx, flight, g, trigger),
-            (false, true) => advance_free::<false, true>(p, &m.free, list, bx, flight, g, trigger),
-            (false, false) => advance_free::<false, false>(p, &m.free, list, bx, flight, g, trigger),
-        };
+        let landed =
+            dispatch!(gravity.is_some(), self.gas.is_some(), advance_free, p, &m.free, list, bx, flight, g, trigger);
         m.all_active = true;
         self.needs_rebuild |= landed.beyond_trigger;
         self.timers.free_flight += start.elapsed();
