@@ -68,11 +68,12 @@ fn exchange(grid: &PeriodicGrid, blobs: &[Blob], lone: &[bool], step: usize, dt:
         };
         ex.eps[c] = 1.0 - phi;
     }
-    // Particles move between cells but their volume is conserved: hold the mean.
-    let shift = 0.99 - ex.eps.iter().sum::<f64>() / grid.len() as f64;
+    // Particles move between cells but their volume is conserved: hold the mean solid
+    // fraction at 0.01 by scaling φ (a shift of ε would push it above 1, K below 0).
+    let scale = 0.01 / (1.0 - ex.eps.iter().sum::<f64>() / grid.len() as f64);
     let vp = if blobs.is_empty() { [0.0; 3] } else { [0.0, -0.1, 0.0] };
     for c in 0..grid.len() {
-        ex.eps[c] += shift;
+        ex.eps[c] = 1.0 - (1.0 - ex.eps[c]) * scale;
         let k = drag_of(1.0 - ex.eps[c]);
         ex.drag[c] = k;
         for a in 0..3 {

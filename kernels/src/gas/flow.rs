@@ -118,9 +118,9 @@ impl GasState {
 /// Cell-centre coupling fields deposited from the particles for one fluid step.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Exchange {
-    /// New gas fraction ε^n.
+    /// New gas fraction ε^n, in (0, 1].
     pub eps: Vec<f64>,
-    /// Drag coefficient per volume K [kg/(m³ s)].
+    /// Drag coefficient per volume K ≥ 0 [kg/(m³ s)] (a negative K feeds the gas energy).
     pub drag: Vec<f64>,
     /// Drag-weighted particle velocity per volume M [kg/(m² s²)], per component.
     pub drag_velocity: [Vec<f64>; 3],
@@ -1163,10 +1163,10 @@ mod tests {
         }
     }
 
-    /// A moving cluster-like exchange field on `grid` at step `step`: gas fraction down
-    /// to 0.5 in two blobs falling through the box (their volume conserved: the mean gas
-    /// fraction is held at 0.97), HKL-scale drag K up to ≈ 3.5e5 kg/(m³ s) there, and
-    /// particles moving at `particles` [m/s] in y.
+    /// A moving cluster-like exchange field on `grid` at step `step`: two blobs of solid
+    /// falling through the box, their volume conserved (the solid fraction scaled so the
+    /// mean gas fraction is 0.97, which keeps ε ≤ 1 and K ≥ 0 everywhere), HKL-scale drag
+    /// K ≈ 0.875e5 φ/(1 - φ)³ kg/(m³ s), and particles moving at `particles` [m/s] in y.
     fn clusters(grid: &PeriodicGrid, step: usize, particles: f64, ex: &mut Exchange) {
         let n = [grid.nx, grid.ny, grid.nz].map(|m| m as f64);
         let centres = [[0.3, 0.2 + 0.01 * step as f64, 0.6], [0.7, 0.65 - 0.013 * step as f64, 0.25]];
@@ -1186,9 +1186,12 @@ mod tests {
                 .sum();
             ex.eps[c] = 1.0 - 0.5 * s.min(1.0);
         }
-        let shift = 0.97 - ex.eps.iter().sum::<f64>() / grid.len() as f64;
+        // Scaled, not shifted: a shift pushes ε above 1 between the blobs of a small grid,
+        // and the K < 0 it gives there feeds the gas energy (an unbounded growth once
+        // mistaken for an instability of the scheme).
+        let scale = 0.03 / (1.0 - ex.eps.iter().sum::<f64>() / grid.len() as f64);
         for c in 0..grid.len() {
-            ex.eps[c] += shift;
+            ex.eps[c] = 1.0 - (1.0 - ex.eps[c]) * scale;
             let phi = 1.0 - ex.eps[c];
             ex.drag[c] = 0.875e5 * phi / (1.0 - phi).powi(3);
             ex.drag_velocity = [0, 1, 2].map(|a| {
@@ -1196,6 +1199,57 @@ mod tests {
                 m[c] = if a == 1 { particles * ex.drag[c] } else { 0.0 };
                 m
             });
+        }
+    }
+
+    /// Σ_faces ε_f u², the gas kinetic energy up to the factor ρ V / 2.
+    fn energy(grid: &PeriodicGrid, eps: &[f64], vel: &[Vec<f64>; 3]) -> f64 {
+        let mut total = 0.0;
+        for (a, v) in vel.iter().enumerate() {
+            for (c, u) in v.iter().enumerate() {
+                let mut x = grid.cell(c);
+                x[a] = (x[a] + 1) % [grid.nx, grid.ny, grid.nz][a];
+                total += 0.5 * (eps[c] + eps[grid.index(x[0], x[1], x[2])]) * u * u;
+            }
+        }
+        total
+    }
+
+    /// Gas flowing through dense clusters of particles at rest (φ up to 0.5, K up to
+    /// 3.5e6 kg/(m³ s), no gravity, no flux control) only loses energy. Backward Euler in
+    /// the drag with a pressure gradient that is the divergence's adjoint gives
+    /// Σ (ε_f ρ/Δt + K_f) u_{n+1}² = Σ ε_f ρ/Δt u_n·u_{n+1} + (viscous ≤ 0), so at an
+    /// amplitude where convection is round-off (1e-8 m/s) the energy falls every step; at
+    /// the paper's 0.43 m/s, with convection, it falls too. For Δt from 1e-6 to 1e-4 s
+    /// (K Δt/(ε ρ) up to 700), both projections.
+    #[test]
+    fn gas_through_clusters_at_rest_only_loses_energy() {
+        let grid = PeriodicGrid::new(6, 12, 6, 1.38e-4).unwrap();
+        for projection in Projection::ALL {
+            for (drag_scale, dt) in [(1.0, 1e-6), (1.0, 1e-5), (10.0, 1e-5), (1.0, 1e-4)] {
+                let mut ex = Exchange::empty(grid.len());
+                clusters(&grid, 0, 0.0, &mut ex);
+                ex.drag.iter_mut().for_each(|k| *k *= drag_scale);
+                assert!(ex.eps.iter().all(|&e| e <= 1.0) && ex.drag.iter().all(|&k| k >= 0.0));
+                for amplitude in [1e-8, 0.43] {
+                    let gas = still_air(projection);
+                    let mut state = GasState::uniform(&grid, 0.97, [0.1, 1.0, -0.2].map(|v| v * amplitude), 0.0);
+                    state.eps.copy_from_slice(&ex.eps);
+                    let mut flow = Flow::with_block_planes(grid, 2).unwrap();
+                    let what = format!("{projection:?}, K x {drag_scale}, dt {dt:e}, amplitude {amplitude} m/s");
+                    let start = energy(&grid, &ex.eps, &state.vel);
+                    let mut last = start;
+                    let mut worst = 0.0f64;
+                    for _ in 0..200 {
+                        flow.step(&mut state, &ex, &gas, dt).unwrap();
+                        let now = energy(&grid, &ex.eps, &state.vel);
+                        worst = worst.max(now / last);
+                        last = now;
+                    }
+                    assert!(worst < 1.0, "{what}: the energy grew by {worst} in one step");
+                    assert!(last < 0.5 * start, "{what}: energy {start:e} -> {last:e} in 200 steps");
+                }
+            }
         }
     }
 
