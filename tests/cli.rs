@@ -95,3 +95,45 @@ fn bench_prints_the_stage_breakdown() {
         assert!(stdout.contains(needle), "missing {needle:?} in\n{stdout}");
     }
 }
+
+/// `riser bench RUN_DIR|CHECKPOINT` times a saved state (a developed one, in use) and,
+/// with gas, breaks the fluid step into its stages with the pressure iterations; a
+/// checkpoint outside a run directory needs `--scene`, and the error says so.
+#[test]
+fn bench_times_a_saved_state_with_its_gas_stages() {
+    let dir = scratch_dir("bench_saved");
+    let text = riser::DEFAULT_SCENE.replace("duration = 0.06", "duration = 0.0003");
+    let scene = dir.join("short.toml");
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join("run");
+    let (ok, _, stderr) = riser(&["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    let checkpoint = std::fs::read_dir(out.join("checkpoints")).unwrap().next().unwrap().unwrap().path();
+    for target in [out.clone(), checkpoint.clone()] {
+        let (ok, stdout, stderr) =
+            riser(&["--threads", "1", "bench", target.to_str().unwrap(), "--steps", "3", "--warmup", "1"]);
+        assert!(ok, "{stderr}");
+        for needle in
+            ["from ", "t = 0.0003", "gas, per fluid step", "ns per cell", "pressure iterations", "predictor", "deposit"]
+        {
+            assert!(stdout.contains(needle), "bench {}: missing {needle:?} in\n{stdout}", target.display());
+        }
+    }
+    let loose = dir.join("loose.rkyv");
+    std::fs::copy(&checkpoint, &loose).unwrap();
+    let (ok, _, stderr) = riser(&["bench", loose.to_str().unwrap(), "--steps", "1"]);
+    assert!(!ok && stderr.contains("--scene"), "{stderr}");
+    let (ok, stdout, stderr) = riser(&[
+        "--threads",
+        "1",
+        "bench",
+        loose.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+        "--steps",
+        "1",
+        "--warmup",
+        "0",
+    ]);
+    assert!(ok && stdout.contains("from "), "{stderr}");
+}

@@ -78,3 +78,51 @@ fn the_momentum_ledger_residual_is_reported_and_is_round_off() {
     assert!(residuals[1..].iter().all(|&r| r.is_finite() && r <= 1e-10), "{residuals:?}");
     assert!(residuals[1..].iter().all(|&r| r <= worst), "a row's residual above the summary's worst: {residuals:?}");
 }
+
+/// The pressure solves' iterations are a time-series column and the gas stages are summed
+/// in the run summary (issue 11): the split projection's direct FFT solve is 0 iterations
+/// in every row, the exact projection's PCG at least one per solve; the summary counts one
+/// fluid step per 100 DEM steps and its stages add up to its total.
+#[test]
+fn pressure_iterations_and_gas_stage_times_are_reported() {
+    let short = riser::DEFAULT_SCENE
+        .replace("duration = 0.06", "duration = 0.0004")
+        .replace("interval = 1.0e-3", "interval = 5.0e-5");
+    for (projection, text) in [
+        (
+            "split",
+            short.replace("pressure_tolerance = 1.0e-10", "pressure_tolerance = 1.0e-10\nprojection = \"split\""),
+        ),
+        (
+            "exact",
+            short.replace("pressure_tolerance = 1.0e-10", "pressure_tolerance = 1.0e-10\nprojection = \"exact\""),
+        ),
+    ] {
+        let dir = common::scratch_dir(&format!("iterations_{projection}")).join("run");
+        let summary = start(&text, Scene::parse(&text).unwrap(), &dir, &RunOptions::default()).unwrap();
+        let gas = summary.gas.expect("a gas scene reports its gas stages");
+        assert_eq!(gas.fluid_steps, summary.steps / 100, "{projection}");
+        let stages: std::time::Duration = gas.stages().iter().map(|(_, d)| *d).sum();
+        assert_eq!(stages, gas.total(), "{projection}");
+        assert!(!gas.total().is_zero() && gas.total() <= summary.wall, "{projection}: {gas:?}");
+        let series = std::fs::read_to_string(dir.join(riser::run::SERIES_FILE)).unwrap();
+        let mut lines = series.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let column = header.iter().position(|&h| h == "pressure_iterations").expect("a pressure_iterations column");
+        // The first row is the initial state, before any fluid step: empty.
+        assert_eq!(lines.next().unwrap().split(',').nth(column), Some(""), "{projection}");
+        let counts: Vec<usize> = lines.map(|l| l.split(',').nth(column).unwrap().parse().unwrap()).collect();
+        assert!(counts.len() >= 8, "{projection}: {} rows", counts.len());
+        match projection {
+            "split" => {
+                assert!(counts.iter().all(|&n| n == 0), "{counts:?}");
+                assert_eq!(gas.pressure_iterations + gas.flux_iterations, 0);
+            }
+            _ => {
+                // Two PCG solves per fluid step (pressure and flux constraint).
+                assert!(counts.iter().all(|&n| n >= 2), "{counts:?}");
+                assert!(gas.pressure_iterations >= gas.fluid_steps && gas.flux_iterations >= gas.fluid_steps);
+            }
+        }
+    }
+}

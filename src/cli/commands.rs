@@ -109,6 +109,22 @@ fn print_summary(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
     );
     say!("collisions           {} ({} in contact at the end)", summary.collisions, summary.contacts);
     say!("neighbour rebuilds   {}", summary.rebuilds);
+    if let Some(gas) = &summary.gas {
+        let total = gas.total().as_secs_f64();
+        let stages: Vec<String> = gas
+            .stages()
+            .iter()
+            .filter(|(_, d)| !d.is_zero())
+            .map(|(name, d)| format!("{name} {:.0}%", 100.0 * d.as_secs_f64() / total.max(1e-12)))
+            .collect();
+        say!(
+            "gas                  {total:.2} s, {:.0}% of the wall, in {} fluid steps ({:.1} pressure iterations per step): {}",
+            100.0 * total / summary.wall.as_secs_f64().max(1e-12),
+            gas.fluid_steps,
+            gas.iterations_per_step(),
+            stages.join(", ")
+        );
+    }
     if let Some(r) = summary.ledger_residual {
         say!("momentum ledger      {r:.3e} of the momentum scale at worst (gas + particles vs external impulse)");
     }
@@ -428,12 +444,28 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64) 
     Ok(())
 }
 
-pub fn bench(scene: Option<&PathBuf>, steps: u64, warmup: u64) -> Result<(), CliError> {
-    let scene = load(scene)?;
-    riser::studies::check::refuse_beyond_memory(&scene).map_err(CliError::Refused)?;
-    let mut sim = Simulation::new(scene)?;
+/// `riser bench`: from a scene's start, or from a saved (developed) state when the
+/// target is a run directory or a checkpoint.
+pub fn bench(target: Option<&PathBuf>, scene: Option<&PathBuf>, steps: u64, warmup: u64) -> Result<(), CliError> {
+    let saved = target.filter(|t| t.is_dir() || t.extension().is_some_and(|e| e == "rkyv"));
+    let (mut sim, from) = match saved {
+        Some(path) => {
+            let scene = scene.map(|s| load(Some(s))).transpose()?;
+            let (checkpoint, sim) = run::restore(path, scene, |m| eprintln!("riser: {m}"))?;
+            (sim, Some(checkpoint))
+        }
+        None => {
+            let scene = load(target.or(scene))?;
+            riser::studies::check::refuse_beyond_memory(&scene).map_err(CliError::Refused)?;
+            (Simulation::new(scene)?, None)
+        }
+    };
     let report = riser::studies::bench::bench(&mut sim, warmup, steps)?;
     say!("scene                {}", sim.scene().name);
+    if let Some(checkpoint) = from {
+        let t = sim.clock().time;
+        say!("from                 {} (t = {:.4} s at the timed steps' end)", checkpoint.display(), t);
+    }
     say!("{report}");
     Ok(())
 }

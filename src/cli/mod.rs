@@ -167,7 +167,12 @@ pub enum Command {
     },
     /// Measure particle-steps per second and the per-stage breakdown.
     Bench {
-        /// Scene file (default: the built-in scene).
+        /// Scene file (default: the built-in scene), or a run directory or checkpoint
+        /// to time a developed state from (its newest checkpoint that opens).
+        target: Option<PathBuf>,
+        /// The scene of a checkpoint outside a run directory (default: the run's
+        /// scene.toml).
+        #[arg(long)]
         scene: Option<PathBuf>,
         /// Timed steps.
         #[arg(long, default_value_t = 2000)]
@@ -251,6 +256,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Tradeoff { scene, knob, window, from, tolerance, out } => {
             commands::tradeoff(scene.as_ref(), knob, window, from.as_deref(), &tolerance, &out)
         }
-        Command::Bench { scene, steps, warmup } => commands::bench(scene.as_ref(), steps, warmup),
+        Command::Bench { target, scene, steps, warmup } => {
+            commands::bench(target.as_ref(), scene.as_ref(), steps, warmup)
+        }
     }
 }

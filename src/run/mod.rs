@@ -55,6 +55,8 @@ pub struct RunSummary {
     /// steps, relative to the momentum scale (`sim::gas::Ledger::residual`); `None`
     /// without gas.
     pub ledger_residual: Option<f64>,
+    /// Where this invocation's fluid steps spent their time; `None` without gas.
+    pub gas: Option<crate::sim::gas::GasTimers>,
     /// The last checkpoint written.
     pub checkpoint: Option<PathBuf>,
 }
@@ -290,6 +292,35 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
     drive(&mut sim, &mut diagnostics, series, &run, options, Some(checkpoint))
 }
 
+/// A restored state: the simulation, its time-series position and its diagnostics.
+type Restored = (Simulation, SeriesState, Diagnostics);
+
+/// Restores `scene` from the checkpoint at `path`: `Ok(Err(reason))` when the file does
+/// not open, holds an impossible state or belongs to another scene's physics (a reason
+/// to fall back to an older one), `Err` when the state opens but cannot be simulated.
+fn restore_checkpoint(path: &Path, scene: &Scene) -> Result<Result<Restored, String>, RunError> {
+    let scene_hash = scene.physics_hash();
+    Ok(match Checkpoint::open(path) {
+        Ok(c) if c.meta().scene_hash != scene_hash => Err(format!(
+            "checkpoint {} belongs to another scene (physics hash {:016x}, this run's is {scene_hash:016x})",
+            path.display(),
+            c.meta().scene_hash
+        )),
+        Ok(c) => match state::open_state(&c, Some(scene)) {
+            Ok(state) => {
+                let sim = state
+                    .restore(scene.clone())
+                    .map_err(|error| RunError::Sim { error, last_checkpoint: Some(path.to_path_buf()) })?;
+                let diagnostics =
+                    Diagnostics::restored(&sim.view(), sim.scene().diagnostics, state.diagnostics_state());
+                Ok((sim, state.series_state(), diagnostics))
+            }
+            Err(e) => Err(e.to_string()),
+        },
+        Err(e) => Err(e.to_string()),
+    })
+}
+
 /// Restores `scene` from the newest checkpoint of `run` that verifies, validates and
 /// belongs to this scene's physics, telling `notify` about each newer one skipped.
 fn restore_newest(
@@ -297,32 +328,44 @@ fn restore_newest(
     scene: &Scene,
     notify: fn(&str),
 ) -> Result<(PathBuf, Simulation, SeriesState, Diagnostics), RunError> {
-    let scene_hash = scene.physics_hash();
     let mut skipped = Vec::new();
     for path in run.checkpoints_newest_first().map_err(RunError::Checkpoint)? {
-        let reason = match Checkpoint::open(&path) {
-            Ok(c) if c.meta().scene_hash != scene_hash => format!(
-                "checkpoint {} belongs to another scene (physics hash {:016x}, this run's is {scene_hash:016x})",
-                path.display(),
-                c.meta().scene_hash
-            ),
-            Ok(c) => match state::open_state(&c, Some(scene)) {
-                Ok(state) => {
-                    let sim = state
-                        .restore(scene.clone())
-                        .map_err(|error| RunError::Sim { error, last_checkpoint: Some(path.clone()) })?;
-                    let diagnostics =
-                        Diagnostics::restored(&sim.view(), sim.scene().diagnostics, state.diagnostics_state());
-                    return Ok((path, sim, state.series_state(), diagnostics));
-                }
-                Err(e) => e.to_string(),
-            },
-            Err(e) => e.to_string(),
-        };
-        notify(&format!("{reason}; falling back to the previous checkpoint"));
-        skipped.push(reason);
+        match restore_checkpoint(&path, scene)? {
+            Ok((sim, series, diagnostics)) => return Ok((path, sim, series, diagnostics)),
+            Err(reason) => {
+                notify(&format!("{reason}; falling back to the previous checkpoint"));
+                skipped.push(reason);
+            }
+        }
     }
     Err(RunError::NoCheckpoint { dir: run.checkpoint_dir(), skipped })
+}
+
+/// The simulation saved at `path` (a checkpoint file, or a run directory's newest
+/// checkpoint that opens), for studies of a developed state such as `riser bench`. The
+/// scene is `scene`, else the `scene.toml` of the run directory holding the checkpoint;
+/// its physics must be the checkpoint's. Returns the checkpoint used.
+pub fn restore(path: &Path, scene: Option<Scene>, notify: fn(&str)) -> Result<(PathBuf, Simulation), RunError> {
+    let scene = match scene {
+        Some(scene) => scene,
+        None => {
+            let run = RunDir::containing(path).ok_or_else(|| {
+                RunError::Scene(format!(
+                    "{} is not in a run directory (no scene.toml beside its checkpoints/): give the scene with --scene",
+                    path.display()
+                ))
+            })?;
+            Scene::load(&run.scene_file()).map_err(|e| RunError::Scene(e.to_string()))?
+        }
+    };
+    if path.is_dir() {
+        let (checkpoint, sim, _, _) = restore_newest(&RunDir::new(path), &scene, notify)?;
+        return Ok((checkpoint, sim));
+    }
+    match restore_checkpoint(path, &scene)? {
+        Ok((sim, _, _)) => Ok((path.to_path_buf(), sim)),
+        Err(reason) => Err(RunError::NoCheckpoint { dir: path.to_path_buf(), skipped: vec![reason] }),
+    }
 }
 
 /// Steps `sim` to the end time, handing every step to the outputs in order, and stops
@@ -391,6 +434,7 @@ fn drive(
         contacts: sim.history().active_count(),
         rebuilds: sim.timers().rebuilds,
         ledger_residual: sim.gas().map(|g| g.worst_residual),
+        gas: sim.gas().map(|g| g.timers),
         checkpoint: last_checkpoint,
     })
 }

@@ -18,10 +18,12 @@ use std::path::Path;
 /// momentum ledger's residual of the latest fluid step relative to the momentum scale
 /// (`Ledger::residual`: round-off when the exchange balances; 0 without gas); last, the
 /// fraction of particles sub-stepped in the last multi-rate interval (empty when
-/// `time.multirate` is off).
+/// `time.multirate` is off); last, the pressure-solve iterations of the latest fluid
+/// step (PCG, both solves of the exact projection; 0 for the split projection's direct
+/// FFT solve; empty without gas).
 pub const TIME_SERIES_HEADER: &str =
     "time,step,ke_x,ke_y,ke_z,px,py,pz,contacts,new_collisions,mean_pressure_gradient,\
-D,A,a,T_x,T_y,T_z,v_x,v_y,v_z,new_singlet_singlet,new_singlet_doublet,agglomerate_sizes,ledger_residual,active_fraction";
+D,A,a,T_x,T_y,T_z,v_x,v_y,v_z,new_singlet_singlet,new_singlet_doublet,agglomerate_sizes,ledger_residual,active_fraction,pressure_iterations";
 
 /// Writes one row per output interval.
 pub struct TimeSeries {
@@ -82,7 +84,7 @@ impl TimeSeries {
         let last = self.state;
         writeln!(
             self.file,
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{},{:.3e},{}",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{},{:.3e},{},{}",
             sim.clock().time,
             sim.clock().step,
             ke[0],
@@ -108,6 +110,7 @@ impl TimeSeries {
             sizes.join(" "),
             sim.gas().map_or(0.0, |g| g.ledger.residual()),
             sim.active_fraction().map_or(String::new(), |f| format!("{f:.6e}")),
+            sim.gas().and_then(|g| g.last_iterations()).map_or(String::new(), |n| n.to_string()),
         )?;
         self.state = SeriesState {
             rows: last.rows + 1,

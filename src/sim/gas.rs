@@ -18,9 +18,10 @@
 use crate::scene::{GasSpec, Scene};
 use riser_kernels::coupling::{Coupling, CouplingScratch, Packing};
 use riser_kernels::drag::GasProperties;
-use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, GasParameters, GasState};
+use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, FlowTimers, GasParameters, GasState};
 use riser_kernels::gas::poisson::{PeriodicGrid, SolveError};
 use riser_kernels::Particles;
+use std::time::{Duration, Instant};
 
 /// Why a fluid step failed.
 #[derive(Clone, Debug, PartialEq)]
@@ -88,6 +89,52 @@ impl Ledger {
     }
 }
 
+/// Where the fluid steps' time went, summed since the phase was built or the
+/// simulation's timers were last reset, with the pressure solves' iteration counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GasTimers {
+    /// Particles -> cells: ε, K and M.
+    pub deposit: Duration,
+    /// The gas step's own stages (predictor, pressure solve, correction, flux, checks).
+    pub flow: FlowTimers,
+    /// Cells -> particles: the held drag and pressure-gradient accelerations.
+    pub interpolate: Duration,
+    pub fluid_steps: u64,
+    /// PCG iterations of the pressure solves (0 for the split projection's FFT).
+    pub pressure_iterations: u64,
+    /// PCG iterations of the exact projection's flux-constraint solves.
+    pub flux_iterations: u64,
+}
+
+impl GasTimers {
+    /// All of the fluid steps' time.
+    #[must_use]
+    pub fn total(&self) -> Duration {
+        self.deposit + self.flow.total() + self.interpolate
+    }
+
+    /// The stages in the order of a fluid step, with their names.
+    #[must_use]
+    pub fn stages(&self) -> [(&'static str, Duration); 7] {
+        let f = &self.flow;
+        [
+            ("deposit", self.deposit),
+            ("predictor", f.predictor),
+            ("pressure solve", f.pressure),
+            ("correction", f.correction),
+            ("flux constraint", f.flux),
+            ("gas checks", f.diagnostics),
+            ("interpolation", self.interpolate),
+        ]
+    }
+
+    /// Pressure-solve iterations per fluid step (both solves of the exact projection).
+    #[must_use]
+    pub fn iterations_per_step(&self) -> f64 {
+        (self.pressure_iterations + self.flux_iterations) as f64 / self.fluid_steps.max(1) as f64
+    }
+}
+
 /// The gas fields, their solver and the coupling scratch.
 pub struct GasPhase {
     pub spec: GasSpec,
@@ -106,6 +153,8 @@ pub struct GasPhase {
     /// (a run's start or resume), for the run summary.
     pub worst_residual: f64,
     pub fluid_steps: u64,
+    /// Stage times since the phase was built or last reset (not part of the state).
+    pub timers: GasTimers,
 }
 
 impl Clone for GasPhase {
@@ -124,6 +173,7 @@ impl Clone for GasPhase {
             ledger: self.ledger,
             worst_residual: self.worst_residual,
             fluid_steps: self.fluid_steps,
+            timers: self.timers,
         }
     }
 }
@@ -172,6 +222,7 @@ impl GasPhase {
             ledger: Ledger::default(),
             worst_residual: 0.0,
             fluid_steps: 0,
+            timers: GasTimers::default(),
         })
     }
 
@@ -192,18 +243,35 @@ impl GasPhase {
     /// on storage order).
     pub fn advance(&mut self, p: &mut Particles, slots: &[u32], dt: f64) -> Result<(), GasError> {
         let coupling = &self.coupling;
+        let start = Instant::now();
         self.packing = coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
+        let deposited = Instant::now();
         let (tolerance, max_iterations) = (self.params.tolerance, self.params.max_iterations);
         let report = self
             .flow
             .step(&mut self.state, &self.exchange, &self.params, dt)
             .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
+        let stepped = Instant::now();
         self.last = Some(report);
         self.fluid_steps += 1;
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
         coupling.hold_gas_forces(&self.flow.held_fields(&self.state), p, slots, &self.scratch, &self.packing);
+        let t = &mut self.timers;
+        t.deposit += deposited - start;
+        t.flow += report.timers;
+        t.interpolate += stepped.elapsed();
+        t.fluid_steps += 1;
+        t.pressure_iterations += report.pressure.iterations as u64;
+        t.flux_iterations += report.flux.map_or(0, |f| f.iterations as u64);
         Ok(())
+    }
+
+    /// Pressure-solve iterations of the last fluid step (both solves of the exact
+    /// projection; 0 for the split), `None` before the first.
+    #[must_use]
+    pub fn last_iterations(&self) -> Option<usize> {
+        self.last.map(|r| r.pressure.iterations + r.flux.map_or(0, |f| f.iterations))
     }
 
     /// Gas momentum [kg m/s].

@@ -213,6 +213,9 @@ impl Simulation {
     /// Zeroes the stage timers (benchmarks time only their timed steps).
     pub fn reset_timers(&mut self) {
         self.timers = StageTimers::default();
+        if let Some(gas) = self.gas.as_mut() {
+            gas.timers = gas::GasTimers::default();
+        }
         if let Some(m) = self.multirate.as_mut() {
             m.stats = multirate::MultirateStats::default();
         }

@@ -1,5 +1,6 @@
 //! `riser bench`: particle-steps per second and where a step's time goes.
 
+use crate::sim::gas::GasTimers;
 use crate::sim::{SimError, Simulation, StageTimers};
 use std::time::{Duration, Instant};
 
@@ -17,6 +18,8 @@ pub struct BenchReport {
     pub heap_bytes: usize,
     /// Multi-rate stepping's counts, when it is on.
     pub multirate: Option<crate::sim::multirate::MultirateStats>,
+    /// The fluid steps' stages and the gas cell count, with gas.
+    pub gas: Option<(GasTimers, usize)>,
 }
 
 /// Runs `warmup` steps untimed, then `steps` timed steps.
@@ -45,6 +48,7 @@ pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchRepor
         contacts: sim.history().active_count(),
         heap_bytes: sim.heap_bytes(),
         multirate: sim.multirate_stats(),
+        gas: sim.gas().map(|g| (g.timers, g.grid.len())),
     })
 }
 
@@ -64,7 +68,10 @@ impl std::fmt::Display for BenchReport {
             + self.timers.history
             + self.timers.integrate
             + self.timers.free_flight;
-        let gas = self.wall.saturating_sub(dem);
+        let (gas, other) = match self.gas {
+            Some((timers, _)) => (timers.total(), self.wall.saturating_sub(dem + timers.total())),
+            None => (Duration::ZERO, self.wall.saturating_sub(dem)),
+        };
         for (name, d) in [
             ("gas (fluid steps)", gas),
             ("cell rebuild", self.timers.rebuild),
@@ -72,8 +79,24 @@ impl std::fmt::Display for BenchReport {
             ("contact history", self.timers.history),
             ("integration", self.timers.integrate),
             ("free flight", self.timers.free_flight),
+            ("other", other),
         ] {
             writeln!(f, "  {name:<18} {:>8.3} {:>6.1}%", per_step(d), share(d))?;
+        }
+        if let Some((timers, cells)) = self.gas {
+            let steps = timers.fluid_steps.max(1) as f64;
+            writeln!(
+                f,
+                "gas, per fluid step  {} fluid steps on {cells} cells: {:.1} ns per cell, {:.1} pressure iterations",
+                timers.fluid_steps,
+                1e9 * timers.total().as_secs_f64() / (steps * cells.max(1) as f64),
+                timers.iterations_per_step()
+            )?;
+            writeln!(f, "  stage                 us/step  ns/cell   share")?;
+            for (name, d) in timers.stages() {
+                let us = 1e6 * d.as_secs_f64() / steps;
+                writeln!(f, "  {name:<18} {:>10.1} {:>8.2} {:>6.1}%", us, 1e3 * us / cells.max(1) as f64, share(d))?;
+            }
         }
         writeln!(
             f,

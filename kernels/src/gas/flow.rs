@@ -155,6 +155,16 @@ pub struct FlowTimers {
     pub diagnostics: Duration,
 }
 
+impl std::ops::AddAssign for FlowTimers {
+    fn add_assign(&mut self, other: Self) {
+        self.predictor += other.predictor;
+        self.pressure += other.pressure;
+        self.correction += other.correction;
+        self.flux += other.flux;
+        self.diagnostics += other.diagnostics;
+    }
+}
+
 impl FlowTimers {
     /// All stages.
     #[must_use]
