@@ -14,7 +14,8 @@ use crate::analysis;
 use crate::analysis::diagnostics::Diagnostics;
 use crate::figures::{FigureError, TradeoffLadder, TradeoffPoint};
 use crate::run::state::ArchivedSimState;
-use crate::scene::{DiagnosticsSpec, NormalLawSpec};
+use crate::scene::{DiagnosticsSpec, GasSpec, NormalLawSpec};
+use riser_kernels::gas::flow::Projection;
 use crate::sim::{SimError, Simulation};
 use crate::studies::collision::{binary_collision, capture_speed, Outcome};
 use crate::Scene;
@@ -49,6 +50,9 @@ pub enum Knob {
     PressureTolerance,
     /// Multi-rate DEM (free flight in closed form) against full sub-stepping.
     Multirate,
+    /// The gas pressure projection: physics.md §7.2's exact one (PCG) against the split
+    /// one (one FFT solve per fluid step).
+    Projection,
 }
 
 impl Knob {
@@ -59,8 +63,16 @@ impl Knob {
     }
 
     /// Every knob, in report order.
-    pub const ALL: [Self; 7] =
-        [Self::Dt, Self::Law, Self::Softening, Self::Skin, Self::FluidDt, Self::PressureTolerance, Self::Multirate];
+    pub const ALL: [Self; 8] = [
+        Self::Dt,
+        Self::Law,
+        Self::Softening,
+        Self::Skin,
+        Self::FluidDt,
+        Self::PressureTolerance,
+        Self::Multirate,
+        Self::Projection,
+    ];
 }
 
 /// One rung of a knob's ladder: a label and the scene it makes.
@@ -138,6 +150,17 @@ pub fn ladder(knob: Knob, base: &Scene) -> Vec<Setting> {
                 let mut s = base.clone();
                 s.multirate = on;
                 push(if on { "on".into() } else { "off (every particle sub-stepped)".into() }, s);
+            }
+        }
+        Knob::Projection => {
+            if let Some(g) = base.gas {
+                for (projection, what) in
+                    [(Projection::Exact, "PCG, physics.md 7.2"), (Projection::Split, "one FFT solve")]
+                {
+                    let mut s = base.clone();
+                    s.gas = Some(GasSpec { projection, ..g });
+                    push(format!("{} ({what})", projection.name()), s);
+                }
             }
         }
         Knob::PressureTolerance => {
@@ -258,7 +281,8 @@ fn bulk_measures(
     // The window opens at the start: every bulk run pools from its first step.
     let spec = DiagnosticsSpec { average_from: t0, ..scene.diagnostics };
     let mut diagnostics = Diagnostics::new(&sim.view(), spec);
-    let (mut d, mut a, mut tx, mut ty) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut d, mut a) = (Vec::new(), Vec::new());
+    let mut t: [Vec<f64>; 3] = Default::default();
     let row_every = scene.output_interval;
     let mut next_row = t0 + row_every;
     // No spinning workers here: their polling would count as CPU time.
@@ -271,8 +295,9 @@ fn bulk_measures(
             let s = diagnostics.sample(&sim.view());
             d.push(s.heterogeneity.unwrap_or(f64::NAN));
             a.push(s.agglomerates.fraction_in_agglomerates);
-            tx.push(s.moments.temperature[0]);
-            ty.push(s.moments.temperature[1]);
+            for (samples, value) in t.iter_mut().zip(s.moments.temperature) {
+                samples.push(value);
+            }
         }
     }
     let wall = clock.elapsed().as_secs_f64();
@@ -282,7 +307,8 @@ fn bulk_measures(
     };
     let rate = (sim.clock().step - steps0) as f64 * sim.particles().len() as f64 / wall.max(1e-9);
     let mut m = Vec::new();
-    for (name, samples) in [("<D>", d), ("<A>", a), ("<T_x>", tx), ("<T_y>", ty)] {
+    let [tx, ty, tz] = t;
+    for (name, samples) in [("<D>", d), ("<A>", a), ("<T_x>", tx), ("<T_y>", ty), ("<T_z>", tz)] {
         let (mean, stderr) = analysis::block_average(&samples, 10).unwrap_or((f64::NAN, f64::NAN));
         m.push(Measure { name, value: mean, stderr, compare: Compare::Relative });
     }
