@@ -629,3 +629,51 @@ fn riser_tradeoff_prints_its_figure() {
     assert!(read(&out.join("tradeoff.png")).starts_with(PNG_MAGIC));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The family table's error bars for ψ_a, ψ_b and Eq. 1 are what counting gives: over
+/// many runs whose impacts are drawn independently from the same distribution, the spread
+/// of each estimate matches its stated standard error within 15%.
+#[test]
+fn family_errors_of_psi_and_eq1_match_the_spread_of_independent_draws() {
+    use riser::run::report::model_with_errors;
+    let runs: Vec<RunReport> = (0..200).map(|seed| synthetic_run("draw", 60.0, 161.0, 1000 + seed)).collect();
+    let stats: Vec<[Average; 3]> = runs.iter().map(|r| model_with_errors(r).unwrap()).collect();
+    for (k, name) in ["psi_a", "psi_b", "Eq. 1"].iter().enumerate() {
+        let values: Vec<f64> = stats.iter().map(|s| s[k].mean).collect();
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        let spread = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (values.len() - 1) as f64).sqrt();
+        let stated = stats.iter().map(|s| s[k].stderr).sum::<f64>() / stats.len() as f64;
+        assert!((stated / spread - 1.0).abs() < 0.15, "{name}: stated {stated:e}, spread of draws {spread:e}");
+    }
+}
+
+/// `riser analyze` of several real runs prints a family table with one row per run, and
+/// `--csv` writes the same numbers, with standard errors, in a file any CSV reader loads.
+#[test]
+fn analyze_writes_the_family_table_as_csv() {
+    let dir = common::scratch_dir("family_csv");
+    let csv = dir.join("family.csv");
+    let runs = ["results/projection_trade/w30_split_s2019", "results/projection_trade/w30_exact_s2019"];
+    let (ok, stdout, stderr) =
+        common::riser(&["analyze", runs[0], runs[1], "--no-figures", "--csv", csv.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("family") && stdout.contains("w30_exact_s2019"), "{stdout}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&header[..4], &["run", "dir", "W [d]", "Bo"]);
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    for row in &rows {
+        let report = riser::run::report::load_run(Path::new(row[1])).unwrap();
+        let value = |name: &str| row[col(name)].parse::<f64>().unwrap();
+        assert!((value("<A>") / report.a.mean - 1.0).abs() < 1e-8, "{row:?}");
+        assert!((value("<A> stderr") / report.a.stderr - 1.0).abs() < 1e-8, "{row:?}");
+        assert!((value("T_z [m2/s2]") / report.temperature[2].mean - 1.0).abs() < 1e-8);
+        let m = report.model.unwrap();
+        assert!((value("Eq. 1 <A>") / m.predicted_a - 1.0).abs() < 1e-8);
+        assert!(value("Eq. 1 <A> stderr") > 0.0 && value("psi_b stderr") > 0.0);
+        assert_eq!(value("W [d]"), 30.0);
+    }
+}

@@ -185,9 +185,17 @@ pub fn resume(dir: &Path, scene: Option<&PathBuf>, control: &RunControl) -> Resu
     finish(&summary, dir)
 }
 
-pub fn analyze(dirs: &[PathBuf], out: Option<PathBuf>, no_figures: bool) -> Result<(), CliError> {
+pub fn analyze(dirs: &[PathBuf], out: Option<PathBuf>, no_figures: bool, csv: Option<&Path>) -> Result<(), CliError> {
     let runs = dirs.iter().map(|d| run::report::load_run(d)).collect::<Result<Vec<_>, _>>()?;
     say_raw!("{}", run::report::table(&runs));
+    if runs.len() > 1 {
+        say_raw!("\nfamily (block-averaging standard errors; psi and Eq. 1 from impact counts)\n");
+        say_raw!("{}", run::report::family_table(&runs));
+    }
+    if let Some(path) = csv {
+        run::report::family_csv(&runs, path)?;
+        say!("table   {}", path.display());
+    }
     if !no_figures {
         let out = out.unwrap_or_else(|| match dirs {
             [one] => one.join("figures"),

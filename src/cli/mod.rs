@@ -126,6 +126,10 @@ pub enum Command {
         /// Print the table only.
         #[arg(long)]
         no_figures: bool,
+        /// Also write the family table (one row per run, every measure with its
+        /// standard error) to this CSV file.
+        #[arg(long)]
+        csv: Option<PathBuf>,
     },
     /// Run a family of scenes one after another into <out>/<scene name>, resuming the
     /// unfinished and skipping the finished: give the same command again after a stop.
@@ -251,7 +255,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             commands::breakage(&material, samples, seed, tolerance)
         }
         Command::Threshold { material, tolerance, breakage: false, .. } => commands::threshold(&material, tolerance),
-        Command::Analyze { dirs, out, no_figures } => commands::analyze(&dirs, out, no_figures),
+        Command::Analyze { dirs, out, no_figures, csv } => commands::analyze(&dirs, out, no_figures, csv.as_deref()),
         Command::Sweep { scenes, family, out, control } => commands::sweep(&scenes, family, &out, &control),
         Command::Tradeoff { scene, knob, window, from, tolerance, out } => {
             commands::tradeoff(scene.as_ref(), knob, window, from.as_deref(), &tolerance, &out)

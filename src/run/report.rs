@@ -379,3 +379,108 @@ pub fn table(runs: &[RunReport]) -> String {
     }
     out
 }
+
+/// ψ_a, ψ_b and Eq. 1's ⟨A⟩ of a run with standard errors from the multinomial counting
+/// of its window's impacts (a lower bound: successive impacts are correlated). For
+/// Eq. 1, A = [1 + r ψ_b/ψ_a]⁻¹ gives σ_A = A (1 − A) √(1/(n ψ_a) + 1/(n ψ_b)).
+#[must_use]
+pub fn model_with_errors(r: &RunReport) -> Option<[Average; 3]> {
+    let m = r.model?;
+    let n = r.impacts.all.count() as f64;
+    let binomial = |p: f64| Average { mean: p, stderr: (p * (1.0 - p) / n).sqrt() };
+    let a = m.predicted_a;
+    let relative = (1.0 / (n * m.psi_a) + 1.0 / (n * m.psi_b)).sqrt();
+    let eq1 = Average { mean: a, stderr: if relative.is_finite() { a * (1.0 - a) * relative } else { f64::NAN } };
+    Some([binomial(m.psi_a), binomial(m.psi_b), eq1])
+}
+
+/// The columns of the family table and CSV, in order (SI units).
+pub const FAMILY_COLUMNS: [&str; 13] = [
+    "<D>",
+    "<A>",
+    "<a>",
+    "T_x [m2/s2]",
+    "T_y [m2/s2]",
+    "T_z [m2/s2]",
+    "<v_y> [m/s]",
+    "psi_a",
+    "psi_b",
+    "Eq. 1 <A>",
+    "window start [s]",
+    "window end [s]",
+    "impacts",
+];
+
+/// A run's family-table values, in [`FAMILY_COLUMNS`] order (NaN where undefined).
+fn family_row(r: &RunReport) -> [Average; 13] {
+    let none = Average { mean: f64::NAN, stderr: f64::NAN };
+    let exact = |x: f64| Average { mean: x, stderr: f64::NAN };
+    let [psi_a, psi_b, eq1] = model_with_errors(r).unwrap_or([none; 3]);
+    [
+        r.d,
+        r.a,
+        r.mean_size,
+        r.temperature[0],
+        r.temperature[1],
+        r.temperature[2],
+        r.velocity[1],
+        psi_a,
+        psi_b,
+        eq1,
+        exact(r.window.0),
+        exact(r.window.1),
+        exact(r.impacts.all.count() as f64),
+    ]
+}
+
+/// The runs ordered as a family: by box width, then Bond number, then name.
+fn family_order(runs: &[RunReport]) -> Vec<&RunReport> {
+    let mut order: Vec<&RunReport> = runs.iter().collect();
+    order.sort_by(|a, b| {
+        a.width_d.total_cmp(&b.width_d).then(a.bond_number.total_cmp(&b.bond_number)).then(a.name.cmp(&b.name))
+    });
+    order
+}
+
+/// One row per run (ordered by W, then Bo): the paper's measures with their standard
+/// errors (block averages over the window; ψ and Eq. 1 from counting), the table
+/// `riser analyze` prints after the per-run blocks when given several runs.
+#[must_use]
+pub fn family_table(runs: &[RunReport]) -> String {
+    let mut out = format!("{:<18} {:>5} {:>7}", "run", "W/d", "Bo");
+    for name in &FAMILY_COLUMNS[..10] {
+        out.push_str(&format!(" {name:>21}"));
+    }
+    out.push('\n');
+    for r in family_order(runs) {
+        out.push_str(&format!("{:<18} {:>5.0} {:>7.1}", r.name, r.width_d, r.bond_number));
+        for value in &family_row(r)[..10] {
+            out.push_str(&format!(" {:>21}", shown(*value)));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The family table as CSV: `run,dir,W_d,Bo`, then each column of [`FAMILY_COLUMNS`] with
+/// its standard error (`<name> stderr`, empty where none applies).
+pub fn family_csv(runs: &[RunReport], path: &Path) -> Result<(), ReportError> {
+    let io = |error: std::io::Error| ReportError::Io { path: path.to_path_buf(), error };
+    let mut w = csv::Writer::from_path(path).map_err(|e| io(e.into()))?;
+    let mut header = vec!["run".to_owned(), "dir".to_owned(), "W [d]".to_owned(), "Bo".to_owned()];
+    for name in FAMILY_COLUMNS {
+        header.push(name.to_owned());
+        header.push(format!("{name} stderr"));
+    }
+    w.write_record(&header).map_err(|e| io(e.into()))?;
+    let number = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.9e}") };
+    for r in family_order(runs) {
+        let mut record = vec![r.name.clone(), r.dir.display().to_string(), number(r.width_d), number(r.bond_number)];
+        for value in family_row(r) {
+            record.push(number(value.mean));
+            record.push(number(value.stderr));
+        }
+        w.write_record(&record).map_err(|e| io(e.into()))?;
+    }
+    w.flush().map_err(io)
+}

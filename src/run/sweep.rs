@@ -23,11 +23,13 @@ pub const SIZE_FAMILY: [(&str, &str); 6] = [
     ("paper_w110", include_str!("../../scenes/paper_w110.toml")),
 ];
 
-/// The paper's cohesion family at W = 60 d: F_c = 340 … 2720 nN (Fig. 5).
-pub const COHESION_FAMILY: [(&str, &str); 4] = [
+/// The paper's cohesion family at W = 60 d: F_c = 340 … 2720 nN (Fig. 5), with 2040 nN
+/// added so the Bo > 400 regime has two points (Bo = 81, 161, 323, 484, 645).
+pub const COHESION_FAMILY: [(&str, &str); 5] = [
     ("paper_w60_fc340", include_str!("../../scenes/paper_w60_fc340.toml")),
     ("paper_w60", include_str!("../../scenes/paper_w60.toml")),
     ("paper_w60_fc1360", include_str!("../../scenes/paper_w60_fc1360.toml")),
+    ("paper_w60_fc2040", include_str!("../../scenes/paper_w60_fc2040.toml")),
     ("paper_w60_fc2720", include_str!("../../scenes/paper_w60_fc2720.toml")),
 ];
 

@@ -15,10 +15,10 @@ use crate::analysis::diagnostics::Diagnostics;
 use crate::figures::{FigureError, TradeoffLadder, TradeoffPoint};
 use crate::run::state::ArchivedSimState;
 use crate::scene::{DiagnosticsSpec, GasSpec, NormalLawSpec};
-use riser_kernels::gas::flow::Projection;
 use crate::sim::{SimError, Simulation};
 use crate::studies::collision::{binary_collision, capture_speed, Outcome};
 use crate::Scene;
+use riser_kernels::gas::flow::Projection;
 
 /// CPU time of this process so far [s], all threads (Linux: /proc/self/stat), so that a
 /// setting's cost does not depend on what else the machine is running; elsewhere None.
