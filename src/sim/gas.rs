@@ -99,6 +99,7 @@ pub struct GasTimers {
     pub flow: FlowTimers,
     /// Cells -> particles: the held drag and pressure-gradient accelerations.
     pub interpolate: Duration,
+    /// Fluid steps timed.
     pub fluid_steps: u64,
     /// PCG iterations of the pressure solves (0 for the split projection's FFT).
     pub pressure_iterations: u64,
