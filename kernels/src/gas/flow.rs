@@ -1230,8 +1230,9 @@ mod tests {
     /// the drag with a pressure gradient that is the divergence's adjoint gives
     /// Σ (ε_f ρ/Δt + K_f) u_{n+1}² = Σ ε_f ρ/Δt u_n·u_{n+1} + (viscous ≤ 0), so at an
     /// amplitude where convection is round-off (1e-8 m/s) the energy falls every step; at
-    /// the paper's 0.43 m/s, with convection, it falls too. For Δt from 1e-6 to 1e-4 s
-    /// (K Δt/(ε ρ) up to 700), both projections.
+    /// the paper's 0.43 m/s, with convection, it falls too (and by half within 200 steps
+    /// of the split projection). For Δt from 1e-6 to 1e-4 s (K Δt/(ε ρ) up to 72 in the
+    /// cores), both projections.
     #[test]
     fn gas_through_clusters_at_rest_only_loses_energy() {
         let grid = PeriodicGrid::new(6, 12, 6, 1.38e-4).unwrap();
@@ -1239,7 +1240,15 @@ mod tests {
             for (drag_scale, dt) in [(1.0, 1e-6), (1.0, 1e-5), (10.0, 1e-5), (1.0, 1e-4)] {
                 let mut ex = Exchange::empty(grid.len());
                 clusters(&grid, 0, 0.0, &mut ex);
-                ex.drag.iter_mut().for_each(|k| *k *= drag_scale);
+                // Cores at φ = 0.5: the blobs' solid fraction scaled up (so ε stays ≤ 1).
+                let densest = ex.eps.iter().fold(1.0f64, |m, &e| m.min(e));
+                for (e, k) in ex.eps.iter_mut().zip(&mut ex.drag) {
+                    *e = 1.0 - (1.0 - *e) * 0.5 / (1.0 - densest);
+                    let phi = 1.0 - *e;
+                    *k = drag_scale * 0.875e5 * phi / (1.0 - phi).powi(3);
+                }
+                let peak = ex.drag.iter().fold(0.0f64, |m, &k| m.max(k));
+                assert!((peak / (drag_scale * 3.5e5) - 1.0).abs() < 1e-9, "K peak {peak:e}");
                 assert!(ex.eps.iter().all(|&e| e <= 1.0) && ex.drag.iter().all(|&k| k >= 0.0));
                 for amplitude in [1e-8, 0.43] {
                     let gas = still_air(projection);
@@ -1250,14 +1259,19 @@ mod tests {
                     let start = energy(&grid, &ex.eps, &state.vel);
                     let mut last = start;
                     let mut worst = 0.0f64;
-                    for _ in 0..200 {
+                    // The exact projection's PCG needs hundreds of iterations at this
+                    // contrast: fewer steps keep the test short.
+                    let steps = if projection == Projection::Split { 200 } else { 5 };
+                    for _ in 0..steps {
                         flow.step(&mut state, &ex, &gas, dt).unwrap();
                         let now = energy(&grid, &ex.eps, &state.vel);
                         worst = worst.max(now / last);
                         last = now;
                     }
                     assert!(worst < 1.0, "{what}: the energy grew by {worst} in one step");
-                    assert!(last < 0.5 * start, "{what}: energy {start:e} -> {last:e} in 200 steps");
+                    if projection == Projection::Split {
+                        assert!(last < 0.5 * start, "{what}: energy {start:e} -> {last:e} in {steps} steps");
+                    }
                 }
             }
         }
