@@ -22,7 +22,7 @@ fn run_writes_a_time_series_and_a_summary() {
     assert!(stdout.contains("collisions") && stdout.contains("particle-steps/s"), "{stdout}");
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some(riser::run::series::TIME_SERIES_HEADER));
+    assert_eq!(lines.next(), Some(riser::run::series::time_series_header().as_str()));
     // Rows at t = 0, 1 ms and 2 ms.
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 3, "{csv}");

@@ -111,8 +111,8 @@ fn diagnostics_do_not_change_the_trajectory() {
     }
 }
 
-/// `[output] snapshot_interval` writes VTK files of particles and gas on its grid, from
-/// the start, and a resumed run writes the same files again.
+/// `[output] snapshot_interval` writes VTK XML files of particles and gas on its grid,
+/// from the start, each listed in its collection with its time.
 #[test]
 fn runs_write_vtk_snapshots_on_their_interval() {
     let dir = scratch_dir("snapshots");
@@ -130,10 +130,20 @@ fn runs_write_vtk_snapshots_on_their_interval() {
     names.sort();
     let mut expected: Vec<String> = [0u64, 1000, 2000, 3000]
         .iter()
-        .flat_map(|s| [format!("gas-{s:012}.vtk"), format!("particles-{s:012}.vtk")])
+        .flat_map(|s| [format!("gas-{s:012}.vti"), format!("particles-{s:012}.vtu")])
+        .chain(["gas.pvd".to_string(), "particles.pvd".to_string()])
         .collect();
     expected.sort();
     assert_eq!(names, expected);
-    let file = std::fs::read(out.join("snapshots/particles-000000003000.vtk")).unwrap();
-    assert!(file.starts_with(riser::run::vtk::HEADER.as_bytes()), "a legacy VTK header");
+    let file = std::fs::read(out.join("snapshots/particles-000000003000.vtu")).unwrap();
+    assert!(file.starts_with(riser::run::vtk::XML_DECLARATION.as_bytes()), "a VTK XML file");
+    for what in ["particles", "gas"] {
+        let entries = riser::run::vtk::read_collection(&out.join(format!("snapshots/{what}.pvd"))).unwrap();
+        let steps: Vec<String> = entries.iter().map(|e| e.file.clone()).collect();
+        let extension = if what == "gas" { "vti" } else { "vtu" };
+        assert_eq!(steps, [0u64, 1000, 2000, 3000].map(|s| format!("{what}-{s:012}.{extension}")));
+        for (e, step) in entries.iter().zip([0.0, 1000.0, 2000.0, 3000.0]) {
+            assert!((e.time - step * 1e-7).abs() < 1e-15, "{e:?}");
+        }
+    }
 }

@@ -27,13 +27,20 @@ pub struct FluctuationHistogram {
     pub range: f64,
     /// Counts per bin, per direction x, y, z.
     pub counts: [Vec<u64>; 3],
-    /// Fluctuations beyond ±range, per direction.
-    pub outside: [u64; 3],
+    /// Fluctuations below −range, per direction.
+    pub below: [u64; 3],
+    /// Fluctuations at or above +range, per direction.
+    pub above: [u64; 3],
 }
 
 impl Default for FluctuationHistogram {
     fn default() -> Self {
-        Self { range: FLUCTUATION_RANGE, counts: std::array::from_fn(|_| vec![0; FLUCTUATION_BINS]), outside: [0; 3] }
+        Self {
+            range: FLUCTUATION_RANGE,
+            counts: std::array::from_fn(|_| vec![0; FLUCTUATION_BINS]),
+            below: [0; 3],
+            above: [0; 3],
+        }
     }
 }
 
@@ -67,20 +74,28 @@ impl FluctuationHistogram {
             let scale = 1.0 / t.sqrt();
             for &v in velocity[a] {
                 let p = ((v - moments.mean[a]) * scale + self.range) / (2.0 * self.range) * bins;
-                if (0.0..bins).contains(&p) {
+                if p < 0.0 {
+                    self.below[a] += 1;
+                } else if p < bins {
                     self.counts[a][p as usize] += 1;
                 } else {
-                    self.outside[a] += 1;
+                    self.above[a] += 1;
                 }
             }
         }
+    }
+
+    /// Every fluctuation counted along `axis`, both tails included.
+    #[must_use]
+    pub fn samples(&self, axis: usize) -> u64 {
+        self.counts[axis].iter().sum::<u64>() + self.below[axis] + self.above[axis]
     }
 
     /// Probability density per unit c of direction `axis`, normalised over all samples
     /// (those outside the range included), so it integrates to at most 1.
     #[must_use]
     pub fn density(&self, axis: usize) -> Vec<f64> {
-        let total = self.counts[axis].iter().sum::<u64>() + self.outside[axis];
+        let total = self.samples(axis);
         let norm = if total == 0 { 0.0 } else { 1.0 / (total as f64 * self.width()) };
         self.counts[axis].iter().map(|&c| c as f64 * norm).collect()
     }
@@ -257,34 +272,46 @@ impl Diagnostics {
     #[must_use]
     pub fn impacts_csv(&self) -> String {
         let w = &self.state.window;
-        let mut text = String::from("v_low,v_high,all,singlet_singlet,singlet_doublet\n");
+        let header = ["v_low [m/s]", "v_high [m/s]", "all", "singlet_singlet", "singlet_doublet"].map(String::from);
         let row = |lo: f64, hi: f64, f: &dyn Fn(&ImpactHistogram) -> u64| {
-            format!("{lo:.9e},{hi:.9e},{},{},{}\n", f(&w.all), f(&w.singlet_singlet), f(&w.singlet_doublet))
+            [format!("{lo:.9e}"), format!("{hi:.9e}")]
+                .into_iter()
+                .chain([&w.all, &w.singlet_singlet, &w.singlet_doublet].map(|h| f(h).to_string()))
+                .collect::<Vec<_>>()
         };
-        text.push_str(&row(0.0, w.all.min, &|h| h.underflow));
+        let mut rows = vec![header.to_vec(), row(0.0, w.all.min, &|h| h.underflow)];
         for k in 0..w.all.bins() {
-            text.push_str(&row(w.all.edge(k), w.all.edge(k + 1), &|h| h.counts[k]));
+            rows.push(row(w.all.edge(k), w.all.edge(k + 1), &|h| h.counts[k]));
         }
-        text.push_str(&row(w.all.max, f64::INFINITY, &|h| h.overflow));
-        text
+        rows.push(row(w.all.max, f64::INFINITY, &|h| h.overflow));
+        csv_text(rows)
     }
 
-    /// The CSV of the pooled velocity-fluctuation pdfs (`fluctuations.csv` of a run).
+    /// The CSV of the pooled velocity-fluctuation pdfs (`fluctuations.csv` of a run): c = v'/√T_i
+    /// in bins 0.1 wide, the first row counting c < −8, the last c ≥ 8; the counts of a
+    /// column sum to the samples of that direction (particles times snapshots).
     #[must_use]
     pub fn fluctuations_csv(&self) -> String {
         let f = &self.state.fluctuations;
-        let mut text = format!("# samples {}\nc_low,c_high,x,y,z\n", self.state.window_samples);
-        text.push_str(&format!("-inf,{:.9e},{},{},{}\n", -f.range, f.outside[0], f.outside[1], f.outside[2]));
+        let header = ["c_low", "c_high", "x", "y", "z"].map(String::from).to_vec();
+        let row = |lo: f64, hi: f64, counts: [u64; 3]| {
+            [format!("{lo:.9e}"), format!("{hi:.9e}")].into_iter().chain(counts.map(|c| c.to_string())).collect()
+        };
+        let mut rows = vec![header, row(f64::NEG_INFINITY, -f.range, f.below)];
         for k in 0..f.bins() {
             let lo = f.centre(k) - 0.5 * f.width();
-            text.push_str(&format!(
-                "{lo:.9e},{:.9e},{},{},{}\n",
-                lo + f.width(),
-                f.counts[0][k],
-                f.counts[1][k],
-                f.counts[2][k]
-            ));
+            rows.push(row(lo, lo + f.width(), [0, 1, 2].map(|a| f.counts[a][k])));
         }
-        text
+        rows.push(row(f.range, f64::INFINITY, f.above));
+        csv_text(rows)
     }
+}
+
+/// Records as CSV text, quoted where a field needs it.
+fn csv_text(records: impl IntoIterator<Item = Vec<String>>) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for record in records {
+        w.write_record(&record).expect("writing CSV to memory cannot fail");
+    }
+    String::from_utf8(w.into_inner().expect("flushing to memory cannot fail")).expect("the fields are UTF-8")
 }

@@ -285,7 +285,7 @@ impl Figure for VelocityPdfFigure<'_> {
         let y_range = log_range(positive.chain(peaks)).unwrap_or(1e-6..1.0);
         let r = if h.range.is_finite() && h.range > 0.0 { h.range } else { 8.0 };
         let x_range = -r..r;
-        let samples: u64 = h.counts[0].iter().sum::<u64>() + h.outside[0];
+        let samples = h.samples(0);
         let caption = format!("{} — velocity fluctuations ({samples} samples per direction)", self.run.name);
         let (plot, side) = root.split_horizontally(root.dim_in_pixel().0 - SIDE_LEGEND);
         let mut chart = ChartBuilder::on(&plot)

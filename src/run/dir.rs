@@ -8,7 +8,8 @@
 //! <run>/fluctuations.csv    the steady window's velocity-fluctuation histograms, likewise
 //! <run>/checkpoints/        checkpoint-<step>.rkyv, the newest `keep` of them
 //! <run>/riser.lock          the pid of the process writing the run (locked while it lives)
-//! <run>/snapshots/          particles-<step>.vtk and gas-<step>.vtk (`output.snapshot_interval`)
+//! <run>/snapshots/          particles-<step>.vtu, gas-<step>.vti and their collections
+//!                            particles.pvd, gas.pvd (`output.snapshot_interval`)
 //! ```
 //!
 //! and the discovery of its newest checkpoint that opens, and the directory's rules: a
@@ -134,10 +135,17 @@ impl RunDir {
         self.root.join(SNAPSHOT_DIR)
     }
 
-    /// The VTK snapshot of `what` ("particles" or "gas") at `step`.
+    /// The name of the VTK snapshot of `what` ("particles" or "gas") at `step`, in
+    /// [`Self::snapshot_dir`]; `extension` is the VTK XML kind (`vtu`, `vti`).
     #[must_use]
-    pub fn snapshot_file(&self, what: &str, step: u64) -> PathBuf {
-        self.snapshot_dir().join(format!("{what}-{step:012}.vtk"))
+    pub fn snapshot_name(what: &str, step: u64, extension: &str) -> String {
+        format!("{what}-{step:012}.{extension}")
+    }
+
+    /// The ParaView collection of `what`'s snapshots, each with its simulated time.
+    #[must_use]
+    pub fn collection_file(&self, what: &str) -> PathBuf {
+        self.snapshot_dir().join(format!("{what}.pvd"))
     }
 
     #[must_use]

@@ -10,6 +10,7 @@
 
 use super::series::TimeSeries;
 use super::state::SimState;
+use super::vtk;
 use super::{RunDir, RunError, STATE_SCHEMA};
 use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::CheckpointPolicy;
@@ -106,26 +107,40 @@ impl Snapshots {
         Some(Self { every, next: next_mark(sim.clock().step, every) })
     }
 
-    /// Writes `snapshots/particles-<step>.vtk` (and `gas-<step>.vtk` with gas):
-    /// positions, velocities, ids, radii and agglomerate labels; gas fraction and
-    /// velocity per cell.
+    /// Writes `snapshots/particles-<step>.vtu` (and `gas-<step>.vti` with gas):
+    /// positions, velocities, ids, radii and agglomerate labels; gas fraction, velocity
+    /// and superficial velocity per cell; and lists each in its collection
+    /// (`particles.pvd`, `gas.pvd`) with its simulated time. Entries at or after this
+    /// time (from a stretch a resume went back over) give way to the new file.
     pub fn write_now(sim: &Simulation, dir: &RunDir) -> Result<(), RunError> {
         let folder = dir.snapshot_dir();
-        std::fs::create_dir_all(&folder).map_err(io(folder))?;
-        let step = sim.clock().step;
-        let bonds =
-            crate::analysis::bonded_contacts(sim.history(), sim.clock().time, sim.scene().diagnostics.bond_time);
+        std::fs::create_dir_all(&folder).map_err(io(folder.clone()))?;
+        let (step, time) = (sim.clock().step, sim.clock().time);
+        let bonds = crate::analysis::bonded_contacts(sim.history(), time, sim.scene().diagnostics.bond_time);
         let labels = crate::analysis::agglomerate_labels(sim.particles().len(), bonds);
-        let path = dir.snapshot_file("particles", step);
-        super::vtk::write_particles(&path, sim.particles(), &labels).map_err(io(path))?;
+        let name = RunDir::snapshot_name("particles", step, "vtu");
+        let path = folder.join(&name);
+        vtk::write_particles(&path, sim.particles(), &labels, time).map_err(io(path))?;
+        list(dir, "particles", name, time)?;
         if let Some(g) = sim.gas() {
             let v = &g.state.vel;
-            let path = dir.snapshot_file("gas", step);
+            let name = RunDir::snapshot_name("gas", step, "vti");
+            let path = folder.join(&name);
             let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
-            super::vtk::write_gas(&path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]]).map_err(io(path))?;
+            vtk::write_gas(&path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]], time).map_err(io(path))?;
+            list(dir, "gas", name, time)?;
         }
         Ok(())
     }
+}
+
+/// Adds `file` at `time` to the collection of `what`, after the entries before `time`.
+fn list(dir: &RunDir, what: &str, file: String, time: f64) -> Result<(), RunError> {
+    let path = dir.collection_file(what);
+    let mut entries = vtk::read_collection(&path).map_err(io(path.clone()))?;
+    entries.retain(|e| e.time < time);
+    entries.push(vtk::Entry { time, file });
+    vtk::write_collection(&path, &entries).map_err(io(path))
 }
 
 impl Output for Snapshots {

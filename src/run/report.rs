@@ -129,50 +129,46 @@ fn format_error(path: &Path, line: usize, problem: impl Into<String>) -> ReportE
     ReportError::Format { path: path.to_path_buf(), line, problem: problem.into() }
 }
 
-/// A CSV of numbers with a header (lines starting with `#` are skipped), as columns by name.
+/// A CSV of numbers with a header, as columns by name (lines starting with `#` are
+/// skipped; a column is found by its name with or without its ` [unit]`).
 struct Table {
     header: Vec<String>,
-    rows: Vec<Vec<String>>,
+    rows: Vec<csv::StringRecord>,
 }
 
 impl Table {
     fn parse(path: &Path, text: &str) -> Result<Self, ReportError> {
         // A live run may be writing its last line: read whole lines only.
         let whole = text.rfind('\n').map_or("", |end| &text[..=end]);
-        let mut lines = whole.lines().enumerate().filter(|(_, l)| !l.starts_with('#') && !l.is_empty());
-        let (_, header) = lines.next().ok_or_else(|| format_error(path, 1, "empty file: no header"))?;
-        let header: Vec<String> = header.split(',').map(str::to_owned).collect();
-        let mut rows = Vec::new();
-        for (k, line) in lines {
-            let row: Vec<String> = line.split(',').map(str::to_owned).collect();
-            if row.len() != header.len() {
-                return Err(format_error(
-                    path,
-                    k + 1,
-                    format!("{} fields, the header has {}", row.len(), header.len()),
-                ));
-            }
-            rows.push(row);
+        let mut reader = csv::ReaderBuilder::new().comment(Some(b'#')).from_reader(whole.as_bytes());
+        let csv_error = |e: csv::Error| {
+            let line = e.position().map_or(1, |p| p.line() as usize);
+            format_error(path, line, e.to_string())
+        };
+        let header: Vec<String> = reader.headers().map_err(csv_error)?.iter().map(str::to_owned).collect();
+        if header.is_empty() {
+            return Err(format_error(path, 1, "empty file: no header"));
         }
+        let rows = reader.records().collect::<Result<Vec<_>, _>>().map_err(csv_error)?;
         Ok(Self { header, rows })
     }
 
     /// Column `name` as numbers; an empty field reads as NaN.
     fn numbers(&self, path: &Path, name: &str) -> Result<Vec<f64>, ReportError> {
-        let c = self.header.iter().position(|h| h == name).ok_or_else(|| {
+        let c = self.header.iter().position(|h| crate::run::series::bare_name(h) == name).ok_or_else(|| {
             format_error(path, 1, format!("no column `{name}` (is this a riser file of this version?)"))
         })?;
         self.rows
             .iter()
-            .enumerate()
-            .map(|(k, row)| {
+            .map(|row| {
+                let line = row.position().map_or(0, |p| p.line() as usize);
                 let field = row[c].trim();
                 if field.is_empty() {
                     return Ok(f64::NAN);
                 }
                 field
                     .parse::<f64>()
-                    .map_err(|_| format_error(path, k + 2, format!("`{name}` = {field:?} is not a number")))
+                    .map_err(|_| format_error(path, line, format!("`{name}` = {field:?} is not a number")))
             })
             .collect()
     }
@@ -229,19 +225,28 @@ fn read_impacts(path: &Path) -> Result<ImpactSet, ReportError> {
 }
 
 fn read_fluctuations(path: &Path) -> Result<FluctuationHistogram, ReportError> {
-    let table = Table::parse(path, &read(path)?)?;
+    let text = read(path)?;
+    let table = Table::parse(path, &text)?;
     let mut histogram = FluctuationHistogram::default();
     let bins = histogram.bins();
-    if table.rows.len() != bins + 1 {
+    // Files from before the tails had a row each start with a `# samples` line and
+    // count both tails in their first row; only the tails' sum is used (normalisation),
+    // so that sum is read into `below`.
+    let legacy = text.starts_with("# samples");
+    let tails = if legacy { 1 } else { 2 };
+    if table.rows.len() != bins + tails {
         return Err(format_error(
             path,
             1,
-            format!("{} rows, expected {} (outside, {bins} bins)", table.rows.len(), bins + 1),
+            format!("{} rows, expected {} (below -8, {bins} bins, at or above 8)", table.rows.len(), bins + 2),
         ));
     }
     for (axis, name) in ["x", "y", "z"].into_iter().enumerate() {
         let counts = table.numbers(path, name)?;
-        histogram.outside[axis] = counts[0] as u64;
+        histogram.below[axis] = counts[0] as u64;
+        if !legacy {
+            histogram.above[axis] = counts[bins + 1] as u64;
+        }
         for k in 0..bins {
             histogram.counts[axis][k] = counts[k + 1] as u64;
         }

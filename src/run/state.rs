@@ -12,8 +12,9 @@ use riser_checkpoints::{Checkpoint, CheckpointError};
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};
 
-/// Layout version of [`SimState`]; bump on any change to it. 2: gas fields; 3: diagnostics.
-pub const STATE_SCHEMA: u32 = 3;
+/// Layout version of [`SimState`]; bump on any change to it. 2: gas fields; 3: diagnostics;
+/// 4: the fluctuation histogram counts its two tails apart.
+pub const STATE_SCHEMA: u32 = 4;
 
 /// The gas phase's evolving fields (cell-indexed, see `riser_kernels::gas::flow`).
 #[derive(Archive, Serialize, Deserialize, Clone, Debug, PartialEq)]

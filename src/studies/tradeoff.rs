@@ -403,43 +403,56 @@ pub fn worst(row: &Trial, reference: &Trial) -> (f64, f64) {
     worst
 }
 
-/// The CSV of a study: one line per setting and measure.
+/// The CSV of a study: one line per setting and measure (a failed setting: one line whose
+/// measure is `failed: <why>`), quoted where a field needs it.
 #[must_use]
 pub fn csv(study: &[Vec<Trial>]) -> String {
-    let mut out = String::from(
-        "knob,setting,measure,value,stderr,error,error_stderr,wall_s,cpu_s,particle_steps_per_s,memory_bytes,relative_cost\n",
-    );
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let header = [
+        "knob",
+        "setting",
+        "measure",
+        "value",
+        "stderr",
+        "error",
+        "error_stderr",
+        "wall [s]",
+        "cpu [s]",
+        "particle_steps_per_s [1/s]",
+        "memory [bytes]",
+        "relative_cost",
+    ];
+    w.write_record(header).expect("writing CSV to memory cannot fail");
     for rows in study {
         let Some(reference) = rows.first() else { continue };
         for row in rows {
-            let line = |name: &str, value: f64, stderr: f64, e: f64, es: f64| {
-                format!(
-                    "{},\"{}\",{name},{value:.9e},{stderr:.3e},{e:.6e},{es:.3e},{:.3},{:.3},{:.4e},{},{:.4}\n",
-                    row.setting.knob.name(),
-                    row.setting.label,
-                    row.wall,
-                    row.cpu,
-                    row.particle_steps_per_second,
-                    row.memory_bytes,
-                    row.relative_cost
-                )
+            let mut line = |name: &str, value: f64, stderr: f64, e: f64, es: f64| {
+                let record = [
+                    row.setting.knob.name().to_string(),
+                    row.setting.label.clone(),
+                    name.to_string(),
+                    format!("{value:.9e}"),
+                    format!("{stderr:.3e}"),
+                    format!("{e:.6e}"),
+                    format!("{es:.3e}"),
+                    format!("{:.3}", row.wall),
+                    format!("{:.3}", row.cpu),
+                    format!("{:.4e}", row.particle_steps_per_second),
+                    row.memory_bytes.to_string(),
+                    format!("{:.4}", row.relative_cost),
+                ];
+                w.write_record(&record).expect("writing CSV to memory cannot fail");
             };
             if let Some(f) = &row.failure {
-                out.push_str(&line(
-                    &format!("failed: {}", f.replace(',', ";")),
-                    f64::NAN,
-                    f64::NAN,
-                    f64::NAN,
-                    f64::NAN,
-                ));
+                line(&format!("failed: {f}"), f64::NAN, f64::NAN, f64::NAN, f64::NAN);
             }
             for m in &row.measures {
                 let (e, s) = error(m, reference.measures.iter().find(|r| r.name == m.name));
-                out.push_str(&line(m.name, m.value, m.stderr, e, s));
+                line(m.name, m.value, m.stderr, e, s);
             }
         }
     }
-    out
+    String::from_utf8(w.into_inner().expect("flushing to memory cannot fail")).expect("the fields are UTF-8")
 }
 
 /// The printed recommendation: per knob, the cheapest setting whose every measure is

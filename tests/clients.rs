@@ -1,0 +1,77 @@
+//! A run's files read by the tools users post-process with (pandas, meshio, VTK's Python
+//! readers), through tests/clients/read_run.py, which compares what they read with the
+//! time series and the scene. The run is resumed from an earlier checkpoint on the way,
+//! so the snapshot collections are checked across a resume too.
+//!
+//! Needs python3 with meshio, vtk and pandas; `.ci/run` installs them and sets
+//! RISER_CLIENTS=required, so there a missing package fails the test. Elsewhere the test
+//! says it was skipped and passes.
+
+mod common;
+
+use common::{riser, scratch_dir};
+use std::process::Command;
+
+fn clients_available() -> bool {
+    let probe = Command::new("python3").args(["-c", "import meshio, vtk, pandas"]).output();
+    let available = probe.is_ok_and(|o| o.status.success());
+    if !available {
+        let required = std::env::var("RISER_CLIENTS").is_ok_and(|v| v == "required");
+        assert!(!required, "RISER_CLIENTS=required but python3 cannot import meshio, vtk and pandas");
+        eprintln!("skipped: python3 with meshio, vtk and pandas not found (pip install meshio vtk pandas)");
+    }
+    available
+}
+
+#[test]
+fn pandas_meshio_and_vtk_read_a_resumed_run_as_riser_wrote_it() {
+    if !clients_available() {
+        return;
+    }
+    let dir = scratch_dir("clients");
+    let text = riser::DEFAULT_SCENE
+        .replace("duration = 0.06", "duration = 0.001")
+        .replace("interval = 1.0e-3", "interval = 1.0e-4\nsnapshot_interval = 2.0e-4")
+        + "\n[diagnostics]\naverage_from = 4.0e-4\n";
+    let scene = riser::Scene::parse(&text).unwrap();
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, &text).unwrap();
+    let run = dir.join("run");
+    let (ok, _, stderr) = riser(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--checkpoint-every",
+        "5000",
+        "--keep",
+        "10",
+    ]);
+    assert!(ok, "{stderr}");
+    // Back to t = 0.5 ms: the resumed run writes the snapshots from 0.6 ms on again, and
+    // the collections must list each time once.
+    for entry in std::fs::read_dir(run.join("checkpoints")).unwrap() {
+        let entry = entry.unwrap().path();
+        if !entry.to_string_lossy().ends_with("00000000000000005000.rkyv") {
+            std::fs::remove_file(entry).unwrap();
+        }
+    }
+    let (ok, _, stderr) = riser(&["resume", run.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+
+    let [lx, ly, lz] = scene.box_size.map(|l| l.to_string());
+    let gas = scene.gas.as_ref().expect("the default scene has gas");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/clients/read_run.py");
+    let output = Command::new("python3")
+        .arg(script)
+        .arg(&run)
+        .args(["--particles", &scene.particle_count.to_string()])
+        .args(["--diameter", &scene.diameter.to_string(), "--density", &scene.density.to_string()])
+        .args(["--box", &lx, &ly, &lz])
+        .args(["--superficial-velocity", &gas.superficial_velocity.expect("U is held").to_string()])
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("6 particle and 6 gas snapshots"), "{stdout}");
+}
