@@ -137,3 +137,69 @@ fn bench_times_a_saved_state_with_its_gas_stages() {
     ]);
     assert!(ok && stdout.contains("from "), "{stderr}");
 }
+
+/// Parses a command's stdout as JSON: under `--json` it is the whole of stdout.
+fn json(args: &[&str]) -> serde_json::Value {
+    let (ok, stdout, stderr) = riser(args);
+    assert!(ok, "{args:?}: {stderr}");
+    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{args:?}: not JSON ({e}): {stdout}"))
+}
+
+/// `--json` of every command users script: one JSON document on stdout, holding the
+/// numbers the library computes (read back to the same bits), and errors still as text
+/// on stderr with a non-zero exit.
+#[test]
+fn json_output_holds_the_library_values() {
+    let dir = scratch_dir("json");
+    let scene_path = short_scene(&dir, "dt = 1.0e-7");
+    let scene = riser::Scene::load(Path::new(&scene_path)).unwrap();
+
+    let check = json(&["check", &scene_path, "--json"]);
+    assert_eq!(check["particles"], scene.particle_count);
+    assert_eq!(check["steps_per_collision_at_1_m_s"], scene.steps_per_fast_collision());
+    assert_eq!(check["cohesion"]["bond_number"], scene.bond_number().unwrap());
+    assert_eq!(check["gas"], serde_json::Value::Null, "the cooling scene has no gas");
+    let coarse_dir = dir.join("coarse");
+    std::fs::create_dir_all(&coarse_dir).unwrap();
+    let coarse = short_scene(&coarse_dir, "dt = 2.0e-6");
+    let (ok, stdout, stderr) = riser(&["check", &coarse, "--json"]);
+    assert!(!ok && stdout.is_empty() && stderr.contains("time.dt"), "{stdout}\n{stderr}");
+
+    let collide = json(&["collide", "--speed", "0.01", "--json"]);
+    let default = riser::Scene::parse(riser::DEFAULT_SCENE).unwrap();
+    let c = riser::studies::collision::binary_collision(&default, 0.01, [1.0, 0.0, 0.0], 0.5).unwrap();
+    let riser::studies::collision::Outcome::Rebound { restitution, .. } = c.outcome else { panic!("stuck at 1 cm/s") };
+    assert_eq!(collide["outcome"], "rebound");
+    assert_eq!(collide["restitution"], restitution);
+    assert_eq!(collide["max_overlap_m"], c.max_overlap);
+
+    let threshold = json(&["threshold", "--tolerance", "0.01", "--json"]);
+    let v = riser::studies::collision::capture_speed(&default, 0.01).unwrap();
+    assert_eq!(threshold["capture_speed_m_s"], v);
+    assert!(threshold["formula_c"].as_f64().unwrap() > 1.0, "{threshold}");
+
+    let out = dir.join("out");
+    let (ok, _, stderr) = riser(&["run", &scene_path, "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    let inspect = json(&["inspect", out.to_str().unwrap(), "--json"]);
+    assert_eq!(inspect["step"], 20000);
+    assert_eq!(inspect["particles"], scene.particle_count);
+    assert_eq!(inspect["skipped"], serde_json::json!([]));
+    assert_eq!(inspect["physics_hash"], format!("{:016x}", scene.physics_hash()));
+
+    let bench = json(&["bench", &scene_path, "--steps", "20", "--warmup", "0", "--json"]);
+    assert_eq!(bench["steps"], 20);
+    assert!(bench["particle_steps_per_s"].as_f64().unwrap() > 0.0, "{bench}");
+    assert_eq!(bench["gas"], serde_json::Value::Null);
+
+    // A committed run: every mean with its standard error, as `load_run` has them.
+    let run = concat!(env!("CARGO_MANIFEST_DIR"), "/results/paper/size/paper_w30");
+    let analyze = json(&["analyze", run, "--no-figures", "--json"]);
+    let report = riser::run::report::load_run(Path::new(run)).unwrap();
+    let r = &analyze["runs"][0];
+    assert_eq!(r["A"]["mean"], report.a.mean);
+    assert_eq!(r["A"]["stderr"], report.a.stderr);
+    assert_eq!(r["granular_temperature_m2_s2"]["y"]["mean"], report.temperature[1].mean);
+    assert_eq!(r["collisions"]["all"], report.impacts.all.count());
+    assert!(r["model"]["predicted_A"]["stderr"].as_f64().unwrap() > 0.0, "{r}");
+}

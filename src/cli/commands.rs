@@ -26,6 +26,13 @@ macro_rules! say_raw {
     }};
 }
 
+/// Prints `value` as pretty JSON: the whole of stdout under `--json`.
+fn print_json(value: &impl serde::Serialize) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(value).expect("riser's reports serialise");
+    say!("{text}");
+    Ok(())
+}
+
 fn load(scene: Option<&PathBuf>) -> Result<Scene, CliError> {
     load_with_text(scene).map(|(_, scene)| scene)
 }
@@ -185,25 +192,42 @@ pub fn resume(dir: &Path, scene: Option<&PathBuf>, control: &RunControl) -> Resu
     finish(&summary, dir)
 }
 
-pub fn analyze(dirs: &[PathBuf], out: Option<PathBuf>, no_figures: bool, csv: Option<&Path>) -> Result<(), CliError> {
+pub fn analyze(
+    dirs: &[PathBuf],
+    out: Option<PathBuf>,
+    no_figures: bool,
+    csv: Option<&Path>,
+    json: bool,
+) -> Result<(), CliError> {
     let runs = dirs.iter().map(|d| run::report::load_run(d)).collect::<Result<Vec<_>, _>>()?;
+    if let Some(path) = csv {
+        run::report::family_csv(&runs, path)?;
+    }
+    let figures = if no_figures {
+        Vec::new()
+    } else {
+        let out = out.unwrap_or_else(|| match dirs {
+            [one] => one.join("figures"),
+            _ => PathBuf::from("figures"),
+        });
+        riser::figures::draw_all(&runs, &out)?
+    };
+    if json {
+        let mut value = run::report::json(&runs);
+        value["figures"] = serde_json::json!(figures);
+        value["csv"] = serde_json::json!(csv);
+        return print_json(&value);
+    }
     say_raw!("{}", run::report::table(&runs));
     if runs.len() > 1 {
         say_raw!("\nfamily (block-averaging standard errors; psi and Eq. 1 from impact counts)\n");
         say_raw!("{}", run::report::family_table(&runs));
     }
     if let Some(path) = csv {
-        run::report::family_csv(&runs, path)?;
         say!("table   {}", path.display());
     }
-    if !no_figures {
-        let out = out.unwrap_or_else(|| match dirs {
-            [one] => one.join("figures"),
-            _ => PathBuf::from("figures"),
-        });
-        for path in riser::figures::draw_all(&runs, &out)? {
-            say!("figure  {}", path.display());
-        }
+    for path in figures {
+        say!("figure  {}", path.display());
     }
     Ok(())
 }
@@ -316,8 +340,12 @@ pub fn tradeoff(
     Ok(())
 }
 
-pub fn inspect(path: &Path) -> Result<(), CliError> {
-    say!("{}", run::inspect::report(path)?);
+pub fn inspect(path: &Path, json: bool) -> Result<(), CliError> {
+    let found = run::inspect::inspect(path)?;
+    if json {
+        return print_json(&found);
+    }
+    say!("{found}");
     Ok(())
 }
 
@@ -329,11 +357,17 @@ pub fn snapshot(request: riser::figures::snapshot::SnapshotRequest) -> Result<()
     Ok(())
 }
 
-pub fn check(scene: Option<&PathBuf>, force: bool) -> Result<(), CliError> {
+pub fn check(scene: Option<&PathBuf>, force: bool, json: bool) -> Result<(), CliError> {
     let scene = load(scene)?;
-    say!("{}", riser::studies::check::report(&scene));
+    let derived = riser::studies::check::derived(&scene);
+    if !json {
+        say!("{derived}");
+    }
     refuse_coarse_dt(&scene, force)?;
     riser::studies::check::refuse_beyond_memory(&scene).map_err(CliError::Refused)?;
+    if json {
+        return print_json(&derived);
+    }
     say!("ok: the scene is valid");
     Ok(())
 }
@@ -361,7 +395,7 @@ fn material(args: &MaterialArgs) -> Result<Scene, CliError> {
     Ok(scene)
 }
 
-pub fn collide(speed: f64, args: &MaterialArgs) -> Result<(), CliError> {
+pub fn collide(speed: f64, args: &MaterialArgs, json: bool) -> Result<(), CliError> {
     if !(speed.is_finite() && speed > 0.0) {
         return Err(CliError::Argument(format!("--speed {speed} is invalid: give a positive impact speed in m/s")));
     }
@@ -376,6 +410,22 @@ pub fn collide(speed: f64, args: &MaterialArgs) -> Result<(), CliError> {
         )));
     }
     let c = binary_collision(&scene, speed, [1.0, 0.0, 0.0], 0.5)?;
+    if json {
+        let (outcome, restitution, duration) = match c.outcome {
+            Outcome::Rebound { restitution, contact_duration } => {
+                ("rebound", Some(restitution), Some(contact_duration))
+            }
+            Outcome::Stuck => ("stuck", None, None),
+        };
+        return print_json(&serde_json::json!({
+            "impact_speed_m_s": speed,
+            "outcome": outcome,
+            "restitution": restitution,
+            "contact_duration_s": duration,
+            "max_overlap_m": c.max_overlap,
+            "max_overlap_d": c.max_overlap / scene.diameter,
+        }));
+    }
     say!("impact speed         {speed} m/s");
     match c.outcome {
         Outcome::Rebound { restitution, contact_duration } => {
@@ -391,7 +441,7 @@ pub fn collide(speed: f64, args: &MaterialArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-pub fn threshold(args: &MaterialArgs, tolerance: f64) -> Result<(), CliError> {
+pub fn threshold(args: &MaterialArgs, tolerance: f64, json: bool) -> Result<(), CliError> {
     let scene = material(args)?;
     if scene.cohesion_force.is_none() {
         return Err(CliError::Argument(
@@ -399,6 +449,17 @@ pub fn threshold(args: &MaterialArgs, tolerance: f64) -> Result<(), CliError> {
         ));
     }
     let v = capture_speed(&scene, tolerance)?;
+    if json {
+        let formula = capture_speed_formula(&scene);
+        return print_json(&serde_json::json!({
+            "capture_speed_m_s": v,
+            "dt_s": scene.dt,
+            "tolerance": tolerance,
+            "implied_c": formula.map(|f| v / f.scale),
+            "formula_capture_speed_m_s": formula.map(|f| f.speed),
+            "formula_c": formula.map(|f| f.c),
+        }));
+    }
     say!("v_a,crit (engine)    {:.5} cm/s (dt = {:e} s)", 100.0 * v, scene.dt);
     match capture_speed_formula(&scene) {
         Some(f) => {
@@ -411,7 +472,7 @@ pub fn threshold(args: &MaterialArgs, tolerance: f64) -> Result<(), CliError> {
     Ok(())
 }
 
-pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64) -> Result<(), CliError> {
+pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64, json: bool) -> Result<(), CliError> {
     let scene = material(args)?;
     if !(tolerance > 0.0 && tolerance < 1.0) {
         return Err(CliError::Argument(format!(
@@ -428,6 +489,31 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64) 
         None => format!("none up to {} m/s", breakage::SPEED_CAP),
     };
     let s = &r.survey;
+    if json {
+        return print_json(&serde_json::json!({
+            "equilibrium_overlap_m": r.overlap_eq,
+            "dt_s": scene.dt,
+            "cohesion_force_n": scene.cohesion_force,
+            "speed_cap_m_s": breakage::SPEED_CAP,
+            "collinear_m_s": r.collinear.speed,
+            "perpendicular_m_s": r.perpendicular.speed,
+            "survey": {
+                "seed": seed,
+                "configurations": s.thresholds.len(),
+                "thresholds_m_s": s.thresholds.iter().map(|t| t.speed).collect::<Vec<_>>(),
+                "redrawn": s.redrawn,
+                "mean_m_s": s.mean,
+                "median_m_s": s.median,
+                "std_dev_m_s": s.std_dev,
+                "p10_m_s": s.p10,
+                "p90_m_s": s.p90,
+                "excluded": s.excluded,
+                "trials": s.trials,
+                "undecided": s.undecided,
+            },
+            "wall_s": start.elapsed().as_secs_f64(),
+        }));
+    }
     say!(
         "delta_eq             {:.4e} m (dt = {:e} s, F_c = {:e} N)",
         r.overlap_eq,
@@ -454,7 +540,13 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64) 
 
 /// `riser bench`: from a scene's start, or from a saved (developed) state when the
 /// target is a run directory or a checkpoint.
-pub fn bench(target: Option<&PathBuf>, scene: Option<&PathBuf>, steps: u64, warmup: u64) -> Result<(), CliError> {
+pub fn bench(
+    target: Option<&PathBuf>,
+    scene: Option<&PathBuf>,
+    steps: u64,
+    warmup: u64,
+    json: bool,
+) -> Result<(), CliError> {
     let saved = target.filter(|t| t.is_dir() || t.extension().is_some_and(|e| e == "rkyv"));
     let (mut sim, from) = match saved {
         Some(path) => {
@@ -469,6 +561,13 @@ pub fn bench(target: Option<&PathBuf>, scene: Option<&PathBuf>, steps: u64, warm
         }
     };
     let report = riser::studies::bench::bench(&mut sim, warmup, steps)?;
+    if json {
+        let mut value = report.json();
+        value["scene"] = serde_json::json!(sim.scene().name);
+        value["from"] = serde_json::json!(from);
+        value["time_s"] = serde_json::json!(sim.clock().time);
+        return print_json(&value);
+    }
     say!("scene                {}", sim.scene().name);
     if let Some(checkpoint) = from {
         let t = sim.clock().time;

@@ -58,6 +58,10 @@ pub enum Command {
     Inspect {
         /// A checkpoint file, or a run directory (its newest checkpoint).
         path: PathBuf,
+        /// Print the result as JSON on stdout (errors stay text on stderr, with a
+        /// non-zero exit).
+        #[arg(long)]
+        json: bool,
     },
     /// Draw a 20 d slab of a checkpoint's particles (x-y plane, y up) as a PNG, coloured
     /// by vertical velocity or by agglomerate, with an enlarged inset.
@@ -86,6 +90,10 @@ pub enum Command {
         /// Accept a time step that resolves a 1 m/s collision in fewer than 10 steps.
         #[arg(long)]
         force: bool,
+        /// Print the result as JSON on stdout (errors stay text on stderr, with a
+        /// non-zero exit).
+        #[arg(long)]
+        json: bool,
     },
     /// One head-on binary collision of the scene's material: stuck or rebound.
     Collide {
@@ -94,6 +102,10 @@ pub enum Command {
         speed: f64,
         #[command(flatten)]
         material: MaterialArgs,
+        /// Print the result as JSON on stdout (errors stay text on stderr, with a
+        /// non-zero exit).
+        #[arg(long)]
+        json: bool,
     },
     /// Find the capture speed v_a,crit by bisection with the engine itself, or with
     /// --breakage the singlet-doublet breakage speed v_b,crit (physics.md §8.2).
@@ -113,6 +125,10 @@ pub enum Command {
         /// Seed of the breakage survey's configurations.
         #[arg(long, default_value_t = 1, requires = "breakage")]
         seed: u64,
+        /// Print the result as JSON on stdout (errors stay text on stderr, with a
+        /// non-zero exit).
+        #[arg(long)]
+        json: bool,
     },
     /// Time-averaged diagnostics of runs over their steady window (D, A, a, T_i, <v_i>,
     /// psi_a, psi_b and the paper's Eq. 1), as a table and as figures (PNG and SVG).
@@ -130,6 +146,10 @@ pub enum Command {
         /// standard error) to this CSV file.
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Print the result as JSON on stdout (errors stay text on stderr, with a
+        /// non-zero exit).
+        #[arg(long)]
+        json: bool,
     },
     /// Run a family of scenes one after another into <out>/<scene name>, resuming the
     /// unfinished and skipping the finished: give the same command again after a stop.
@@ -184,6 +204,10 @@ pub enum Command {
         /// Untimed steps before timing.
         #[arg(long, default_value_t = 200)]
         warmup: u64,
+        /// Print the result as JSON on stdout (errors stay text on stderr, with a
+        /// non-zero exit).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -238,7 +262,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             commands::run(scene.as_ref(), out, force, overwrite, &control)
         }
         Command::Resume { dir, scene, control } => commands::resume(&dir, scene.as_ref(), &control),
-        Command::Inspect { path } => commands::inspect(&path),
+        Command::Inspect { path, json } => commands::inspect(&path, json),
         Command::Snapshot { path, colour, thickness_d, out, bond_time, scene } => {
             commands::snapshot(riser::figures::snapshot::SnapshotRequest {
                 path,
@@ -249,19 +273,23 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 bond_time,
             })
         }
-        Command::Check { scene, force } => commands::check(scene.as_ref(), force),
-        Command::Collide { speed, material } => commands::collide(speed, &material),
-        Command::Threshold { material, tolerance, breakage: true, samples, seed } => {
-            commands::breakage(&material, samples, seed, tolerance)
+        Command::Check { scene, force, json } => commands::check(scene.as_ref(), force, json),
+        Command::Collide { speed, material, json } => commands::collide(speed, &material, json),
+        Command::Threshold { material, tolerance, breakage: true, samples, seed, json } => {
+            commands::breakage(&material, samples, seed, tolerance, json)
         }
-        Command::Threshold { material, tolerance, breakage: false, .. } => commands::threshold(&material, tolerance),
-        Command::Analyze { dirs, out, no_figures, csv } => commands::analyze(&dirs, out, no_figures, csv.as_deref()),
+        Command::Threshold { material, tolerance, breakage: false, json, .. } => {
+            commands::threshold(&material, tolerance, json)
+        }
+        Command::Analyze { dirs, out, no_figures, csv, json } => {
+            commands::analyze(&dirs, out, no_figures, csv.as_deref(), json)
+        }
         Command::Sweep { scenes, family, out, control } => commands::sweep(&scenes, family, &out, &control),
         Command::Tradeoff { scene, knob, window, from, tolerance, out } => {
             commands::tradeoff(scene.as_ref(), knob, window, from.as_deref(), &tolerance, &out)
         }
-        Command::Bench { target, scene, steps, warmup } => {
-            commands::bench(target.as_ref(), scene.as_ref(), steps, warmup)
+        Command::Bench { target, scene, steps, warmup, json } => {
+            commands::bench(target.as_ref(), scene.as_ref(), steps, warmup, json)
         }
     }
 }

@@ -4,13 +4,34 @@ use crate::run::state::open_state;
 use crate::run::RunDir;
 use crate::scene::Scene;
 use riser_checkpoints::{Checkpoint, CheckpointError};
-use std::fmt::Write;
 use std::path::Path;
 
-/// The report for a checkpoint file, or for a run directory's newest checkpoint that
+/// A checkpoint's vital numbers (SI units), as `riser inspect` prints them.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Inspection {
+    pub checkpoint: std::path::PathBuf,
+    pub step: u64,
+    /// Simulated time [s].
+    pub time: f64,
+    pub particles: usize,
+    /// Kinetic energy per direction [J].
+    pub kinetic_energy: [f64; 3],
+    /// Total momentum of the particles [kg m/s].
+    pub momentum: [f64; 3],
+    pub contacts: usize,
+    pub collisions: u64,
+    /// The scene's physics hash, 16 hex digits.
+    pub physics_hash: String,
+    /// The file's size [bytes].
+    pub bytes: usize,
+    /// Why each newer checkpoint of the run directory was skipped, newest first.
+    pub skipped: Vec<String>,
+}
+
+/// The inspection of a checkpoint file, or of a run directory's newest checkpoint that
 /// opens and holds a possible state, saying which newer ones it skipped and why. The
 /// state is checked against the run's own scene when the path lies in a run directory.
-pub fn report(path: &Path) -> Result<String, CheckpointError> {
+pub fn inspect(path: &Path) -> Result<Inspection, CheckpointError> {
     let scene = RunDir::containing(path).and_then(|run| Scene::load(&run.own_scene_file()).ok());
     let candidates = if path.is_dir() {
         let folder = RunDir::checkpoint_folder_of(path);
@@ -28,45 +49,59 @@ pub fn report(path: &Path) -> Result<String, CheckpointError> {
     };
     let mut skipped = Vec::new();
     for candidate in candidates {
-        match Checkpoint::open(&candidate).and_then(|c| describe(&c, scene.as_ref(), &skipped)) {
-            Ok(text) => return Ok(text),
+        match Checkpoint::open(&candidate).and_then(|c| describe(&c, scene.as_ref())) {
+            Ok(mut found) => {
+                found.skipped = skipped.iter().map(ToString::to_string).collect();
+                return Ok(found);
+            }
             Err(e) => skipped.push(e),
         }
     }
     Err(skipped.remove(0))
 }
 
-/// The report of one opened checkpoint, after the newer ones `skipped`.
-fn describe(
-    checkpoint: &Checkpoint,
-    scene: Option<&Scene>,
-    skipped: &[CheckpointError],
-) -> Result<String, CheckpointError> {
+/// The inspection of one opened checkpoint.
+fn describe(checkpoint: &Checkpoint, scene: Option<&Scene>) -> Result<Inspection, CheckpointError> {
     let state = open_state(checkpoint, scene)?;
     let meta = checkpoint.meta();
-    let (energy, momentum) = state.energy_and_momentum();
-    let n = state.particle_count();
-    let bytes = checkpoint.payload().len() + riser_checkpoints::HEADER_LEN;
-    let mut s = String::new();
-    let _ = writeln!(s, "checkpoint           {}", checkpoint.path().display());
-    let _ = writeln!(s, "step                 {}", meta.step);
-    let _ = writeln!(s, "time                 {:.9e} s", meta.time);
-    let _ = writeln!(s, "particles            {n}");
-    let _ = writeln!(
-        s,
-        "kinetic energy       {:.9e} J  ([{:.4e}, {:.4e}, {:.4e}])",
-        energy.iter().sum::<f64>(),
-        energy[0],
-        energy[1],
-        energy[2]
-    );
-    let _ = writeln!(s, "total momentum       [{:.6e}, {:.6e}, {:.6e}] kg m/s", momentum[0], momentum[1], momentum[2]);
-    let _ = writeln!(s, "contacts             {}", state.contacts.len());
-    let _ = writeln!(s, "collisions so far    {}", state.collisions.to_native());
-    let _ = writeln!(s, "scene physics hash   {:016x}", meta.scene_hash);
-    let _ = write!(s, "size                 {bytes} bytes ({:.1} per particle)", bytes as f64 / n.max(1) as f64);
-    for e in skipped {
-        let _ = write!(s, "\nskipped (newer)      {e}");
+    let (kinetic_energy, momentum) = state.energy_and_momentum();
+    Ok(Inspection {
+        checkpoint: checkpoint.path().to_path_buf(),
+        step: meta.step,
+        time: meta.time,
+        particles: state.particle_count(),
+        kinetic_energy,
+        momentum,
+        contacts: state.contacts.len(),
+        collisions: state.collisions.to_native(),
+        physics_hash: format!("{:016x}", meta.scene_hash),
+        bytes: checkpoint.payload().len() + riser_checkpoints::HEADER_LEN,
+        skipped: Vec::new(),
+    })
+}
+
+impl std::fmt::Display for Inspection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [ex, ey, ez] = self.kinetic_energy;
+        let [px, py, pz] = self.momentum;
+        writeln!(f, "checkpoint           {}", self.checkpoint.display())?;
+        writeln!(f, "step                 {}", self.step)?;
+        writeln!(f, "time                 {:.9e} s", self.time)?;
+        writeln!(f, "particles            {}", self.particles)?;
+        writeln!(f, "kinetic energy       {:.9e} J  ([{ex:.4e}, {ey:.4e}, {ez:.4e}])", ex + ey + ez)?;
+        writeln!(f, "total momentum       [{px:.6e}, {py:.6e}, {pz:.6e}] kg m/s")?;
+        writeln!(f, "contacts             {}", self.contacts)?;
+        writeln!(f, "collisions so far    {}", self.collisions)?;
+        writeln!(f, "scene physics hash   {}", self.physics_hash)?;
+        write!(
+            f,
+            "size                 {} bytes ({:.1} per particle)",
+            self.bytes,
+            self.bytes as f64 / self.particles.max(1) as f64
+        )?;
+        for e in &self.skipped {
+            write!(f, "\nskipped (newer)      {e}")?;
+        }
+        Ok(())
     }
-    Ok(s)
 }

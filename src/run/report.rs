@@ -489,3 +489,48 @@ pub fn family_csv(runs: &[RunReport], path: &Path) -> Result<(), ReportError> {
     }
     w.flush().map_err(io)
 }
+
+/// Runs as JSON for `riser analyze --json`: per run its window, every time average with
+/// its block-averaging standard error (`{"mean", "stderr"}`, null where undefined), the
+/// window's collisions and the Eq. 1 model (ψ and Eq. 1 with binomial errors from the
+/// impact counts; the tagged variant without errors).
+#[must_use]
+pub fn json(runs: &[RunReport]) -> serde_json::Value {
+    use serde_json::json;
+    let value = |a: Average| json!({ "mean": a.mean, "stderr": a.stderr });
+    let axes = |a: &[Average; 3]| json!({ "x": value(a[0]), "y": value(a[1]), "z": value(a[2]) });
+    let reports: Vec<serde_json::Value> = runs
+        .iter()
+        .map(|r| {
+            let model = model_with_errors(r).map(|[psi_a, psi_b, eq1]| {
+                json!({ "psi_a": value(psi_a), "psi_b": value(psi_b), "predicted_A": value(eq1) })
+            });
+            let tagged =
+                r.tagged_model.map(|m| json!({ "psi_a": m.psi_a, "psi_b": m.psi_b, "predicted_A": m.predicted_a }));
+            json!({
+                "name": r.name,
+                "dir": r.dir,
+                "width_d": r.width_d,
+                "bond_number": r.bond_number,
+                "diameter_m": r.diameter,
+                "window_s": [r.window.0, r.window.1],
+                "samples": r.samples,
+                "D": value(r.d),
+                "A": value(r.a),
+                "a": value(r.mean_size),
+                "granular_temperature_m2_s2": axes(&r.temperature),
+                "mean_velocity_m_s": axes(&r.velocity),
+                "collisions": {
+                    "all": r.impacts.all.count(),
+                    "singlet_singlet": r.impacts.singlet_singlet.count(),
+                    "singlet_doublet": r.impacts.singlet_doublet.count(),
+                },
+                "v_a_crit_m_s": r.v_a_crit,
+                "v_b_crit_m_s": r.v_b_crit,
+                "model": model,
+                "tagged_model": tagged,
+            })
+        })
+        .collect();
+    json!({ "runs": reports })
+}

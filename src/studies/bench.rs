@@ -129,3 +129,58 @@ impl std::fmt::Display for BenchReport {
         )
     }
 }
+
+impl BenchReport {
+    /// The report as JSON for `riser bench --json`: times in seconds per DEM step (the
+    /// gas stages per fluid step), rates in particle-steps per second.
+    #[must_use]
+    pub fn json(&self) -> serde_json::Value {
+        use serde_json::json;
+        let per_step = |d: Duration| d.as_secs_f64() / self.steps.max(1) as f64;
+        let t = &self.timers;
+        let gas = self.gas.map(|(timers, cells)| {
+            let steps = timers.fluid_steps.max(1) as f64;
+            let stages: serde_json::Map<String, serde_json::Value> = timers
+                .stages()
+                .into_iter()
+                .map(|(name, d)| (name.to_string(), json!(d.as_secs_f64() / steps)))
+                .collect();
+            json!({
+                "cells": cells,
+                "fluid_steps": timers.fluid_steps,
+                "seconds_per_fluid_step": timers.total().as_secs_f64() / steps,
+                "ns_per_cell": 1e9 * timers.total().as_secs_f64() / (steps * cells.max(1) as f64),
+                "pressure_iterations_per_step": timers.iterations_per_step(),
+                "stages_seconds_per_fluid_step": stages,
+            })
+        });
+        let multirate = self.multirate.map(|m| {
+            json!({
+                "active_fraction": m.active_fraction(),
+                "intervals": m.intervals,
+                "woken": m.woken,
+                "uncovered": m.uncovered,
+            })
+        });
+        json!({
+            "particles": self.particles,
+            "threads": self.threads,
+            "steps": self.steps,
+            "wall_s": self.wall.as_secs_f64(),
+            "particle_steps_per_s": self.particle_steps_per_second,
+            "stages_seconds_per_step": {
+                "cell_rebuild": per_step(t.rebuild),
+                "pair_forces": per_step(t.pair_forces),
+                "contact_history": per_step(t.history),
+                "integration": per_step(t.integrate),
+                "free_flight": per_step(t.free_flight),
+            },
+            "rebuilds": t.rebuilds,
+            "candidate_pairs": self.candidate_pairs,
+            "contacts": self.contacts,
+            "heap_bytes_per_particle": self.heap_bytes as f64 / self.particles.max(1) as f64,
+            "multirate": multirate,
+            "gas": gas,
+        })
+    }
+}

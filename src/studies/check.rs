@@ -4,7 +4,6 @@ use crate::analysis::formulas::capture_speed_formula;
 use crate::scene::{FluidLimits, NormalLawSpec, Scene, TimeStepRule, FLUID_CFL, MIN_STEPS_PER_COLLISION};
 use riser_kernels::contact::Hertz;
 use riser_kernels::coupling::MIN_GAS_FRACTION;
-use std::fmt::Write;
 
 /// The peak memory of a run (its VmHWM, which falls while the final checkpoint is
 /// written: the state, its serialised copy and the write buffer) as
@@ -60,143 +59,318 @@ pub fn refuse_beyond_memory(scene: &Scene) -> Result<(), String> {
     }
 }
 
-/// A human-readable report of a scene's derived numbers.
+/// The contact law's derived numbers.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ContactNumbers {
+    /// `hertz` or `linear`.
+    pub law: &'static str,
+    pub restitution: f64,
+    /// Hertz: the damping model, K_h [N/m^1.5], α and η_0 [N s/m^1.25].
+    pub damping: Option<String>,
+    pub hertz_stiffness: Option<f64>,
+    pub alpha: Option<f64>,
+    pub eta_0: Option<f64>,
+    /// Linear: the spring stiffness [N/m].
+    pub linear_stiffness: Option<f64>,
+    /// (impact speed [m/s], collision time [s]) at 0.5, 5 and 50 cm/s.
+    pub collision_times: [(f64, f64); 3],
+}
+
+/// The cohesion's derived numbers.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CohesionNumbers {
+    /// Square-force F_c [N].
+    pub force: f64,
+    pub bond_number: f64,
+    /// The closed-form capture speed v_a,crit [m/s] and its c(e), for the Hertz law.
+    pub capture_speed_formula: Option<f64>,
+    pub c: Option<f64>,
+}
+
+/// The gas phase's derived numbers; limits that do not bind are `None`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GasNumbers {
+    pub density: f64,
+    pub viscosity: f64,
+    pub superficial_velocity: Option<f64>,
+    pub drag: String,
+    pub coupling: String,
+    pub cells: [usize; 3],
+    pub cell_size: f64,
+    pub cell_size_d: f64,
+    pub cell_per_particle_volume: f64,
+    pub dt: f64,
+    pub dem_steps_per_fluid_step: f64,
+    pub cfl_limit: Option<f64>,
+    pub viscous_limit: Option<f64>,
+    pub displacement_limit: Option<f64>,
+    /// Interstitial |u| + Stokes slip, and the Stokes slip [m/s].
+    pub limit_speed: f64,
+    pub stokes_slip: f64,
+    pub pressure_max_iterations: usize,
+    /// Stokes τ_p [s] and the coupling interval dt_f / τ_p.
+    pub stokes_time: f64,
+    pub coupling_ratio: f64,
+}
+
+/// A scene's derived numbers in SI units, as `riser check` prints them (and `--json`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Derived {
+    pub scene: String,
+    pub particles: usize,
+    pub solid_fraction: f64,
+    pub box_size: [f64; 3],
+    pub box_size_d: [f64; 3],
+    pub particle_mass: f64,
+    pub contact: ContactNumbers,
+    pub cohesion: Option<CohesionNumbers>,
+    pub gravity: Option<[f64; 3]>,
+    pub gas: Option<GasNumbers>,
+    pub dt: f64,
+    /// How the time step was set: `given`, or the collision-time fraction.
+    pub dt_rule: String,
+    pub steps_per_collision_at_1_m_s: f64,
+    pub steps_per_collision_at_5_cm_s: f64,
+    pub min_steps_per_collision: f64,
+    pub duration: f64,
+    pub steps: f64,
+    pub skin: f64,
+    pub cutoff: f64,
+    /// With multi-rate DEM: the estimated sub-stepped fraction and the fastest grain
+    /// [m/s] it assumes.
+    pub multirate: Option<(f64, f64)>,
+    /// Estimated peak memory and this machine's [bytes].
+    pub memory_estimate: f64,
+    pub machine_memory: Option<f64>,
+}
+
+/// The derived numbers of `scene`.
 #[must_use]
-pub fn report(scene: &Scene) -> String {
-    let mut s = String::new();
+pub fn derived(scene: &Scene) -> Derived {
     let m = scene.particle_mass();
     let (r_eff, m_eff) = (scene.diameter / 4.0, m / 2.0);
-    let _ = writeln!(s, "scene                 {}", scene.name);
-    let _ =
-        writeln!(s, "particles             {} (solid fraction {:.5})", scene.particle_count, scene.solid_fraction());
-    let _ = writeln!(
-        s,
-        "box                   {:.4e} x {:.4e} x {:.4e} m ({:.1} x {:.1} x {:.1} d)",
-        scene.box_size[0],
-        scene.box_size[1],
-        scene.box_size[2],
-        scene.box_size[0] / scene.diameter,
-        scene.box_size[1] / scene.diameter,
-        scene.box_size[2] / scene.diameter
-    );
-    let _ = writeln!(s, "particle mass         {m:.5e} kg");
-    match scene.normal_law {
+    let collision_times = [0.005, 0.05, 0.5].map(|v| (v, scene.collision_time(v)));
+    let contact = match scene.normal_law {
         NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } => {
             let alpha = damping.alpha(scene.restitution);
-            let h = Hertz::same_material(youngs_modulus, poisson_ratio, alpha);
-            let k = h.stiffness(r_eff);
-            let _ = writeln!(s, "contact               Hertz, damping {damping:?}, e = {}", scene.restitution);
-            let _ = writeln!(s, "K_h                   {k:.5e} N/m^1.5");
-            let _ =
-                writeln!(s, "eta_0                 {:.5e} N s/m^1.25 (alpha = {alpha:.6})", alpha * (m_eff * k).sqrt());
-        }
-        NormalLawSpec::Linear { stiffness } => {
-            let _ = writeln!(
-                s,
-                "contact               linear spring-dashpot, k = {stiffness:.5e} N/m, e = {}",
-                scene.restitution
-            );
-        }
-    }
-    for v in [0.005, 0.05, 0.5] {
-        let _ = writeln!(s, "collision time {:>4} cm/s  {:.4e} s", v * 100.0, scene.collision_time(v));
-    }
-    match (scene.cohesion_force, scene.bond_number()) {
-        (Some(f), Some(bo)) => {
-            let _ = writeln!(s, "cohesion              square-force, F_c = {f:.4e} N, Bond number {bo:.2}");
-            if let Some(t) = capture_speed_formula(scene) {
-                let _ = writeln!(s, "v_a,crit (formula)    {:.5} cm/s (c = {:.4})", 100.0 * t.speed, t.c);
+            let k = Hertz::same_material(youngs_modulus, poisson_ratio, alpha).stiffness(r_eff);
+            ContactNumbers {
+                law: "hertz",
+                restitution: scene.restitution,
+                damping: Some(format!("{damping:?}")),
+                hertz_stiffness: Some(k),
+                alpha: Some(alpha),
+                eta_0: Some(alpha * (m_eff * k).sqrt()),
+                linear_stiffness: None,
+                collision_times,
             }
         }
-        _ => {
-            let _ = writeln!(s, "cohesion              none");
+        NormalLawSpec::Linear { stiffness } => ContactNumbers {
+            law: "linear",
+            restitution: scene.restitution,
+            damping: None,
+            hertz_stiffness: None,
+            alpha: None,
+            eta_0: None,
+            linear_stiffness: Some(stiffness),
+            collision_times,
+        },
+    };
+    let cohesion = match (scene.cohesion_force, scene.bond_number()) {
+        (Some(force), Some(bond_number)) => {
+            let formula = capture_speed_formula(scene);
+            Some(CohesionNumbers {
+                force,
+                bond_number,
+                capture_speed_formula: formula.map(|f| f.speed),
+                c: formula.map(|f| f.c),
+            })
         }
-    }
-    let _ = writeln!(s, "gravity               {}", scene.gravity.map_or("none".into(), |g| format!("{g:?} m/s^2")));
-    if let Some(gas) = &scene.gas {
-        let [nx, ny, nz] = gas.cells(scene.box_size);
-        let h = gas.cell_size;
+        _ => None,
+    };
+    let gas = scene.gas.as_ref().map(|gas| {
         let limits = FluidLimits::new(scene, gas);
-        let tau = scene.density * scene.diameter.powi(2) / (18.0 * gas.viscosity);
-        let seconds = |t: f64| if t.is_finite() { format!("{t:.4e} s") } else { "none".to_string() };
-        let _ = writeln!(
-            s,
-            "gas                   rho_g = {} kg/m^3, mu_g = {:e} Pa s, U = {:?} m/s, drag {:?}, {:?}",
-            gas.density, gas.viscosity, gas.superficial_velocity, gas.drag, gas.coupling
-        );
-        let _ = writeln!(
-            s,
-            "gas grid              {nx} x {ny} x {nz} cells of {h:.4e} m ({:.2} d); cell / particle volume {:.2}",
-            h / scene.diameter,
-            h.powi(3) / (std::f64::consts::PI / 6.0 * scene.diameter.powi(3))
-        );
-        let _ = writeln!(s, "fluid dt              {:.4e} s = {:.1} DEM steps", gas.dt, gas.dt / scene.dt);
-        let _ = writeln!(
-            s,
-            "  CFL limit ({FLUID_CFL})     {} at the interstitial |u| + Stokes slip = {:.3} m/s",
-            seconds(limits.advection),
-            limits.speed
-        );
-        let _ = writeln!(
-            s,
-            "  viscous limit       {} (eps_g rho_g dx^2 / (6 mu_g) at eps_g = {MIN_GAS_FRACTION})",
-            seconds(limits.viscous)
-        );
-        let _ = writeln!(
-            s,
-            "  displacement limit  {} (particles move < 0.2 dx at the Stokes slip {:.3} m/s)",
-            seconds(limits.displacement),
-            limits.slip
-        );
-        let _ = writeln!(
-            s,
-            "  (scene loading refuses a gas.dt above the smallest; pressure solves stop the run after {} iterations)",
-            scene.pressure_max_iterations
-        );
-        let _ = writeln!(s, "coupling interval     dt_f / tau_p = {:.3e} (Stokes tau_p = {:.4} s)", gas.dt / tau, tau);
-    }
-    let rule = match scene.dt_rule {
+        let stokes_time = scene.density * scene.diameter.powi(2) / (18.0 * gas.viscosity);
+        let finite = |t: f64| t.is_finite().then_some(t);
+        GasNumbers {
+            density: gas.density,
+            viscosity: gas.viscosity,
+            superficial_velocity: gas.superficial_velocity,
+            drag: format!("{:?}", gas.drag),
+            coupling: format!("{:?}", gas.coupling),
+            cells: gas.cells(scene.box_size),
+            cell_size: gas.cell_size,
+            cell_size_d: gas.cell_size / scene.diameter,
+            cell_per_particle_volume: gas.cell_size.powi(3) / (std::f64::consts::PI / 6.0 * scene.diameter.powi(3)),
+            dt: gas.dt,
+            dem_steps_per_fluid_step: gas.dt / scene.dt,
+            cfl_limit: finite(limits.advection),
+            viscous_limit: finite(limits.viscous),
+            displacement_limit: finite(limits.displacement),
+            limit_speed: limits.speed,
+            stokes_slip: limits.slip,
+            pressure_max_iterations: scene.pressure_max_iterations,
+            stokes_time,
+            coupling_ratio: gas.dt / stokes_time,
+        }
+    });
+    let dt_rule = match scene.dt_rule {
         TimeStepRule::Absolute => "given".to_string(),
         TimeStepRule::CollisionFraction { fraction, reference_speed } => {
             format!("{fraction} x collision time at {reference_speed} m/s")
         }
     };
-    let _ = writeln!(s, "dt                    {:.4e} s ({rule})", scene.dt);
-    let _ = writeln!(
-        s,
-        "steps per collision   {:.1} at 1 m/s, {:.1} at 5 cm/s (minimum allowed at 1 m/s: {MIN_STEPS_PER_COLLISION})",
-        scene.steps_per_fast_collision(),
-        scene.collision_time(0.05) / scene.dt
-    );
-    let _ = writeln!(s, "duration              {} s = {} steps", scene.duration, (scene.duration / scene.dt).round());
-    let _ = writeln!(
-        s,
-        "skin                  {:.4e} m ({:.2} d), cutoff {:.4e} m",
-        scene.skin,
-        scene.skin / scene.diameter,
-        scene.neighbour_cutoff()
-    );
-    if scene.multirate {
-        // The fastest grain: 4.5 standard deviations of the initial temperature, or, for
-        // grains starting at rest in gas, 0.5 m/s (developed riser flow here reaches
-        // about that: <v_y> 0.15 m/s plus fluctuations of 0.05 m/s, measured at W = 30 d).
+    // The fastest grain: 4.5 standard deviations of the initial temperature, or, for
+    // grains starting at rest in gas, 0.5 m/s (developed riser flow here reaches about
+    // that: <v_y> 0.15 m/s plus fluctuations of 0.05 m/s, measured at W = 30 d).
+    let multirate = scene.multirate.then(|| {
         let fastest = match (scene.granular_temperature, scene.gas) {
             (Some(t), _) => 4.5 * t.sqrt(),
             (None, Some(_)) => 0.5,
             (None, None) => 0.0,
         };
-        let _ = writeln!(
-            s,
-            "multirate             on: about {:.1}% of grains sub-stepped per interval with the fastest at {fastest} m/s \
-             (plus those in agglomerates)",
-            100.0 * crate::sim::multirate::estimated_active_fraction(scene, fastest)
-        );
-    } else {
-        let _ = writeln!(s, "multirate             off: every grain sub-stepped");
+        (crate::sim::multirate::estimated_active_fraction(scene, fastest), fastest)
+    });
+    Derived {
+        scene: scene.name.clone(),
+        particles: scene.particle_count,
+        solid_fraction: scene.solid_fraction(),
+        box_size: scene.box_size,
+        box_size_d: scene.box_size.map(|l| l / scene.diameter),
+        particle_mass: m,
+        contact,
+        cohesion,
+        gravity: scene.gravity,
+        gas,
+        dt: scene.dt,
+        dt_rule,
+        steps_per_collision_at_1_m_s: scene.steps_per_fast_collision(),
+        steps_per_collision_at_5_cm_s: scene.collision_time(0.05) / scene.dt,
+        min_steps_per_collision: MIN_STEPS_PER_COLLISION,
+        duration: scene.duration,
+        steps: (scene.duration / scene.dt).round(),
+        skin: scene.skin,
+        cutoff: scene.neighbour_cutoff(),
+        multirate,
+        memory_estimate: memory_estimate(scene),
+        machine_memory: machine_memory(),
     }
-    let _ = write!(s, "memory estimate       {:.1} MB at the peak", memory_estimate(scene) / 1e6);
-    if let Some(have) = machine_memory() {
-        let _ = write!(s, " (this machine has {:.1} MB)", have / 1e6);
+}
+
+/// A human-readable report of a scene's derived numbers.
+#[must_use]
+pub fn report(scene: &Scene) -> String {
+    derived(scene).to_string()
+}
+
+impl std::fmt::Display for Derived {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let d = self.box_size[0] / self.box_size_d[0];
+        let [lx, ly, lz] = self.box_size;
+        let [wx, wy, wz] = self.box_size_d;
+        writeln!(f, "scene                 {}", self.scene)?;
+        writeln!(f, "particles             {} (solid fraction {:.5})", self.particles, self.solid_fraction)?;
+        writeln!(f, "box                   {lx:.4e} x {ly:.4e} x {lz:.4e} m ({wx:.1} x {wy:.1} x {wz:.1} d)")?;
+        writeln!(f, "particle mass         {:.5e} kg", self.particle_mass)?;
+        let c = &self.contact;
+        match (c.hertz_stiffness, c.alpha, c.eta_0, c.linear_stiffness) {
+            (Some(k), Some(alpha), Some(eta), _) => {
+                let damping = c.damping.as_deref().unwrap_or("");
+                writeln!(f, "contact               Hertz, damping {damping}, e = {}", c.restitution)?;
+                writeln!(f, "K_h                   {k:.5e} N/m^1.5")?;
+                writeln!(f, "eta_0                 {eta:.5e} N s/m^1.25 (alpha = {alpha:.6})")?;
+            }
+            (_, _, _, Some(k)) => {
+                writeln!(f, "contact               linear spring-dashpot, k = {k:.5e} N/m, e = {}", c.restitution)?;
+            }
+            _ => {}
+        }
+        for (v, t) in c.collision_times {
+            writeln!(f, "collision time {:>4} cm/s  {t:.4e} s", v * 100.0)?;
+        }
+        match &self.cohesion {
+            Some(co) => {
+                writeln!(
+                    f,
+                    "cohesion              square-force, F_c = {:.4e} N, Bond number {:.2}",
+                    co.force, co.bond_number
+                )?;
+                if let (Some(speed), Some(c)) = (co.capture_speed_formula, co.c) {
+                    writeln!(f, "v_a,crit (formula)    {:.5} cm/s (c = {c:.4})", 100.0 * speed)?;
+                }
+            }
+            None => writeln!(f, "cohesion              none")?,
+        }
+        writeln!(f, "gravity               {}", self.gravity.map_or("none".into(), |g| format!("{g:?} m/s^2")))?;
+        if let Some(g) = &self.gas {
+            let [nx, ny, nz] = g.cells;
+            let seconds = |t: Option<f64>| t.map_or("none".to_string(), |t| format!("{t:.4e} s"));
+            writeln!(
+                f,
+                "gas                   rho_g = {} kg/m^3, mu_g = {:e} Pa s, U = {:?} m/s, drag {}, {}",
+                g.density, g.viscosity, g.superficial_velocity, g.drag, g.coupling
+            )?;
+            writeln!(
+                f,
+                "gas grid              {nx} x {ny} x {nz} cells of {:.4e} m ({:.2} d); cell / particle volume {:.2}",
+                g.cell_size, g.cell_size_d, g.cell_per_particle_volume
+            )?;
+            writeln!(f, "fluid dt              {:.4e} s = {:.1} DEM steps", g.dt, g.dem_steps_per_fluid_step)?;
+            writeln!(
+                f,
+                "  CFL limit ({FLUID_CFL})     {} at the interstitial |u| + Stokes slip = {:.3} m/s",
+                seconds(g.cfl_limit),
+                g.limit_speed
+            )?;
+            writeln!(
+                f,
+                "  viscous limit       {} (eps_g rho_g dx^2 / (6 mu_g) at eps_g = {MIN_GAS_FRACTION})",
+                seconds(g.viscous_limit)
+            )?;
+            writeln!(
+                f,
+                "  displacement limit  {} (particles move < 0.2 dx at the Stokes slip {:.3} m/s)",
+                seconds(g.displacement_limit),
+                g.stokes_slip
+            )?;
+            writeln!(
+                f,
+                "  (scene loading refuses a gas.dt above the smallest; pressure solves stop the run after {} iterations)",
+                g.pressure_max_iterations
+            )?;
+            writeln!(
+                f,
+                "coupling interval     dt_f / tau_p = {:.3e} (Stokes tau_p = {:.4} s)",
+                g.coupling_ratio, g.stokes_time
+            )?;
+        }
+        writeln!(f, "dt                    {:.4e} s ({})", self.dt, self.dt_rule)?;
+        writeln!(
+            f,
+            "steps per collision   {:.1} at 1 m/s, {:.1} at 5 cm/s (minimum allowed at 1 m/s: {})",
+            self.steps_per_collision_at_1_m_s, self.steps_per_collision_at_5_cm_s, self.min_steps_per_collision
+        )?;
+        writeln!(f, "duration              {} s = {} steps", self.duration, self.steps)?;
+        writeln!(
+            f,
+            "skin                  {:.4e} m ({:.2} d), cutoff {:.4e} m",
+            self.skin,
+            self.skin / d,
+            self.cutoff
+        )?;
+        match self.multirate {
+            Some((fraction, fastest)) => writeln!(
+                f,
+                "multirate             on: about {:.1}% of grains sub-stepped per interval with the fastest at {fastest} \
+                 m/s (plus those in agglomerates)",
+                100.0 * fraction
+            )?,
+            None => writeln!(f, "multirate             off: every grain sub-stepped")?,
+        }
+        write!(f, "memory estimate       {:.1} MB at the peak", self.memory_estimate / 1e6)?;
+        if let Some(have) = self.machine_memory {
+            write!(f, " (this machine has {:.1} MB)", have / 1e6)?;
+        }
+        Ok(())
     }
-    s
 }
