@@ -3,9 +3,12 @@
 //! time series and the scene. The run is resumed from an earlier checkpoint on the way,
 //! so the snapshot collections are checked across a resume too.
 //!
-//! Needs python3 with meshio, vtk and pandas; `.ci/run` installs them and sets
-//! RISER_CLIENTS=required, so there a missing package fails the test. Elsewhere the test
-//! says it was skipped and passes.
+//! `riser export` of the last checkpoint is read too: CSV by pandas, VTU by meshio, the
+//! LAMMPS data file by LAMMPS itself (its PyPI module).
+//!
+//! Needs python3 with meshio, vtk and pandas (and lammps with mpich for the data file);
+//! `.ci/run` installs them and sets RISER_CLIENTS=required, so there a missing package
+//! fails the test. Elsewhere the test says what it skipped and passes.
 
 mod common;
 
@@ -59,6 +62,14 @@ fn pandas_meshio_and_vtk_read_a_resumed_run_as_riser_wrote_it() {
     let (ok, _, stderr) = riser(&["resume", run.to_str().unwrap()]);
     assert!(ok, "{stderr}");
 
+    // The last checkpoint (t = 1 ms, the last row) in the formats other tools read.
+    let exported = dir.join("exported");
+    std::fs::create_dir_all(&exported).unwrap();
+    for name in ["state.csv", "state.vtu", "state.data"] {
+        let (ok, _, stderr) = riser(&["export", run.to_str().unwrap(), "--to", exported.join(name).to_str().unwrap()]);
+        assert!(ok, "{name}: {stderr}");
+    }
+
     let [lx, ly, lz] = scene.box_size.map(|l| l.to_string());
     let gas = scene.gas.as_ref().expect("the default scene has gas");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/clients/read_run.py");
@@ -69,9 +80,15 @@ fn pandas_meshio_and_vtk_read_a_resumed_run_as_riser_wrote_it() {
         .args(["--diameter", &scene.diameter.to_string(), "--density", &scene.density.to_string()])
         .args(["--box", &lx, &ly, &lz])
         .args(["--superficial-velocity", &gas.superficial_velocity.expect("U is held").to_string()])
+        .arg("--exported")
+        .arg(&exported)
         .output()
         .unwrap();
     let (stdout, stderr) = (String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
     assert!(output.status.success(), "{stdout}\n{stderr}");
     assert!(stdout.contains("6 particle and 6 gas snapshots"), "{stdout}");
+    if std::env::var("RISER_CLIENTS").is_ok_and(|v| v == "required") {
+        assert!(stdout.contains("reads riser's data file to the bit"), "LAMMPS's check did not run: {stdout}");
+    }
+    eprintln!("{stdout}");
 }

@@ -349,6 +349,22 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), CliError> {
     Ok(())
 }
 
+pub fn export(path: &Path, to: &Path, scene: Option<&PathBuf>) -> Result<(), CliError> {
+    if run::export::Format::of(to).is_none() {
+        return Err(CliError::Argument(format!(
+            "--to {}: riser exports to {} (the extension picks the format)",
+            to.display(),
+            run::export::EXTENSIONS
+        )));
+    }
+    let scene = scene.map(|s| load(Some(s))).transpose()?;
+    let (checkpoint, sim) = run::restore(path, scene, |m| eprintln!("riser: {m}"))?;
+    let format = run::export::export(&sim, to).map_err(|error| CliError::Io { path: to.to_path_buf(), error })?;
+    say!("checkpoint           {} (step {}, t = {:.6} s)", checkpoint.display(), sim.clock().step, sim.clock().time);
+    say!("wrote                {} ({format:?}, {} particles)", to.display(), sim.particles().len());
+    Ok(())
+}
+
 pub fn snapshot(request: riser::figures::snapshot::SnapshotRequest) -> Result<(), CliError> {
     let done = riser::figures::snapshot::snapshot_checkpoint(&request)?;
     say!("checkpoint           {} (step {}, t = {:.6} s)", done.checkpoint.display(), done.step, done.time);

@@ -63,6 +63,18 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Write a saved state for other tools: particles as .vtu (VTK XML), .csv or a
+    /// LAMMPS data file (.data or .lmp: units si, atom_style sphere), the gas as .vti.
+    Export {
+        /// A checkpoint file, or a run directory (its newest valid checkpoint).
+        path: PathBuf,
+        /// The file to write; its extension picks the format.
+        #[arg(long)]
+        to: PathBuf,
+        /// The run's scene, when PATH has no scene.toml beside it.
+        #[arg(long)]
+        scene: Option<PathBuf>,
+    },
     /// Draw a 20 d slab of a checkpoint's particles (x-y plane, y up) as a PNG, coloured
     /// by vertical velocity or by agglomerate, with an enlarged inset.
     Snapshot {
@@ -273,6 +285,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 bond_time,
             })
         }
+        Command::Export { path, to, scene } => commands::export(&path, &to, scene.as_ref()),
         Command::Check { scene, force, json } => commands::check(scene.as_ref(), force, json),
         Command::Collide { speed, material, json } => commands::collide(speed, &material, json),
         Command::Threshold { material, tolerance, breakage: true, samples, seed, json } => {

@@ -4,6 +4,7 @@
 //! layout of the directory they write is [`RunDir`]'s.
 
 pub mod dir;
+pub mod export;
 pub mod inspect;
 pub mod outputs;
 pub mod report;

@@ -5,11 +5,17 @@ the scene) or with the scene's own constants, given on the command line by
 tests/clients.rs. Exits non-zero with a message on the first disagreement.
 
     python3 read_run.py RUN_DIR --particles N --diameter D --density RHO
-        --box LX LY LZ --superficial-velocity U
+        --box LX LY LZ --superficial-velocity U [--exported DIR]
+
+With --exported, DIR holds `riser export` of the run's last checkpoint as state.csv,
+state.vtu and state.data: pandas, meshio and LAMMPS (its Python module, where
+importable) read them and must agree to the bit and with the last time-series row.
 """
 
 import argparse
+import ctypes
 import math
+import os
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -61,6 +67,7 @@ def main():
     ap.add_argument("--density", type=float, required=True)
     ap.add_argument("--box", type=float, nargs=3, required=True)
     ap.add_argument("--superficial-velocity", type=float, required=True)
+    ap.add_argument("--exported", type=Path)
     a = ap.parse_args()
     run, n = a.run, a.particles
     mass = a.density * math.pi * a.diameter**3 / 6.0
@@ -150,8 +157,59 @@ def main():
         check(velocity.shape == (cells, 3) and np.isfinite(velocity).all(), f"{name}: gas velocity")
         field = image.GetFieldData().GetArray("TimeValue")
         close(field.GetValue(0), time, 1e-15, f"{name}: TimeValue against gas.pvd")
+    exported = check_exported(a.exported, series.iloc[-1], n, a.box, mass) if a.exported else ""
     print(f"read_run.py: {len(entries)} particle and {len(gas)} gas snapshots of {n} particles, "
-          f"{len(series)} rows: meshio, VTK and pandas agree with riser")
+          f"{len(series)} rows: meshio, VTK and pandas agree with riser{exported}")
+
+
+def lammps_module():
+    """LAMMPS's Python module, or None. PyPI's wheel links MPICH's libmpi.so.12, which
+    the mpich wheel installs under sys.prefix/lib: load it first so no LD_LIBRARY_PATH
+    is needed."""
+    libmpi = os.path.join(sys.prefix, "lib", "libmpi.so.12")
+    if os.path.exists(libmpi):
+        ctypes.CDLL(libmpi, mode=ctypes.RTLD_GLOBAL)
+    try:
+        from lammps import lammps
+        return lammps
+    except (ImportError, OSError):
+        return None
+
+
+def check_exported(folder, last_row, n, box, mass):
+    """`riser export` of the last checkpoint: CSV, VTU and the LAMMPS data file agree."""
+    table = pd.read_csv(folder / "state.csv")
+    check(len(table) == n and (table["id"] == np.arange(n)).all(), "state.csv: ids are not 0..N")
+    position = table[["x [m]", "y [m]", "z [m]"]].to_numpy()
+    velocity = table[["vx [m/s]", "vy [m/s]", "vz [m/s]"]].to_numpy()
+    mesh = meshio.read(folder / "state.vtu")
+    check(np.array_equal(mesh.points, position), "state.vtu and state.csv: positions differ")
+    check(np.array_equal(mesh.point_data["velocity"], velocity), "state.vtu and state.csv: velocities differ")
+    check(np.array_equal(mesh.point_data["agglomerate"], table["agglomerate"].to_numpy()), "agglomerate labels differ")
+    close(float(mesh.field_data["TimeValue"][0]), last_row["time [s]"], 1e-9, "state.vtu: time against the last row")
+    for k, axis in enumerate("xyz"):
+        close(0.5 * mass * np.sum(velocity[:, k] ** 2), last_row[f"ke_{axis} [J]"], 1e-8, f"state.csv: ke_{axis}")
+    lammps = lammps_module()
+    if lammps is None:
+        check(os.environ.get("RISER_CLIENTS") != "required", "RISER_CLIENTS=required but LAMMPS does not import")
+        return "; LAMMPS not installed (pip install lammps mpich), its check skipped"
+    lmp = lammps(cmdargs=["-log", "none", "-screen", "none"])
+    lmp.commands_string(f"units si\natom_style sphere\nboundary p p p\nread_data {folder / 'state.data'}\nrun 0\n")
+    check(lmp.get_natoms() == n, f"LAMMPS reads {lmp.get_natoms()} atoms")
+    low, high = lmp.extract_box()[:2]
+    check(low == [0.0, 0.0, 0.0] and list(high) == list(box), f"LAMMPS box {low} {high}, not {box}")
+    order = np.argsort(lmp.numpy.extract_atom("id"))
+    check((lmp.numpy.extract_atom("id")[order] == np.arange(1, n + 1)).all(), "LAMMPS ids are not 1..N")
+    check(np.array_equal(lmp.numpy.extract_atom("x")[order], position), "LAMMPS positions differ from riser's")
+    check(np.array_equal(lmp.numpy.extract_atom("v")[order], velocity), "LAMMPS velocities differ from riser's")
+    check(np.array_equal(2 * lmp.numpy.extract_atom("radius")[order], table["diameter [m]"].to_numpy()),
+          "LAMMPS diameters differ")
+    close(float(lmp.numpy.extract_atom("rmass")[0]), mass, 1e-15, "LAMMPS mass from diameter and density")
+    ke = sum(last_row[f"ke_{axis} [J]"] for axis in "xyz")
+    close(lmp.get_thermo("ke"), ke, 1e-8, "LAMMPS's kinetic energy against the time series")
+    version = lmp.version()
+    lmp.close()
+    return f"; LAMMPS {version} reads riser's data file to the bit"
 
 
 if __name__ == "__main__":
