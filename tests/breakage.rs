@@ -150,10 +150,15 @@ fn random_survey_is_deterministic_and_its_median_is_bracketed() {
     let d = doublet(680e-9);
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    let a = one.install(|| d.survey(16, 7, TOL)).unwrap();
-    let b = two.install(|| d.survey(16, 7, TOL)).unwrap();
+    let a = one.install(|| d.survey(16, 7, TOL, &|_, _| {})).unwrap();
+    // Progress is told once per configuration, from the workers, counting to 16.
+    let told = std::sync::Mutex::new(Vec::new());
+    let b = two.install(|| d.survey(16, 7, TOL, &|done, of| told.lock().unwrap().push((done, of)))).unwrap();
     assert_eq!(a, b, "the same seed gave different surveys on 1 and 2 threads");
-    let other = d.survey(16, 8, TOL).unwrap();
+    let mut told = told.into_inner().unwrap();
+    told.sort_unstable();
+    assert_eq!(told, (1..=16).map(|k| (k, 16)).collect::<Vec<_>>());
+    let other = d.survey(16, 8, TOL, &|_, _| {}).unwrap();
     assert_ne!(a.configurations, other.configurations);
     let collinear = threshold(&d, &Configuration::COLLINEAR);
     let perpendicular = threshold(&d, &Configuration::PERPENDICULAR);

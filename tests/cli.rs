@@ -203,3 +203,17 @@ fn json_output_holds_the_library_values() {
     assert_eq!(r["collisions"]["all"], report.impacts.all.count());
     assert!(r["model"]["predicted_A"]["stderr"].as_f64().unwrap() > 0.0, "{r}");
 }
+
+/// `riser sweep` names each member as it starts, k of N.
+#[test]
+fn sweep_names_each_member_k_of_n() {
+    let dir = scratch_dir("sweep-progress");
+    let text = riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.0005");
+    let (a, b) = (dir.join("a.toml"), dir.join("b.toml"));
+    std::fs::write(&a, text.replace("name = \"cooling_w30\"", "name = \"first\"")).unwrap();
+    std::fs::write(&b, text.replace("name = \"cooling_w30\"", "name = \"second\"")).unwrap();
+    let out = dir.join("runs");
+    let (ok, _, stderr) = riser(&["sweep", a.to_str().unwrap(), b.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("member 1 of 2: first") && stderr.contains("member 2 of 2: second"), "{stderr}");
+}

@@ -92,3 +92,38 @@ fn sigint_writes_a_checkpoint_and_says_how_to_resume() {
     let c = riser_checkpoints::Checkpoint::open(&newest(&run).unwrap()).unwrap();
     assert!(c.meta().step > 0 && c.meta().time < 1.0);
 }
+
+/// `riser tradeoff` writes its table after every setting and stops cleanly on SIGINT:
+/// exit 130, the finished settings kept in tradeoff.csv and recommendation.txt.
+#[test]
+fn sigint_stops_a_tradeoff_with_the_settings_it_finished() {
+    let dir = std::env::temp_dir().join(format!("riser-tradeoff-sigint-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, riser::COOLING_SCENE).unwrap();
+    let out = dir.join("study");
+    let child = riser()
+        .args(["--threads", "1", "tradeoff", scene.to_str().unwrap(), "--knob", "skin", "--window", "0.05"])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = out.join("tradeoff.csv");
+    let start = std::time::Instant::now();
+    while !csv.exists() {
+        assert!(start.elapsed() < Duration::from_secs(120), "no setting finished");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("tradeoff [1/") && stderr.contains("stopped by a signal"), "{stderr}");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    let settings: std::collections::BTreeSet<&str> =
+        rows.lines().skip(1).map(|l| l.split(',').nth(1).unwrap()).collect();
+    assert!(!settings.is_empty() && settings.len() < 4, "{rows}");
+    assert!(std::fs::read_to_string(out.join("recommendation.txt")).unwrap().contains("skin"));
+}

@@ -105,8 +105,8 @@ fn tradeoff_ladders_start_at_their_most_accurate_setting() {
 #[test]
 fn tradeoff_measures_error_that_grows_with_the_step_and_none_from_the_skin() {
     let binary = Scene::parse(include_str!("../scenes/binary_collision.toml")).unwrap();
-    let options = Options { window: 0.0, tolerance: 0.01 };
-    let rows = &study(&binary, &[Knob::Dt], None, &options, &|_| {})[0];
+    let options = Options { window: 0.0, tolerance: 0.01, stop: None };
+    let rows = &study(&binary, &[Knob::Dt], None, &options, &|_| {}, &mut |_| {})[0];
     let v_a_error = |k: usize| {
         let m = rows[k].measures.iter().find(|m| m.name == "v_a_crit").unwrap();
         error(m, rows[0].measures.iter().find(|m| m.name == "v_a_crit")).0
@@ -117,8 +117,8 @@ fn tradeoff_measures_error_that_grows_with_the_step_and_none_from_the_skin() {
 
     let text = riser::COOLING_SCENE.replace("interval = 1.0e-3", "interval = 1.0e-4");
     let cooling = Scene::parse(&text).unwrap();
-    let options = Options { window: 0.002, tolerance: 0.01 };
-    let rows = &study(&cooling, &[Knob::Skin], None, &options, &|_| {})[0];
+    let options = Options { window: 0.002, tolerance: 0.01, stop: None };
+    let rows = &study(&cooling, &[Knob::Skin], None, &options, &|_| {}, &mut |_| {})[0];
     assert!(rows.len() >= 3);
     for row in rows {
         assert!(row.failure.is_none());
@@ -135,4 +135,40 @@ fn tradeoff_measures_error_that_grows_with_the_step_and_none_from_the_skin() {
         }
         assert!(row.measures.iter().any(|m| m.name == "<A>"));
     }
+}
+
+/// A study hands over its results after every setting, says `[k/N]` as each starts, and
+/// a stop (SIGINT in `riser tradeoff`) ends it with the settings already done, a bulk
+/// run under way included (dropped, not half-measured).
+#[test]
+fn a_tradeoff_reports_each_setting_and_stops_when_told() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let binary = Scene::parse(include_str!("../scenes/binary_collision.toml")).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let options = Options { window: 0.0, tolerance: 0.01, stop: Some(stop.clone()) };
+    let said = std::cell::RefCell::new(Vec::new());
+    let mut seen = Vec::new();
+    let total = ladder(Knob::Dt, &binary).len() + ladder(Knob::Law, &binary).len();
+    let trials =
+        study(&binary, &[Knob::Dt, Knob::Law], None, &options, &|m| said.borrow_mut().push(m.to_string()), &mut |s| {
+            seen.push(s.iter().map(Vec::len).sum::<usize>());
+            if seen.len() == 2 {
+                stop.store(true, Ordering::Relaxed);
+            }
+        });
+    assert_eq!(seen, [1, 2], "one report per finished setting");
+    assert_eq!(trials.iter().map(Vec::len).sum::<usize>(), 2, "{trials:?}");
+    let said = said.into_inner();
+    assert_eq!(said.len(), 2, "{said:?}");
+    assert!(said[0].starts_with(&format!("tradeoff [1/{total}]: dt = ")), "{said:?}");
+    assert!(said[1].contains("s left)"), "{said:?}");
+
+    // Stopped during a bulk run: the setting under way is not reported.
+    let cooling = Scene::parse(riser::COOLING_SCENE).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let options = Options { window: 0.01, tolerance: 0.01, stop: Some(stop.clone()) };
+    let on_start = |_: &str| stop.store(true, Ordering::Relaxed);
+    let trials = study(&cooling, &[Knob::Skin], None, &options, &on_start, &mut |_| panic!("nothing finished"));
+    assert_eq!(trials.iter().map(Vec::len).sum::<usize>(), 0);
 }

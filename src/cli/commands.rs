@@ -315,14 +315,32 @@ pub fn tradeoff(
     };
     let start =
         checkpoint.as_ref().map(|c| c.access::<run::state::ArchivedSimState>(run::state::STATE_SCHEMA)).transpose()?;
-    let options = tradeoff::Options { window, tolerance };
-    let study = tradeoff::study(&base, &knobs, start, &options, &|m| eprintln!("riser: {m}"));
+    let stop = run::interrupt_flag();
+    let options = tradeoff::Options { window, tolerance, stop: Some(stop.clone()) };
     std::fs::create_dir_all(out).map_err(CliError::io(out))?;
-    let csv = out.join("tradeoff.csv");
+    let (csv, text) = (out.join("tradeoff.csv"), out.join("recommendation.txt"));
+    // Written after every setting, so a long study stopped or killed keeps what it did.
+    let mut written: Result<(), CliError> = Ok(());
+    let mut write = |study: &[Vec<tradeoff::Trial>]| {
+        if written.is_ok() {
+            written = write_whole(&csv, &tradeoff::csv(study))
+                .and_then(|()| write_whole(&text, &tradeoff::recommendation(study, tolerance)));
+        }
+    };
+    let study = tradeoff::study(&base, &knobs, start, &options, &|m| eprintln!("riser: {m}"), &mut write);
+    written?;
     write_whole(&csv, &tradeoff::csv(&study))?;
     let advice = tradeoff::recommendation(&study, tolerance);
-    let text = out.join("recommendation.txt");
     write_whole(&text, &advice)?;
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "riser: tradeoff stopped by a signal: {} and {} hold the {} settings that finished",
+            csv.display(),
+            text.display(),
+            study.iter().map(Vec::len).sum::<usize>()
+        );
+        return Err(CliError::Interrupted);
+    }
     say_raw!("{advice}");
     say!("table   {}", csv.display());
     say!("advice  {}", text.display());
@@ -499,7 +517,16 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64, 
         return Err(CliError::Argument("--samples 0 is invalid: give at least 1 configuration".into()));
     }
     let start = std::time::Instant::now();
-    let r = breakage::report(&scene, samples, seed, tolerance)?;
+    // On a terminal only (indicatif draws nothing when stderr is not one).
+    let bar = indicatif::ProgressBar::new(samples as u64 + 2);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} configurations | {elapsed} | ETA {eta}")
+            .expect("the progress template is valid")
+            .progress_chars("=> "),
+    );
+    let r = breakage::report(&scene, samples, seed, tolerance, &|done, _| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    let r = r?;
     let cm = |t: &Threshold| match t.speed {
         Some(v) => format!("{:.4} cm/s", 100.0 * v),
         None => format!("none up to {} m/s", breakage::SPEED_CAP),

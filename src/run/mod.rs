@@ -166,6 +166,13 @@ pub fn catch_interrupts() {
     interrupted();
 }
 
+/// The flag SIGINT and SIGTERM set (catching them from now on), for work other than a
+/// run that should stop cleanly too (`riser tradeoff`).
+#[must_use]
+pub fn interrupt_flag() -> Arc<AtomicBool> {
+    Arc::clone(interrupted())
+}
+
 /// Set by SIGINT or SIGTERM; the run loop checks it after every step.
 fn interrupted() -> &'static Arc<AtomicBool> {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();

@@ -236,7 +236,7 @@ impl Progress {
         let first_step = sim.clock().step;
         let bar = if shown { ProgressBar::new(end_step.saturating_sub(first_step)) } else { ProgressBar::hidden() };
         bar.set_style(
-            ProgressStyle::with_template("{bar:30} t = {msg} | {per_sec} | ETA {eta}")
+            ProgressStyle::with_template("{bar:30} t = {msg} | ETA {eta}")
                 .expect("the progress template is valid")
                 .progress_chars("=> "),
         );

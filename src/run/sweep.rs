@@ -62,8 +62,15 @@ fn reached_step(dir: &Path) -> Option<u64> {
 /// each. Stops after an interrupted member; goes on after a failed one.
 pub fn sweep(members: &[Member], root: &Path, options: &RunOptions) -> Vec<(String, PathBuf, Outcome)> {
     let mut outcomes = Vec::new();
-    for member in members {
+    for (k, member) in members.iter().enumerate() {
         let dir = root.join(&member.name);
+        (options.notify)(&format!(
+            "sweep: member {} of {}: {} -> {}",
+            k + 1,
+            members.len(),
+            member.name,
+            dir.display()
+        ));
         let outcome = run_member(member, &dir, options);
         let stop = matches!(outcome, Outcome::Interrupted);
         (options.notify)(&format!("sweep: {} -> {}", member.name, describe(&outcome)));

@@ -461,8 +461,15 @@ impl Doublet {
 
     /// Thresholds of `samples` random configurations drawn from `seed`, in draw order.
     /// Configurations are drawn serially and run independently (in parallel), so the
-    /// result does not depend on the thread count.
-    pub fn survey(&self, samples: usize, seed: u64, rel_tol: f64) -> Result<Survey, BreakageError> {
+    /// result does not depend on the thread count. `progress(done, samples)` is called
+    /// as each configuration's threshold is found (from the worker threads, in any order).
+    pub fn survey(
+        &self,
+        samples: usize,
+        seed: u64,
+        rel_tol: f64,
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Result<Survey, BreakageError> {
         if samples == 0 {
             return Err(BreakageError::Invalid("samples = 0 is invalid: give at least 1 configuration".into()));
         }
@@ -475,8 +482,15 @@ impl Doublet {
                 None => redrawn += 1,
             }
         }
-        let thresholds =
-            configurations.par_iter().map(|c| self.threshold(c, rel_tol)).collect::<Result<Vec<_>, _>>()?;
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let thresholds = configurations
+            .par_iter()
+            .map(|c| {
+                let t = self.threshold(c, rel_tol);
+                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, samples);
+                t
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Survey::new(configurations, thresholds, redrawn))
     }
 }
@@ -548,14 +562,26 @@ pub struct BreakageReport {
     pub survey: Survey,
 }
 
-/// Collinear and perpendicular thresholds and a survey of `samples` configurations.
-pub fn report(scene: &Scene, samples: usize, seed: u64, rel_tol: f64) -> Result<BreakageReport, BreakageError> {
+/// Collinear and perpendicular thresholds and a survey of `samples` configurations;
+/// `progress(done, samples + 2)` hears each threshold found, the two fixed ones first.
+pub fn report(
+    scene: &Scene,
+    samples: usize,
+    seed: u64,
+    rel_tol: f64,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<BreakageReport, BreakageError> {
     let doublet = Doublet::new(scene)?;
+    let total = samples + 2;
+    let collinear = doublet.threshold(&Configuration::COLLINEAR, rel_tol)?;
+    progress(1, total);
+    let perpendicular = doublet.threshold(&Configuration::PERPENDICULAR, rel_tol)?;
+    progress(2, total);
     Ok(BreakageReport {
         overlap_eq: doublet.equilibrium_overlap(),
-        collinear: doublet.threshold(&Configuration::COLLINEAR, rel_tol)?,
-        perpendicular: doublet.threshold(&Configuration::PERPENDICULAR, rel_tol)?,
-        survey: doublet.survey(samples, seed, rel_tol)?,
+        collinear,
+        perpendicular,
+        survey: doublet.survey(samples, seed, rel_tol, &|done, _| progress(done + 2, total))?,
     })
 }
 

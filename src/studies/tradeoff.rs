@@ -223,6 +223,15 @@ pub struct Options {
     pub window: f64,
     /// Relative tolerance of the recommendation.
     pub tolerance: f64,
+    /// Set (by SIGINT, say) to stop the study: the setting under way is dropped and the
+    /// study returns the trials it finished.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+impl Options {
+    fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    }
 }
 
 /// Collision measures of `scene`'s material and law.
@@ -268,11 +277,13 @@ struct Cost {
     memory: usize,
 }
 
+/// The bulk measures of a run of `options.window` from `start`; `None` when stopped.
 fn bulk_measures(
     scene: &Scene,
     start: Option<&ArchivedSimState>,
-    window: f64,
-) -> Result<(Vec<Measure>, Cost), SimError> {
+    options: &Options,
+) -> Result<Option<(Vec<Measure>, Cost)>, SimError> {
+    let window = options.window;
     let mut sim = match start {
         Some(state) => state.restore(scene.clone())?,
         None => Simulation::new(scene.clone())?,
@@ -288,6 +299,9 @@ fn bulk_measures(
     // No spinning workers here: their polling would count as CPU time.
     let (steps0, clock, cpu0) = (sim.clock().step, std::time::Instant::now(), cpu_seconds());
     while sim.clock().time < t0 + window * (1.0 - 1e-12) {
+        if options.stopped() {
+            return Ok(None);
+        }
         sim.step()?;
         diagnostics.observe(sim.events());
         if sim.clock().time >= next_row * (1.0 - 1e-12) {
@@ -321,22 +335,40 @@ fn bulk_measures(
             m.push(Measure { name, value: p, stderr: (p * (1.0 - p) / n).sqrt(), compare: Compare::Relative });
         }
     }
-    Ok((m, Cost { wall, cpu, rate, memory: sim.heap_bytes() }))
+    Ok(Some((m, Cost { wall, cpu, rate, memory: sim.heap_bytes() })))
 }
 
-/// Measures every setting of `knobs` on `base`, reporting progress to `notify`.
+/// Runs every knob's ladder: each setting's collision measures, and with a window its
+/// bulk measures. `notify` hears each setting as it starts (`[k/N]`, with the time left
+/// estimated from the settings done); `on_trial` gets the study so far after each
+/// setting, so a caller can write results as they come. Stops early, dropping the
+/// setting under way, when `options.stop` is set.
 pub fn study(
     base: &Scene,
     knobs: &[Knob],
     start: Option<&ArchivedSimState>,
     options: &Options,
     notify: &dyn Fn(&str),
+    on_trial: &mut dyn FnMut(&[Vec<Trial>]),
 ) -> Vec<Vec<Trial>> {
-    let mut study = Vec::new();
-    for &knob in knobs {
-        let mut rows: Vec<Trial> = Vec::new();
-        for setting in ladder(knob, base) {
-            notify(&format!("tradeoff: {} = {}", knob.name(), setting.label));
+    let ladders: Vec<Vec<Setting>> = knobs.iter().map(|&k| ladder(k, base)).collect();
+    let total: usize = ladders.iter().map(Vec::len).sum();
+    let began = std::time::Instant::now();
+    let mut study: Vec<Vec<Trial>> = Vec::new();
+    let mut done = 0;
+    for settings in ladders {
+        study.push(Vec::new());
+        for setting in settings {
+            if options.stopped() {
+                return study;
+            }
+            let left = if done == 0 {
+                String::new()
+            } else {
+                let per = began.elapsed().as_secs_f64() / done as f64;
+                format!(" (about {:.0} s left)", per * (total - done) as f64)
+            };
+            notify(&format!("tradeoff [{}/{total}]: {} = {}{left}", done + 1, setting.knob.name(), setting.label));
             let mut row = Trial {
                 setting: setting.clone(),
                 measures: Vec::new(),
@@ -347,21 +379,30 @@ pub fn study(
                 relative_cost: f64::NAN,
                 failure: None,
             };
+            let mut stopped = false;
             let result = collision_measures(&setting.scene).and_then(|mut m| {
                 if options.window > 0.0 {
-                    let (bulk, cost) = bulk_measures(&setting.scene, start, options.window)?;
-                    m.extend(bulk);
-                    row.wall = cost.wall;
-                    row.cpu = cost.cpu;
-                    row.particle_steps_per_second = cost.rate;
-                    row.memory_bytes = cost.memory;
+                    match bulk_measures(&setting.scene, start, options)? {
+                        Some((bulk, cost)) => {
+                            m.extend(bulk);
+                            row.wall = cost.wall;
+                            row.cpu = cost.cpu;
+                            row.particle_steps_per_second = cost.rate;
+                            row.memory_bytes = cost.memory;
+                        }
+                        None => stopped = true,
+                    }
                 }
                 Ok(m)
             });
+            if stopped {
+                return study;
+            }
             match result {
                 Ok(m) => row.measures = m,
                 Err(e) => row.failure = Some(e.to_string()),
             }
+            let rows = study.last_mut().expect("a ladder was pushed");
             let reference = rows.first().unwrap_or(&row);
             row.relative_cost = if options.window > 0.0 {
                 row.cpu / reference.cpu
@@ -369,8 +410,9 @@ pub fn study(
                 reference.setting.scene.dt / setting.scene.dt
             };
             rows.push(row);
+            done += 1;
+            on_trial(&study);
         }
-        study.push(rows);
     }
     study
 }
