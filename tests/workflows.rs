@@ -67,8 +67,8 @@ fn sweep_starts_resumes_and_skips() {
     let root = scratch_dir("sweep");
     let text = riser::COOLING_SCENE.replace("duration = 0.25", "duration = 0.001");
     let members = vec![
-        Member { name: "first".into(), text: text.clone() },
-        Member { name: "second".into(), text: text.replace("seed = ", "seed = 1") },
+        Member { name: "first".into(), text: text.clone(), folder: None },
+        Member { name: "second".into(), text: text.replace("seed = ", "seed = 1"), folder: None },
     ];
     // The first is stopped half way, as by a stopped sweep.
     let half = RunOptions { until: Some(0.0005), ..RunOptions::default() };
@@ -78,7 +78,11 @@ fn sweep_starts_resumes_and_skips() {
     assert!(matches!(outcomes[1].2, Outcome::Finished { resumed: false }), "{:?}", outcomes[1].2);
     let again = sweep(&members, &root, &RunOptions::default());
     assert!(again.iter().all(|o| matches!(o.2, Outcome::AlreadyDone)), "{again:?}");
-    let broken = vec![Member { name: "broken".into(), text: text.replace("restitution = 0.97", "restitution = 7") }];
+    let broken = vec![Member {
+        name: "broken".into(),
+        text: text.replace("restitution = 0.97", "restitution = 7"),
+        folder: None,
+    }];
     let failed = sweep(&broken, &root, &RunOptions::default());
     assert!(matches!(&failed[0].2, Outcome::Failed(e) if e.to_string().contains("contact.restitution")));
 }

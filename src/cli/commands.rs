@@ -45,7 +45,7 @@ fn load_with_text(scene: Option<&PathBuf>) -> Result<(String, Scene), CliError> 
                 path: path.display().to_string(),
                 message: e.to_string(),
             })?;
-            let mut scene = Scene::parse(&text)
+            let mut scene = Scene::parse_in(&text, path.parent())
                 .map_err(|error| CliError::Scene { origin: Some(path.display().to_string()), error })?;
             if scene.name.is_empty() {
                 scene.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -242,7 +242,7 @@ pub fn sweep(scenes: &[PathBuf], family: Option<FamilyArg>, out: &Path, control:
     };
     for path in scenes {
         let (text, scene) = load_with_text(Some(path))?;
-        members.push(Member { name: scene.name, text });
+        members.push(Member { name: scene.name, text, folder: path.parent().map(Path::to_path_buf) });
     }
     if members.is_empty() {
         return Err(CliError::Argument("nothing to sweep: give scene files or --family size|cohesion".into()));

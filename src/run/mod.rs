@@ -207,6 +207,7 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
     for path in [dir.scene_file(), dir.original_scene_file()] {
         riser_checkpoints::write_atomically(&path, |w| std::io::Write::write_all(w, scene_text.as_bytes()))?;
     }
+    keep_particle_file(&sim, &dir)?;
     let series_path = dir.series_file();
     let mut series = TimeSeries::create(&series_path).map_err(io(&series_path))?;
     let mut diagnostics = Diagnostics::new(&sim.view(), sim.scene().diagnostics);
@@ -215,6 +216,30 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
         Snapshots::write_now(&sim, &dir)?;
     }
     drive(&mut sim, &mut diagnostics, series, &dir, options, None)
+}
+
+/// A run started from `particles.from` keeps a copy of that file in its directory, at the
+/// path the scene gives (relative, inside the directory), so the run's own scene.toml
+/// loads there, and a resume on a machine without the original needs nothing else. An
+/// absolute path is left as it is (the scene reads it from there on resume too).
+fn keep_particle_file(sim: &Simulation, dir: &RunDir) -> Result<(), RunError> {
+    let Some(initial) = &sim.scene().initial else { return Ok(()) };
+    let given = Path::new(&initial.given);
+    let inside = given.is_relative() && given.components().all(|c| matches!(c, std::path::Component::Normal(_)));
+    if !inside {
+        return Ok(());
+    }
+    let copy = dir.root().join(given);
+    let same = |a: &Path, b: &Path| a.canonicalize().ok().is_some_and(|a| b.canonicalize().ok() == Some(a));
+    if same(&copy, &initial.path) {
+        return Ok(());
+    }
+    let bytes = std::fs::read(&initial.path).map_err(io(&initial.path))?;
+    if let Some(parent) = copy.parent() {
+        std::fs::create_dir_all(parent).map_err(io(parent))?;
+    }
+    riser_checkpoints::write_atomically(&copy, |w| std::io::Write::write_all(w, &bytes))?;
+    Ok(())
 }
 
 /// Why `dir`, which holds a run, is refused to `scene`: whose run it is and what to do.

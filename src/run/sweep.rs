@@ -6,11 +6,13 @@ use crate::run::{resume, start, Ending, RunDir, RunError, RunOptions};
 use crate::Scene;
 use std::path::{Path, PathBuf};
 
-/// A scene of a sweep: its name (the run directory's) and its text.
+/// A scene of a sweep: its name (the run directory's), its text, and the folder its
+/// `particles.from` is relative to (its file's; `None`: the working folder).
 #[derive(Clone, Debug)]
 pub struct Member {
     pub name: String,
     pub text: String,
+    pub folder: Option<PathBuf>,
 }
 
 /// The paper's system-size family: W = 30 … 110 d at F_c = 680 nN (Figs. 2, 3).
@@ -49,7 +51,10 @@ pub enum Outcome {
 /// Members from embedded family scenes.
 #[must_use]
 pub fn family(members: &[(&str, &str)]) -> Vec<Member> {
-    members.iter().map(|(name, text)| Member { name: (*name).to_owned(), text: (*text).to_owned() }).collect()
+    members
+        .iter()
+        .map(|(name, text)| Member { name: (*name).to_owned(), text: (*text).to_owned(), folder: None })
+        .collect()
 }
 
 /// The step the newest valid checkpoint in `dir` reached, if any.
@@ -83,7 +88,7 @@ pub fn sweep(members: &[Member], root: &Path, options: &RunOptions) -> Vec<(Stri
 }
 
 fn run_member(member: &Member, dir: &Path, options: &RunOptions) -> Outcome {
-    let scene = match Scene::parse(&member.text) {
+    let scene = match Scene::parse_in(&member.text, member.folder.as_deref()) {
         Ok(mut s) => {
             if s.name.is_empty() {
                 s.name.clone_from(&member.name);

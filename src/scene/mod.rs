@@ -6,6 +6,7 @@
 //! field, the value and what would be valid. `physics` gives the scene's physics as
 //! text and its hash, which checkpoints are tied to.
 
+mod particle_file;
 mod physics;
 pub mod raw;
 mod validate;
@@ -78,6 +79,8 @@ pub struct Scene {
     pub diameter: f64,
     pub density: f64,
     pub particle_count: usize,
+    /// Initial particles from `particles.from` (else random placement from the seed).
+    pub initial: Option<InitialParticles>,
     /// Initial granular temperature per component [m²/s²], if any.
     pub granular_temperature: Option<f64>,
     /// Box edges [m] (x, y, z; y is vertical).
@@ -196,22 +199,44 @@ impl Default for CheckpointPolicy {
 /// this rebuilds every few hundred steps while adding few candidate pairs.
 pub const DEFAULT_SKIN_DIAMETERS: f64 = 0.5;
 
+/// Initial particles read from `particles.from` ([`particle_file`]), in id order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialParticles {
+    /// The path as the scene gives it.
+    pub given: String,
+    /// Where it was read: relative to the scene file's folder (or the working folder
+    /// for scene text).
+    pub path: std::path::PathBuf,
+    /// xxh3 of the file's bytes, part of the physics hash.
+    pub digest: u64,
+    /// Positions [m] in [0, L) and velocities [m/s], by riser id.
+    pub position: std::sync::Arc<Vec<[f64; 3]>>,
+    pub velocity: std::sync::Arc<Vec<[f64; 3]>>,
+}
+
+pub use particle_file::MAX_OVERLAP as MAX_IMPORT_OVERLAP;
+
 impl Scene {
-    /// Reads and validates a scene file.
+    /// Reads and validates a scene file; `particles.from` is read relative to its folder.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| SceneError::Io { path: path.display().to_string(), message: e.to_string() })?;
-        let mut scene = Self::parse(&text)?;
+        let mut scene = Self::parse_in(&text, path.parent())?;
         if scene.name.is_empty() {
             scene.name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         }
         Ok(scene)
     }
 
-    /// Parses and validates scene text.
+    /// Parses and validates scene text (`particles.from` relative to the working folder).
     pub fn parse(text: &str) -> Result<Self, SceneError> {
+        Self::parse_in(text, None)
+    }
+
+    /// Parses and validates scene text whose `particles.from` is relative to `folder`.
+    pub fn parse_in(text: &str, folder: Option<&Path>) -> Result<Self, SceneError> {
         let raw: raw::SceneFile = toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))?;
-        validate::scene(raw)
+        validate::scene(raw, folder)
     }
 
     /// Granular Bond number Bo = F_c / (m g) (`None` without cohesion), with g the

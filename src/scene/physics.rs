@@ -16,7 +16,7 @@ impl Scene {
             }
             NormalLawSpec::Linear { stiffness } => format!("linear k={stiffness:?}"),
         };
-        vec![
+        let mut fields = vec![
             ("seed", self.seed.to_string()),
             ("particles.diameter", format!("{:?}", self.diameter)),
             ("particles.density", format!("{:?}", self.density)),
@@ -29,7 +29,12 @@ impl Scene {
             ("gravity.acceleration", format!("{:?}", self.gravity)),
             ("time.dt", format!("{:?}", self.dt)),
             ("gas", format!("{:?}", self.gas)),
-        ]
+        ];
+        // Only when given, so every scene without it keeps its hash.
+        if let Some(initial) = &self.initial {
+            fields.push(("particles.from", format!("{} xxh3={:016x}", initial.given, initial.digest)));
+        }
+        fields
     }
 
     /// xxh3 hash of [`Scene::physics_fields`]: what a checkpoint is tied to.

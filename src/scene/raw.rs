@@ -93,6 +93,8 @@ fn default_seed() -> u64 {
 pub struct Particles {
     pub diameter: Length,
     pub density: f64,
+    /// A LAMMPS data file or CSV of initial particles (instead of random placement).
+    pub from: Option<String>,
     pub solid_fraction: Option<f64>,
     pub count: Option<u64>,
     pub granular_temperature: Option<f64>,

@@ -79,14 +79,14 @@ pub(super) fn name(name: &str) -> Result<(), SceneError> {
 }
 
 /// The validated scene of a parsed file.
-pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
+pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Result<Scene, SceneError> {
     if raw.format != SCENE_FORMAT {
         return Err(invalid("format", raw.format, format!("this riser reads scene format {SCENE_FORMAT}")));
     }
     if let Some(n) = &raw.name {
         name(n)?;
     }
-    let p = particles(&raw.particles, &raw.domain)?;
+    let p = particles(&raw.particles, &raw.domain, folder)?;
     let (restitution, normal_law) = contact(&raw.contact, p.density * p.particle_volume)?;
     let cohesion_force = cohesion(raw.cohesion.as_ref(), p.density * p.particle_volume)?;
     let gravity = gravity(raw.gravity.as_ref())?;
@@ -101,6 +101,7 @@ pub(super) fn scene(raw: raw::SceneFile) -> Result<Scene, SceneError> {
         diameter,
         density: p.density,
         particle_count: p.count,
+        initial: p.initial,
         granular_temperature: raw.particles.granular_temperature,
         box_size: p.box_size,
         restitution,
@@ -169,10 +170,15 @@ struct ParticleSection {
     box_size: [f64; 3],
     count: usize,
     particle_volume: f64,
+    initial: Option<super::InitialParticles>,
 }
 
 /// `[particles]` and `[box]`.
-fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection, SceneError> {
+fn particles(
+    p: &raw::Particles,
+    domain: &raw::Domain,
+    folder: Option<&std::path::Path>,
+) -> Result<ParticleSection, SceneError> {
     let diameter = p.diameter.to_metres("particles.diameter", None)?;
     let (lo, hi) = DIAMETER_RANGE;
     if !(diameter >= lo && diameter <= hi) {
@@ -209,6 +215,11 @@ fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection
     }
     let volume = box_size.iter().product::<f64>();
     let particle_volume = std::f64::consts::PI / 6.0 * diameter.powi(3);
+    if let Some(given) = &p.from {
+        let initial = initial_particles(p, given, folder, diameter, density, box_size)?;
+        let count = initial.position.len();
+        return Ok(ParticleSection { diameter, density, box_size, count, particle_volume, initial: Some(initial) });
+    }
     let particle_count = match (p.solid_fraction, p.count) {
         (Some(phi), None) => {
             if !(phi.is_finite() && phi > 0.0 && phi < 0.6) {
@@ -263,7 +274,51 @@ fn particles(p: &raw::Particles, domain: &raw::Domain) -> Result<ParticleSection
     if let Some(t) = p.granular_temperature {
         within("particles.granular_temperature", t, 0.0, SPEED_LIMIT * SPEED_LIMIT, "m^2/s^2 per component")?;
     }
-    Ok(ParticleSection { diameter, density, box_size, count: particle_count, particle_volume })
+    Ok(ParticleSection { diameter, density, box_size, count: particle_count, particle_volume, initial: None })
+}
+
+/// `particles.from`: the file read and checked against the scene's material and box.
+/// Random placement's `count`, `solid_fraction` and `granular_temperature` do not apply.
+fn initial_particles(
+    p: &raw::Particles,
+    given: &str,
+    folder: Option<&std::path::Path>,
+    diameter: f64,
+    density: f64,
+    box_size: [f64; 3],
+) -> Result<super::InitialParticles, SceneError> {
+    for (field, present) in [
+        ("particles.count", p.count.is_some()),
+        ("particles.solid_fraction", p.solid_fraction.is_some()),
+        ("particles.granular_temperature", p.granular_temperature.is_some()),
+    ] {
+        if present {
+            return Err(invalid(
+                field,
+                "(given with particles.from)",
+                "the file gives the particles and their velocities: remove it",
+            ));
+        }
+    }
+    let path = match folder {
+        Some(dir) if std::path::Path::new(given).is_relative() => dir.join(given),
+        _ => std::path::PathBuf::from(given),
+    };
+    let bytes = std::fs::read(&path)
+        .map_err(|e| invalid("particles.from", given, format!("cannot read {}: {e}", path.display())))?;
+    let table = super::particle_file::read(&path).map_err(|e| invalid("particles.from", given, e))?;
+    let order = super::particle_file::check(&table, diameter, density, box_size)
+        .map_err(|e| invalid("particles.from", given, format!("{}: {e}", path.display())))?;
+    let low = table.bounds.map_or([0.0; 3], |(low, _)| low);
+    let position = order.iter().map(|&k| std::array::from_fn(|a| table.position[k][a] - low[a])).collect();
+    let velocity = order.iter().map(|&k| table.velocity[k]).collect();
+    Ok(super::InitialParticles {
+        given: given.to_owned(),
+        path,
+        digest: xxhash_rust::xxh3::xxh3_64(&bytes),
+        position: std::sync::Arc::new(position),
+        velocity: std::sync::Arc::new(velocity),
+    })
 }
 
 /// `[contact]`: the restitution and the normal law; `mass` is a particle's [kg].

@@ -233,6 +233,14 @@ impl Simulation {
     /// Builds the scene's initial state: random placement and optional Gaussian
     /// velocities from the scene's seed.
     pub fn new(scene: Scene) -> Result<Self, SimError> {
+        if let Some(initial) = &scene.initial {
+            let (radius, mass) = (0.5 * scene.diameter, scene.particle_mass());
+            let mut particles = Particles::with_capacity(initial.position.len());
+            for (id, (&x, &v)) in initial.position.iter().zip(initial.velocity.iter()).enumerate() {
+                particles.push(id as u64, x, v, radius, mass);
+            }
+            return Self::from_particles(scene, particles);
+        }
         let mut rng = Rng::new(scene.seed);
         let mut particles = init::random_placement(
             &mut rng,
@@ -493,7 +501,10 @@ impl Simulation {
                     let record = ContactRecord {
                         onset_step: self.clock.step,
                         onset_time: self.clock.time,
-                        impact_speed: list.pair_force[k].normal_speed,
+                        // A pair that starts out in contact (a state from `particles.from`)
+                        // may be separating at onset: no impact, speed 0. Contacts that
+                        // form in a run always approach.
+                        impact_speed: list.pair_force[k].normal_speed.max(0.0),
                     };
                     self.began_scratch.push((key, record));
                 } else {
