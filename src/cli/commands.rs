@@ -313,8 +313,8 @@ pub fn tradeoff(
         }
         None => None,
     };
-    let start =
-        checkpoint.as_ref().map(|c| c.access::<run::state::ArchivedSimState>(run::state::STATE_SCHEMA)).transpose()?;
+    let mut converted = None;
+    let start = checkpoint.as_ref().map(|c| run::state::access_state(c, &mut converted)).transpose()?;
     let stop = run::interrupt_flag();
     let options = tradeoff::Options { window, tolerance, stop: Some(stop.clone()) };
     std::fs::create_dir_all(out).map_err(CliError::io(out))?;

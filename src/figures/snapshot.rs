@@ -6,7 +6,6 @@
 //! view shows the detected agglomerates from a square region marked on the slice").
 
 use crate::figures::{font, significant, tick_on, write_png, write_svg, DrawFail, Figure, FigureError};
-use crate::run::state::{ArchivedSimState, STATE_SCHEMA};
 use crate::run::{RunDir, SCENE_FILE};
 use crate::scene::Scene;
 use plotters::coord::Shift;
@@ -653,7 +652,8 @@ pub fn snapshot_checkpoint(request: &SnapshotRequest) -> Result<SnapshotDone, Fi
             scene.physics_hash()
         )));
     }
-    let state = checkpoint.access::<ArchivedSimState>(STATE_SCHEMA).map_err(|e| invalid(e.to_string()))?;
+    let mut converted = None;
+    let state = crate::run::state::access_state(&checkpoint, &mut converted).map_err(|e| invalid(e.to_string()))?;
     let particles = state.particles();
     let n = particles.len();
     let time = state.time.to_native();

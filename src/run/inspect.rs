@@ -62,7 +62,8 @@ pub fn inspect(path: &Path) -> Result<Inspection, CheckpointError> {
 
 /// The inspection of one opened checkpoint.
 fn describe(checkpoint: &Checkpoint, scene: Option<&Scene>) -> Result<Inspection, CheckpointError> {
-    let state = open_state(checkpoint, scene)?;
+    let mut converted = None;
+    let state = open_state(checkpoint, &mut converted, scene)?;
     let meta = checkpoint.meta();
     let (kinetic_energy, momentum) = state.energy_and_momentum();
     Ok(Inspection {

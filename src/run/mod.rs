@@ -6,6 +6,7 @@
 pub mod dir;
 pub mod export;
 pub mod inspect;
+pub mod migrate;
 pub mod outputs;
 pub mod report;
 pub mod series;
@@ -339,7 +340,7 @@ fn restore_checkpoint(path: &Path, scene: &Scene) -> Result<Result<Restored, Str
             path.display(),
             c.meta().scene_hash
         )),
-        Ok(c) => match state::open_state(&c, Some(scene)) {
+        Ok(c) => match state::open_state(&c, &mut None, Some(scene)) {
             Ok(state) => {
                 let sim = state
                     .restore(scene.clone())

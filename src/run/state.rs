@@ -142,11 +142,14 @@ pub const MAX_STEP: u64 = 1 << 53;
 
 /// The state of `checkpoint`, archive-validated and checked for meaning
 /// ([`ArchivedSimState::check`]) against `scene` when it is known.
+/// `converted` holds the state of a checkpoint of an older layout once converted
+/// ([`super::migrate`]); pass `&mut None`.
 pub fn open_state<'a>(
     checkpoint: &'a Checkpoint,
+    converted: &'a mut Option<rkyv::util::AlignedVec>,
     scene: Option<&Scene>,
 ) -> Result<&'a ArchivedSimState, CheckpointError> {
-    let state = checkpoint.access::<ArchivedSimState>(STATE_SCHEMA)?;
+    let state = access_state(checkpoint, converted)?;
     let refused = |reason: String| CheckpointError::Refused { path: checkpoint.path().to_path_buf(), reason };
     let meta = checkpoint.meta();
     if meta.step != state.step.to_native() || meta.time.to_bits() != state.time.to_native().to_bits() {
@@ -160,6 +163,20 @@ pub fn open_state<'a>(
     }
     state.check(scene).map_err(refused)?;
     Ok(state)
+}
+
+/// The archived state of `checkpoint`, validated as an archive only: in place for
+/// today's layout, else converted into `converted` ([`super::migrate`]) and read there.
+pub fn access_state<'a>(
+    checkpoint: &'a Checkpoint,
+    converted: &'a mut Option<rkyv::util::AlignedVec>,
+) -> Result<&'a ArchivedSimState, CheckpointError> {
+    *converted = super::migrate::current_layout(checkpoint)?;
+    match converted {
+        Some(bytes) => rkyv::access::<ArchivedSimState, rkyv::rancor::Error>(bytes)
+            .map_err(|e| CheckpointError::Invalid { path: checkpoint.path().to_path_buf(), reason: e.to_string() }),
+        None => checkpoint.access::<ArchivedSimState>(STATE_SCHEMA),
+    }
 }
 
 /// `Err` naming `field`, its `value` and what is valid, unless `ok`.

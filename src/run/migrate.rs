@@ -1,0 +1,119 @@
+//! Checkpoints of an older state layout, read by this riser: a run of days started by
+//! one version continues under the next. Each older layout is mirrored here exactly as
+//! it was written (rkyv reads by layout, so field order and types must match), converted
+//! to today's [`SimState`] and archived again in memory, where the usual checks then read
+//! it as they read a current checkpoint.
+//!
+//! - Schema 3 (before 2026-12-15): the fluctuation histogram held both tails in one
+//!   count per direction. Today's keeps them apart; the old sum is carried as the lower
+//!   tail (only the tails' sum enters the densities and sample counts, so no result
+//!   changes), as `riser analyze` reads the old fluctuations.csv.
+
+use super::state::{ContactState, GasSnapshot, SeriesState, SimState, STATE_SCHEMA};
+use crate::analysis::diagnostics::{DiagnosticsState, FluctuationHistogram, ImpactSet};
+use riser_checkpoints::{Checkpoint, CheckpointError};
+use rkyv::{Archive, Deserialize};
+
+/// The oldest layout this riser reads.
+pub const OLDEST_SCHEMA: u32 = 3;
+
+#[derive(Archive, Deserialize)]
+struct FluctuationHistogramV3 {
+    range: f64,
+    counts: [Vec<u64>; 3],
+    outside: [u64; 3],
+}
+
+#[derive(Archive, Deserialize)]
+struct DiagnosticsStateV3 {
+    totals: ImpactSet,
+    window: ImpactSet,
+    fluctuations: FluctuationHistogramV3,
+    window_samples: u64,
+}
+
+#[derive(Archive, Deserialize)]
+struct SimStateV3 {
+    step: u64,
+    time: f64,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    vz: Vec<f64>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    fz: Vec<f64>,
+    radius: Vec<f64>,
+    inv_mass: Vec<f64>,
+    contacts: Vec<ContactState>,
+    collisions: u64,
+    series: SeriesState,
+    gas: Option<GasSnapshot>,
+    diagnostics: DiagnosticsStateV3,
+}
+
+impl From<SimStateV3> for SimState {
+    fn from(s: SimStateV3) -> Self {
+        let f = s.diagnostics.fluctuations;
+        Self {
+            step: s.step,
+            time: s.time,
+            x: s.x,
+            y: s.y,
+            z: s.z,
+            vx: s.vx,
+            vy: s.vy,
+            vz: s.vz,
+            fx: s.fx,
+            fy: s.fy,
+            fz: s.fz,
+            radius: s.radius,
+            inv_mass: s.inv_mass,
+            contacts: s.contacts,
+            collisions: s.collisions,
+            series: s.series,
+            gas: s.gas,
+            diagnostics: DiagnosticsState {
+                totals: s.diagnostics.totals,
+                window: s.diagnostics.window,
+                fluctuations: FluctuationHistogram {
+                    range: f.range,
+                    counts: f.counts,
+                    below: f.outside,
+                    above: [0; 3],
+                },
+                window_samples: s.diagnostics.window_samples,
+            },
+        }
+    }
+}
+
+/// The state of an older checkpoint in today's layout, archived; `None` when the
+/// checkpoint is of today's layout already.
+///
+/// # Errors
+/// A layout older than [`OLDEST_SCHEMA`] or newer than this riser's, or an archive that
+/// does not validate as its layout.
+pub fn current_layout(checkpoint: &Checkpoint) -> Result<Option<rkyv::util::AlignedVec>, CheckpointError> {
+    let found = checkpoint.meta().schema_version;
+    if found == STATE_SCHEMA {
+        return Ok(None);
+    }
+    let invalid = |reason: String| CheckpointError::Invalid { path: checkpoint.path().to_path_buf(), reason };
+    let state: SimState = match found {
+        3 => {
+            let archived = checkpoint.access::<ArchivedSimStateV3>(3)?;
+            rkyv::deserialize::<SimStateV3, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?.into()
+        }
+        _ => {
+            return Err(CheckpointError::WrongSchema {
+                path: checkpoint.path().to_path_buf(),
+                found,
+                expected: STATE_SCHEMA,
+            })
+        }
+    };
+    state.to_bytes().map(Some).map_err(|e| invalid(e.to_string()))
+}

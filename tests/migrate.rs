@@ -1,0 +1,53 @@
+//! A run started by an older riser continues under this one: a committed run directory
+//! whose checkpoint has the state layout of schema 3 (written by riser at commit
+//! 4293cc5, before the fluctuation histogram split its tails), resumed here, writes the same time-series rows and histograms, byte for
+//! byte, as the same scene run from its start by this riser.
+
+mod common;
+
+use common::{riser, scratch_dir};
+use std::path::Path;
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+/// The time series without its header (whose column names gained units since).
+fn rows(run: &Path) -> String {
+    let text = std::fs::read_to_string(run.join("timeseries.csv")).unwrap();
+    text.split_once('\n').unwrap().1.to_owned()
+}
+
+#[test]
+fn a_schema_3_run_resumes_to_the_bytes_of_a_fresh_one() {
+    let dir = scratch_dir("migrate");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/schema3_run");
+    let old = dir.join("old");
+    copy_dir(&fixture, &old);
+    let checkpoint = old.join("checkpoints/checkpoint-00000000000000020000.rkyv");
+    assert_eq!(riser_checkpoints::Checkpoint::open(&checkpoint).unwrap().meta().schema_version, 3);
+
+    let (ok, stdout, stderr) = riser(&["inspect", checkpoint.to_str().unwrap()]);
+    assert!(ok && stdout.contains("step                 20000"), "{stdout}\n{stderr}");
+    let (ok, _, stderr) = riser(&["resume", old.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+
+    let fresh = dir.join("fresh");
+    let (ok, _, stderr) =
+        riser(&["run", old.join("scene.original.toml").to_str().unwrap(), "--out", fresh.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert_eq!(rows(&old), rows(&fresh), "the resumed rows differ from a fresh run's");
+    for file in ["impacts.csv", "fluctuations.csv"] {
+        assert_eq!(std::fs::read(old.join(file)).unwrap(), std::fs::read(fresh.join(file)).unwrap(), "{file}");
+    }
+    assert!(rows(&fresh).lines().count() > 2, "the run should write rows after the checkpoint");
+}
