@@ -3,7 +3,8 @@
 //! time series and the scene. The run is resumed from an earlier checkpoint on the way,
 //! so the snapshot collections are checked across a resume too.
 //!
-//! `riser export` of the last checkpoint is read too: CSV by pandas, VTU by meshio, the
+//! So are `riser analyze --csv` (against its `--json`) and a `riser tradeoff` table, and
+//! `riser export` of the last checkpoint: CSV by pandas, VTU by meshio, the
 //! LAMMPS data file by LAMMPS itself (its PyPI module).
 //!
 //! Needs python3 with meshio, vtk and pandas (and lammps with mpich for the data file);
@@ -70,6 +71,18 @@ fn pandas_meshio_and_vtk_read_a_resumed_run_as_riser_wrote_it() {
         assert!(ok, "{name}: {stderr}");
     }
 
+    // The tables users script against: analyze's CSV and JSON, a tradeoff's CSV.
+    let tables = dir.join("tables");
+    std::fs::create_dir_all(&tables).unwrap();
+    let family = tables.join("family.csv");
+    let (ok, json, stderr) =
+        riser(&["analyze", run.to_str().unwrap(), "--no-figures", "--json", "--csv", family.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    std::fs::write(tables.join("analyze.json"), json).unwrap();
+    let binary = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/binary_collision.toml");
+    let (ok, _, stderr) = riser(&["tradeoff", binary, "--knob", "dt", "--out", tables.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+
     let [lx, ly, lz] = scene.box_size.map(|l| l.to_string());
     let gas = scene.gas.as_ref().expect("the default scene has gas");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/clients/read_run.py");
@@ -82,6 +95,8 @@ fn pandas_meshio_and_vtk_read_a_resumed_run_as_riser_wrote_it() {
         .args(["--superficial-velocity", &gas.superficial_velocity.expect("U is held").to_string()])
         .arg("--exported")
         .arg(&exported)
+        .arg("--tables")
+        .arg(&tables)
         .output()
         .unwrap();
     let (stdout, stderr) = (String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));

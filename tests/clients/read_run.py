@@ -68,6 +68,7 @@ def main():
     ap.add_argument("--box", type=float, nargs=3, required=True)
     ap.add_argument("--superficial-velocity", type=float, required=True)
     ap.add_argument("--exported", type=Path)
+    ap.add_argument("--tables", type=Path, help="folder with family.csv, analyze.json and tradeoff.csv")
     a = ap.parse_args()
     run, n = a.run, a.particles
     mass = a.density * math.pi * a.diameter**3 / 6.0
@@ -158,8 +159,30 @@ def main():
         field = image.GetFieldData().GetArray("TimeValue")
         close(field.GetValue(0), time, 1e-15, f"{name}: TimeValue against gas.pvd")
     exported = check_exported(a.exported, series.iloc[-1], n, a.box, mass) if a.exported else ""
+    if a.tables:
+        check_tables(a.tables)
     print(f"read_run.py: {len(entries)} particle and {len(gas)} gas snapshots of {n} particles, "
           f"{len(series)} rows: meshio, VTK and pandas agree with riser{exported}")
+
+
+def check_tables(folder):
+    """`riser analyze --csv` against `riser analyze --json`, and `riser tradeoff`'s table,
+    each loaded with a plain read_csv."""
+    import json
+    family = pd.read_csv(folder / "family.csv")
+    report = json.load(open(folder / "analyze.json"))["runs"]
+    check(len(family) == len(report) == 1, f"family.csv has {len(family)} rows, analyze.json {len(report)} runs")
+    for column, key in [("<A>", "A"), ("<D>", "D"), ("<a>", "a")]:
+        close(family[column].iloc[0], report[0][key]["mean"], 1e-9, f"family.csv {column} against analyze --json")
+        stderr, want = family[f"{column} stderr"].iloc[0], report[0][key]["stderr"]
+        if want is None:  # too few samples for blocks: null in JSON, empty in CSV
+            check(math.isnan(stderr), f"family.csv {column} stderr {stderr}, analyze --json null")
+        else:
+            close(stderr, want, 1e-9, f"family.csv {column} stderr against analyze --json")
+    trade = pd.read_csv(folder / "tradeoff.csv")
+    for column in ["knob", "setting", "measure", "value", "relative_cost"]:
+        check(column in trade.columns, f"tradeoff.csv: no {column!r} in {list(trade.columns)}")
+    check((trade["knob"] == "dt").all() and trade["setting"].nunique() >= 3, "tradeoff.csv: not the dt ladder")
 
 
 def lammps_module():
