@@ -18,21 +18,11 @@ fn state() -> Simulation {
     sim
 }
 
-/// The particles of `sim` as (id, [x y z vx vy vz diameter]) in id order.
-fn columns(sim: &Simulation) -> Vec<(u64, [f64; 7])> {
-    let p = sim.particles();
-    let mut rows: Vec<(u64, [f64; 7])> = (0..p.len())
-        .map(|k| (p.id[k], [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], 2.0 * p.radius[k]]))
-        .collect();
-    rows.sort_by_key(|r| r.0);
-    rows
-}
-
 #[test]
 fn csv_and_lammps_data_hold_the_state_to_the_bit() {
     let dir = scratch_dir("export");
     let sim = state();
-    let want = columns(&sim);
+    let want = common::columns_by_id(&sim);
     let n = want.len();
 
     let csv_path = dir.join("state.csv");

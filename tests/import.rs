@@ -37,20 +37,11 @@ fn scene_from(dir: &Path, file: &str) -> String {
     path.display().to_string()
 }
 
-/// Positions and velocities by id.
-fn state(sim: &Simulation) -> Vec<(u64, [f64; 6])> {
-    let p = sim.particles();
-    let mut rows: Vec<_> =
-        (0..p.len()).map(|k| (p.id[k], [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k]])).collect();
-    rows.sort_by_key(|r| r.0);
-    rows
-}
-
 #[test]
 fn an_exported_state_read_back_continues_as_the_original() {
     let dir = scratch_dir("import-round-trip");
     let original = developed();
-    let want = state(&original);
+    let want = common::columns_by_id(&original);
     let mut hashes = Vec::new();
     for file in ["state.data", "state.csv"] {
         export(&original, &dir.join(file)).unwrap();
@@ -58,7 +49,7 @@ fn an_exported_state_read_back_continues_as_the_original() {
         assert_eq!(scene.particle_count, want.len());
         hashes.push(scene.physics_hash());
         let imported = Simulation::new(scene).unwrap();
-        assert_eq!(state(&imported), want, "{file}: the particles are not the exported ones");
+        assert_eq!(common::columns_by_id(&imported), want, "{file}: the particles are not the exported ones");
     }
     assert_ne!(hashes[0], hashes[1], "the file's bytes are part of the physics hash");
     assert_ne!(hashes[0], Scene::parse(riser::COOLING_SCENE).unwrap().physics_hash());
@@ -78,7 +69,10 @@ fn an_exported_state_read_back_continues_as_the_original() {
         imported.step().unwrap();
     }
     assert!(original.history().collisions > 0, "contacts should form on the way");
-    assert!(state(&imported) == state(&original), "the imported state left the original's trajectory");
+    assert!(
+        common::columns_by_id(&imported) == common::columns_by_id(&original),
+        "the imported state left the original's trajectory"
+    );
 }
 
 #[test]

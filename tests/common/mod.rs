@@ -39,3 +39,13 @@ pub fn scratch_dir(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// The particles of `sim` by id: (id, [x, y, z, vx, vy, vz, diameter]).
+pub fn columns_by_id(sim: &riser::Simulation) -> Vec<(u64, [f64; 7])> {
+    let p = sim.particles();
+    let mut rows: Vec<(u64, [f64; 7])> = (0..p.len())
+        .map(|k| (p.id[k], [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], 2.0 * p.radius[k]]))
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    rows
+}
