@@ -64,31 +64,43 @@ pub fn export(sim: &Simulation, path: &Path) -> io::Result<Format> {
             format!("{}: riser exports to {EXTENSIONS} (chosen by the extension)", path.display()),
         )
     })?;
-    let time = sim.clock().time;
-    let labels = || {
-        let bonds = crate::analysis::bonded_contacts(sim.history(), time, sim.scene().diagnostics.bond_time);
-        crate::analysis::agglomerate_labels(sim.particles().len(), bonds)
-    };
     match format {
-        Format::VtkParticles => vtk::write_particles(path, sim.particles(), &labels(), time)?,
+        Format::VtkParticles => particles_vtu(sim, path)?,
         Format::VtkGas => {
-            let g = sim.gas().ok_or_else(|| {
-                io::Error::new(
+            if !gas_vti(sim, path)? {
+                return Err(io::Error::new(
                     io::ErrorKind::InvalidInput,
                     format!(
                         "{}: this scene has no gas to export; export the particles (.vtu, .csv, .data)",
                         path.display()
                     ),
-                )
-            })?;
-            let v = &g.state.vel;
-            let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
-            vtk::write_gas(path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]], time)?;
+                ));
+            }
         }
-        Format::Csv => write_csv(path, sim, &labels())?,
+        Format::Csv => write_csv(path, sim, &labels(sim))?,
         Format::LammpsData => write_lammps_data(path, sim)?,
     }
     Ok(format)
+}
+
+/// Agglomerate labels by id (0 for a singlet), from the bonds of `sim`'s contacts.
+fn labels(sim: &Simulation) -> Vec<u32> {
+    let bonds = crate::analysis::bonded_contacts(sim.history(), sim.clock().time, sim.scene().diagnostics.bond_time);
+    crate::analysis::agglomerate_labels(sim.particles().len(), bonds)
+}
+
+/// The particles of `sim` as a VTK XML snapshot ([`vtk::write_particles`]).
+pub fn particles_vtu(sim: &Simulation, path: &Path) -> io::Result<()> {
+    vtk::write_particles(path, sim.particles(), &labels(sim), sim.clock().time)
+}
+
+/// The gas of `sim` as a VTK XML image ([`vtk::write_gas`]); `false` without gas.
+pub fn gas_vti(sim: &Simulation, path: &Path) -> io::Result<bool> {
+    let Some(g) = sim.gas() else { return Ok(false) };
+    let v = &g.state.vel;
+    let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
+    vtk::write_gas(path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]], sim.clock().time)?;
+    Ok(true)
 }
 
 /// The particles as CSV, in id order.

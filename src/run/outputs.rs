@@ -10,7 +10,7 @@
 
 use super::series::TimeSeries;
 use super::state::SimState;
-use super::vtk;
+use super::{export, vtk};
 use super::{RunDir, RunError, STATE_SCHEMA};
 use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::CheckpointPolicy;
@@ -116,18 +116,13 @@ impl Snapshots {
         let folder = dir.snapshot_dir();
         std::fs::create_dir_all(&folder).map_err(io(folder.clone()))?;
         let (step, time) = (sim.clock().step, sim.clock().time);
-        let bonds = crate::analysis::bonded_contacts(sim.history(), time, sim.scene().diagnostics.bond_time);
-        let labels = crate::analysis::agglomerate_labels(sim.particles().len(), bonds);
         let name = RunDir::snapshot_name("particles", step, "vtu");
         let path = folder.join(&name);
-        vtk::write_particles(&path, sim.particles(), &labels, time).map_err(io(path))?;
+        export::particles_vtu(sim, &path).map_err(io(path))?;
         list(dir, "particles", name, time)?;
-        if let Some(g) = sim.gas() {
-            let v = &g.state.vel;
-            let name = RunDir::snapshot_name("gas", step, "vti");
-            let path = folder.join(&name);
-            let cells = [g.grid.nx, g.grid.ny, g.grid.nz];
-            vtk::write_gas(&path, cells, g.grid.dx, &g.state.eps, [&v[0], &v[1], &v[2]], time).map_err(io(path))?;
+        let name = RunDir::snapshot_name("gas", step, "vti");
+        let path = folder.join(&name);
+        if export::gas_vti(sim, &path).map_err(io(path))? {
             list(dir, "gas", name, time)?;
         }
         Ok(())
