@@ -126,3 +126,23 @@ fn pressure_iterations_and_gas_stage_times_are_reported() {
         }
     }
 }
+
+/// The ledger closes after the gas fields are changed between fluid steps: the gas
+/// momentum a fluid step starts from is that of the fields as they stand, not the one
+/// kept from the previous step's end.
+#[test]
+fn the_ledger_closes_after_the_gas_fields_are_changed() {
+    let mut sim = Simulation::new(Scene::parse(riser::DEFAULT_SCENE).unwrap()).unwrap();
+    for _ in 0..2 {
+        sim.step().unwrap();
+    }
+    let before = sim.gas().unwrap().momentum();
+    for v in &mut sim.gas_fields_mut().unwrap().vel[1] {
+        *v += 1e-3;
+    }
+    let changed = sim.gas().unwrap().momentum();
+    assert!(changed[1] > before[1], "the change should show in the gas momentum: {before:?} {changed:?}");
+    sim.step().unwrap();
+    let residual = sim.gas().unwrap().ledger.residual();
+    assert!(residual <= 1e-10, "residual {residual:e} after changing the fields");
+}

@@ -156,6 +156,10 @@ pub struct GasPhase {
     pub fluid_steps: u64,
     /// Stage times since the phase was built or last reset (not part of the state).
     pub timers: GasTimers,
+    /// The gas momentum of the state as it stands, when known: the ledger's sum at a fluid
+    /// step's end is the next one's start (a serial pass over every face saved). Cleared
+    /// by whatever changes the fields outside a fluid step.
+    momentum_now: Option<[f64; 3]>,
 }
 
 impl Clone for GasPhase {
@@ -175,6 +179,7 @@ impl Clone for GasPhase {
             worst_residual: self.worst_residual,
             fluid_steps: self.fluid_steps,
             timers: self.timers,
+            momentum_now: self.momentum_now,
         }
     }
 }
@@ -224,6 +229,7 @@ impl GasPhase {
             worst_residual: 0.0,
             fluid_steps: 0,
             timers: GasTimers::default(),
+            momentum_now: None,
         })
     }
 
@@ -236,6 +242,7 @@ impl GasPhase {
         let dt = self.spec.dt;
         let _ = self.coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
         self.state.eps.copy_from_slice(&self.exchange.eps);
+        self.momentum_now = None;
     }
 
     /// Steps 1-3 of a fluid step: deposit, advance the gas by `dt`, and set each
@@ -253,6 +260,7 @@ impl GasPhase {
             .step(&mut self.state, &self.exchange, &self.params, dt)
             .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
         let stepped = Instant::now();
+        self.momentum_now = None;
         self.last = Some(report);
         self.fluid_steps += 1;
         // The fields the gas's drag and pressure forces acted with (for the split
@@ -275,10 +283,23 @@ impl GasPhase {
         self.last.map(|r| r.pressure.iterations + r.flux.map_or(0, |f| f.iterations))
     }
 
-    /// Gas momentum [kg m/s].
+    /// Gas momentum [kg m/s] (sums in face order).
     #[must_use]
     pub fn momentum(&self) -> [f64; 3] {
-        self.flow.momentum(&self.state, self.spec.density)
+        self.momentum_now.unwrap_or_else(|| self.flow.momentum(&self.state, self.spec.density))
+    }
+
+    /// The gas momentum, computed and kept until the fields change.
+    pub fn momentum_kept(&mut self) -> [f64; 3] {
+        let q = self.momentum();
+        self.momentum_now = Some(q);
+        q
+    }
+
+    /// The fields, for changing them outside a fluid step (tests of the health checks).
+    pub fn state_mut(&mut self) -> &mut GasState {
+        self.momentum_now = None;
+        &mut self.state
     }
 
     /// Gas mass [kg] and its weight's impulse rate [N] under `gravity`.

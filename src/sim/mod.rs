@@ -207,7 +207,7 @@ impl Simulation {
 
     /// The gas fields as they stand, for perturbing them in tests of the health checks.
     pub fn gas_fields_mut(&mut self) -> Option<&mut GasState> {
-        self.gas.as_mut().map(|g| &mut g.state)
+        self.gas.as_mut().map(GasPhase::state_mut)
     }
 
     /// Zeroes the stage timers (benchmarks time only their timed steps).
@@ -321,7 +321,7 @@ impl Simulation {
                 if fields.pressure.len() != gas.state.pressure.len() {
                     return Err(SimError::BadState("the checkpoint's gas grid differs from the scene's".into()));
                 }
-                gas.state = fields;
+                *gas.state_mut() = fields;
                 gas.fluid_steps = fluid_steps;
             }
             (None, None) => {}
@@ -387,7 +387,7 @@ impl Simulation {
         self.end_interval(dt)?;
         let p = self.particles.momentum_in_order(&self.slots_by_id());
         let gas = self.gas.as_mut().expect("restored above");
-        let q = gas.momentum();
+        let q = gas.momentum_kept();
         let after = [p[0] + q[0], p[1] + q[1], p[2] + q[2]];
         let external = [0, 1, 2]
             .map(|a| (weight[a] + particle_mass * gravity[a] + if a == 1 { g * box_volume } else { 0.0 }) * dt_fluid);
