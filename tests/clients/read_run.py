@@ -185,17 +185,18 @@ def check_tables(folder):
     check((trade["knob"] == "dt").all() and trade["setting"].nunique() >= 3, "tradeoff.csv: not the dt ladder")
 
 
-def lammps_module():
-    """LAMMPS's Python module, or None. PyPI's wheel links MPICH's libmpi.so.12, which
-    the mpich wheel installs under sys.prefix/lib: load it first so no LD_LIBRARY_PATH
-    is needed."""
+def lammps_instance():
+    """A LAMMPS instance from its Python module, or None where it cannot start. PyPI's
+    wheel links MPICH's libmpi.so.12, which the mpich wheel installs under
+    sys.prefix/lib: load it first so no LD_LIBRARY_PATH is needed."""
     libmpi = os.path.join(sys.prefix, "lib", "libmpi.so.12")
-    if os.path.exists(libmpi):
-        ctypes.CDLL(libmpi, mode=ctypes.RTLD_GLOBAL)
     try:
+        if os.path.exists(libmpi):
+            ctypes.CDLL(libmpi, mode=ctypes.RTLD_GLOBAL)
         from lammps import lammps
-        return lammps
-    except (ImportError, OSError):
+        return lammps(cmdargs=["-log", "none", "-screen", "none"])
+    except (ImportError, OSError) as e:
+        print(f"read_run.py: LAMMPS does not start here: {e}", file=sys.stderr)
         return None
 
 
@@ -212,11 +213,10 @@ def check_exported(folder, last_row, n, box, mass):
     close(float(mesh.field_data["TimeValue"][0]), last_row["time [s]"], 1e-9, "state.vtu: time against the last row")
     for k, axis in enumerate("xyz"):
         close(0.5 * mass * np.sum(velocity[:, k] ** 2), last_row[f"ke_{axis} [J]"], 1e-8, f"state.csv: ke_{axis}")
-    lammps = lammps_module()
-    if lammps is None:
-        check(os.environ.get("RISER_CLIENTS") != "required", "RISER_CLIENTS=required but LAMMPS does not import")
+    lmp = lammps_instance()
+    if lmp is None:
+        check(os.environ.get("RISER_CLIENTS") != "required", "RISER_CLIENTS=required but LAMMPS does not start")
         return "; LAMMPS not installed (pip install lammps mpich), its check skipped"
-    lmp = lammps(cmdargs=["-log", "none", "-screen", "none"])
     lmp.commands_string(f"units si\natom_style sphere\nboundary p p p\nread_data {folder / 'state.data'}\nrun 0\n")
     check(lmp.get_natoms() == n, f"LAMMPS reads {lmp.get_natoms()} atoms")
     low, high = lmp.extract_box()[:2]
