@@ -113,3 +113,27 @@ fn identical_for_any_skin() {
     let b = run(&mut Simulation::new(thick).unwrap(), 2, STEPS);
     assert_eq!(a, b);
 }
+
+/// With gas, too: the coupling's per-particle loops (drag coefficients, held forces) run
+/// in parallel leaves and the deposits' cell sums serially in id order, so the particles
+/// and the gas fields come out the same bits for 1, 2 and 3 threads.
+#[test]
+fn coupled_steps_are_identical_for_one_two_and_three_threads() {
+    let base = Simulation::new(Scene::parse(riser::DEFAULT_SCENE).unwrap()).unwrap();
+    assert!(base.particles().len() > 10 * PAIR_GRAIN, "the coupling's loops must split");
+    let bits = |threads: usize| {
+        let mut sim = base.clone();
+        let particles = run(&mut sim, threads, 5);
+        let gas = sim.gas().unwrap();
+        let fields: Vec<u64> = gas.state.vel.iter().flatten().chain(&gas.state.pressure).map(|v| v.to_bits()).collect();
+        let held: Vec<u64> = [&sim.particles().ax, &sim.particles().ay, &sim.particles().az]
+            .into_iter()
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect();
+        (particles, fields, held)
+    };
+    let one = bits(1);
+    assert_eq!(one, bits(2), "2 threads");
+    assert_eq!(one, bits(3), "3 threads");
+}

@@ -8,6 +8,7 @@
 //! parts on the periodic grid.
 
 use crate::drag::{particle_drag_coefficient, DragLaw, GasProperties};
+use crate::fork_join::{split_reduce, Grain, Split};
 use crate::gas::flow::{Exchange, HeldFields};
 use crate::gas::grid::PeriodicGrid;
 use crate::Particles;
@@ -228,18 +229,32 @@ impl Coupling {
         for m in &mut exchange.drag_velocity {
             m.fill(0.0);
         }
+        // Each particle's f̃ is its own: computed in parallel, the bits do not depend on
+        // the split. The scatter into the cells then runs serially in id order, as before.
         scratch.coefficient.resize(p.len(), 0.0);
+        let eps = &exchange.eps;
+        split_reduce(
+            &mut scratch.coefficient[..],
+            Grain::Pair,
+            &|offset, part: &mut [f64]| {
+                for (i, coefficient) in part.iter_mut().enumerate() {
+                    let k = slots[offset + i] as usize;
+                    let w = self.weights(p, k);
+                    let eps = interpolate(&w, |c| eps[c]);
+                    let ug = interpolate_vector(&w, |c| cell_velocity(grid, vel, c));
+                    let v = [p.vx[k], p.vy[k], p.vz[k]];
+                    let slip = ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2)).sqrt();
+                    let f = particle_drag_coefficient(self.drag, &self.gas, 2.0 * p.radius[k], eps, slip);
+                    *coefficient = f / (1.0 + dt * f * p.inv_mass[k]);
+                }
+            },
+            &|(), ()| (),
+        );
         for (id, &k) in slots.iter().enumerate() {
             let k = k as usize;
-            let w = self.weights(p, k);
-            let eps = interpolate(&w, |c| exchange.eps[c]);
-            let ug = interpolate_vector(&w, |c| cell_velocity(grid, vel, c));
+            let f = scratch.coefficient[id];
             let v = [p.vx[k], p.vy[k], p.vz[k]];
-            let slip = ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2)).sqrt();
-            let f = particle_drag_coefficient(self.drag, &self.gas, 2.0 * p.radius[k], eps, slip);
-            let f = f / (1.0 + dt * f * p.inv_mass[k]);
-            scratch.coefficient[id] = f;
-            for (c, weight) in w.iter() {
+            for (c, weight) in self.weights(p, k).iter() {
                 exchange.drag[c] += weight * f / volume;
                 for a in 0..3 {
                     exchange.drag_velocity[a][c] += weight * f * v[a] / volume;
@@ -268,26 +283,58 @@ impl Coupling {
         }
         let g = fields.mean_gradient;
         let floored = packing.floored_cells > 0;
-        for (id, &k) in slots.iter().enumerate() {
-            let k = k as usize;
-            let w = self.weights(p, k);
-            let ug = interpolate_vector(&w, |c| cell_velocity(grid, fields.velocity, c));
-            let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
-            // The unfloored path is kept separate so its bits do not change.
-            let (grad, lift) = if floored {
-                let share = &scratch.pressure_share;
-                let grad = interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c).map(|x| share[c] * x));
-                (grad, vp * g * interpolate(&w, |c| share[c]))
-            } else {
-                (interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c)), vp * g)
-            };
-            let f = scratch.coefficient[id];
-            let v = [p.vx[k], p.vy[k], p.vz[k]];
-            let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
-            p.ax[k] = force[0] * p.inv_mass[k];
-            p.ay[k] = force[1] * p.inv_mass[k];
-            p.az[k] = force[2] * p.inv_mass[k];
-        }
+        let Particles { x, y, z, vx, vy, vz, radius, inv_mass, id, ax, ay, az, .. } = p;
+        let (x, y, z, vx, vy, vz, radius, inv_mass, id) = (&*x, &*y, &*z, &*vx, &*vy, &*vz, &*radius, &*inv_mass, &*id);
+        // Per particle and independent, so in parallel over storage slots (the bits do
+        // not depend on the split); `slots` is only the id -> slot map here.
+        debug_assert_eq!(slots.len(), x.len());
+        split_reduce(
+            Accelerations { ax, ay, az },
+            Grain::Pair,
+            &|offset, part: Accelerations<'_>| {
+                for i in 0..part.ax.len() {
+                    let k = offset + i;
+                    let w = weights(grid, self.scheme, [x[k], y[k], z[k]]);
+                    let ug = interpolate_vector(&w, |c| cell_velocity(grid, fields.velocity, c));
+                    let vp = std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3);
+                    // The unfloored path is kept separate so its bits do not change.
+                    let (grad, lift) = if floored {
+                        let share = &scratch.pressure_share;
+                        let grad =
+                            interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c).map(|x| share[c] * x));
+                        (grad, vp * g * interpolate(&w, |c| share[c]))
+                    } else {
+                        (interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c)), vp * g)
+                    };
+                    let f = scratch.coefficient[id[k] as usize];
+                    let v = [vx[k], vy[k], vz[k]];
+                    let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
+                    part.ax[i] = force[0] * inv_mass[k];
+                    part.ay[i] = force[1] * inv_mass[k];
+                    part.az[i] = force[2] * inv_mass[k];
+                }
+            },
+            &|(), ()| (),
+        );
+    }
+}
+
+/// The held-acceleration columns, cut together for the parallel loop.
+struct Accelerations<'a> {
+    ax: &'a mut [f64],
+    ay: &'a mut [f64],
+    az: &'a mut [f64],
+}
+
+impl Split for Accelerations<'_> {
+    fn len(&self) -> usize {
+        self.ax.len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (ax0, ax1) = self.ax.split_at_mut(mid);
+        let (ay0, ay1) = self.ay.split_at_mut(mid);
+        let (az0, az1) = self.az.split_at_mut(mid);
+        (Self { ax: ax0, ay: ay0, az: az0 }, Self { ax: ax1, ay: ay1, az: az1 })
     }
 }
 
