@@ -166,7 +166,7 @@ pub struct Coupling {
 pub struct CouplingScratch {
     /// Per cell: the particle volume deposited [m³].
     solid: Vec<f64>,
-    /// Per id: the particle's drag coefficient f̃ of this step [kg/s].
+    /// Per storage slot: the particle's drag coefficient f̃ of this step [kg/s].
     coefficient: Vec<f64>,
     /// Per cell, when some cell is floored: (1 - ε)/φ_deposited, the share of their own
     /// volume its particles' pressure forces act on (1 elsewhere).
@@ -233,12 +233,13 @@ impl Coupling {
         // the split. The scatter into the cells then runs serially in id order, as before.
         scratch.coefficient.resize(p.len(), 0.0);
         let eps = &exchange.eps;
+        // In storage order, which streams the particle columns.
         split_reduce(
             &mut scratch.coefficient[..],
             Grain::Pair,
             &|offset, part: &mut [f64]| {
                 for (i, coefficient) in part.iter_mut().enumerate() {
-                    let k = slots[offset + i] as usize;
+                    let k = offset + i;
                     let w = self.weights(p, k);
                     let eps = interpolate(&w, |c| eps[c]);
                     let ug = interpolate_vector(&w, |c| cell_velocity(grid, vel, c));
@@ -250,9 +251,9 @@ impl Coupling {
             },
             &|(), ()| (),
         );
-        for (id, &k) in slots.iter().enumerate() {
+        for &k in slots {
             let k = k as usize;
-            let f = scratch.coefficient[id];
+            let f = scratch.coefficient[k];
             let v = [p.vx[k], p.vy[k], p.vz[k]];
             for (c, weight) in self.weights(p, k).iter() {
                 exchange.drag[c] += weight * f / volume;
@@ -283,10 +284,10 @@ impl Coupling {
         }
         let g = fields.mean_gradient;
         let floored = packing.floored_cells > 0;
-        let Particles { x, y, z, vx, vy, vz, radius, inv_mass, id, ax, ay, az, .. } = p;
-        let (x, y, z, vx, vy, vz, radius, inv_mass, id) = (&*x, &*y, &*z, &*vx, &*vy, &*vz, &*radius, &*inv_mass, &*id);
+        let Particles { x, y, z, vx, vy, vz, radius, inv_mass, ax, ay, az, .. } = p;
+        let (x, y, z, vx, vy, vz, radius, inv_mass) = (&*x, &*y, &*z, &*vx, &*vy, &*vz, &*radius, &*inv_mass);
         // Per particle and independent, so in parallel over storage slots (the bits do
-        // not depend on the split); `slots` is only the id -> slot map here.
+        // not depend on the split); `slots` only sizes the columns here.
         debug_assert_eq!(slots.len(), x.len());
         split_reduce(
             Accelerations { ax, ay, az },
@@ -306,7 +307,7 @@ impl Coupling {
                     } else {
                         (interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c)), vp * g)
                     };
-                    let f = scratch.coefficient[id[k] as usize];
+                    let f = scratch.coefficient[k];
                     let v = [vx[k], vy[k], vz[k]];
                     let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
                     part.ax[i] = force[0] * inv_mass[k];
