@@ -229,11 +229,11 @@ impl Coupling {
         for m in &mut exchange.drag_velocity {
             m.fill(0.0);
         }
-        // Each particle's f̃ is its own: computed in parallel, the bits do not depend on
-        // the split. The scatter into the cells then runs serially in id order, as before.
+        // Each particle's f̃ is its own: computed in parallel and in storage order (which
+        // streams the particle columns), the bits do not depend on the split. The scatter
+        // into the cells then runs serially in id order, as before.
         scratch.coefficient.resize(p.len(), 0.0);
         let eps = &exchange.eps;
-        // In storage order, which streams the particle columns.
         split_reduce(
             &mut scratch.coefficient[..],
             Grain::Pair,
@@ -274,21 +274,20 @@ impl Coupling {
         &self,
         fields: &HeldFields<'_>,
         p: &mut Particles,
-        slots: &[u32],
         scratch: &CouplingScratch,
         packing: &Packing,
     ) {
         let grid = &self.grid;
+        let n = p.len();
         for c in [&mut p.ax, &mut p.ay, &mut p.az] {
-            c.resize(slots.len(), 0.0);
+            c.resize(n, 0.0);
         }
         let g = fields.mean_gradient;
         let floored = packing.floored_cells > 0;
         let Particles { x, y, z, vx, vy, vz, radius, inv_mass, ax, ay, az, .. } = p;
         let (x, y, z, vx, vy, vz, radius, inv_mass) = (&*x, &*y, &*z, &*vx, &*vy, &*vz, &*radius, &*inv_mass);
         // Per particle and independent, so in parallel over storage slots (the bits do
-        // not depend on the split); `slots` only sizes the columns here.
-        debug_assert_eq!(slots.len(), x.len());
+        // not depend on the split).
         split_reduce(
             Accelerations { ax, ay, az },
             Grain::Pair,

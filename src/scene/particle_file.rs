@@ -35,13 +35,14 @@ pub struct ParticleTable {
     pub bounds: Option<([f64; 3], [f64; 3])>,
 }
 
-/// Reads `path` by its extension. Errors name the file and the line.
-pub fn read(path: &Path) -> Result<ParticleTable, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+/// Parses `bytes`, the contents of `path`, by the path's extension. Errors name the file
+/// and the line.
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<ParticleTable, String> {
+    let text = std::str::from_utf8(bytes).map_err(|e| format!("{}: not text ({e})", path.display()))?;
     let at = |line: usize, problem: String| format!("{}, line {line}: {problem}", path.display());
     match path.extension().and_then(|e| e.to_str()) {
-        Some("data" | "lmp") => read_lammps(&text).map_err(|(line, p)| at(line, p)),
-        Some("csv") => read_csv(&text).map_err(|(line, p)| at(line, p)),
+        Some("data" | "lmp") => read_lammps(text).map_err(|(line, p)| at(line, p)),
+        Some("csv") => read_csv(text).map_err(|(line, p)| at(line, p)),
         _ => Err(format!(
             "{}: riser reads particles from a LAMMPS data file (.data, .lmp) or a CSV (.csv), chosen by the extension",
             path.display()

@@ -306,7 +306,7 @@ fn initial_particles(
     };
     let bytes = std::fs::read(&path)
         .map_err(|e| invalid("particles.from", given, format!("cannot read {}: {e}", path.display())))?;
-    let table = super::particle_file::read(&path).map_err(|e| invalid("particles.from", given, e))?;
+    let table = super::particle_file::parse(&path, &bytes).map_err(|e| invalid("particles.from", given, e))?;
     let order = super::particle_file::check(&table, diameter, density, box_size)
         .map_err(|e| invalid("particles.from", given, format!("{}: {e}", path.display())))?;
     let low = table.bounds.map_or([0.0; 3], |(low, _)| low);

@@ -265,7 +265,7 @@ impl GasPhase {
         self.fluid_steps += 1;
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
-        coupling.hold_gas_forces(&self.flow.held_fields(&self.state), p, slots, &self.scratch, &self.packing);
+        coupling.hold_gas_forces(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing);
         let t = &mut self.timers;
         t.deposit += deposited - start;
         t.flow += report.timers;

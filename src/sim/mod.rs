@@ -230,8 +230,8 @@ impl Simulation {
         (p.vx[k], p.vy[k], p.vz[k]) = (velocity[0], velocity[1], velocity[2]);
     }
 
-    /// Builds the scene's initial state: random placement and optional Gaussian
-    /// velocities from the scene's seed.
+    /// Builds the scene's initial state: the particles of `particles.from`, or random
+    /// placement and optional Gaussian velocities from the scene's seed.
     pub fn new(scene: Scene) -> Result<Self, SimError> {
         if let Some(initial) = &scene.initial {
             let (radius, mass) = (0.5 * scene.diameter, scene.particle_mass());
