@@ -171,6 +171,48 @@ pub struct CouplingScratch {
     /// Per cell, when some cell is floored: (1 - ε)/φ_deposited, the share of their own
     /// volume its particles' pressure forces act on (1 elsewhere).
     pressure_share: Vec<f64>,
+    /// Per storage slot and corner: the cells and weights of the particle ([`Weights`]).
+    slot_cells: Vec<u32>,
+    slot_weights: Vec<f64>,
+    /// The (particle, corner) entries grouped by cell: cell c's are
+    /// `cell_start[c]..cell_start[c + 1]`, in id order (then corner order) within a cell.
+    cell_start: Vec<u32>,
+    entry_slot: Vec<u32>,
+    entry_weight: Vec<f64>,
+}
+
+/// The cell-grouped entries of one fluid step, read by the per-cell sums.
+#[derive(Clone, Copy)]
+struct Entries<'a> {
+    cell_start: &'a [u32],
+    slot: &'a [u32],
+    weight: &'a [f64],
+}
+
+impl Entries<'_> {
+    /// The (slot, weight) pairs of cell `c`, in the order the sums run.
+    #[inline]
+    fn of(&self, c: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let range = self.cell_start[c] as usize..self.cell_start[c + 1] as usize;
+        self.slot[range.clone()].iter().map(|&k| k as usize).zip(self.weight[range].iter().copied())
+    }
+}
+
+/// Cell columns cut together for the per-cell loops.
+struct CellColumns<'a, const N: usize>([&'a mut [f64]; N]);
+
+impl<const N: usize> Split for CellColumns<'_, N> {
+    fn len(&self) -> usize {
+        self.0[0].len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let mut left: [&mut [f64]; N] = std::array::from_fn(|_| Default::default());
+        let mut right: [&mut [f64]; N] = std::array::from_fn(|_| Default::default());
+        for (a, column) in self.0.into_iter().enumerate() {
+            (left[a], right[a]) = column.split_at_mut(mid);
+        }
+        (Self(left), Self(right))
+    }
 }
 
 impl Coupling {
@@ -178,10 +220,71 @@ impl Coupling {
         weights(&self.grid, self.scheme, [p.x[k], p.y[k], p.z[k]])
     }
 
+    /// Corners per particle: 1 or 8.
+    fn corners(&self) -> usize {
+        match self.scheme {
+            Scheme::ParticleInCell => 1,
+            Scheme::LinearHat => 8,
+        }
+    }
+
+    /// Groups every particle's (cell, weight) entries by cell, in id order within a cell
+    /// (`slots` lists slots in id order): a counting sort, so that each cell's sums run
+    /// in the order the old serial scatter visited them (the same bits) while cells are
+    /// summed in parallel. The weights are computed in parallel in storage order.
+    fn group_by_cell(&self, p: &Particles, slots: &[u32], scratch: &mut CouplingScratch) {
+        let corners = self.corners();
+        let cells = self.grid.len();
+        scratch.slot_cells.resize(p.len() * corners, 0);
+        scratch.slot_weights.resize(p.len() * corners, 0.0);
+        split_reduce(
+            SlotWeights { cells: &mut scratch.slot_cells, weights: &mut scratch.slot_weights, corners },
+            Grain::Pair,
+            &|offset, part: SlotWeights<'_>| {
+                for i in 0..part.cells.len() / corners {
+                    let w = self.weights(p, offset + i);
+                    for corner in 0..corners {
+                        part.cells[i * corners + corner] = w.cells[corner] as u32;
+                        part.weights[i * corners + corner] = w.weights[corner];
+                    }
+                }
+            },
+            &|(), ()| (),
+        );
+        let start = &mut scratch.cell_start;
+        start.clear();
+        start.resize(cells + 1, 0);
+        for &c in &scratch.slot_cells {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        // Placement moves each cell's cursor from its start to the next cell's start, so
+        // the cursors are kept in the slots of the cell above and shifted back after.
+        scratch.entry_slot.resize(scratch.slot_cells.len(), 0);
+        scratch.entry_weight.resize(scratch.slot_cells.len(), 0.0);
+        for &k in slots {
+            let first = k as usize * corners;
+            for e in first..first + corners {
+                let c = scratch.slot_cells[e] as usize;
+                let at = start[c] as usize;
+                start[c] += 1;
+                scratch.entry_slot[at] = k;
+                scratch.entry_weight[at] = scratch.slot_weights[e];
+            }
+        }
+        for c in (1..=cells).rev() {
+            start[c] = start[c - 1];
+        }
+        start[0] = 0;
+    }
+
     /// Step 1 of a fluid step, particles -> cells: the gas fraction ε^n (floored at
     /// [`MIN_GAS_FRACTION`]), then each particle's drag coefficient against the gas
     /// velocity `vel` at t^n, deposited with its velocity into `exchange`. `slots` lists
-    /// slots in id order: the sums run in id order, so they do not depend on storage.
+    /// slots in id order: each cell's sums run in id order, so they do not depend on
+    /// storage order, and cells are summed in parallel.
     ///
     /// Drag per particle uses f̃ = f_gp / (1 + Δt_f f_gp / m): backward Euler of the
     /// particle-gas relaxation over the fluid step, stable for any Δt_f.
@@ -196,46 +299,50 @@ impl Coupling {
     ) -> Packing {
         let grid = &self.grid;
         let volume = grid.dx.powi(3);
+        self.group_by_cell(p, slots, scratch);
         let cells = exchange.eps.len();
-        let solid = &mut scratch.solid;
-        solid.clear();
-        solid.resize(cells, 0.0);
-        for &k in slots {
-            let k = k as usize;
-            let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k]).powi(3);
-            for (c, w) in self.weights(p, k).iter() {
-                solid[c] += w * vp;
-            }
-        }
-        let mut packing = Packing { densest_gas_fraction: 1.0, ..Packing::default() };
-        for (c, s) in solid.iter().enumerate() {
-            let eps = 1.0 - s / volume;
-            if eps < packing.densest_gas_fraction {
-                packing.densest_gas_fraction = eps;
-                packing.densest_cell = grid.cell(c);
-            }
-            packing.floored_cells += usize::from(eps < MIN_GAS_FRACTION);
-            // Not `max`, which would turn a NaN (from a non-finite particle) into the floor.
-            exchange.eps[c] = if eps < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { eps };
-        }
+        scratch.solid.resize(cells, 0.0);
+        let CouplingScratch { solid, coefficient, pressure_share, cell_start, entry_slot, entry_weight, .. } = scratch;
+        let entries = Entries { cell_start, slot: entry_slot, weight: entry_weight };
+        let radius = &p.radius;
+        // Per cell: the solid volume and ε, with the densest cell (the first in cell order
+        // on a tie) and the floored count, exact reductions.
+        let densest = |a: (f64, usize), b: (f64, usize)| if b.0 < a.0 { b } else { a };
+        let (floored_cells, (densest_gas_fraction, densest)) = split_reduce(
+            CellColumns([&mut solid[..], &mut exchange.eps[..]]),
+            Grain::Stream,
+            &|offset, CellColumns([solid, eps]): CellColumns<'_, 2>| {
+                let (mut floored, mut low) = (0usize, (1.0f64, 0usize));
+                for (i, (s, e)) in solid.iter_mut().zip(eps.iter_mut()).enumerate() {
+                    let mut sum = 0.0;
+                    for (k, w) in entries.of(offset + i) {
+                        sum += w * (std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3));
+                    }
+                    *s = sum;
+                    let gas_fraction = 1.0 - sum / volume;
+                    low = densest(low, (gas_fraction, offset + i));
+                    floored += usize::from(gas_fraction < MIN_GAS_FRACTION);
+                    // Not `max`, which would turn a NaN (from a non-finite particle) into the floor.
+                    *e = if gas_fraction < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { gas_fraction };
+                }
+                (floored, low)
+            },
+            &|a, b| (a.0 + b.0, densest(a.1, b.1)),
+        );
+        let packing = Packing { floored_cells, densest_cell: grid.cell(densest), densest_gas_fraction };
         if packing.floored_cells > 0 {
-            scratch.pressure_share.clear();
+            pressure_share.clear();
             // Only floored cells (where s/V > 1 - MIN_GAS_FRACTION > 0) share; the rest
             // keep exactly their own volume.
             let cap = (1.0 - MIN_GAS_FRACTION) * volume;
-            scratch.pressure_share.extend(solid.iter().map(|&s| if s > cap { cap / s } else { 1.0 }));
-        }
-        exchange.drag.fill(0.0);
-        for m in &mut exchange.drag_velocity {
-            m.fill(0.0);
+            pressure_share.extend(solid.iter().map(|&s| if s > cap { cap / s } else { 1.0 }));
         }
         // Each particle's f̃ is its own: computed in parallel and in storage order (which
-        // streams the particle columns), the bits do not depend on the split. The scatter
-        // into the cells then runs serially in id order, as before.
-        scratch.coefficient.resize(p.len(), 0.0);
+        // streams the particle columns), the bits do not depend on the split.
+        coefficient.resize(p.len(), 0.0);
         let eps = &exchange.eps;
         split_reduce(
-            &mut scratch.coefficient[..],
+            &mut coefficient[..],
             Grain::Pair,
             &|offset, part: &mut [f64]| {
                 for (i, coefficient) in part.iter_mut().enumerate() {
@@ -251,17 +358,28 @@ impl Coupling {
             },
             &|(), ()| (),
         );
-        for &k in slots {
-            let k = k as usize;
-            let f = scratch.coefficient[k];
-            let v = [p.vx[k], p.vy[k], p.vz[k]];
-            for (c, weight) in self.weights(p, k).iter() {
-                exchange.drag[c] += weight * f / volume;
-                for a in 0..3 {
-                    exchange.drag_velocity[a][c] += weight * f * v[a] / volume;
+        let coefficient = &coefficient[..];
+        let [mx, my, mz] = &mut exchange.drag_velocity;
+        split_reduce(
+            CellColumns([&mut exchange.drag[..], &mut mx[..], &mut my[..], &mut mz[..]]),
+            Grain::Stream,
+            &|offset, CellColumns([drag, mx, my, mz]): CellColumns<'_, 4>| {
+                for i in 0..drag.len() {
+                    let (mut k_sum, mut m_sum) = (0.0, [0.0; 3]);
+                    for (k, weight) in entries.of(offset + i) {
+                        let f = coefficient[k];
+                        let v = [p.vx[k], p.vy[k], p.vz[k]];
+                        k_sum += weight * f / volume;
+                        for a in 0..3 {
+                            m_sum[a] += weight * f * v[a] / volume;
+                        }
+                    }
+                    drag[i] = k_sum;
+                    [mx[i], my[i], mz[i]] = m_sum;
                 }
-            }
-        }
+            },
+            &|(), ()| (),
+        );
         packing
     }
 
@@ -338,6 +456,24 @@ impl Split for Accelerations<'_> {
     }
 }
 
+/// The per-slot weight columns, `corners` entries per slot, cut at slot boundaries.
+struct SlotWeights<'a> {
+    cells: &'a mut [u32],
+    weights: &'a mut [f64],
+    corners: usize,
+}
+
+impl Split for SlotWeights<'_> {
+    fn len(&self) -> usize {
+        self.cells.len() / self.corners
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (c0, c1) = self.cells.split_at_mut(mid * self.corners);
+        let (w0, w1) = self.weights.split_at_mut(mid * self.corners);
+        (Self { cells: c0, weights: w0, corners: self.corners }, Self { cells: c1, weights: w1, corners: self.corners })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -358,5 +494,93 @@ mod tests {
         let (c, x) = w.iter().fold((0, 0.0), |best, (c, x)| if x > best.1 { (c, x) } else { best });
         assert_eq!(c, (0 * 5 + 2) * 4 + 1);
         assert!((x - 1.0).abs() < 1e-12, "{x}");
+    }
+
+    /// The old serial scatter in id order, the reference the grouped sums must equal.
+    fn scatter_in_id_order(c: &Coupling, p: &Particles, slots: &[u32], scratch: &CouplingScratch) -> Exchange {
+        let volume = c.grid.dx.powi(3);
+        let mut ex = Exchange::empty(c.grid.len());
+        let mut solid = vec![0.0; c.grid.len()];
+        for &k in slots {
+            let vp = std::f64::consts::PI / 6.0 * (2.0 * p.radius[k as usize]).powi(3);
+            for (cell, w) in c.weights(p, k as usize).iter() {
+                solid[cell] += w * vp;
+            }
+        }
+        for (e, s) in ex.eps.iter_mut().zip(&solid) {
+            let eps = 1.0 - s / volume;
+            *e = if eps < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { eps };
+        }
+        for &k in slots {
+            let k = k as usize;
+            let f = scratch.coefficient[k];
+            for (cell, weight) in c.weights(p, k).iter() {
+                ex.drag[cell] += weight * f / volume;
+                ex.drag_velocity[0][cell] += weight * f * p.vx[k] / volume;
+                ex.drag_velocity[1][cell] += weight * f * p.vy[k] / volume;
+                ex.drag_velocity[2][cell] += weight * f * p.vz[k] / volume;
+            }
+        }
+        ex
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Cells summed in parallel from the cell-grouped entries give exactly the bits of
+        /// the serial scatter in id order, for any storage order and thread count, with
+        /// particles piled into one cell (floored), on the seam, and on a grid of 1 cell
+        /// along an axis (where the hat's two corners are the same cell).
+        #[test]
+        fn grouped_deposit_is_the_serial_scatter_bit_for_bit(
+            n in proptest::sample::select(vec![1usize, 3, 5]),
+            particles in proptest::collection::vec(
+                (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0, -1.0f64..1.0, 0u8..4), 1..120),
+            hat in proptest::bool::ANY,
+            threads in 1usize..4,
+            shuffle in 0u64..1000,
+        ) {
+            let grid = PeriodicGrid { nx: n, ny: 4, nz: 3, dx: 2e-4 };
+            let length = [n as f64 * 2e-4, 8e-4, 6e-4];
+            let mut p = Particles::with_capacity(particles.len());
+            for (id, &(x, y, z, v, kind)) in particles.iter().enumerate() {
+                let at = match kind {
+                    0 => [1e-5, 1e-5, 1e-5], // a pile in one cell
+                    1 => [length[0] - 1e-12, y * length[1], 0.0], // on the seam
+                    _ => [x * length[0], y * length[1], z * length[2]],
+                };
+                p.push(id as u64, at, [v, -v, 0.5 * v], 3.45e-5, 4.3e-10);
+            }
+            // Storage order: a fixed shuffle of the ids.
+            let mut order: Vec<usize> = (0..p.len()).collect();
+            order.sort_by_key(|&k| (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15 ^ shuffle) >> 7);
+            let mut stored = Particles::with_capacity(p.len());
+            for &k in &order {
+                stored.push(p.id[k], [p.x[k], p.y[k], p.z[k]], [p.vx[k], p.vy[k], p.vz[k]], p.radius[k], 1.0 / p.inv_mass[k]);
+            }
+            let mut slots = vec![0u32; stored.len()];
+            for (slot, &id) in stored.id.iter().enumerate() {
+                slots[id as usize] = slot as u32;
+            }
+            let coupling = Coupling {
+                grid,
+                scheme: if hat { Scheme::LinearHat } else { Scheme::ParticleInCell },
+                drag: crate::drag::DragLaw::Hkl,
+                gas: crate::drag::GasProperties { density: 0.97, viscosity: 1.8335e-5 },
+            };
+            let vel: [Vec<f64>; 3] = std::array::from_fn(|a| (0..grid.len()).map(|c| 0.1 * a as f64 + 1e-3 * c as f64).collect());
+            let (mut ex, mut scratch) = (Exchange::empty(grid.len()), CouplingScratch::default());
+            crate::fork_join::set_grains(7, 5);
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let packing = pool.install(|| coupling.deposit(&vel, &stored, &slots, 1e-5, &mut ex, &mut scratch));
+            let reference = scatter_in_id_order(&coupling, &stored, &slots, &scratch);
+            let floored = reference.eps.iter().filter(|&&e| e == MIN_GAS_FRACTION).count();
+            proptest::prop_assert_eq!(packing.floored_cells, floored);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            proptest::prop_assert_eq!(bits(&ex.eps), bits(&reference.eps));
+            proptest::prop_assert_eq!(bits(&ex.drag), bits(&reference.drag));
+            for a in 0..3 {
+                proptest::prop_assert_eq!(bits(&ex.drag_velocity[a]), bits(&reference.drag_velocity[a]));
+            }
+        }
     }
 }
