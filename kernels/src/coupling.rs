@@ -7,7 +7,7 @@
 //! averaged from faces, Σ_f K_f u_f V = Σ_c K_c ū_c V = Σ_p f_p ū(x_p) by summation by
 //! parts on the periodic grid.
 
-use crate::drag::{particle_drag_coefficient, DragLaw, GasProperties};
+use crate::drag::{particle_drag_coefficient, AtGasFraction, DragLaw, GasProperties};
 use crate::fork_join::{split_reduce, Grain, Split};
 use crate::gas::flow::{Exchange, HeldFields};
 use crate::gas::grid::PeriodicGrid;
@@ -179,6 +179,8 @@ pub struct CouplingScratch {
     cell_start: Vec<u32>,
     entry_slot: Vec<u32>,
     entry_weight: Vec<f64>,
+    /// Per entry (particle-in-cell): the particle's f̃, before it goes to `coefficient`.
+    entry_coefficient: Vec<f64>,
 }
 
 /// The cell-grouped entries of one fluid step, read by the per-cell sums.
@@ -212,6 +214,30 @@ impl<const N: usize> Split for CellColumns<'_, N> {
             (left[a], right[a]) = column.split_at_mut(mid);
         }
         (Self(left), Self(right))
+    }
+}
+
+/// Cells `first..` with their columns and the entries they hold, cut at a cell boundary.
+struct CellsAndEntries<'a> {
+    first: usize,
+    cell_start: &'a [u32],
+    cells: [&'a mut [f64]; 6],
+    coefficient: &'a mut [f64],
+}
+
+impl Split for CellsAndEntries<'_> {
+    fn len(&self) -> usize {
+        self.cells[0].len()
+    }
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (first, cell_start) = (self.first, self.cell_start);
+        let (low, high) = CellColumns(self.cells).split_at(mid);
+        let cut = (cell_start[first + mid] - cell_start[first]) as usize;
+        let (a, b) = self.coefficient.split_at_mut(cut);
+        (
+            Self { first, cell_start, cells: low.0, coefficient: a },
+            Self { first: first + mid, cell_start, cells: high.0, coefficient: b },
+        )
     }
 }
 
@@ -302,13 +328,121 @@ impl Coupling {
         self.group_by_cell(p, slots, scratch);
         let cells = exchange.eps.len();
         scratch.solid.resize(cells, 0.0);
-        let CouplingScratch { solid, coefficient, pressure_share, cell_start, entry_slot, entry_weight, .. } = scratch;
+        let CouplingScratch {
+            solid,
+            coefficient,
+            pressure_share,
+            cell_start,
+            entry_slot,
+            entry_weight,
+            entry_coefficient,
+            ..
+        } = scratch;
         let entries = Entries { cell_start, slot: entry_slot, weight: entry_weight };
         let radius = &p.radius;
+        let densest = |a: (f64, usize), b: (f64, usize)| if b.0 < a.0 { b } else { a };
+        let (floored_cells, (densest_gas_fraction, densest)) = match self.scheme {
+            Scheme::ParticleInCell => {
+                let [mx, my, mz] = &mut exchange.drag_velocity;
+                entry_coefficient.resize(entry_slot.len(), 0.0);
+                let whole = CellsAndEntries {
+                    first: 0,
+                    cell_start: entries.cell_start,
+                    cells: [&mut solid[..], &mut exchange.eps[..], &mut exchange.drag[..], mx, my, mz],
+                    coefficient: &mut entry_coefficient[..],
+                };
+                // One pass per cell: its solid volume and ε, then its particles' f̃ (the
+                // drag law's ε part once per cell, the gas velocity the cell's own) and
+                // their sums K and M; the exact reductions as below.
+                let reduced = split_reduce(
+                    whole,
+                    Grain::Stream,
+                    &|_, part: CellsAndEntries<'_>| {
+                        let CellsAndEntries { first, cell_start, cells: [solid, eps, drag, mx, my, mz], coefficient } =
+                            part;
+                        let base = cell_start[first] as usize;
+                        let (mut floored, mut low) = (0usize, (1.0f64, 0usize));
+                        for i in 0..solid.len() {
+                            let c = first + i;
+                            let range = cell_start[c] as usize..cell_start[c + 1] as usize;
+                            let mut sum = 0.0;
+                            for e in range.clone() {
+                                let k = entry_slot[e] as usize;
+                                sum += entry_weight[e] * (std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3));
+                            }
+                            solid[i] = sum;
+                            let gas_fraction = 1.0 - sum / volume;
+                            low = densest(low, (gas_fraction, c));
+                            floored += usize::from(gas_fraction < MIN_GAS_FRACTION);
+                            let cell_eps =
+                                if gas_fraction < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { gas_fraction };
+                            eps[i] = cell_eps;
+                            let (mut k_sum, mut m_sum) = (0.0, [0.0; 3]);
+                            if !range.is_empty() {
+                                let law = AtGasFraction::new(self.drag, cell_eps);
+                                let ug = cell_velocity(grid, vel, c);
+                                for e in range {
+                                    let (k, weight) = (entry_slot[e] as usize, entry_weight[e]);
+                                    let v = [p.vx[k], p.vy[k], p.vz[k]];
+                                    let slip =
+                                        ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2))
+                                            .sqrt();
+                                    let f = law.coefficient(&self.gas, 2.0 * radius[k], slip);
+                                    let f = f / (1.0 + dt * f * p.inv_mass[k]);
+                                    coefficient[e - base] = f;
+                                    k_sum += weight * f / volume;
+                                    for a in 0..3 {
+                                        m_sum[a] += weight * f * v[a] / volume;
+                                    }
+                                }
+                            }
+                            drag[i] = k_sum;
+                            [mx[i], my[i], mz[i]] = m_sum;
+                        }
+                        (floored, low)
+                    },
+                    &|a, b| (a.0 + b.0, densest(a.1, b.1)),
+                );
+                coefficient.resize(p.len(), 0.0);
+                for (&k, &f) in entry_slot.iter().zip(entry_coefficient.iter()) {
+                    coefficient[k as usize] = f;
+                }
+                reduced
+            }
+            Scheme::LinearHat => self.deposit_by_particle(vel, p, dt, exchange, solid, coefficient, entries),
+        };
+        let packing = Packing { floored_cells, densest_cell: grid.cell(densest), densest_gas_fraction };
+        if packing.floored_cells > 0 {
+            pressure_share.clear();
+            // Only floored cells (where s/V > 1 - MIN_GAS_FRACTION > 0) share; the rest
+            // keep exactly their own volume.
+            let cap = (1.0 - MIN_GAS_FRACTION) * volume;
+            pressure_share.extend(solid.iter().map(|&s| if s > cap { cap / s } else { 1.0 }));
+        }
+        packing
+    }
+
+    /// The deposit's cell sums with the trilinear weights, where a particle's ε and gas
+    /// velocity are interpolated from 8 cells: ε per cell, then f̃ per particle, then the
+    /// sums K and M per cell. Returns the floored count and the densest cell.
+    #[allow(clippy::too_many_arguments)]
+    fn deposit_by_particle(
+        &self,
+        vel: &[Vec<f64>; 3],
+        p: &Particles,
+        dt: f64,
+        exchange: &mut Exchange,
+        solid: &mut [f64],
+        coefficient: &mut Vec<f64>,
+        entries: Entries<'_>,
+    ) -> (usize, (f64, usize)) {
+        let grid = &self.grid;
+        let volume = grid.dx.powi(3);
+        let radius = &p.radius;
+        let densest = |a: (f64, usize), b: (f64, usize)| if b.0 < a.0 { b } else { a };
         // Per cell: the solid volume and ε, with the densest cell (the first in cell order
         // on a tie) and the floored count, exact reductions.
-        let densest = |a: (f64, usize), b: (f64, usize)| if b.0 < a.0 { b } else { a };
-        let (floored_cells, (densest_gas_fraction, densest)) = split_reduce(
+        let reduced = split_reduce(
             CellColumns([&mut solid[..], &mut exchange.eps[..]]),
             Grain::Stream,
             &|offset, CellColumns([solid, eps]): CellColumns<'_, 2>| {
@@ -329,14 +463,6 @@ impl Coupling {
             },
             &|a, b| (a.0 + b.0, densest(a.1, b.1)),
         );
-        let packing = Packing { floored_cells, densest_cell: grid.cell(densest), densest_gas_fraction };
-        if packing.floored_cells > 0 {
-            pressure_share.clear();
-            // Only floored cells (where s/V > 1 - MIN_GAS_FRACTION > 0) share; the rest
-            // keep exactly their own volume.
-            let cap = (1.0 - MIN_GAS_FRACTION) * volume;
-            pressure_share.extend(solid.iter().map(|&s| if s > cap { cap / s } else { 1.0 }));
-        }
         // Each particle's f̃ is its own: computed in parallel and in storage order (which
         // streams the particle columns), the bits do not depend on the split.
         coefficient.resize(p.len(), 0.0);
@@ -380,7 +506,7 @@ impl Coupling {
             },
             &|(), ()| (),
         );
-        packing
+        reduced
     }
 
     /// Step 3 of a fluid step, cells -> particles: each particle's held acceleration,
@@ -496,8 +622,15 @@ mod tests {
         assert!((x - 1.0).abs() < 1e-12, "{x}");
     }
 
-    /// The old serial scatter in id order, the reference the grouped sums must equal.
-    fn scatter_in_id_order(c: &Coupling, p: &Particles, slots: &[u32], scratch: &CouplingScratch) -> Exchange {
+    /// The old serial deposit in id order, the reference the grouped sums must equal: ε
+    /// per cell, f̃ per particle from its interpolated ε and gas velocity, then K and M.
+    fn scatter_in_id_order(
+        c: &Coupling,
+        vel: &[Vec<f64>; 3],
+        p: &Particles,
+        slots: &[u32],
+        dt: f64,
+    ) -> (Exchange, Vec<f64>) {
         let volume = c.grid.dx.powi(3);
         let mut ex = Exchange::empty(c.grid.len());
         let mut solid = vec![0.0; c.grid.len()];
@@ -511,23 +644,31 @@ mod tests {
             let eps = 1.0 - s / volume;
             *e = if eps < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { eps };
         }
+        let mut coefficient = vec![0.0; p.len()];
         for &k in slots {
             let k = k as usize;
-            let f = scratch.coefficient[k];
-            for (cell, weight) in c.weights(p, k).iter() {
+            let w = c.weights(p, k);
+            let eps = interpolate(&w, |cell| ex.eps[cell]);
+            let ug = interpolate_vector(&w, |cell| cell_velocity(&c.grid, vel, cell));
+            let slip = ((ug[0] - p.vx[k]).powi(2) + (ug[1] - p.vy[k]).powi(2) + (ug[2] - p.vz[k]).powi(2)).sqrt();
+            let f = particle_drag_coefficient(c.drag, &c.gas, 2.0 * p.radius[k], eps, slip);
+            coefficient[k] = f / (1.0 + dt * f * p.inv_mass[k]);
+            let f = coefficient[k];
+            for (cell, weight) in w.iter() {
                 ex.drag[cell] += weight * f / volume;
                 ex.drag_velocity[0][cell] += weight * f * p.vx[k] / volume;
                 ex.drag_velocity[1][cell] += weight * f * p.vy[k] / volume;
                 ex.drag_velocity[2][cell] += weight * f * p.vz[k] / volume;
             }
         }
-        ex
+        (ex, coefficient)
     }
 
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
-        /// Cells summed in parallel from the cell-grouped entries give exactly the bits of
-        /// the serial scatter in id order, for any storage order and thread count, with
+        /// Cells summed in parallel from the cell-grouped entries (and, particle-in-cell,
+        /// the drag law's ε part once per cell) give exactly the bits of the serial
+        /// deposit in id order, for any storage order and thread count, with
         /// particles piled into one cell (floored), on the seam, and on a grid of 1 cell
         /// along an axis (where the hat's two corners are the same cell).
         #[test]
@@ -538,6 +679,7 @@ mod tests {
             hat in proptest::bool::ANY,
             threads in 1usize..4,
             shuffle in 0u64..1000,
+            law in 0usize..3,
         ) {
             let grid = PeriodicGrid { nx: n, ny: 4, nz: 3, dx: 2e-4 };
             let length = [n as f64 * 2e-4, 8e-4, 6e-4];
@@ -564,7 +706,7 @@ mod tests {
             let coupling = Coupling {
                 grid,
                 scheme: if hat { Scheme::LinearHat } else { Scheme::ParticleInCell },
-                drag: crate::drag::DragLaw::Hkl,
+                drag: [DragLaw::Hkl, DragLaw::WenYu, DragLaw::Stokes][law],
                 gas: crate::drag::GasProperties { density: 0.97, viscosity: 1.8335e-5 },
             };
             let vel: [Vec<f64>; 3] = std::array::from_fn(|a| (0..grid.len()).map(|c| 0.1 * a as f64 + 1e-3 * c as f64).collect());
@@ -572,11 +714,12 @@ mod tests {
             crate::fork_join::set_grains(7, 5);
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let packing = pool.install(|| coupling.deposit(&vel, &stored, &slots, 1e-5, &mut ex, &mut scratch));
-            let reference = scatter_in_id_order(&coupling, &stored, &slots, &scratch);
+            let (reference, coefficient) = scatter_in_id_order(&coupling, &vel, &stored, &slots, 1e-5);
             let floored = reference.eps.iter().filter(|&&e| e == MIN_GAS_FRACTION).count();
             proptest::prop_assert_eq!(packing.floored_cells, floored);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             proptest::prop_assert_eq!(bits(&ex.eps), bits(&reference.eps));
+            proptest::prop_assert_eq!(bits(&scratch.coefficient), bits(&coefficient));
             proptest::prop_assert_eq!(bits(&ex.drag), bits(&reference.drag));
             for a in 0..3 {
                 proptest::prop_assert_eq!(bits(&ex.drag_velocity[a]), bits(&reference.drag_velocity[a]));

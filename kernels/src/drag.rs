@@ -196,12 +196,42 @@ pub fn sphere_volume(diameter: f64) -> f64 {
 #[inline]
 #[must_use]
 pub fn particle_drag_coefficient(law: DragLaw, gas: &GasProperties, diameter: f64, eps_g: f64, slip_speed: f64) -> f64 {
-    let stokes = 3.0 * PI * gas.viscosity * diameter;
-    let re_p = gas.density * eps_g * slip_speed * diameter / gas.viscosity;
-    match law {
-        DragLaw::Stokes => stokes,
-        DragLaw::WenYu => stokes * eps_g.powf(-2.65) * wen_yu_sphere(re_p),
-        DragLaw::Hkl => stokes * eps_g * eps_g * hkl(1.0 - eps_g, 0.5 * re_p),
+    AtGasFraction::new(law, eps_g).coefficient(gas, diameter, slip_speed)
+}
+
+/// The part of a drag law that depends on the gas fraction alone (HKL's φ fit, Wen-Yu's
+/// ε_g^{-2.65}): computed once per cell where every particle sees the cell's ε_g
+/// (particle-in-cell), with the same bits as [`particle_drag_coefficient`], which is it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AtGasFraction {
+    Stokes,
+    WenYu { eps_g: f64, factor: f64 },
+    Hkl { eps_g: f64, fit: HklFit },
+}
+
+impl AtGasFraction {
+    #[inline]
+    #[must_use]
+    pub fn new(law: DragLaw, eps_g: f64) -> Self {
+        match law {
+            DragLaw::Stokes => Self::Stokes,
+            DragLaw::WenYu => Self::WenYu { eps_g, factor: eps_g.powf(-2.65) },
+            DragLaw::Hkl => Self::Hkl { eps_g, fit: HklFit::new(1.0 - eps_g) },
+        }
+    }
+
+    /// f_gp [kg/s] of a sphere of `diameter` at slip speed `slip_speed` (see
+    /// [`particle_drag_coefficient`]).
+    #[inline]
+    #[must_use]
+    pub fn coefficient(&self, gas: &GasProperties, diameter: f64, slip_speed: f64) -> f64 {
+        let stokes = 3.0 * PI * gas.viscosity * diameter;
+        let re_p = |eps_g: f64| gas.density * eps_g * slip_speed * diameter / gas.viscosity;
+        match *self {
+            Self::Stokes => stokes,
+            Self::WenYu { eps_g, factor } => stokes * factor * wen_yu_sphere(re_p(eps_g)),
+            Self::Hkl { eps_g, fit } => stokes * eps_g * eps_g * fit.eval(0.5 * re_p(eps_g)),
+        }
     }
 }
 

@@ -24,9 +24,12 @@ pub enum Grain {
 }
 
 /// Default leaf sizes, a few tens of µs of work each. The drivers keep the workers awake
-/// with [`Spinners`] so a split costs a steal, not a wake-up.
+/// with [`Spinners`] so a split costs a steal, not a wake-up. Pairs go 4,096 to a leaf:
+/// with 1,024 the few thousand candidate pairs of a dilute W = 60 d step ran 1.8x slower
+/// on 2 threads than on 1 (the steal and the force columns moving between cores cost more
+/// than the work).
 pub const DEFAULT_STREAM_GRAIN: usize = 8192;
-pub const DEFAULT_PAIR_GRAIN: usize = 1024;
+pub const DEFAULT_PAIR_GRAIN: usize = 4096;
 
 static STREAM_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_STREAM_GRAIN);
 static PAIR_GRAIN: AtomicUsize = AtomicUsize::new(DEFAULT_PAIR_GRAIN);
