@@ -670,7 +670,8 @@ mod tests {
         /// the drag law's ε part once per cell) give exactly the bits of the serial
         /// deposit in id order, for any storage order and thread count, with
         /// particles piled into one cell (floored), on the seam, and on a grid of 1 cell
-        /// along an axis (where the hat's two corners are the same cell).
+        /// along an axis (where the hat's two corners are the same cell), cells split
+        /// between leaves.
         #[test]
         fn grouped_deposit_is_the_serial_scatter_bit_for_bit(
             n in proptest::sample::select(vec![1usize, 3, 5]),
@@ -681,8 +682,11 @@ mod tests {
             shuffle in 0u64..1000,
             law in 0usize..3,
         ) {
-            let grid = PeriodicGrid { nx: n, ny: 4, nz: 3, dx: 2e-4 };
-            let length = [n as f64 * 2e-4, 8e-4, 6e-4];
+            // Enough cells (9,216 to 46,080) that the cell passes split into 2 to 8 leaves
+            // at the default grain, so the entries are cut between leaves. (Tests here must
+            // not change the process-wide grains: others fold floats with them.)
+            let grid = PeriodicGrid { nx: n, ny: 96, nz: 96, dx: 2e-4 };
+            let length = [n as f64 * 2e-4, 96.0 * 2e-4, 96.0 * 2e-4];
             let mut p = Particles::with_capacity(particles.len());
             for (id, &(x, y, z, v, kind)) in particles.iter().enumerate() {
                 let at = match kind {
@@ -711,7 +715,6 @@ mod tests {
             };
             let vel: [Vec<f64>; 3] = std::array::from_fn(|a| (0..grid.len()).map(|c| 0.1 * a as f64 + 1e-3 * c as f64).collect());
             let (mut ex, mut scratch) = (Exchange::empty(grid.len()), CouplingScratch::default());
-            crate::fork_join::set_grains(7, 5);
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let packing = pool.install(|| coupling.deposit(&vel, &stored, &slots, 1e-5, &mut ex, &mut scratch));
             let (reference, coefficient) = scatter_in_id_order(&coupling, &vel, &stored, &slots, 1e-5);
