@@ -217,6 +217,20 @@ impl<const N: usize> Split for CellColumns<'_, N> {
     }
 }
 
+/// Cell `c`'s deposited particle volume [m³] and its gas fraction before and after the
+/// floor at [`MIN_GAS_FRACTION`], summed over its entries in their order.
+#[inline]
+fn cell_gas_fraction(entries: &Entries<'_>, c: usize, radius: &[f64], volume: f64) -> (f64, f64, f64) {
+    let mut sum = 0.0;
+    for (k, w) in entries.of(c) {
+        sum += w * (std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3));
+    }
+    let gas_fraction = 1.0 - sum / volume;
+    // Not `max`, which would turn a NaN (from a non-finite particle) into the floor.
+    let floored = if gas_fraction < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { gas_fraction };
+    (sum, gas_fraction, floored)
+}
+
 /// Cells `first..` with their columns and the entries they hold, cut at a cell boundary.
 struct CellsAndEntries<'a> {
     first: usize,
@@ -365,17 +379,10 @@ impl Coupling {
                         for i in 0..solid.len() {
                             let c = first + i;
                             let range = cell_start[c] as usize..cell_start[c + 1] as usize;
-                            let mut sum = 0.0;
-                            for e in range.clone() {
-                                let k = entry_slot[e] as usize;
-                                sum += entry_weight[e] * (std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3));
-                            }
+                            let (sum, gas_fraction, cell_eps) = cell_gas_fraction(&entries, c, radius, volume);
                             solid[i] = sum;
-                            let gas_fraction = 1.0 - sum / volume;
                             low = densest(low, (gas_fraction, c));
                             floored += usize::from(gas_fraction < MIN_GAS_FRACTION);
-                            let cell_eps =
-                                if gas_fraction < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { gas_fraction };
                             eps[i] = cell_eps;
                             let (mut k_sum, mut m_sum) = (0.0, [0.0; 3]);
                             if !range.is_empty() {
@@ -448,16 +455,10 @@ impl Coupling {
             &|offset, CellColumns([solid, eps]): CellColumns<'_, 2>| {
                 let (mut floored, mut low) = (0usize, (1.0f64, 0usize));
                 for (i, (s, e)) in solid.iter_mut().zip(eps.iter_mut()).enumerate() {
-                    let mut sum = 0.0;
-                    for (k, w) in entries.of(offset + i) {
-                        sum += w * (std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3));
-                    }
-                    *s = sum;
-                    let gas_fraction = 1.0 - sum / volume;
+                    let gas_fraction;
+                    (*s, gas_fraction, *e) = cell_gas_fraction(&entries, offset + i, radius, volume);
                     low = densest(low, (gas_fraction, offset + i));
                     floored += usize::from(gas_fraction < MIN_GAS_FRACTION);
-                    // Not `max`, which would turn a NaN (from a non-finite particle) into the floor.
-                    *e = if gas_fraction < MIN_GAS_FRACTION { MIN_GAS_FRACTION } else { gas_fraction };
                 }
                 (floored, low)
             },
