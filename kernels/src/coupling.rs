@@ -200,7 +200,7 @@ impl Entries<'_> {
     }
 }
 
-/// Cell columns cut together for the per-cell loops.
+/// Equally long f64 columns cut together (cell fields, or per-particle accelerations).
 struct CellColumns<'a, const N: usize>([&'a mut [f64]; N]);
 
 impl<const N: usize> Split for CellColumns<'_, N> {
@@ -534,10 +534,10 @@ impl Coupling {
         // Per particle and independent, so in parallel over storage slots (the bits do
         // not depend on the split).
         split_reduce(
-            Accelerations { ax, ay, az },
+            CellColumns([&mut ax[..], &mut ay[..], &mut az[..]]),
             Grain::Pair,
-            &|offset, part: Accelerations<'_>| {
-                for i in 0..part.ax.len() {
+            &|offset, CellColumns([part_ax, part_ay, part_az]): CellColumns<'_, 3>| {
+                for i in 0..part_ax.len() {
                     let k = offset + i;
                     let w = weights(grid, self.scheme, [x[k], y[k], z[k]]);
                     let ug = interpolate_vector(&w, |c| cell_velocity(grid, fields.velocity, c));
@@ -554,32 +554,13 @@ impl Coupling {
                     let f = scratch.coefficient[k];
                     let v = [vx[k], vy[k], vz[k]];
                     let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
-                    part.ax[i] = force[0] * inv_mass[k];
-                    part.ay[i] = force[1] * inv_mass[k];
-                    part.az[i] = force[2] * inv_mass[k];
+                    part_ax[i] = force[0] * inv_mass[k];
+                    part_ay[i] = force[1] * inv_mass[k];
+                    part_az[i] = force[2] * inv_mass[k];
                 }
             },
             &|(), ()| (),
         );
-    }
-}
-
-/// The held-acceleration columns, cut together for the parallel loop.
-struct Accelerations<'a> {
-    ax: &'a mut [f64],
-    ay: &'a mut [f64],
-    az: &'a mut [f64],
-}
-
-impl Split for Accelerations<'_> {
-    fn len(&self) -> usize {
-        self.ax.len()
-    }
-    fn split_at(self, mid: usize) -> (Self, Self) {
-        let (ax0, ax1) = self.ax.split_at_mut(mid);
-        let (ay0, ay1) = self.ay.split_at_mut(mid);
-        let (az0, az1) = self.az.split_at_mut(mid);
-        (Self { ax: ax0, ay: ay0, az: az0 }, Self { ax: ax1, ay: ay1, az: az1 })
     }
 }
 
