@@ -111,15 +111,20 @@ fn files_riser_cannot_use_are_refused_before_a_run() {
     let ok_row = |id: u32, x: f64| format!("{id} 1 {d:e} 2500 {x:e} 1e-3 1e-3");
     let cases: Vec<(&str, String, &str)> = vec![
         (
-            "bidisperse.data",
-            lammps(&format!("{}\n2 1 7e-5 2500 5e-4 1e-3 1e-3", ok_row(1, 1e-4))),
-            "particles of one size",
+            "wide.data",
+            lammps(&format!("{}\n2 1 1.5e-3 2500 1e-3 4e-3 1e-3", ok_row(1, 1e-4))),
+            "the largest may be at most 20 times the smallest",
+        ),
+        (
+            "negative.data",
+            lammps(&format!("{}\n2 1 -7e-5 2500 5e-4 1e-3 1e-3", ok_row(1, 1e-4))),
+            "a diameter must lie in",
         ),
         ("dense.data", lammps(&format!("{}\n2 1 {d:e} 2600 5e-4 1e-3 1e-3", ok_row(1, 1e-4))), "one material"),
         (
             "overlap.data",
             lammps(&format!("{}\n{}", ok_row(1, 1e-4), ok_row(2, 1e-4 + 0.5 * d))),
-            "overlap by 0.500 diameters",
+            "overlap by 0.500 of their mean diameter",
         ),
         // Across the periodic seam: x = 1e-5 and x = L - 1e-5 are 2e-5 m apart.
         (

@@ -8,16 +8,24 @@ use riser::sim::rng::Rng;
 use riser::Simulation;
 use riser_kernels::Particles;
 
-/// `n` particles in a cube of `edge` diameters, a tenth of them within one diameter of
-/// a face (so pairs straddle the seam), overlaps up to 5% of d allowed, with Gaussian
-/// velocities of `sigma` per component.
-fn configuration(seed: u64, n: usize, edge: f64, d: f64, mass: f64, sigma: f64) -> Particles {
+/// `n` particles in a cube of edge `length` [m], a tenth of them within one diameter of
+/// a face (so pairs straddle the seam), overlaps up to 5% of the pair's mean diameter
+/// allowed, with Gaussian velocities of `sigma` per component; each particle's diameter
+/// from `diameter` and its mass from `density`.
+fn configuration(
+    seed: u64,
+    n: usize,
+    length: f64,
+    diameter: &dyn Fn(&mut Rng) -> f64,
+    density: f64,
+    sigma: f64,
+) -> Particles {
     let mut rng = Rng::new(seed);
-    let length = edge * d;
     let mut p = Particles::with_capacity(n);
     let mut attempts = 0;
     while p.len() < n && attempts < 200 * n {
         attempts += 1;
+        let d = diameter(&mut rng);
         let mut x = [0, 1, 2].map(|_| rng.uniform() * length);
         if p.len() % 10 == 0 {
             x[p.len() / 10 % 3] = (rng.uniform() - 0.5) * d;
@@ -31,14 +39,41 @@ fn configuration(seed: u64, n: usize, edge: f64, d: f64, mass: f64, sigma: f64) 
                     dd.min(length - dd).powi(2)
                 })
                 .sum();
-            s2 > (0.95 * d).powi(2)
+            s2 > (0.95 * (0.5 * d + p.radius[k])).powi(2)
         });
         if clear {
             let v = [0, 1, 2].map(|_| sigma * rng.normal());
+            let mass = density * std::f64::consts::PI / 6.0 * d.powi(3);
             p.push(p.len() as u64, x, v, 0.5 * d, mass);
         }
     }
     p
+}
+
+/// Runs `steps` steps of `p` in `scene` and checks that the total momentum moved by at
+/// most 1e-12 of the sum of |m v|.
+fn momentum_holds(scene: riser::Scene, p: Particles, steps: usize) -> Result<u64, TestCaseError> {
+    let mut sim = Simulation::from_particles(scene, p).unwrap();
+    let start = sim.momentum();
+    let scale: f64 = (0..sim.particles().len())
+        .map(|k| {
+            let p = sim.particles();
+            (p.vx[k].powi(2) + p.vy[k].powi(2) + p.vz[k].powi(2)).sqrt() / p.inv_mass[k]
+        })
+        .sum();
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+    let end = sim.momentum();
+    for a in 0..3 {
+        prop_assert!(
+            (end[a] - start[a]).abs() <= 1e-12 * scale,
+            "axis {a}: {} -> {} (scale {scale:e})",
+            start[a],
+            end[a]
+        );
+    }
+    Ok(sim.history().collisions)
 }
 
 proptest! {
@@ -61,23 +96,43 @@ proptest! {
         scene.box_size = [edge * d; 3];
         scene.particle_count = n;
         scene.gravity = None;
-        let p = configuration(seed, n, edge, d, scene.particle_mass(), 10f64.powf(log_sigma));
-        let mut sim = Simulation::from_particles(scene, p).unwrap();
-        let start = sim.momentum();
-        let scale: f64 = (0..sim.particles().len())
-            .map(|k| {
-                let p = sim.particles();
-                (p.vx[k].powi(2) + p.vy[k].powi(2) + p.vz[k].powi(2)).sqrt() / p.inv_mass[k]
-            })
-            .sum();
-        for _ in 0..1000 {
-            sim.step().unwrap();
-        }
-        let end = sim.momentum();
-        for a in 0..3 {
-            prop_assert!((end[a] - start[a]).abs() <= 1e-12 * scale, "axis {a}: {} -> {} (scale {scale:e})", start[a], end[a]);
-        }
-        prop_assert!(sim.history().collisions > 0 || !dense || n < 50, "a dense run saw no collision");
+        let density = scene.density;
+        let p = configuration(seed, n, edge * d, &|_| d, density, 10f64.powf(log_sigma));
+        let collisions = momentum_holds(scene, p, 1000)?;
+        prop_assert!(collisions > 0 || !dense || n < 50, "a dense run saw no collision");
+    }
+
+    /// The same law with sizes up to tenfold (masses up to a thousandfold): every pair
+    /// force is still equal and opposite, whatever the two radii and masses.
+    #[test]
+    fn momentum_is_conserved_with_sizes_up_to_tenfold(
+        seed in any::<u64>(),
+        n in 2usize..300,
+        ratio in 1.0f64..10.0,
+        two_sizes in any::<bool>(),
+        cohesion in prop::option::of(340e-9f64..2720e-9),
+        linear in any::<bool>(),
+        e in 0.3f64..1.0,
+        log_sigma in -3.0f64..-0.5,
+    ) {
+        // The smallest grains set the step (their collisions are the shortest).
+        let mut scene = common::material(e, cohesion, linear, 71.5);
+        let d = scene.diameter;
+        let largest = ratio * d;
+        let size = |rng: &mut Rng| if two_sizes {
+            if rng.uniform() < 0.2 { largest } else { d }
+        } else {
+            d * ratio.powf(rng.uniform())
+        };
+        // Solid fraction ~0.2, at least 3.5 of the largest diameters along each edge.
+        let mean_volume = std::f64::consts::PI / 6.0 * (0.2 * largest.powi(3) + 0.8 * d.powi(3));
+        let length = ((n as f64) * mean_volume / 0.2).cbrt().max(3.5 * largest);
+        scene.box_size = [length; 3];
+        scene.particle_count = n;
+        scene.gravity = None;
+        let density = scene.density;
+        let p = configuration(seed, n, length, &size, density, 10f64.powf(log_sigma));
+        momentum_holds(scene, p, 1000)?;
     }
 }
 

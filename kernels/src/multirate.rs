@@ -161,13 +161,15 @@ pub fn list_covers(b: &Bounds, cutoff: f64, reach: f64) -> bool {
 
 /// Splits the slots into `active` (sub-stepped) and `free` (ascending each) for an
 /// interval: a particle is active when a candidate pair of it is in contact (any contact
-/// bit) or within `reach + 2 margin` centre to centre. `is_active` is scratch (one flag
-/// per slot). Call only when [`list_covers`] holds.
+/// bit) or within `r_i + r_j + range + 2 margin` centre to centre, `range` being the
+/// law's reach beyond touching. `is_active` is scratch (one flag per slot). Call only
+/// when [`list_covers`] holds for the largest pair's reach.
+#[allow(clippy::too_many_arguments)]
 pub fn classify(
     p: &Particles,
     list: &NeighbourList,
     bx: &PeriodicBox,
-    reach: f64,
+    range: f64,
     margin: f64,
     is_active: &mut Vec<bool>,
     active: &mut Vec<u32>,
@@ -175,8 +177,6 @@ pub fn classify(
 ) {
     is_active.clear();
     is_active.resize(p.len(), false);
-    let near = reach + 2.0 * margin;
-    let near_sq = near * near;
     let [lx, ly, lz] = bx.length;
     let [hx, hy, hz] = bx.half;
     for k in 0..list.pair_count() {
@@ -184,9 +184,12 @@ pub fn classify(
         let dx = PeriodicBox::minimum_image(p.x[j] - p.x[i], lx, hx);
         let dy = PeriodicBox::minimum_image(p.y[j] - p.y[i], ly, hy);
         let dz = PeriodicBox::minimum_image(p.z[j] - p.z[i], lz, hz);
+        // Each pair's own reach, so small particles of a wide size distribution are not
+        // held to the largest pair's.
+        let near = p.radius[i] + p.radius[j] + range + 2.0 * margin;
         // A non-finite distance compares false: such a pair is kept active, where the
         // health check will name it.
-        if list.contact[k] != 0 || !(dx * dx + dy * dy + dz * dz > near_sq) {
+        if list.contact[k] != 0 || !(dx * dx + dy * dy + dz * dz > near * near) {
             is_active[i] = true;
             is_active[j] = true;
         }
@@ -439,13 +442,38 @@ mod tests {
             ..NeighbourList::default()
         };
         let (mut flags, mut active, mut free) = (Vec::new(), Vec::new(), Vec::new());
-        classify(&p, &list, &bx, 2.0 * r, 1e-6, &mut flags, &mut active, &mut free);
+        classify(&p, &list, &bx, 0.0, 1e-6, &mut flags, &mut active, &mut free);
         assert_eq!(active, vec![0, 1, 2, 3]);
         assert_eq!(free, vec![4, 5]);
         // A wider margin takes the far pair in as well.
-        classify(&p, &list, &bx, 2.0 * r, 6e-5, &mut flags, &mut active, &mut free);
+        classify(&p, &list, &bx, 0.0, 6e-5, &mut flags, &mut active, &mut free);
         assert_eq!(active, vec![0, 1, 2, 3, 4, 5]);
         assert!(free.is_empty());
+    }
+
+    /// Each pair is held to its own reach: two small grains and two large ones at the same
+    /// centre distance, beyond the small pair's reach and within the large pair's.
+    #[test]
+    fn classification_uses_each_pairs_own_radii() {
+        let bx = PeriodicBox::new([1e-2, 1e-2, 1e-2]);
+        let (small, large, gap) = (3.45e-5, 3.45e-4, 1e-4);
+        let mut p = Particles::with_capacity(4);
+        let s = 2.0 * small + 2.0 * gap;
+        for (id, x, r) in [
+            (0, [2e-3, 2e-3, 2e-3], small),
+            (1, [2e-3 + s, 2e-3, 2e-3], small),
+            (2, [6e-3, 6e-3, 6e-3], large),
+            (3, [6e-3 + 2.0 * large + gap, 6e-3, 6e-3], large),
+        ] {
+            p.push(id, x, [0.0; 3], r, 1e-9);
+        }
+        let list =
+            NeighbourList { pair_i: vec![0, 2], pair_j: vec![1, 3], contact: vec![0, 0], ..NeighbourList::default() };
+        let (mut flags, mut active, mut free) = (Vec::new(), Vec::new(), Vec::new());
+        // Margin 0.6 gap: the small pair's gap (2 gap) is beyond 2 margin, the large's is not.
+        classify(&p, &list, &bx, 0.0, 0.6 * gap, &mut flags, &mut active, &mut free);
+        assert_eq!(active, vec![2, 3]);
+        assert_eq!(free, vec![0, 1]);
     }
 
     /// The bounds are exact maxima and the margin covers the fastest particle's flight.

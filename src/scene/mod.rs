@@ -9,7 +9,10 @@
 mod particle_file;
 mod physics;
 pub mod raw;
+mod sizes;
 mod validate;
+
+pub use sizes::{ParticleSizes, MAX_SIZE_RATIO};
 
 pub use raw::Length;
 
@@ -75,12 +78,16 @@ pub enum TimeStepRule {
 pub struct Scene {
     pub name: String,
     pub seed: u64,
-    /// Particle diameter [m], density [kg/m³].
+    /// Particle diameter [m], density [kg/m³]. With `sizes`, `diameter` is the reference
+    /// size: the unit of lengths given in diameters ("30 d") and of the Bond number.
     pub diameter: f64,
     pub density: f64,
     pub particle_count: usize,
     /// Initial particles from `particles.from` (else random placement from the seed).
     pub initial: Option<InitialParticles>,
+    /// Each particle's diameter, when they are not all `diameter` (`particles.sizes`, or
+    /// a file of several sizes).
+    pub sizes: Option<ParticleSizes>,
     /// Initial granular temperature per component [m²/s²], if any.
     pub granular_temperature: Option<f64>,
     /// Box edges [m] (x, y, z; y is vertical).
@@ -249,41 +256,65 @@ impl Scene {
         self.cohesion_force.map(|f| f / (self.particle_mass() * g))
     }
 
-    /// Particle mass [kg].
+    /// Particle mass [kg] (of the reference diameter, with `sizes`).
     #[must_use]
     pub fn particle_mass(&self) -> f64 {
-        self.density * std::f64::consts::PI / 6.0 * self.diameter.powi(3)
+        self.mass_of(self.diameter)
+    }
+
+    /// Mass of a particle of `diameter` [kg].
+    #[must_use]
+    pub fn mass_of(&self, diameter: f64) -> f64 {
+        self.density * std::f64::consts::PI / 6.0 * diameter.powi(3)
+    }
+
+    /// The smallest and the largest particle diameter [m].
+    #[must_use]
+    pub fn diameter_range(&self) -> (f64, f64) {
+        self.sizes.as_ref().map_or((self.diameter, self.diameter), |s| (s.smallest, s.largest))
     }
 
     /// Solid fraction of the box.
     #[must_use]
     pub fn solid_fraction(&self) -> f64 {
-        self.particle_count as f64 * std::f64::consts::PI / 6.0 * self.diameter.powi(3)
-            / self.box_size.iter().product::<f64>()
+        let solid = match &self.sizes {
+            Some(sizes) => sizes.solid_volume(),
+            None => self.particle_count as f64 * std::f64::consts::PI / 6.0 * self.diameter.powi(3),
+        };
+        solid / self.box_size.iter().product::<f64>()
     }
 
-    /// Neighbour cutoff: the contact law's reach (the diameter; square-force cohesion
-    /// acts only in contact) plus the skin.
+    /// Neighbour cutoff: the contact law's reach for the largest pair (the diameter;
+    /// square-force cohesion acts only in contact) plus the skin.
     #[must_use]
     pub fn neighbour_cutoff(&self) -> f64 {
-        self.diameter + self.skin
+        self.diameter_range().1 + self.skin
     }
 
-    /// Elastic collision time of two scene particles at impact speed `speed` [s].
+    /// Elastic collision time at impact speed `speed` [s] of two scene particles of the
+    /// smallest size: the shortest collision of the scene (both laws' collisions shorten
+    /// with the size, Hertz's as d, a linear spring's as d^{3/2}).
     #[must_use]
     pub fn collision_time(&self, speed: f64) -> f64 {
-        self.normal_law.elastic_collision_time(speed, self.diameter / 4.0, self.particle_mass() / 2.0)
+        let (radius_eff, mass_eff) = self.smallest_pair();
+        self.normal_law.elastic_collision_time(speed, radius_eff, mass_eff)
     }
 
-    /// The stiffness of a linear spring-dashpot whose collision of two scene particles
-    /// (damped for `restitution`; 1 for the elastic time) lasts as long as this scene's
-    /// law's elastic collision at `speed` [N/m].
+    /// Effective radius and mass of a pair of the smallest particles.
+    fn smallest_pair(&self) -> (f64, f64) {
+        let d = self.diameter_range().0;
+        (d / 4.0, self.mass_of(d) / 2.0)
+    }
+
+    /// The stiffness of a linear spring-dashpot whose collision of two of the smallest
+    /// particles (damped for `restitution`; 1 for the elastic time) lasts as long as this
+    /// scene's law's elastic collision at `speed` [N/m].
     #[must_use]
     pub fn linear_stiffness_matching(&self, speed: f64, restitution: f64) -> f64 {
         let t = self.collision_time(speed);
         riser_kernels::contact::LinearSpringDashpot::stiffness_for_collision_time(
             t,
-            self.particle_mass() / 2.0,
+            self.smallest_pair().1,
             restitution,
         )
     }
@@ -324,7 +355,8 @@ pub struct FluidLimits {
     /// Gas speed the advection limit assumes: the interstitial |U|/ε̄_g plus the Stokes
     /// settling slip under the scene's gravity [m/s].
     pub speed: f64,
-    /// Stokes settling slip ρ_p |g| d² / (18 μ_g) [m/s] (0 without gravity).
+    /// Stokes settling slip ρ_p |g| d² / (18 μ_g) [m/s] of the largest particles (0
+    /// without gravity).
     pub slip: f64,
     /// Advection: CFL 0.3 at `speed` [s] (infinite when `speed` is 0).
     pub advection: f64,
@@ -344,7 +376,8 @@ impl FluidLimits {
     pub fn new(scene: &Scene, gas: &GasSpec) -> Self {
         let h = gas.cell_size;
         let g = scene.gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt());
-        let slip = scene.density * g * scene.diameter.powi(2) / (18.0 * gas.viscosity);
+        // The largest particles settle fastest.
+        let slip = scene.density * g * scene.diameter_range().1.powi(2) / (18.0 * gas.viscosity);
         let speed = gas.superficial_velocity.unwrap_or(0.0).abs() / (1.0 - scene.solid_fraction()) + slip;
         let limit = |length: f64, speed: f64| if speed > 0.0 { length / speed } else { f64::INFINITY };
         Self {

@@ -12,9 +12,10 @@
 //!   assumed), as `riser export --to state.csv` writes it.
 //!
 //! Ids may be any distinct integers; particles get riser's ids 0..N in the order of the
-//! file's ids. [`check`] refuses, naming the particle, a set that is not of the scene's
-//! one diameter and density, a box that is not the scene's, a particle outside it, and
-//! pairs overlapping by more than [`MAX_OVERLAP`] diameters.
+//! file's ids, each with its own diameter. [`check`] refuses, naming the particle, a set
+//! that is not of the scene's one density, diameters out of range or further apart than
+//! [`super::sizes::MAX_SIZE_RATIO`], a box that is not the scene's, a particle outside it,
+//! and pairs overlapping by more than [`MAX_OVERLAP`] of their mean diameter.
 
 use std::path::Path;
 
@@ -215,7 +216,7 @@ fn read_csv(text: &str) -> Result<ParticleTable, LineError> {
 
 /// The table's particles in id order (riser's ids 0..N), checked against the scene's
 /// material and box; the error names the file's particle and what would be valid.
-pub fn check(table: &ParticleTable, diameter: f64, density: f64, box_size: [f64; 3]) -> Result<Vec<usize>, String> {
+pub fn check(table: &ParticleTable, density: f64, box_size: [f64; 3]) -> Result<Vec<usize>, String> {
     let n = table.ids.len();
     if n == 0 {
         return Err("the file holds no particle".into());
@@ -228,11 +229,10 @@ pub fn check(table: &ParticleTable, diameter: f64, density: f64, box_size: [f64;
     let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
     for k in 0..n {
         let id = table.ids[k];
-        if !same(table.diameter[k], diameter) {
+        let (lo, hi) = super::validate::DIAMETER_RANGE;
+        if !(table.diameter[k] >= lo && table.diameter[k] <= hi) {
             return Err(format!(
-                "particle {id} has diameter {:e} m, the scene's particles.diameter is {diameter:e} m: riser's models take \
-                 particles of one size until polydisperse particles land; give every particle the scene's diameter (or \
-                 set particles.diameter to the file's, if it is one size)",
+                "particle {id} has diameter {:e} m; a diameter must lie in [{lo:e}, {hi:e}] m",
                 table.diameter[k]
             ));
         }
@@ -280,14 +280,24 @@ pub fn check(table: &ParticleTable, diameter: f64, density: f64, box_size: [f64;
             }
         }
     }
-    deepest_overlap(table, low, diameter, box_size)?;
+    let smallest = table.diameter.iter().copied().fold(f64::INFINITY, f64::min);
+    let largest = table.diameter.iter().copied().fold(0.0, f64::max);
+    if largest > smallest * super::sizes::MAX_SIZE_RATIO {
+        return Err(format!(
+            "the diameters range from {smallest:e} to {largest:e} m; the largest may be at most {} times the smallest \
+             (the neighbour list holds every pair within the largest pair's reach)",
+            super::sizes::MAX_SIZE_RATIO
+        ));
+    }
+    deepest_overlap(table, low, largest, box_size)?;
     Ok(order)
 }
 
-/// Refuses the first pair (in cell order) overlapping deeper than [`MAX_OVERLAP`]: a cell
-/// list of cells at least a diameter wide, with the periodic minimum image.
-fn deepest_overlap(table: &ParticleTable, low: [f64; 3], diameter: f64, box_size: [f64; 3]) -> Result<(), String> {
-    let cells = box_size.map(|l| ((l / diameter).floor() as usize).max(1));
+/// Refuses the first pair (in cell order) overlapping deeper than [`MAX_OVERLAP`] of the
+/// pair's mean diameter: a cell list of cells at least the `largest` diameter wide, with
+/// the periodic minimum image.
+fn deepest_overlap(table: &ParticleTable, low: [f64; 3], largest: f64, box_size: [f64; 3]) -> Result<(), String> {
+    let cells = box_size.map(|l| ((l / largest).floor() as usize).max(1));
     let cell_of = |p: [f64; 3]| -> [usize; 3] {
         std::array::from_fn(|a| ((((p[a] - low[a]) / box_size[a]) * cells[a] as f64) as usize).min(cells[a] - 1))
     };
@@ -296,7 +306,6 @@ fn deepest_overlap(table: &ParticleTable, low: [f64; 3], diameter: f64, box_size
     for (k, &p) in table.position.iter().enumerate() {
         members[index(cell_of(p))].push(k);
     }
-    let limit = diameter * (1.0 - MAX_OVERLAP);
     for (k, &p) in table.position.iter().enumerate() {
         let c = cell_of(p);
         let mut near: Vec<usize> = Vec::with_capacity(27);
@@ -320,12 +329,14 @@ fn deepest_overlap(table: &ParticleTable, low: [f64; 3], diameter: f64, box_size
                         d * d
                     })
                     .sum();
+                let contact = 0.5 * (table.diameter[k] + table.diameter[j]);
+                let limit = contact * (1.0 - MAX_OVERLAP);
                 if r2 < limit * limit {
                     return Err(format!(
-                        "particles {} and {} overlap by {:.3} diameters, more than {MAX_OVERLAP}: move them apart",
+                        "particles {} and {} overlap by {:.3} of their mean diameter, more than {MAX_OVERLAP}: move them apart",
                         table.ids[k],
                         table.ids[j],
-                        1.0 - r2.sqrt() / diameter
+                        1.0 - r2.sqrt() / contact
                     ));
                 }
             }

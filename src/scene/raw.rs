@@ -98,6 +98,29 @@ pub struct Particles {
     pub solid_fraction: Option<f64>,
     pub count: Option<u64>,
     pub granular_temperature: Option<f64>,
+    /// A size distribution (else every particle has `diameter`).
+    pub sizes: Option<Sizes>,
+}
+
+/// `[particles.sizes]`: discrete sizes with fractions, or a log-normal by number.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sizes {
+    pub diameters: Option<Vec<Length>>,
+    pub fractions: Option<Vec<f64>>,
+    pub by: Option<FractionBasis>,
+    pub median: Option<Length>,
+    pub sigma: Option<f64>,
+    pub min: Option<Length>,
+    pub max: Option<Length>,
+}
+
+/// What the fractions of discrete sizes count.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FractionBasis {
+    Number,
+    Volume,
 }
 
 #[derive(Debug, Deserialize)]

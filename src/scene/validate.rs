@@ -102,6 +102,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
         density: p.density,
         particle_count: p.count,
         initial: p.initial,
+        sizes: p.sizes,
         granular_temperature: raw.particles.granular_temperature,
         box_size: p.box_size,
         restitution,
@@ -171,6 +172,7 @@ struct ParticleSection {
     count: usize,
     particle_volume: f64,
     initial: Option<super::InitialParticles>,
+    sizes: Option<super::ParticleSizes>,
 }
 
 /// `[particles]` and `[box]`.
@@ -216,9 +218,53 @@ fn particles(
     let volume = box_size.iter().product::<f64>();
     let particle_volume = std::f64::consts::PI / 6.0 * diameter.powi(3);
     if let Some(given) = &p.from {
-        let initial = initial_particles(p, given, folder, diameter, density, box_size)?;
+        if p.sizes.is_some() {
+            return Err(invalid(
+                "particles.sizes",
+                "(given with particles.from)",
+                "the file gives every particle's diameter: remove it",
+            ));
+        }
+        let (initial, sizes) = initial_particles(p, given, folder, diameter, density, box_size)?;
         let count = initial.position.len();
-        return Ok(ParticleSection { diameter, density, box_size, count, particle_volume, initial: Some(initial) });
+        return Ok(ParticleSection {
+            diameter,
+            density,
+            box_size,
+            count,
+            particle_volume,
+            initial: Some(initial),
+            sizes,
+        });
+    }
+    if let Some(raw_sizes) = &p.sizes {
+        let amount = match (p.solid_fraction, p.count) {
+            (Some(phi), None) if phi.is_finite() && phi > 0.0 && phi < 0.6 => super::sizes::Amount::SolidFraction(phi),
+            (Some(phi), None) => {
+                return Err(invalid(
+                    "particles.solid_fraction",
+                    Number(phi),
+                    "must be in (0, 0.6): random placement cannot pack denser",
+                ))
+            }
+            (None, Some(n)) => super::sizes::Amount::Count(n),
+            (Some(_), Some(_)) => return Err(count_and_fraction()),
+            (None, None) => return Err(no_amount()),
+        };
+        let sizes = super::sizes::distribution(raw_sizes, diameter, amount, volume)?;
+        if let Some(t) = p.granular_temperature {
+            within("particles.granular_temperature", t, 0.0, SPEED_LIMIT * SPEED_LIMIT, "m^2/s^2 per component")?;
+        }
+        let count = sizes.diameters.len();
+        return Ok(ParticleSection {
+            diameter,
+            density,
+            box_size,
+            count,
+            particle_volume,
+            initial: None,
+            sizes: Some(sizes),
+        });
     }
     let particle_count = match (p.solid_fraction, p.count) {
         (Some(phi), None) => {
@@ -260,21 +306,29 @@ fn particles(
             }
             usize::try_from(n).map_err(|_| invalid("particles.count", n, "too many particles for this machine"))?
         }
-        (Some(_), Some(_)) => {
-            return Err(invalid(
-                "particles.count",
-                "(given with solid_fraction)",
-                "give either `count` or `solid_fraction`, not both",
-            ))
-        }
-        (None, None) => {
-            return Err(invalid("particles", "(neither count nor solid_fraction)", "give `count` or `solid_fraction`"))
-        }
+        (Some(_), Some(_)) => return Err(count_and_fraction()),
+        (None, None) => return Err(no_amount()),
     };
     if let Some(t) = p.granular_temperature {
         within("particles.granular_temperature", t, 0.0, SPEED_LIMIT * SPEED_LIMIT, "m^2/s^2 per component")?;
     }
-    Ok(ParticleSection { diameter, density, box_size, count: particle_count, particle_volume, initial: None })
+    Ok(ParticleSection {
+        diameter,
+        density,
+        box_size,
+        count: particle_count,
+        particle_volume,
+        initial: None,
+        sizes: None,
+    })
+}
+
+fn count_and_fraction() -> SceneError {
+    invalid("particles.count", "(given with solid_fraction)", "give either `count` or `solid_fraction`, not both")
+}
+
+fn no_amount() -> SceneError {
+    invalid("particles", "(neither count nor solid_fraction)", "give `count` or `solid_fraction`")
 }
 
 /// `particles.from`: the file read and checked against the scene's material and box.
@@ -286,7 +340,7 @@ fn initial_particles(
     diameter: f64,
     density: f64,
     box_size: [f64; 3],
-) -> Result<super::InitialParticles, SceneError> {
+) -> Result<(super::InitialParticles, Option<super::ParticleSizes>), SceneError> {
     for (field, present) in [
         ("particles.count", p.count.is_some()),
         ("particles.solid_fraction", p.solid_fraction.is_some()),
@@ -307,18 +361,25 @@ fn initial_particles(
     let bytes = std::fs::read(&path)
         .map_err(|e| invalid("particles.from", given, format!("cannot read {}: {e}", path.display())))?;
     let table = super::particle_file::parse(&path, &bytes).map_err(|e| invalid("particles.from", given, e))?;
-    let order = super::particle_file::check(&table, diameter, density, box_size)
+    let order = super::particle_file::check(&table, density, box_size)
         .map_err(|e| invalid("particles.from", given, format!("{}: {e}", path.display())))?;
     let low = table.bounds.map_or([0.0; 3], |(low, _)| low);
     let position = order.iter().map(|&k| std::array::from_fn(|a| table.position[k][a] - low[a])).collect();
     let velocity = order.iter().map(|&k| table.velocity[k]).collect();
-    Ok(super::InitialParticles {
+    // One size, the scene's: no distribution (so such a scene is the same physics as
+    // before sizes existed). Otherwise every particle keeps its own diameter.
+    let one_size = table.diameter.iter().all(|&d| (d - diameter).abs() <= 1e-9 * diameter);
+    let sizes = (!one_size).then(|| {
+        super::ParticleSizes::new("particles.from".to_owned(), order.iter().map(|&k| table.diameter[k]).collect())
+    });
+    let initial = super::InitialParticles {
         given: given.to_owned(),
         path,
         digest: xxhash_rust::xxh3::xxh3_64(&bytes),
         position: std::sync::Arc::new(position),
         velocity: std::sync::Arc::new(velocity),
-    })
+    };
+    Ok((initial, sizes))
 }
 
 /// `[contact]`: the restitution and the normal law; `mass` is a particle's [kg].
@@ -494,7 +555,7 @@ fn neighbours(n: &raw::Neighbours, domain: &raw::Domain, scene: &mut Scene) -> R
             "box.size",
             &domain.size[a],
             format!(
-                "each edge must be at least twice the neighbour cutoff (diameter + skin = {cutoff:.4e} m), i.e. >= {:.4e} m, for periodic minimum image; edge {} is not",
+                "each edge must be at least twice the neighbour cutoff (largest diameter + skin = {cutoff:.4e} m), i.e. >= {:.4e} m, for periodic minimum image; edge {} is not",
                 2.0 * cutoff,
                 ["x", "y", "z"][a]
             ),
@@ -626,11 +687,12 @@ fn gas_spec(g: &raw::Gas, scene: &Scene) -> Result<GasSpec, SceneError> {
         None => 2.0 * scene.diameter,
     };
     let cell_size = positive("gas.cell_size", cell_size, "length")?;
-    if cell_size < scene.diameter {
+    let largest = scene.diameter_range().1;
+    if cell_size < largest {
         return Err(invalid(
             "gas.cell_size",
             Number(cell_size),
-            format!("must be at least one particle diameter ({:e} m)", scene.diameter),
+            format!("must be at least the largest particle diameter ({largest:e} m)"),
         ));
     }
     let cells: f64 = scene.box_size.iter().map(|l| l / cell_size).product();

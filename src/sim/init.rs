@@ -29,19 +29,50 @@ impl std::error::Error for PlacementError {}
 /// Attempts allowed for one particle before placement gives up.
 const ATTEMPTS_PER_PARTICLE: u64 = 100_000;
 
-/// Places `count` spheres of `diameter` at random, without overlap, in the periodic box
-/// `size` (random sequential addition on a bucket grid). Ids are 0..count in placement
-/// order; velocities are zero.
+/// The particles' sizes: one for all, or each its own (by id).
+#[derive(Clone, Copy, Debug)]
+pub enum Sizes<'a> {
+    One { count: usize, diameter: f64 },
+    Each(&'a [f64]),
+}
+
+impl Sizes<'_> {
+    fn count(&self) -> usize {
+        match self {
+            Self::One { count, .. } => *count,
+            Self::Each(d) => d.len(),
+        }
+    }
+
+    fn diameter(&self, id: usize) -> f64 {
+        match self {
+            Self::One { diameter, .. } => *diameter,
+            Self::Each(d) => d[id],
+        }
+    }
+
+    fn largest(&self) -> f64 {
+        match self {
+            Self::One { diameter, .. } => *diameter,
+            Self::Each(d) => d.iter().copied().fold(0.0, f64::max),
+        }
+    }
+}
+
+/// Places spheres of `sizes` and `density` at random, without overlap, in the periodic
+/// box `size` (random sequential addition on a bucket grid). Ids are 0..count in
+/// placement order; velocities are zero.
 pub fn random_placement(
     rng: &mut Rng,
-    count: usize,
-    diameter: f64,
-    mass: f64,
+    sizes: Sizes<'_>,
+    density: f64,
     size: [f64; 3],
 ) -> Result<Particles, PlacementError> {
+    let count = sizes.count();
     let volume = size.iter().product::<f64>();
-    let solid_fraction = count as f64 * std::f64::consts::PI / 6.0 * diameter.powi(3) / volume;
-    let width = diameter.max((volume / count.max(1) as f64).cbrt());
+    let solid: f64 = (0..count).map(|k| std::f64::consts::PI / 6.0 * sizes.diameter(k).powi(3)).sum();
+    let solid_fraction = solid / volume;
+    let width = sizes.largest().max((volume / count.max(1) as f64).cbrt());
     let dims = size.map(|l| ((l / width).floor() as usize).max(1));
     let cell_width = [size[0] / dims[0] as f64, size[1] / dims[1] as f64, size[2] / dims[2] as f64];
     let mut head = vec![u32::MAX; dims[0] * dims[1] * dims[2]];
@@ -53,8 +84,8 @@ pub fn random_placement(
         2 => vec![0, 1],
         _ => vec![-1, 0, 1],
     });
-    let d2 = diameter * diameter;
     for placed in 0..count {
+        let diameter = sizes.diameter(placed);
         let mut attempts = 0u64;
         let position = loop {
             attempts += 1;
@@ -83,7 +114,8 @@ pub fn random_placement(
                                 }
                                 s2 += d * d;
                             }
-                            if s2 < d2 {
+                            let contact = 0.5 * (diameter + 2.0 * particles.radius[ku]);
+                            if s2 < contact * contact {
                                 free = false;
                                 break 'search;
                             }
@@ -100,6 +132,7 @@ pub fn random_placement(
         let cell = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
         next.push(head[cell]);
         head[cell] = placed as u32;
+        let mass = density * std::f64::consts::PI / 6.0 * diameter.powi(3);
         particles.push(placed as u64, position, [0.0; 3], 0.5 * diameter, mass);
     }
     Ok(particles)

@@ -233,23 +233,22 @@ impl Simulation {
     /// Builds the scene's initial state: the particles of `particles.from`, or random
     /// placement and optional Gaussian velocities from the scene's seed.
     pub fn new(scene: Scene) -> Result<Self, SimError> {
+        let diameter_of = |id: usize| scene.sizes.as_ref().map_or(scene.diameter, |s| s.diameters[id]);
         if let Some(initial) = &scene.initial {
-            let (radius, mass) = (0.5 * scene.diameter, scene.particle_mass());
             let mut particles = Particles::with_capacity(initial.position.len());
             for (id, (&x, &v)) in initial.position.iter().zip(initial.velocity.iter()).enumerate() {
-                particles.push(id as u64, x, v, radius, mass);
+                let d = diameter_of(id);
+                particles.push(id as u64, x, v, 0.5 * d, scene.mass_of(d));
             }
             return Self::from_particles(scene, particles);
         }
         let mut rng = Rng::new(scene.seed);
-        let mut particles = init::random_placement(
-            &mut rng,
-            scene.particle_count,
-            scene.diameter,
-            scene.particle_mass(),
-            scene.box_size,
-        )
-        .map_err(SimError::Placement)?;
+        let sizes = match &scene.sizes {
+            Some(s) => init::Sizes::Each(&s.diameters),
+            None => init::Sizes::One { count: scene.particle_count, diameter: scene.diameter },
+        };
+        let mut particles =
+            init::random_placement(&mut rng, sizes, scene.density, scene.box_size).map_err(SimError::Placement)?;
         if let Some(t) = scene.granular_temperature {
             init::gaussian_velocities(&mut rng, &mut particles, t);
         }

@@ -23,6 +23,7 @@ pub fn estimated_active_fraction(scene: &crate::scene::Scene, fastest: f64) -> f
     let interval = scene.gas.map_or(INTERVAL_STEPS as f64 * scene.dt, |g| g.dt);
     let strongest = scene.gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt());
     let (_, margin) = riser_kernels::multirate::margin(fastest, strongest, interval, scene.dt);
+    // The reference diameter: for a size distribution, a rough estimate.
     let d = scene.diameter;
     let reach = d + 2.0 * margin;
     let density = scene.particle_count as f64 / (scene.box_size[0] * scene.box_size[1] * scene.box_size[2]);
@@ -135,7 +136,7 @@ impl Simulation {
                 &self.particles,
                 &self.neighbours,
                 &self.bx,
-                reach,
+                self.law.reach(0.0),
                 b.margin,
                 &mut m.is_active,
                 &mut m.active,

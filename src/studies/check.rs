@@ -122,6 +122,8 @@ pub struct Derived {
     pub box_size: [f64; 3],
     pub box_size_d: [f64; 3],
     pub particle_mass: f64,
+    /// With a size distribution: its range and means.
+    pub sizes: Option<SizeNumbers>,
     pub contact: ContactNumbers,
     pub cohesion: Option<CohesionNumbers>,
     pub gravity: Option<[f64; 3]>,
@@ -142,6 +144,18 @@ pub struct Derived {
     /// Estimated peak memory and this machine's [bytes].
     pub memory_estimate: f64,
     pub machine_memory: Option<f64>,
+}
+
+/// A size distribution's numbers [m].
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SizeNumbers {
+    pub smallest: f64,
+    pub largest: f64,
+    /// Number mean d₁₀ and Sauter mean d₃₂ = Σd³/Σd².
+    pub mean: f64,
+    pub sauter_mean: f64,
+    /// The distribution as the scene gave it.
+    pub given: String,
 }
 
 /// The derived numbers of `scene`.
@@ -238,6 +252,16 @@ pub fn derived(scene: &Scene) -> Derived {
         box_size: scene.box_size,
         box_size_d: scene.box_size.map(|l| l / scene.diameter),
         particle_mass: m,
+        sizes: scene.sizes.as_ref().map(|s| {
+            let sum = |power: i32| s.diameters.iter().map(|d| d.powi(power)).sum::<f64>();
+            SizeNumbers {
+                smallest: s.smallest,
+                largest: s.largest,
+                mean: sum(1) / s.diameters.len() as f64,
+                sauter_mean: sum(3) / sum(2),
+                given: s.given.clone(),
+            }
+        }),
         contact,
         cohesion,
         gravity: scene.gravity,
@@ -271,7 +295,22 @@ impl std::fmt::Display for Derived {
         writeln!(f, "scene                 {}", self.scene)?;
         writeln!(f, "particles             {} (solid fraction {:.5})", self.particles, self.solid_fraction)?;
         writeln!(f, "box                   {lx:.4e} x {ly:.4e} x {lz:.4e} m ({wx:.1} x {wy:.1} x {wz:.1} d)")?;
-        writeln!(f, "particle mass         {:.5e} kg", self.particle_mass)?;
+        if let Some(s) = &self.sizes {
+            writeln!(
+                f,
+                "sizes                 {:.4e} to {:.4e} m ({:.3} to {:.3} d), mean {:.4e} m, Sauter mean {:.4e} m",
+                s.smallest,
+                s.largest,
+                s.smallest / d,
+                s.largest / d,
+                s.mean,
+                s.sauter_mean
+            )?;
+            writeln!(f, "  given as            {}", s.given)?;
+            writeln!(f, "particle mass         {:.5e} kg (of the reference diameter d)", self.particle_mass)?;
+        } else {
+            writeln!(f, "particle mass         {:.5e} kg", self.particle_mass)?;
+        }
         let c = &self.contact;
         match (c.hertz_stiffness, c.alpha, c.eta_0, c.linear_stiffness) {
             (Some(k), Some(alpha), Some(eta), _) => {
