@@ -66,6 +66,47 @@ fn run(sim: &mut Simulation, threads: usize, steps: usize) -> Fingerprint {
     fingerprint(sim)
 }
 
+/// Dense cohesive random configurations with sizes up to tenfold give the same bits for
+/// 1, 2 and 3 threads and for a shuffled storage order.
+mod sizes {
+    use super::{busy_scene, common, run, Rng, Simulation};
+    use proptest::prelude::{any, prop_assert, prop_assert_eq, proptest, ProptestConfig};
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+
+        #[test]
+        fn sizes_up_to_tenfold_are_identical_for_any_thread_count_and_storage_order(
+            seed in any::<u64>(),
+            ratio in 1.5f64..10.0,
+            n in 200usize..600,
+        ) {
+            let mut scene = busy_scene();
+            let d = scene.diameter;
+            let largest = ratio * d;
+            let mean_volume = std::f64::consts::PI / 6.0 * (0.2 * largest.powi(3) + 0.8 * d.powi(3));
+            let length = ((n as f64) * mean_volume / 0.25).cbrt().max(3.5 * largest);
+            scene.box_size = [length; 3];
+            scene.particle_count = n;
+            let size = |rng: &mut Rng| if rng.uniform() < 0.2 { largest } else { d * ratio.powf(0.3 * rng.uniform()) };
+            let particles = common::configuration(seed, n, length, &size, scene.density, 0.05);
+            let base = Simulation::from_particles(scene.clone(), particles.clone()).unwrap();
+            let one = run(&mut base.clone(), 1, 300);
+            prop_assert!(one.collisions > 0, "the case must collide");
+            prop_assert_eq!(&one, &run(&mut base.clone(), 2, 300));
+            prop_assert_eq!(&one, &run(&mut base.clone(), 3, 300));
+            let mut order: Vec<u32> = (0..particles.len() as u32).collect();
+            let mut rng = Rng::new(seed ^ 1);
+            for k in (1..order.len()).rev() {
+                order.swap(k, (rng.next_u64() % (k as u64 + 1)) as usize);
+            }
+            let mut shuffled = particles;
+            shuffled.permute(&order, &mut Vec::new());
+            prop_assert_eq!(&one, &run(&mut Simulation::from_particles(scene, shuffled).unwrap(), 2, 300));
+        }
+    }
+}
+
 const STEPS: usize = 3000;
 const STREAM_GRAIN: usize = 1000;
 const PAIR_GRAIN: usize = 100;

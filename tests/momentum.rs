@@ -3,52 +3,11 @@
 
 mod common;
 
+use common::configuration;
 use proptest::prelude::*;
 use riser::sim::rng::Rng;
 use riser::Simulation;
 use riser_kernels::Particles;
-
-/// `n` particles in a cube of edge `length` [m], a tenth of them within one diameter of
-/// a face (so pairs straddle the seam), overlaps up to 5% of the pair's mean diameter
-/// allowed, with Gaussian velocities of `sigma` per component; each particle's diameter
-/// from `diameter` and its mass from `density`.
-fn configuration(
-    seed: u64,
-    n: usize,
-    length: f64,
-    diameter: &dyn Fn(&mut Rng) -> f64,
-    density: f64,
-    sigma: f64,
-) -> Particles {
-    let mut rng = Rng::new(seed);
-    let mut p = Particles::with_capacity(n);
-    let mut attempts = 0;
-    while p.len() < n && attempts < 200 * n {
-        attempts += 1;
-        let d = diameter(&mut rng);
-        let mut x = [0, 1, 2].map(|_| rng.uniform() * length);
-        if p.len() % 10 == 0 {
-            x[p.len() / 10 % 3] = (rng.uniform() - 0.5) * d;
-            x[p.len() / 10 % 3] = x[p.len() / 10 % 3].rem_euclid(length);
-        }
-        let clear = (0..p.len()).all(|k| {
-            let o = [p.x[k], p.y[k], p.z[k]];
-            let s2: f64 = (0..3)
-                .map(|a| {
-                    let dd = (x[a] - o[a]).abs();
-                    dd.min(length - dd).powi(2)
-                })
-                .sum();
-            s2 > (0.95 * (0.5 * d + p.radius[k])).powi(2)
-        });
-        if clear {
-            let v = [0, 1, 2].map(|_| sigma * rng.normal());
-            let mass = density * std::f64::consts::PI / 6.0 * d.powi(3);
-            p.push(p.len() as u64, x, v, 0.5 * d, mass);
-        }
-    }
-    p
-}
 
 /// Runs `steps` steps of `p` in `scene` and checks that the total momentum moved by at
 /// most 1e-12 of the sum of |m v|.
