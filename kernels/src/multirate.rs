@@ -32,6 +32,8 @@ use crate::{Particles, PeriodicBox};
 /// Head room on the fastest particle's speed for the speed bound V: collisions between
 /// equal grains never make a particle faster than the faster of the two, and cohesion's
 /// well adds at most the capture speed, so 25% is a wide margin that is rarely breached.
+/// Between unequal grains a light one can leave faster than either came in; that is a
+/// breach like any other (caught, every free grain woken), so it costs speed, not a contact.
 pub const SPEED_HEADROOM: f64 = 1.25;
 
 /// Floor of the speed bound V [m/s], so that a bed at rest still has a positive margin.
