@@ -11,6 +11,7 @@ use riser::{Scene, Simulation};
 mod common;
 use common::bench_scene;
 use riser_kernels::contact::{Cohesion, ContactLaw, NormalLaw};
+use riser_kernels::neighbours::Cutoff;
 use riser_kernels::pair::pair_forces;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 use std::time::Duration;
@@ -93,7 +94,7 @@ fn cell_rebuild(c: &mut Criterion) {
         group.bench_function(BenchmarkId::from_parameter(phi), |b| {
             b.iter_batched_ref(
                 || sim.particles().clone(),
-                |particles| list.rebuild(&mut grid, particles, &bx, cutoff, &mut scratch),
+                |particles| list.rebuild(&mut grid, particles, &bx, Cutoff::Uniform(cutoff), &mut scratch),
                 BatchSize::LargeInput,
             );
         });

@@ -4,6 +4,7 @@
 
 use proptest::prelude::*;
 use riser_kernels::cells::GridError;
+use riser_kernels::neighbours::Cutoff;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 use std::collections::BTreeSet;
 
@@ -36,6 +37,46 @@ fn coordinate() -> impl Strategy<Value = f64> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
+    /// Particles of several sizes: the list holds exactly the pairs closer than their own
+    /// r_i + r_j + the margin, on a grid sized for the largest pair.
+    #[test]
+    fn per_pair_cutoff_lists_exactly_the_pairs_within_their_own_reach(
+        edges in prop::array::uniform3(2.0f64..9.0),
+        cutoff in 1e-6f64..1e-2,
+        particles in prop::collection::vec((prop::array::uniform3(coordinate()), 0.02f64..0.4), 0..300),
+    ) {
+        let length = edges.map(|e| e * cutoff);
+        let bx = PeriodicBox::new(length);
+        let mut p = Particles::with_capacity(particles.len());
+        for (id, (f, r)) in particles.iter().enumerate() {
+            p.push(id as u64, [0, 1, 2].map(|a| f[a] * length[a]), [0.0; 3], r * cutoff, 1.0);
+        }
+        let largest = p.radius.iter().fold(0.0f64, |a, &r| a.max(r));
+        let beyond = cutoff - 2.0 * largest;
+        let mut expected = BTreeSet::new();
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let d = [p.x[j] - p.x[i], p.y[j] - p.y[i], p.z[j] - p.z[i]];
+                let s2: f64 = (0..3).map(|a| PeriodicBox::minimum_image(d[a], bx.length[a], bx.half[a]).powi(2)).sum();
+                let reach = p.radius[i] + p.radius[j] + beyond;
+                if s2 < reach * reach {
+                    expected.insert((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
+                }
+            }
+        }
+        let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
+        let mut list = NeighbourList::default();
+        list.rebuild(&mut grid, &mut p, &bx, Cutoff::PerPair { beyond_contact: beyond }, &mut Vec::new());
+        let found: BTreeSet<(u64, u64)> = (0..list.pair_count())
+            .map(|k| {
+                let (a, b) = (p.id[list.pair_i[k] as usize], p.id[list.pair_j[k] as usize]);
+                (a.min(b), a.max(b))
+            })
+            .collect();
+        prop_assert_eq!(found.len(), list.pair_count(), "a pair was listed twice");
+        prop_assert_eq!(&found, &expected);
+    }
+
     #[test]
     fn cell_list_pairs_equal_all_pairs(
         edges in prop::array::uniform3(2.0f64..9.0),
@@ -60,7 +101,7 @@ proptest! {
         let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
         let mut list = NeighbourList::default();
         let mut scratch = Vec::new();
-        list.rebuild(&mut grid, &mut p, &bx, cutoff, &mut scratch);
+        list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut scratch);
         let found: BTreeSet<(u64, u64)> = (0..list.pair_count())
             .map(|k| {
                 let (a, b) = (p.id[list.pair_i[k] as usize], p.id[list.pair_j[k] as usize]);
@@ -105,7 +146,7 @@ proptest! {
         let sorted = |mut q: Particles| {
             let mut grid = CellGrid::new(&bx, 0.1, q.len()).unwrap();
             let mut list = NeighbourList::default();
-            list.rebuild(&mut grid, &mut q, &bx, 0.1, &mut Vec::new());
+            list.rebuild(&mut grid, &mut q, &bx, Cutoff::Uniform(0.1), &mut Vec::new());
             q
         };
         prop_assert_eq!(sorted(p), sorted(shuffled));

@@ -41,6 +41,10 @@ fn discrete_sizes_by_volume_get_their_counts_and_solid_fraction() {
     one_size.sizes = None;
     assert_eq!(scene.collision_time(1.0), one_size.collision_time(1.0), "the small pair is the shortest");
     assert_ne!(scene.physics_hash(), one_size.physics_hash());
+    // `resume --scene` names the field that only one of them has.
+    let differences = scene.physics_differences(&one_size);
+    assert!(differences.iter().any(|(f, _, b)| *f == "particles.sizes" && b == "(absent)"), "{differences:?}");
+    assert!(one_size.physics_differences(&scene).iter().any(|(f, a, _)| *f == "particles.sizes" && a == "(absent)"));
     let sim = Simulation::new(scene.clone()).unwrap();
     let p = sim.particles();
     for k in 0..p.len() {

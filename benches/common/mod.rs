@@ -7,6 +7,7 @@
 use riser::{Scene, Simulation};
 use riser_kernels::contact::{ContactLaw, Hertz, NoCohesion};
 use riser_kernels::integrate::{contact_kick, drift};
+use riser_kernels::neighbours::Cutoff;
 use riser_kernels::pair::pair_forces;
 use riser_kernels::periodic::PeriodicBox;
 use riser_kernels::{CellGrid, NeighbourList};
@@ -101,7 +102,13 @@ impl KernelOnly {
 
     pub fn step(&mut self) {
         if self.rebuild {
-            self.list.rebuild(&mut self.grid, &mut self.particles, &self.bx, self.cutoff, &mut self.scratch);
+            self.list.rebuild(
+                &mut self.grid,
+                &mut self.particles,
+                &self.bx,
+                Cutoff::Uniform(self.cutoff),
+                &mut self.scratch,
+            );
         }
         pair_forces(&self.law, &self.bx, &self.particles, &mut self.list, self.dt);
         contact_kick(&mut self.particles, &self.list, self.dt);

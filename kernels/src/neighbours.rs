@@ -1,7 +1,8 @@
 //! The Verlet neighbour list with a displacement-triggered rebuild.
 //!
 //! A rebuild sorts the particles into cell order (`crate::cells`), permutes every
-//! column, and lists each pair closer than `cutoff = reach + skin` once. Between
+//! column, and lists each pair closer than `cutoff = reach + skin` once (with particles
+//! of several sizes, each pair's own reach: [`Cutoff::PerPair`]). Between
 //! rebuilds the pair list is reused; it stays complete while no particle has moved
 //! more than skin/2 since the rebuild (then no pair can have closed by more than the
 //! skin). The driver checks that with the displacement returned by the integrator.
@@ -25,6 +26,17 @@ pub const WAS_IN_CONTACT: u8 = 2;
 /// Bit 2: the pair's force of the last evaluation is to be applied (in contact, or a
 /// jump law's share just before contact).
 pub const HAS_FORCE: u8 = 4;
+
+/// Which pairs a rebuild lists.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cutoff {
+    /// Pairs closer than this [m] (particles of one size: their reach plus the skin).
+    Uniform(f64),
+    /// Pairs closer than r_i + r_j + `beyond_contact` [m] (the law's reach beyond touching
+    /// plus the skin): a mixture's small pairs are not held to the largest pair's reach,
+    /// which at sizes 1:2 lists 3x the pairs. The cell grid stays sized for the largest.
+    PerPair { beyond_contact: f64 },
+}
 
 /// The Verlet list: candidate pairs within the cutoff, their contact state and forces,
 /// and for each particle the pairs it belongs to, ordered by partner id.
@@ -53,7 +65,8 @@ pub struct NeighbourList {
 }
 
 impl NeighbourList {
-    /// Sorts `particles` into cell order and rebuilds the pair list for `cutoff`.
+    /// Sorts `particles` into cell order and rebuilds the pair list for `cutoff` (at most
+    /// the grid's cell width).
     /// Every pair's contact state starts cleared; the caller restores the contacts
     /// it knows (the history is keyed by id, which this crate does not know about).
     pub fn rebuild(
@@ -61,7 +74,7 @@ impl NeighbourList {
         grid: &mut CellGrid,
         particles: &mut Particles,
         bx: &PeriodicBox,
-        cutoff: f64,
+        cutoff: Cutoff,
         scratch: &mut Vec<f64>,
     ) {
         grid.sort(&particles.x, &particles.y, &particles.z, &particles.id);
@@ -96,10 +109,24 @@ impl NeighbourList {
         self.pair_i.len()
     }
 
-    fn find_pairs(&mut self, grid: &CellGrid, p: &Particles, bx: &PeriodicBox, cutoff: f64) {
+    fn find_pairs(&mut self, grid: &CellGrid, p: &Particles, bx: &PeriodicBox, cutoff: Cutoff) {
+        match cutoff {
+            Cutoff::Uniform(c) => self.find_pairs_within(grid, p, bx, |_, _| c),
+            Cutoff::PerPair { beyond_contact } => {
+                self.find_pairs_within(grid, p, bx, |i, j| p.radius[i] + p.radius[j] + beyond_contact);
+            }
+        }
+    }
+
+    fn find_pairs_within(
+        &mut self,
+        grid: &CellGrid,
+        p: &Particles,
+        bx: &PeriodicBox,
+        cutoff: impl Fn(usize, usize) -> f64,
+    ) {
         self.pair_i.clear();
         self.pair_j.clear();
-        let cutoff_sq = cutoff * cutoff;
         let [lx, ly, lz] = bx.length;
         let [hx, hy, hz] = bx.half;
         for cell in 0..grid.cell_count() {
@@ -111,7 +138,8 @@ impl NeighbourList {
                         let dx = PeriodicBox::minimum_image(p.x[j] - xi, lx, hx);
                         let dy = PeriodicBox::minimum_image(p.y[j] - yi, ly, hy);
                         let dz = PeriodicBox::minimum_image(p.z[j] - zi, lz, hz);
-                        if dx * dx + dy * dy + dz * dz < cutoff_sq {
+                        let c = cutoff(i, j);
+                        if dx * dx + dy * dy + dz * dz < c * c {
                             self.pair_i.push(i as u32);
                             self.pair_j.push(j as u32);
                         }

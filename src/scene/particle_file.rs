@@ -285,7 +285,7 @@ pub fn check(table: &ParticleTable, density: f64, box_size: [f64; 3]) -> Result<
     if largest > smallest * super::sizes::MAX_SIZE_RATIO {
         return Err(format!(
             "the diameters range from {smallest:e} to {largest:e} m; the largest may be at most {} times the smallest \
-             (the neighbour list holds every pair within the largest pair's reach)",
+             (the neighbour search covers cells sized for the largest pair)",
             super::sizes::MAX_SIZE_RATIO
         ));
     }

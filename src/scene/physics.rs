@@ -54,14 +54,20 @@ impl Scene {
     }
 
     /// The physics fields in which `other` differs from `self`: (field, self's value,
-    /// other's value).
+    /// other's value), "(absent)" for a field only one of them has (`particles.from`,
+    /// `particles.sizes`).
     #[must_use]
     pub fn physics_differences(&self, other: &Self) -> Vec<(&'static str, String, String)> {
-        self.physics_fields()
+        let (mine, theirs) = (self.physics_fields(), other.physics_fields());
+        let value = |fields: &[(&'static str, String)], name: &str| {
+            fields.iter().find(|f| f.0 == name).map_or_else(|| "(absent)".to_owned(), |f| f.1.clone())
+        };
+        let mut names: Vec<&'static str> = mine.iter().map(|f| f.0).collect();
+        names.extend(theirs.iter().map(|f| f.0).filter(|n| !mine.iter().any(|f| f.0 == *n)));
+        names
             .into_iter()
-            .zip(other.physics_fields())
-            .filter(|(a, b)| a.1 != b.1)
-            .map(|(a, b)| (a.0, a.1, b.1))
+            .map(|name| (name, value(&mine, name), value(&theirs, name)))
+            .filter(|(_, a, b)| a != b)
             .collect()
     }
 }

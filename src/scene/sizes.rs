@@ -11,9 +11,9 @@ use super::validate::{DIAMETER_RANGE, MAX_PARTICLES};
 use super::{invalid, Number, SceneError};
 use std::f64::consts::PI;
 
-/// Largest ratio of the largest to the smallest diameter: the neighbour list holds every
-/// pair within the largest pair's reach, so a small particle's candidates grow as the
-/// ratio cubed.
+/// Largest ratio of the largest to the smallest diameter: the neighbour search covers
+/// cells sized for the largest pair, so a small particle's search grows as the ratio
+/// cubed.
 pub const MAX_SIZE_RATIO: f64 = 20.0;
 
 /// The particles' diameters, when they are not all the scene's `particles.diameter`.
@@ -117,8 +117,8 @@ pub(super) fn distribution(
             "particles.sizes",
             format!("(diameters from {:e} to {:e} m)", sizes.smallest, sizes.largest),
             format!(
-                "the largest diameter may be at most {MAX_SIZE_RATIO} times the smallest (the neighbour list holds \
-                 every pair within the largest pair's reach)"
+                "the largest diameter may be at most {MAX_SIZE_RATIO} times the smallest (the neighbour search \
+                 covers cells sized for the largest pair)"
             ),
         ));
     }

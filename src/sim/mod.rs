@@ -23,7 +23,7 @@ use crate::sim::rng::Rng;
 pub use riser_kernels::contact::Law;
 use riser_kernels::gas::flow::GasState;
 use riser_kernels::integrate::{contact_kick, contact_kick_slots};
-use riser_kernels::neighbours::IN_CONTACT;
+use riser_kernels::neighbours::{Cutoff, IN_CONTACT};
 use riser_kernels::pair::{contact_began, contact_ended, pair_forces, pair_forces_listed, PairSummary};
 use riser_kernels::with_law;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
@@ -103,8 +103,11 @@ pub struct Simulation {
     slot_of_id: Vec<u32>,
     slot_map_valid: bool,
     permute_scratch: Vec<f64>,
-    /// Neighbour-list cutoff: the law's reach plus the skin [m].
+    /// Neighbour-list cutoff: the law's reach for the largest pair plus the skin [m].
     cutoff: f64,
+    /// Which pairs a rebuild lists: within `cutoff`, or with particles of several sizes
+    /// within each pair's own reach plus the skin.
+    list_cutoff: Cutoff,
     began_scratch: Vec<(PairKey, ContactRecord)>,
     ended_scratch: Vec<PairKey>,
     slot_scratch: Vec<u32>,
@@ -271,6 +274,12 @@ impl Simulation {
         let law = Law::new(scene.normal_law, scene.restitution, scene.cohesion_force);
         let largest = particles.radius.iter().fold(0.5 * scene.diameter, |a, &r| a.max(r));
         let cutoff = law.reach(largest) + scene.skin;
+        let one_size = particles.radius.iter().all(|&r| r == largest);
+        let list_cutoff = if one_size {
+            Cutoff::Uniform(cutoff)
+        } else {
+            Cutoff::PerPair { beyond_contact: law.reach(0.0) + scene.skin }
+        };
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
         let mut gas = scene.gas.map(|spec| GasPhase::new(&scene, spec)).transpose().map_err(SimError::Gas)?;
         if let Some(gas) = gas.as_mut() {
@@ -285,6 +294,7 @@ impl Simulation {
             gas,
             law,
             cutoff,
+            list_cutoff,
             scene,
             particles,
             bx,
@@ -467,7 +477,13 @@ impl Simulation {
 
     /// Sorts, rebuilds the pair list and marks the pairs the history says are in contact.
     fn rebuild(&mut self) {
-        self.neighbours.rebuild(&mut self.grid, &mut self.particles, &self.bx, self.cutoff, &mut self.permute_scratch);
+        self.neighbours.rebuild(
+            &mut self.grid,
+            &mut self.particles,
+            &self.bx,
+            self.list_cutoff,
+            &mut self.permute_scratch,
+        );
         for (slot, &id) in self.particles.id.iter().enumerate() {
             self.slot_of_id[id as usize] = slot as u32;
         }
