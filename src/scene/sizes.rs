@@ -109,6 +109,13 @@ pub(super) fn distribution(
             count as u64
         }
     };
+    if count == 0 {
+        return Err(invalid(
+            "particles.count",
+            0,
+            "a size distribution needs at least one particle (an empty box is `count = 0` without [particles.sizes])",
+        ));
+    }
     let count = usize::try_from(count).map_err(|_| invalid("particles.count", count, "too many for this machine"))?;
     let diameters = shape.diameters(count);
     let sizes = ParticleSizes::new(shape.describe(), diameters);
