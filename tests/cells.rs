@@ -8,18 +8,30 @@ use riser_kernels::neighbours::Cutoff;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 use std::collections::BTreeSet;
 
-fn brute_force(p: &Particles, bx: &PeriodicBox, cutoff: f64) -> BTreeSet<(u64, u64)> {
+/// Every pair closer than `cutoff(i, j)`, by ids, from an all-pairs search.
+fn brute_force(p: &Particles, bx: &PeriodicBox, cutoff: impl Fn(usize, usize) -> f64) -> BTreeSet<(u64, u64)> {
     let mut pairs = BTreeSet::new();
     for i in 0..p.len() {
         for j in i + 1..p.len() {
             let d = [p.x[j] - p.x[i], p.y[j] - p.y[i], p.z[j] - p.z[i]];
             let s2: f64 = (0..3).map(|a| PeriodicBox::minimum_image(d[a], bx.length[a], bx.half[a]).powi(2)).sum();
-            if s2 < cutoff * cutoff {
+            let c = cutoff(i, j);
+            if s2 < c * c {
                 pairs.insert((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
             }
         }
     }
     pairs
+}
+
+/// The list's pairs, by ids.
+fn listed(list: &NeighbourList, p: &Particles) -> BTreeSet<(u64, u64)> {
+    (0..list.pair_count())
+        .map(|k| {
+            let (a, b) = (p.id[list.pair_i[k] as usize], p.id[list.pair_j[k] as usize]);
+            (a.min(b), a.max(b))
+        })
+        .collect()
 }
 
 /// Positions as fractions of the box: plain uniform, on the seam (0 or exactly L), one
@@ -53,26 +65,11 @@ proptest! {
         }
         let largest = p.radius.iter().fold(0.0f64, |a, &r| a.max(r));
         let beyond = cutoff - 2.0 * largest;
-        let mut expected = BTreeSet::new();
-        for i in 0..p.len() {
-            for j in i + 1..p.len() {
-                let d = [p.x[j] - p.x[i], p.y[j] - p.y[i], p.z[j] - p.z[i]];
-                let s2: f64 = (0..3).map(|a| PeriodicBox::minimum_image(d[a], bx.length[a], bx.half[a]).powi(2)).sum();
-                let reach = p.radius[i] + p.radius[j] + beyond;
-                if s2 < reach * reach {
-                    expected.insert((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
-                }
-            }
-        }
+        let expected = brute_force(&p, &bx, |i, j| p.radius[i] + p.radius[j] + beyond);
         let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
         let mut list = NeighbourList::default();
         list.rebuild(&mut grid, &mut p, &bx, Cutoff::PerPair { beyond_contact: beyond }, &mut Vec::new());
-        let found: BTreeSet<(u64, u64)> = (0..list.pair_count())
-            .map(|k| {
-                let (a, b) = (p.id[list.pair_i[k] as usize], p.id[list.pair_j[k] as usize]);
-                (a.min(b), a.max(b))
-            })
-            .collect();
+        let found = listed(&list, &p);
         prop_assert_eq!(found.len(), list.pair_count(), "a pair was listed twice");
         prop_assert_eq!(&found, &expected);
     }
@@ -97,17 +94,12 @@ proptest! {
                 p.push((n + k) as u64, [p.x[src], p.y[src], p.z[src]], [0.0; 3], 0.1 * cutoff, 1.0);
             }
         }
-        let expected = brute_force(&p, &bx, cutoff);
+        let expected = brute_force(&p, &bx, |_, _| cutoff);
         let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
         let mut list = NeighbourList::default();
         let mut scratch = Vec::new();
         list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut scratch);
-        let found: BTreeSet<(u64, u64)> = (0..list.pair_count())
-            .map(|k| {
-                let (a, b) = (p.id[list.pair_i[k] as usize], p.id[list.pair_j[k] as usize]);
-                (a.min(b), a.max(b))
-            })
-            .collect();
+        let found = listed(&list, &p);
         prop_assert_eq!(found.len(), list.pair_count(), "a pair was listed twice");
         prop_assert_eq!(&found, &expected);
         // Each particle's pairs are indexed by partner id, in order.

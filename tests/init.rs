@@ -3,6 +3,18 @@
 
 use riser::sim::init::{gaussian_velocities, random_placement, PlacementError, Sizes};
 use riser::sim::rng::Rng;
+use riser_kernels::Particles;
+
+/// Squared minimum-image distance of slots `i` and `j` in the periodic box `size`.
+fn separation_squared(p: &Particles, i: usize, j: usize, size: [f64; 3]) -> f64 {
+    [(p.x[i], p.x[j], size[0]), (p.y[i], p.y[j], size[1]), (p.z[i], p.z[j], size[2])]
+        .iter()
+        .map(|&(a, b, l)| {
+            let t = (a - b).abs();
+            t.min(l - t).powi(2)
+        })
+        .sum()
+}
 
 #[test]
 fn placement_has_no_overlap_and_fills_the_box_uniformly() {
@@ -14,13 +26,7 @@ fn placement_has_no_overlap_and_fills_the_box_uniformly() {
     let mut min_s2 = f64::INFINITY;
     for i in 0..n {
         for j in i + 1..n {
-            let s2: f64 = [(p.x[i], p.x[j], size[0]), (p.y[i], p.y[j], size[1]), (p.z[i], p.z[j], size[2])]
-                .iter()
-                .map(|&(a, b, l)| {
-                    let t = (a - b).abs();
-                    t.min(l - t).powi(2)
-                })
-                .sum();
+            let s2 = separation_squared(&p, i, j, size);
             min_s2 = min_s2.min(s2);
         }
     }
@@ -44,13 +50,7 @@ fn placement_of_several_sizes_keeps_every_pair_apart_by_its_own_contact_distance
         let mass = 1000.0 * std::f64::consts::PI / 6.0 * diameters[i].powi(3);
         assert!((1.0 / p.inv_mass[i] / mass - 1.0).abs() < 1e-14);
         for j in i + 1..p.len() {
-            let s2: f64 = [(p.x[i], p.x[j], size[0]), (p.y[i], p.y[j], size[1]), (p.z[i], p.z[j], size[2])]
-                .iter()
-                .map(|&(a, b, l)| {
-                    let t = (a - b).abs();
-                    t.min(l - t).powi(2)
-                })
-                .sum();
+            let s2 = separation_squared(&p, i, j, size);
             let contact = p.radius[i] + p.radius[j];
             assert!(s2 >= contact * contact, "ids {} and {} overlap", p.id[i], p.id[j]);
         }

@@ -7,9 +7,9 @@
 //! particle to the smallest, the order random placement packs best in.
 
 use super::raw::{FractionBasis, Length, Sizes};
-use super::validate::{DIAMETER_RANGE, MAX_PARTICLES};
+use super::validate::DIAMETER_RANGE;
 use super::{invalid, Number, SceneError};
-use std::f64::consts::PI;
+use riser_kernels::drag::sphere_volume;
 
 /// Largest ratio of the largest to the smallest diameter: the neighbour search covers
 /// cells sized for the largest pair, so a small particle's search grows as the ratio
@@ -42,106 +42,59 @@ impl ParticleSizes {
     }
 }
 
-fn sphere_volume(d: f64) -> f64 {
-    PI / 6.0 * d.powi(3)
-}
-
-/// How many particles: a count, or the solid fraction of the box to fill.
-#[derive(Clone, Copy, Debug)]
-pub(super) enum Amount {
-    Count(u64),
-    SolidFraction(f64),
-}
-
-/// The diameters of `[particles.sizes]`, lengths in units of `diameter` ("1.5 d"), for
-/// `amount` particles in a box of `volume` [m³].
-pub(super) fn distribution(
-    sizes: &Sizes,
-    diameter: f64,
-    amount: Amount,
-    volume: f64,
-) -> Result<ParticleSizes, SceneError> {
-    let length = |field: &'static str, l: &Length| -> Result<f64, SceneError> {
-        let v = l.to_metres(field, Some(diameter))?;
-        let (lo, hi) = DIAMETER_RANGE;
-        if v >= lo && v <= hi {
-            Ok(v)
-        } else {
-            Err(invalid(field, l, format!("must be a diameter in [{lo:e}, {hi:e}] m")))
-        }
-    };
-    let discrete = sizes.diameters.is_some() || sizes.fractions.is_some() || sizes.by.is_some();
-    let log_normal = sizes.median.is_some() || sizes.sigma.is_some() || sizes.min.is_some() || sizes.max.is_some();
-    let shape =
+impl Shape {
+    /// The distribution `[particles.sizes]` gives, lengths in units of `diameter` ("1.5 d").
+    pub(super) fn parse(sizes: &Sizes, diameter: f64) -> Result<Self, SceneError> {
+        let length = |field: &'static str, l: &Length| -> Result<f64, SceneError> {
+            let v = l.to_metres(field, Some(diameter))?;
+            let (lo, hi) = DIAMETER_RANGE;
+            if v >= lo && v <= hi {
+                Ok(v)
+            } else {
+                Err(invalid(field, l, format!("must be a diameter in [{lo:e}, {hi:e}] m")))
+            }
+        };
+        let discrete = sizes.diameters.is_some() || sizes.fractions.is_some() || sizes.by.is_some();
+        let log_normal = sizes.median.is_some() || sizes.sigma.is_some() || sizes.min.is_some() || sizes.max.is_some();
         match (discrete, log_normal) {
-            (true, false) => discrete_shape(sizes, &length)?,
-            (false, true) => log_normal_shape(sizes, &length)?,
-            _ => return Err(invalid(
+            (true, false) => discrete_shape(sizes, &length),
+            (false, true) => log_normal_shape(sizes, &length),
+            _ => Err(invalid(
                 "particles.sizes",
                 "(both or neither forms)",
                 "give either `diameters`, `fractions` and `by` (discrete sizes) or `median`, `sigma`, `min` and `max` \
                  (a log-normal by number)",
             )),
-        };
-    let count = match amount {
-        Amount::Count(n) => {
-            if n as f64 > MAX_PARTICLES {
-                return Err(invalid("particles.count", n, format!("must be at most {MAX_PARTICLES:e}")));
-            }
-            n
         }
-        Amount::SolidFraction(phi) => {
-            let count = (phi * volume / shape.mean_volume()).floor();
-            if count > MAX_PARTICLES {
-                return Err(invalid(
-                    "particles.solid_fraction",
-                    Number(phi),
-                    format!("gives {count:.3e} particles in this box; at most {MAX_PARTICLES:e}: use a smaller box"),
-                ));
-            }
-            if count < 1.0 {
-                return Err(invalid(
-                    "particles.solid_fraction",
-                    Number(phi),
-                    "gives no particle of this size distribution in this box",
-                ));
-            }
-            count as u64
+    }
+
+    /// The diameters of `count` particles, refused when there are none or when they
+    /// span more than [`MAX_SIZE_RATIO`].
+    pub(super) fn particles(&self, count: usize) -> Result<ParticleSizes, SceneError> {
+        if count == 0 {
+            return Err(invalid(
+                "particles.count",
+                0,
+                "a size distribution needs at least one particle (an empty box is `count = 0` without [particles.sizes])",
+            ));
         }
-    };
-    if count == 0 {
-        return Err(invalid(
-            "particles.count",
-            0,
-            "a size distribution needs at least one particle (an empty box is `count = 0` without [particles.sizes])",
-        ));
+        let sizes = ParticleSizes::new(self.describe(), self.diameters(count));
+        if sizes.largest > sizes.smallest * MAX_SIZE_RATIO {
+            return Err(invalid(
+                "particles.sizes",
+                format!("(diameters from {:e} to {:e} m)", sizes.smallest, sizes.largest),
+                format!(
+                    "the largest diameter may be at most {MAX_SIZE_RATIO} times the smallest (the neighbour search \
+                     covers cells sized for the largest pair)"
+                ),
+            ));
+        }
+        Ok(sizes)
     }
-    let count = usize::try_from(count).map_err(|_| invalid("particles.count", count, "too many for this machine"))?;
-    let diameters = shape.diameters(count);
-    let sizes = ParticleSizes::new(shape.describe(), diameters);
-    if sizes.largest > sizes.smallest * MAX_SIZE_RATIO {
-        return Err(invalid(
-            "particles.sizes",
-            format!("(diameters from {:e} to {:e} m)", sizes.smallest, sizes.largest),
-            format!(
-                "the largest diameter may be at most {MAX_SIZE_RATIO} times the smallest (the neighbour search \
-                 covers cells sized for the largest pair)"
-            ),
-        ));
-    }
-    let phi = sizes.solid_volume() / volume;
-    if phi >= 0.6 {
-        return Err(invalid(
-            "particles.count",
-            count,
-            format!("gives solid fraction {phi:.3}; it must stay below 0.6"),
-        ));
-    }
-    Ok(sizes)
 }
 
 /// A distribution before it is cut into particles.
-enum Shape {
+pub(super) enum Shape {
     /// Diameters [m] largest first, number fractions summing to 1.
     Discrete { diameters: Vec<f64>, numbers: Vec<f64> },
     /// ln d normal with median `median` [m] and σ `sigma`, cut to [min, max] [m].
@@ -231,7 +184,8 @@ fn log_normal_shape(
 const MEAN_VOLUME_QUANTILES: usize = 4096;
 
 impl Shape {
-    fn mean_volume(&self) -> f64 {
+    /// Mean particle volume by number [m³].
+    pub(super) fn mean_volume(&self) -> f64 {
         match self {
             Self::Discrete { diameters, numbers } => {
                 diameters.iter().zip(numbers).map(|(&d, &n)| n * sphere_volume(d)).sum()

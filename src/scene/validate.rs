@@ -237,36 +237,28 @@ fn particles(
             sizes,
         });
     }
-    if let Some(raw_sizes) = &p.sizes {
-        let amount = match (p.solid_fraction, p.count) {
-            (Some(phi), None) if phi.is_finite() && phi > 0.0 && phi < 0.6 => super::sizes::Amount::SolidFraction(phi),
-            (Some(phi), None) => {
-                return Err(invalid(
-                    "particles.solid_fraction",
-                    Number(phi),
-                    "must be in (0, 0.6): random placement cannot pack denser",
-                ))
-            }
-            (None, Some(n)) => super::sizes::Amount::Count(n),
-            (Some(_), Some(_)) => return Err(count_and_fraction()),
-            (None, None) => return Err(no_amount()),
-        };
-        let sizes = super::sizes::distribution(raw_sizes, diameter, amount, volume)?;
-        if let Some(t) = p.granular_temperature {
-            within("particles.granular_temperature", t, 0.0, SPEED_LIMIT * SPEED_LIMIT, "m^2/s^2 per component")?;
-        }
-        let count = sizes.diameters.len();
-        return Ok(ParticleSection {
-            diameter,
-            density,
-            box_size,
+    let shape = p.sizes.as_ref().map(|s| super::sizes::Shape::parse(s, diameter)).transpose()?;
+    let mean_volume = shape.as_ref().map_or(particle_volume, super::sizes::Shape::mean_volume);
+    let count = particle_count(p, mean_volume, volume, shape.is_some())?;
+    let sizes = shape.map(|s| s.particles(count)).transpose()?;
+    let phi = sizes.as_ref().map_or(count as f64 * particle_volume, super::ParticleSizes::solid_volume) / volume;
+    if phi >= 0.6 {
+        return Err(invalid(
+            "particles.count",
             count,
-            particle_volume,
-            initial: None,
-            sizes: Some(sizes),
-        });
+            format!("gives solid fraction {phi:.3}; it must stay below 0.6"),
+        ));
     }
-    let particle_count = match (p.solid_fraction, p.count) {
+    if let Some(t) = p.granular_temperature {
+        within("particles.granular_temperature", t, 0.0, SPEED_LIMIT * SPEED_LIMIT, "m^2/s^2 per component")?;
+    }
+    Ok(ParticleSection { diameter, density, box_size, count, particle_volume, initial: None, sizes })
+}
+
+/// The number of particles `count` or `solid_fraction` asks for, for particles of mean
+/// volume `mean_volume` in a box of `volume` [m³] (`sized`: of a size distribution).
+fn particle_count(p: &raw::Particles, mean_volume: f64, volume: f64, sized: bool) -> Result<usize, SceneError> {
+    match (p.solid_fraction, p.count) {
         (Some(phi), None) => {
             if !(phi.is_finite() && phi > 0.0 && phi < 0.6) {
                 return Err(invalid(
@@ -275,7 +267,7 @@ fn particles(
                     "must be in (0, 0.6): random placement cannot pack denser",
                 ));
             }
-            let count = (phi * volume / particle_volume).floor();
+            let count = (phi * volume / mean_volume).floor();
             if count > MAX_PARTICLES {
                 return Err(invalid(
                     "particles.solid_fraction",
@@ -284,51 +276,33 @@ fn particles(
                 ));
             }
             if count < 1.0 {
-                return Err(invalid(
-                    "particles.solid_fraction",
-                    Number(phi),
-                    format!("gives no particle in this box (one particle is solid fraction {:.3e}); use `count = 0` for an empty box", particle_volume / volume),
-                ));
+                let valid = if sized {
+                    "gives no particle of this size distribution in this box".to_owned()
+                } else {
+                    format!(
+                        "gives no particle in this box (one particle is solid fraction {:.3e}); use `count = 0` for an empty box",
+                        mean_volume / volume
+                    )
+                };
+                return Err(invalid("particles.solid_fraction", Number(phi), valid));
             }
-            count as usize
+            Ok(count as usize)
         }
         (None, Some(n)) => {
-            let phi = n as f64 * particle_volume / volume;
             if n as f64 > MAX_PARTICLES {
                 return Err(invalid("particles.count", n, format!("must be at most {MAX_PARTICLES:e}")));
             }
-            if phi >= 0.6 {
-                return Err(invalid(
-                    "particles.count",
-                    n,
-                    format!("gives solid fraction {phi:.3}; it must stay below 0.6"),
-                ));
-            }
-            usize::try_from(n).map_err(|_| invalid("particles.count", n, "too many particles for this machine"))?
+            usize::try_from(n).map_err(|_| invalid("particles.count", n, "too many particles for this machine"))
         }
-        (Some(_), Some(_)) => return Err(count_and_fraction()),
-        (None, None) => return Err(no_amount()),
-    };
-    if let Some(t) = p.granular_temperature {
-        within("particles.granular_temperature", t, 0.0, SPEED_LIMIT * SPEED_LIMIT, "m^2/s^2 per component")?;
+        (Some(_), Some(_)) => Err(invalid(
+            "particles.count",
+            "(given with solid_fraction)",
+            "give either `count` or `solid_fraction`, not both",
+        )),
+        (None, None) => {
+            Err(invalid("particles", "(neither count nor solid_fraction)", "give `count` or `solid_fraction`"))
+        }
     }
-    Ok(ParticleSection {
-        diameter,
-        density,
-        box_size,
-        count: particle_count,
-        particle_volume,
-        initial: None,
-        sizes: None,
-    })
-}
-
-fn count_and_fraction() -> SceneError {
-    invalid("particles.count", "(given with solid_fraction)", "give either `count` or `solid_fraction`, not both")
-}
-
-fn no_amount() -> SceneError {
-    invalid("particles", "(neither count nor solid_fraction)", "give `count` or `solid_fraction`")
 }
 
 /// `particles.from`: the file read and checked against the scene's material and box.
