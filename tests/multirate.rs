@@ -3,8 +3,18 @@
 //! contact onset (pair and step) is the one full sub-stepping gives, and the end states
 //! agree to round-off.
 
+mod common;
+
 use proptest::prelude::*;
 use riser::{Scene, Simulation};
+use riser_kernels::contact::{ContactLaw, Hertz, SquareForce};
+use riser_kernels::integrate::{contact_kick, drift, drift_bounded};
+use riser_kernels::multirate::{
+    bounds, classify, gather_active, interval_lists, list_covers, scatter_active, Renumbering,
+};
+use riser_kernels::neighbours::Cutoff;
+use riser_kernels::pair::pair_forces;
+use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 
 /// Onsets (pair, step) in order, and the end state (positions and velocities in id order).
 struct Outcome {
@@ -139,5 +149,85 @@ fn a_fast_pair_across_the_seam_meets_on_the_same_step() {
         let (on, off) = (run(scene_on), run(scene_off));
         assert!(!off.is_empty(), "{speed} m/s: the pair never met");
         assert_eq!(on, off, "{speed} m/s");
+    }
+}
+
+/// The columns a step changes, as bits, for the slots `slots`.
+fn state_bits(p: &Particles, slots: &[u32]) -> Vec<[u64; 9]> {
+    slots
+        .iter()
+        .map(|&k| {
+            let k = k as usize;
+            [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]].map(f64::to_bits)
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// An interval's sub-stepped particles, gathered into a dense system of their own
+    /// (`gather_active`), sub-stepped there and written back (`scatter_active`), end the
+    /// interval with the very bits that sub-stepping every particle gives them, and their
+    /// pairs with the same contact states and forces; the free ones wait untouched for
+    /// their closed form. Generated cohesive configurations, dilute to dense, overlapping
+    /// and across the seam, under gravity and a held gas force of each particle's own.
+    #[test]
+    fn compact_sub_steps_give_the_bits_of_full_sub_stepping(
+        seed in 0u64..10_000,
+        n in 10usize..250,
+        edge in 8.0f64..16.0,
+        log_sigma in -3.0f64..-0.7,
+    ) {
+        let d = 69e-6;
+        let length = edge * d;
+        let mut p = common::configuration(seed, n, length, &|_| d, 2500.0, 10f64.powf(log_sigma));
+        let count = p.len();
+        p.ax = (0..count).map(|k| 3.0 * (k as f64).sin()).collect();
+        p.ay = (0..count).map(|k| 12.0 * (0.7 * k as f64).cos()).collect();
+        p.az = (0..count).map(|k| -2.0 * (1.3 * k as f64).sin()).collect();
+        let bx = PeriodicBox::new([length; 3]);
+        let law = ContactLaw { normal: Hertz::same_material(1e7, 0.22, 0.05), cohesion: SquareForce { force: 680e-9 } };
+        let (dt, steps, gravity, cutoff) = (1e-7, 100, [0.0, -9.8, 0.0], 2.0 * d);
+        let mut grid = CellGrid::new(&bx, cutoff, count).unwrap();
+        let mut list = NeighbourList::default();
+        list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut Vec::new());
+        let full_step = |p: &mut Particles, list: &mut NeighbourList| {
+            pair_forces(&law, &bx, p, list, dt);
+            contact_kick(p, list, dt);
+            drift::<true, true>(p, list, &bx, dt, gravity, f64::INFINITY);
+        };
+        // Contacts made and forces in the columns before the interval starts.
+        for _ in 0..20 {
+            full_step(&mut p, &mut list);
+        }
+        let b = bounds(&p, &list, &bx, gravity, steps as f64 * dt, dt);
+        prop_assume!(list_covers(&b, cutoff, d));
+        let (mut flags, mut active, mut free, mut pairs, mut touched) = Default::default();
+        classify(&p, &list, &bx, 0.0, b.margin, &mut flags, &mut active, &mut free);
+        interval_lists(&list, &flags, &mut pairs, &mut touched);
+
+        let (mut full, mut full_list) = (p.clone(), list.clone());
+        let (mut sub, mut sub_list) = (Particles::default(), NeighbourList::default());
+        gather_active(&p, &list, &active, &pairs, &touched, &mut Renumbering::default(), &mut sub, &mut sub_list);
+        let free_before = state_bits(&p, &free);
+        let mut outran = false;
+        for _ in 0..steps {
+            full_step(&mut full, &mut full_list);
+            pair_forces(&law, &bx, &sub, &mut sub_list, dt);
+            contact_kick(&mut sub, &sub_list, dt);
+            outran |= drift_bounded::<true, true>(&mut sub, &sub_list, &bx, dt, gravity, f64::INFINITY, b.speed_bound).1;
+        }
+        // Beyond the speed bound the driver wakes every free particle; not this case.
+        prop_assume!(!outran);
+        scatter_active(&sub, &sub_list, &active, &pairs, &mut p, &mut list);
+        prop_assert!(state_bits(&p, &active) == state_bits(&full, &active), "sub-stepped particles differ");
+        prop_assert!(state_bits(&p, &free) == free_before, "a free particle moved");
+        for &k in &pairs {
+            let k = k as usize;
+            prop_assert_eq!(list.contact[k], full_list.contact[k], "pair {}", k);
+            let force = |l: &NeighbourList| l.pair_force[k].force.map(f64::to_bits);
+            prop_assert_eq!(force(&list), force(&full_list), "pair {}", k);
+        }
     }
 }

@@ -45,14 +45,12 @@ impl Split for Kicked<'_> {
 /// order) and kicks its velocity by f dt / m. Particles with no candidate pair keep the
 /// zero force the rebuild gave them.
 pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
-    contact_kick_slots(p, list, &list.touched, dt);
-}
-
-/// [`contact_kick`] for the slots in `touched` only (ascending, each with candidate
-/// pairs): multi-rate stepping passes the sub-stepped ones, since a particle in free
-/// flight has no force to gather.
-pub fn contact_kick_slots(p: &mut Particles, list: &NeighbourList, touched: &[u32], dt: f64) {
-    let whole = Kicked { touched, base: 0, f: [&mut p.fx, &mut p.fy, &mut p.fz], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
+    let whole = Kicked {
+        touched: &list.touched,
+        base: 0,
+        f: [&mut p.fx, &mut p.fy, &mut p.fz],
+        v: [&mut p.vx, &mut p.vy, &mut p.vz],
+    };
     let inv_mass = &p.inv_mass;
     split_reduce(
         whole,
@@ -65,14 +63,16 @@ pub fn contact_kick_slots(p: &mut Particles, list: &NeighbourList, touched: &[u3
                 let mut sum = [0.0f64; 3];
                 for &r in &list.refs[first..last] {
                     let pair = (r >> 1) as usize;
-                    if list.contact[pair] & HAS_FORCE != 0 {
-                        let g = list.pair_force[pair].force;
-                        if r & 1 == 1 {
-                            sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
-                        } else {
-                            sum = [sum[0] - g[0], sum[1] - g[1], sum[2] - g[2]];
-                        }
-                    }
+                    // Branch-free, since in agglomerated states which refs carry a force
+                    // and which side they are on is unpredictable (a mispredict per ref
+                    // was the kick's cost). A pair without force adds +0 (its stale
+                    // value masked away, NaN included) and the i side adds the negated
+                    // force: bit for bit the sum the branches gave, since a - b is
+                    // a + (-b) and a sum started at +0 never becomes -0.
+                    let keep = u64::from(list.contact[pair] & HAS_FORCE != 0).wrapping_neg();
+                    let flip = u64::from(r & 1 == 0) << 63;
+                    let g = list.pair_force[pair].force.map(|c| f64::from_bits((c.to_bits() & keep) ^ flip));
+                    sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
                 }
                 let w = inv_mass[slot] * dt;
                 let k = slot - base;
@@ -133,8 +133,37 @@ pub fn drift<const GRAVITY: bool, const EXTERNAL: bool>(
     gravity: [f64; 3],
     trigger: f64,
 ) -> Drift {
+    drift_every::<GRAVITY, EXTERNAL, false>(p, list, bx, dt, gravity, trigger, f64::INFINITY).0
+}
+
+/// [`drift`], also reporting whether any particle is now faster than `speed_bound`
+/// [m/s] (multi-rate stepping's check on the sub-stepped particles).
+#[allow(clippy::too_many_arguments)]
+pub fn drift_bounded<const GRAVITY: bool, const EXTERNAL: bool>(
+    p: &mut Particles,
+    list: &NeighbourList,
+    bx: &PeriodicBox,
+    dt: f64,
+    gravity: [f64; 3],
+    trigger: f64,
+    speed_bound: f64,
+) -> (Drift, bool) {
+    drift_every::<GRAVITY, EXTERNAL, true>(p, list, bx, dt, gravity, trigger, speed_bound)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drift_every<const GRAVITY: bool, const EXTERNAL: bool, const BOUNDED: bool>(
+    p: &mut Particles,
+    list: &NeighbourList,
+    bx: &PeriodicBox,
+    dt: f64,
+    gravity: [f64; 3],
+    trigger: f64,
+    speed_bound: f64,
+) -> (Drift, bool) {
     let whole = Moving { x: [&mut p.x, &mut p.y, &mut p.z], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
     let external = [&p.ax[..], &p.ay[..], &p.az[..]];
+    let squares = (trigger * trigger, speed_bound * speed_bound);
     split_reduce(
         whole,
         Grain::Stream,
@@ -142,23 +171,23 @@ pub fn drift<const GRAVITY: bool, const EXTERNAL: bool>(
             let span = offset..offset + part.len();
             let reference = [&list.ref_x[span.clone()], &list.ref_y[span.clone()], &list.ref_z[span.clone()]];
             let kick = if EXTERNAL { external.map(|c| &c[span.clone()]) } else { [&[][..]; 3] };
-            drift_leaf::<GRAVITY, EXTERNAL>(part, reference, kick, bx, dt, gravity.map(|a| a * dt), trigger * trigger)
+            drift_leaf::<GRAVITY, EXTERNAL, BOUNDED>(part, reference, kick, bx, dt, gravity.map(|a| a * dt), squares)
         },
-        &Drift::merge,
+        &|a: (Drift, bool), b: (Drift, bool)| (Drift::merge(a.0, b.0), a.1 | b.1),
     )
 }
 
 /// One leaf of `drift`; its own function so that profiles show it by name.
 #[inline(never)]
-fn drift_leaf<const GRAVITY: bool, const EXTERNAL: bool>(
+fn drift_leaf<const GRAVITY: bool, const EXTERNAL: bool, const BOUNDED: bool>(
     part: Moving<'_>,
     reference: [&[f32]; 3],
     external: [&[f64]; 3],
     bx: &PeriodicBox,
     dt: f64,
     gravity_kick: [f64; 3],
-    trigger_sq: f64,
-) -> Drift {
+    (trigger_sq, bound_sq): (f64, f64),
+) -> (Drift, bool) {
     let Moving { x: [x, y, z], v: [vx, vy, vz] } = part;
     // Every slice re-cut to one length, so the loop runs without bounds checks.
     let len = x.len();
@@ -168,7 +197,7 @@ fn drift_leaf<const GRAVITY: bool, const EXTERNAL: bool>(
     let [lx, ly, lz] = bx.length;
     let [hx, hy, hz] = bx.half;
     // Integer OR reductions vectorise (a float max or sum would be a serial chain).
-    let (mut beyond, mut non_finite) = (0u64, 0u64);
+    let (mut beyond, mut non_finite, mut fast) = (0u64, 0u64, 0u64);
     for k in 0..len {
         if GRAVITY {
             vx[k] += gravity_kick[0];
@@ -192,6 +221,10 @@ fn drift_leaf<const GRAVITY: bool, const EXTERNAL: bool>(
         let d2 = dx * dx + dy * dy + dz * dz;
         beyond |= u64::from(d2 > trigger_sq);
         non_finite |= u64::from(!(d2 < f64::INFINITY));
+        if BOUNDED {
+            let v2 = vx[k] * vx[k] + vy[k] * vy[k] + vz[k] * vz[k];
+            fast |= u64::from(!(v2 <= bound_sq));
+        }
     }
-    Drift { beyond_trigger: beyond != 0, non_finite: non_finite != 0 }
+    (Drift { beyond_trigger: beyond != 0, non_finite: non_finite != 0 }, fast != 0)
 }

@@ -12,7 +12,7 @@
 //! - every particle moves at most `margin` = V (T + 2 dt) + A T²/2 over the interval, where
 //!   A bounds |gravity + held gas acceleration| and V = 1.25 max|v| + A T + 1 mm/s bounds
 //!   the speed of every sub-stepped particle. Free particles obey it by construction; the
-//!   sub-stepped ones are checked every step against V (`drift_active` reports a breach),
+//!   sub-stepped ones are checked every step against V (`drift_bounded` reports a breach),
 //!   and at a breach the driver wakes every free particle (`advance_free` to that step) and
 //!   sub-steps all of them to the interval's end, so a contact is never missed;
 //! - a particle is free when it is in no contact and every candidate pair of it has a
@@ -226,6 +226,137 @@ pub fn interval_lists(list: &NeighbourList, is_active: &[bool], pairs: &mut Vec<
     touched.extend(list.touched.iter().copied().filter(|&slot| is_active[slot as usize]));
 }
 
+/// Slot and pair renumbering scratch for [`gather_active`]: `u32::MAX` everywhere
+/// between calls.
+#[derive(Clone, Debug, Default)]
+pub struct Renumbering {
+    slot: Vec<u32>,
+    pair: Vec<u32>,
+}
+
+/// Copies the sub-stepped slots `active` (ascending) of `p` and the interval's `pairs`
+/// and `touched` (see [`interval_lists`]) into `sub` and `sub_list`, renumbered 0.. in
+/// the same order, so that the interval's sub-steps stream dense columns instead of a
+/// few scattered slots of every column (a cache line per column per particle). Each
+/// particle keeps its refs to sub-stepped partners in the same partner order; its refs
+/// to free partners carry no force (no contact bit, or it would not be free) and add
+/// nothing, so the sub-steps give the full list's sums bit for bit.
+#[allow(clippy::too_many_arguments)]
+pub fn gather_active(
+    p: &Particles,
+    list: &NeighbourList,
+    active: &[u32],
+    pairs: &[u32],
+    touched: &[u32],
+    renumbering: &mut Renumbering,
+    sub: &mut Particles,
+    sub_list: &mut NeighbourList,
+) {
+    let Renumbering { slot: local_slot, pair: local_pair } = renumbering;
+    local_slot.resize(p.len(), u32::MAX);
+    local_pair.resize(list.pair_count(), u32::MAX);
+    for (l, &s) in active.iter().enumerate() {
+        local_slot[s as usize] = l as u32;
+    }
+    for (l, &k) in pairs.iter().enumerate() {
+        local_pair[k as usize] = l as u32;
+    }
+    let pick = |column: &[f64], out: &mut Vec<f64>| {
+        out.clear();
+        out.extend(active.iter().map(|&s| column[s as usize]));
+    };
+    pick(&p.x, &mut sub.x);
+    pick(&p.y, &mut sub.y);
+    pick(&p.z, &mut sub.z);
+    pick(&p.vx, &mut sub.vx);
+    pick(&p.vy, &mut sub.vy);
+    pick(&p.vz, &mut sub.vz);
+    pick(&p.fx, &mut sub.fx);
+    pick(&p.fy, &mut sub.fy);
+    pick(&p.fz, &mut sub.fz);
+    pick(&p.radius, &mut sub.radius);
+    pick(&p.inv_mass, &mut sub.inv_mass);
+    sub.id.clear();
+    sub.id.extend(active.iter().map(|&s| p.id[s as usize]));
+    // The held gas acceleration exists only with gas.
+    for (column, out) in [(&p.ax, &mut sub.ax), (&p.ay, &mut sub.ay), (&p.az, &mut sub.az)] {
+        out.clear();
+        if !column.is_empty() {
+            pick(column, out);
+        }
+    }
+    let pick32 = |column: &[f32], out: &mut Vec<f32>| {
+        out.clear();
+        out.extend(active.iter().map(|&s| column[s as usize]));
+    };
+    pick32(&list.ref_x, &mut sub_list.ref_x);
+    pick32(&list.ref_y, &mut sub_list.ref_y);
+    pick32(&list.ref_z, &mut sub_list.ref_z);
+    sub_list.pair_i.clear();
+    sub_list.pair_j.clear();
+    sub_list.contact.clear();
+    sub_list.pair_force.clear();
+    for &k in pairs {
+        let k = k as usize;
+        sub_list.pair_i.push(local_slot[list.pair_i[k] as usize]);
+        sub_list.pair_j.push(local_slot[list.pair_j[k] as usize]);
+        sub_list.contact.push(list.contact[k]);
+        sub_list.pair_force.push(list.pair_force[k]);
+    }
+    sub_list.ref_start.clear();
+    sub_list.refs.clear();
+    sub_list.ref_start.push(0);
+    for &s in active {
+        let s = s as usize;
+        for &r in &list.refs[list.ref_start[s] as usize..list.ref_start[s + 1] as usize] {
+            let local = local_pair[(r >> 1) as usize];
+            if local != u32::MAX {
+                sub_list.refs.push(local << 1 | (r & 1));
+            }
+        }
+        sub_list.ref_start.push(sub_list.refs.len() as u32);
+    }
+    sub_list.touched.clear();
+    sub_list.touched.extend(touched.iter().map(|&s| local_slot[s as usize]));
+    for &s in active {
+        local_slot[s as usize] = u32::MAX;
+    }
+    for &k in pairs {
+        local_pair[k as usize] = u32::MAX;
+    }
+}
+
+/// Writes what sub-steps changed in `sub` and `sub_list` (gathered by [`gather_active`]
+/// from the same `active` and `pairs`) back into `p` and `list`: positions, velocities,
+/// contact forces, and each pair's contact bits and force.
+pub fn scatter_active(
+    sub: &Particles,
+    sub_list: &NeighbourList,
+    active: &[u32],
+    pairs: &[u32],
+    p: &mut Particles,
+    list: &mut NeighbourList,
+) {
+    let put = |column: &[f64], out: &mut [f64]| {
+        for (&value, &s) in column.iter().zip(active) {
+            out[s as usize] = value;
+        }
+    };
+    put(&sub.x, &mut p.x);
+    put(&sub.y, &mut p.y);
+    put(&sub.z, &mut p.z);
+    put(&sub.vx, &mut p.vx);
+    put(&sub.vy, &mut p.vy);
+    put(&sub.vz, &mut p.vz);
+    put(&sub.fx, &mut p.fx);
+    put(&sub.fy, &mut p.fy);
+    put(&sub.fz, &mut p.fz);
+    for (l, &k) in pairs.iter().enumerate() {
+        list.contact[k as usize] = sub_list.contact[l];
+        list.pair_force[k as usize] = sub_list.pair_force[l];
+    }
+}
+
 /// The columns of the slots in `slots` (ascending), from slot `base` on.
 struct Listed<'a> {
     slots: &'a [u32],
@@ -248,75 +379,6 @@ impl Split for Listed<'_> {
             Self { slots: sb, base: self.base + cut, x: [x.1, y.1, z.1], v: [vx.1, vy.1, vz.1] },
         )
     }
-}
-
-/// What a pass over the sub-stepped particles saw.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct ActiveDrift {
-    pub drift: Drift,
-    /// Some sub-stepped particle is faster than the interval's speed bound.
-    pub beyond_speed_bound: bool,
-}
-
-/// `integrate::drift` over the slots in `active` only (kick by gravity and the held
-/// acceleration, drift, wrap, skin trigger), also reporting whether any of them is now
-/// faster than `speed_bound`.
-#[allow(clippy::too_many_arguments)]
-pub fn drift_active<const GRAVITY: bool, const EXTERNAL: bool>(
-    p: &mut Particles,
-    active: &[u32],
-    list: &NeighbourList,
-    bx: &PeriodicBox,
-    dt: f64,
-    gravity: [f64; 3],
-    trigger: f64,
-    speed_bound: f64,
-) -> ActiveDrift {
-    let whole =
-        Listed { slots: active, base: 0, x: [&mut p.x, &mut p.y, &mut p.z], v: [&mut p.vx, &mut p.vy, &mut p.vz] };
-    let held = [&p.ax[..], &p.ay[..], &p.az[..]];
-    let reference = [&list.ref_x[..], &list.ref_y[..], &list.ref_z[..]];
-    let gravity_kick = gravity.map(|g| g * dt);
-    let (trigger_sq, bound_sq) = (trigger * trigger, speed_bound * speed_bound);
-    let [lx, ly, lz] = bx.length;
-    let [hx, hy, hz] = bx.half;
-    split_reduce(
-        whole,
-        Grain::Stream,
-        &|_, part: Listed<'_>| {
-            let Listed { slots, base, x: [x, y, z], v: [vx, vy, vz] } = part;
-            let (mut beyond, mut non_finite, mut fast) = (false, false, false);
-            for &slot in slots {
-                let (s, k) = (slot as usize, slot as usize - base);
-                if GRAVITY {
-                    vx[k] += gravity_kick[0];
-                    vy[k] += gravity_kick[1];
-                    vz[k] += gravity_kick[2];
-                }
-                if EXTERNAL {
-                    vx[k] += held[0][s] * dt;
-                    vy[k] += held[1][s] * dt;
-                    vz[k] += held[2][s] * dt;
-                }
-                x[k] = PeriodicBox::wrap(x[k] + vx[k] * dt, lx);
-                y[k] = PeriodicBox::wrap(y[k] + vy[k] * dt, ly);
-                z[k] = PeriodicBox::wrap(z[k] + vz[k] * dt, lz);
-                let dx = PeriodicBox::minimum_image(x[k] - f64::from(reference[0][s]), lx, hx);
-                let dy = PeriodicBox::minimum_image(y[k] - f64::from(reference[1][s]), ly, hy);
-                let dz = PeriodicBox::minimum_image(z[k] - f64::from(reference[2][s]), lz, hz);
-                let d2 = dx * dx + dy * dy + dz * dz;
-                beyond |= d2 > trigger_sq;
-                non_finite |= !(d2 < f64::INFINITY);
-                let v2 = vx[k] * vx[k] + vy[k] * vy[k] + vz[k] * vz[k];
-                fast |= !(v2 <= bound_sq);
-            }
-            ActiveDrift { drift: Drift { beyond_trigger: beyond, non_finite }, beyond_speed_bound: fast }
-        },
-        &|a: ActiveDrift, b: ActiveDrift| ActiveDrift {
-            drift: Drift::merge(a.drift, b.drift),
-            beyond_speed_bound: a.beyond_speed_bound | b.beyond_speed_bound,
-        },
-    )
 }
 
 /// Advances the particles in `free` (ascending slots, at rest in the interval so far) by

@@ -325,9 +325,10 @@ impl Simulation {
     pub(super) fn non_finite(&self, dt: f64) -> SimError {
         let p = &self.particles;
         let bad = |k: usize| ![p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k]].iter().all(|v| v.is_finite());
-        let slots = self.slots_by_id();
-        // The flag comes from the positions, so some slot is bad; slot 0 only guards.
-        let k = slots.iter().map(|&k| k as usize).find(|&k| bad(k)).unwrap_or(0);
+        // The lowest id of the bad ones, found without the slot map: inside a multi-rate
+        // interval the columns may hold only the sub-stepped particles. The flag comes
+        // from the positions, so some slot is bad; slot 0 only guards.
+        let k = (0..p.len()).filter(|&k| bad(k)).min_by_key(|&k| p.id[k]).unwrap_or(0);
         SimError::NonFinite(Box::new(NonFiniteReport {
             at: self.at(dt),
             id: p.id[k],

@@ -22,9 +22,9 @@ use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, Step
 use crate::sim::rng::Rng;
 pub use riser_kernels::contact::Law;
 use riser_kernels::gas::flow::GasState;
-use riser_kernels::integrate::{contact_kick, contact_kick_slots};
+use riser_kernels::integrate::contact_kick;
 use riser_kernels::neighbours::{Cutoff, IN_CONTACT};
-use riser_kernels::pair::{contact_began, contact_ended, pair_forces, pair_forces_listed, PairSummary};
+use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
 use riser_kernels::with_law;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 
@@ -355,7 +355,7 @@ impl Simulation {
         } else if self.multirate.is_some() {
             self.begin_interval(multirate::INTERVAL_STEPS as f64 * dt, dt);
             for _ in 0..multirate::INTERVAL_STEPS {
-                self.dem_step(dt)?;
+                self.dem_step_in_interval(dt)?;
             }
             self.end_interval(dt)
         } else {
@@ -391,7 +391,7 @@ impl Simulation {
         self.begin_interval(dt_fluid, dt);
         for k in 0..substeps {
             let h = if k + 1 == substeps { dt_fluid - (substeps - 1) as f64 * dt } else { dt };
-            self.dem_step(h)?;
+            self.dem_step_in_interval(h)?;
         }
         self.end_interval(dt)?;
         let p = self.particles.momentum_in_order(&self.slots_by_id());
@@ -423,21 +423,30 @@ impl Simulation {
         ([p[0] + q[0], p[1] + q[1], p[2] + q[2]], scale)
     }
 
+    /// One DEM step of `dt` inside a multi-rate interval: an error leaves the full
+    /// system in place (the compact one written back).
+    fn dem_step_in_interval(&mut self, dt: f64) -> Result<(), SimError> {
+        let step = self.dem_step(dt);
+        if step.is_err() {
+            self.leave_compact();
+        }
+        step
+    }
+
     /// One DEM step of `dt`.
     fn dem_step(&mut self, dt: f64) -> Result<(), SimError> {
         let t0 = Instant::now();
         if self.needs_rebuild {
+            // The rebuild sorts the full system; the interval's compact one is gathered
+            // again from it.
+            self.leave_compact();
             self.rebuild();
+            self.enter_compact();
             self.timers.rebuilds += 1;
         }
         let t1 = Instant::now();
 
-        let summary = match self.multirate.as_ref().and_then(multirate::Multirate::listed_pairs) {
-            Some(pairs) => {
-                with_law!(&self.law, l => pair_forces_listed(l, &self.bx, &self.particles, &mut self.neighbours, pairs, dt))
-            }
-            None => with_law!(&self.law, l => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt)),
-        };
+        let summary = with_law!(&self.law, l => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt));
         self.last_pairs = summary;
         let t2 = Instant::now();
 
@@ -454,10 +463,7 @@ impl Simulation {
         }
         let t3 = Instant::now();
 
-        match self.multirate.as_ref().and_then(multirate::Multirate::listed_touched) {
-            Some(touched) => contact_kick_slots(&mut self.particles, &self.neighbours, touched, dt),
-            None => contact_kick(&mut self.particles, &self.neighbours, dt),
-        }
+        contact_kick(&mut self.particles, &self.neighbours, dt);
         let drift = self.drift_particles(dt);
         if drift.non_finite {
             return Err(self.non_finite(dt));

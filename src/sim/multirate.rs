@@ -4,10 +4,13 @@
 //! is missed are in `riser_kernels::multirate`; this is the bookkeeping around them.
 
 use super::{SimError, Simulation};
-use riser_kernels::integrate::{drift, Drift};
+use riser_kernels::integrate::{drift, drift_bounded, Drift};
 use riser_kernels::multirate::{
-    advance_free, bounds, classify, drift_active, interval_lists, list_covers, slot_lists, Bounds, FlightClock,
+    advance_free, bounds, classify, gather_active, interval_lists, list_covers, scatter_active, slot_lists, Bounds,
+    FlightClock, Renumbering,
 };
+use riser_kernels::neighbours::NeighbourList;
+use riser_kernels::Particles;
 use std::time::Instant;
 
 /// DEM steps per interval in scenes without gas: 1e-5 s at the paper's step, the same
@@ -72,6 +75,15 @@ pub(super) struct Multirate {
     flight: FlightClock,
     /// Every particle is sub-stepped for the rest of the interval (none is in free flight).
     all_active: bool,
+    /// The sub-stepped particles run as a dense system of their own: `Simulation::particles`
+    /// and `neighbours` hold them (renumbered 0.. in slot order), `other` the full system.
+    compact: bool,
+    /// The system not in use: the full one while `compact`, else the last compact
+    /// system's buffers, kept for reuse.
+    other: Particles,
+    other_list: NeighbourList,
+    renumbering: Renumbering,
+
     /// Fraction of the particles classified as sub-stepped at the last interval's start.
     last_active_fraction: f64,
     pub(super) stats: MultirateStats,
@@ -88,18 +100,6 @@ macro_rules! dispatch {
             (false, false) => $kernel::<false, false>($($arg),*),
         }
     };
-}
-
-impl Multirate {
-    /// The pairs the pair kernel visits while some particles fly free.
-    pub(super) fn listed_pairs(&self) -> Option<&[u32]> {
-        (!self.all_active).then_some(&self.pairs[..])
-    }
-
-    /// The slots the contact kick visits while some particles fly free.
-    pub(super) fn listed_touched(&self) -> Option<&[u32]> {
-        (!self.all_active).then_some(&self.touched[..])
-    }
 }
 
 impl Simulation {
@@ -153,8 +153,38 @@ impl Simulation {
         m.stats.intervals += 1;
         m.stats.particles += n as u64;
         self.multirate = Some(m);
+        self.enter_compact();
         self.timers.rebuild += rebuilt;
         self.timers.free_flight += start.elapsed() - rebuilt;
+    }
+
+    /// Swaps the interval's sub-stepped particles in as a dense system of their own
+    /// (`riser_kernels::multirate::gather_active`), when some particles fly free.
+    pub(super) fn enter_compact(&mut self) {
+        let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active && !m.compact) else { return };
+        gather_active(
+            &self.particles,
+            &self.neighbours,
+            &m.active,
+            &m.pairs,
+            &m.touched,
+            &mut m.renumbering,
+            &mut m.other,
+            &mut m.other_list,
+        );
+        std::mem::swap(&mut self.particles, &mut m.other);
+        std::mem::swap(&mut self.neighbours, &mut m.other_list);
+        m.compact = true;
+    }
+
+    /// Brings the full system back, with what the sub-steps changed written into it:
+    /// before a rebuild, a wake-up, the interval's end, or an error's return.
+    pub(super) fn leave_compact(&mut self) {
+        let Some(m) = self.multirate.as_mut().filter(|m| m.compact) else { return };
+        std::mem::swap(&mut self.particles, &mut m.other);
+        std::mem::swap(&mut self.neighbours, &mut m.other_list);
+        scatter_active(&m.other, &m.other_list, &m.active, &m.pairs, &mut self.particles, &mut self.neighbours);
+        m.compact = false;
     }
 
     /// After a rebuild inside an interval: the slots moved, so the lists follow the ids.
@@ -178,34 +208,30 @@ impl Simulation {
         let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else {
             return dispatch!(gravity.is_some(), held, drift, p, list, bx, dt, g, trigger);
         };
-        let step = dispatch!(
-            gravity.is_some(),
-            held,
-            drift_active,
-            p,
-            &m.active,
-            list,
-            bx,
-            dt,
-            g,
-            trigger,
-            m.bounds.speed_bound
-        );
+        // While some particles fly free, the columns hold only the sub-stepped ones.
+        debug_assert!(m.compact);
+        let bound = m.bounds.speed_bound;
+        let (step, beyond_speed_bound) =
+            dispatch!(gravity.is_some(), held, drift_bounded, p, list, bx, dt, g, trigger, bound);
         m.flight.tick(dt);
-        if !step.beyond_speed_bound {
-            return step.drift;
+        if !beyond_speed_bound {
+            return step;
         }
+        self.leave_compact();
+        let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
+        let m = self.multirate.as_mut().expect("multi-rate is on");
         let woken = dispatch!(gravity.is_some(), held, advance_free, p, &m.free, list, bx, m.flight, g, trigger);
         m.all_active = true;
         m.stats.woken += 1;
         m.stats.active += m.free.len() as u64;
-        Drift::merge(step.drift, woken)
+        Drift::merge(step, woken)
     }
 
     /// Ends the interval: the free particles fly to its end in closed form.
     pub(super) fn end_interval(&mut self, dt: f64) -> Result<(), SimError> {
-        let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else { return Ok(()) };
         let start = Instant::now();
+        self.leave_compact();
+        let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else { return Ok(()) };
         let trigger = 0.5 * self.scene.skin;
         let gravity = self.scene.gravity;
         let g = gravity.unwrap_or([0.0; 3]);
