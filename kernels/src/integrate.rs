@@ -63,16 +63,14 @@ pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
                 let mut sum = [0.0f64; 3];
                 for &r in &list.refs[first..last] {
                     let pair = (r >> 1) as usize;
-                    // Branch-free, since in agglomerated states which refs carry a force
-                    // and which side they are on is unpredictable (a mispredict per ref
-                    // was the kick's cost). A pair without force adds +0 (its stale
-                    // value masked away, NaN included) and the i side adds the negated
-                    // force: bit for bit the sum the branches gave, since a - b is
-                    // a + (-b) and a sum started at +0 never becomes -0.
-                    let keep = u64::from(list.contact[pair] & HAS_FORCE != 0).wrapping_neg();
-                    let flip = u64::from(r & 1 == 0) << 63;
-                    let g = list.pair_force[pair].force.map(|c| f64::from_bits((c.to_bits() & keep) ^ flip));
-                    sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
+                    if list.contact[pair] & HAS_FORCE != 0 {
+                        // The side by the sign bit, not a branch: in agglomerated states
+                        // it is unpredictable. The i side adds the negated force, the
+                        // same bits as subtracting it (a - b is a + (-b)).
+                        let flip = u64::from(r & 1 == 0) << 63;
+                        let g = list.pair_force[pair].force.map(|c| f64::from_bits(c.to_bits() ^ flip));
+                        sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
+                    }
                 }
                 let w = inv_mass[slot] * dt;
                 let k = slot - base;
