@@ -131,26 +131,14 @@ pub fn drift<const GRAVITY: bool, const EXTERNAL: bool>(
     gravity: [f64; 3],
     trigger: f64,
 ) -> Drift {
-    drift_every::<GRAVITY, EXTERNAL, false>(p, list, bx, dt, gravity, trigger, f64::INFINITY).0
+    drift_bounded::<GRAVITY, EXTERNAL>(p, list, bx, dt, gravity, trigger, f64::INFINITY).0
 }
 
 /// [`drift`], also reporting whether any particle is now faster than `speed_bound`
-/// [m/s] (multi-rate stepping's check on the sub-stepped particles).
+/// [m/s] (multi-rate stepping's check on the sub-stepped particles; an infinite bound
+/// compiles the check out).
 #[allow(clippy::too_many_arguments)]
 pub fn drift_bounded<const GRAVITY: bool, const EXTERNAL: bool>(
-    p: &mut Particles,
-    list: &NeighbourList,
-    bx: &PeriodicBox,
-    dt: f64,
-    gravity: [f64; 3],
-    trigger: f64,
-    speed_bound: f64,
-) -> (Drift, bool) {
-    drift_every::<GRAVITY, EXTERNAL, true>(p, list, bx, dt, gravity, trigger, speed_bound)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn drift_every<const GRAVITY: bool, const EXTERNAL: bool, const BOUNDED: bool>(
     p: &mut Particles,
     list: &NeighbourList,
     bx: &PeriodicBox,
@@ -169,7 +157,12 @@ fn drift_every<const GRAVITY: bool, const EXTERNAL: bool, const BOUNDED: bool>(
             let span = offset..offset + part.len();
             let reference = [&list.ref_x[span.clone()], &list.ref_y[span.clone()], &list.ref_z[span.clone()]];
             let kick = if EXTERNAL { external.map(|c| &c[span.clone()]) } else { [&[][..]; 3] };
-            drift_leaf::<GRAVITY, EXTERNAL, BOUNDED>(part, reference, kick, bx, dt, gravity.map(|a| a * dt), squares)
+            let gravity_kick = gravity.map(|a| a * dt);
+            if speed_bound < f64::INFINITY {
+                drift_leaf::<GRAVITY, EXTERNAL, true>(part, reference, kick, bx, dt, gravity_kick, squares)
+            } else {
+                drift_leaf::<GRAVITY, EXTERNAL, false>(part, reference, kick, bx, dt, gravity_kick, squares)
+            }
         },
         &|a: (Drift, bool), b: (Drift, bool)| (Drift::merge(a.0, b.0), a.1 | b.1),
     )

@@ -261,37 +261,28 @@ pub fn gather_active(
     for (l, &k) in pairs.iter().enumerate() {
         local_pair[k as usize] = l as u32;
     }
-    let pick = |column: &[f64], out: &mut Vec<f64>| {
-        out.clear();
-        out.extend(active.iter().map(|&s| column[s as usize]));
-    };
-    pick(&p.x, &mut sub.x);
-    pick(&p.y, &mut sub.y);
-    pick(&p.z, &mut sub.z);
-    pick(&p.vx, &mut sub.vx);
-    pick(&p.vy, &mut sub.vy);
-    pick(&p.vz, &mut sub.vz);
-    pick(&p.fx, &mut sub.fx);
-    pick(&p.fy, &mut sub.fy);
-    pick(&p.fz, &mut sub.fz);
-    pick(&p.radius, &mut sub.radius);
-    pick(&p.inv_mass, &mut sub.inv_mass);
-    sub.id.clear();
-    sub.id.extend(active.iter().map(|&s| p.id[s as usize]));
+    pick(&p.x, active, &mut sub.x);
+    pick(&p.y, active, &mut sub.y);
+    pick(&p.z, active, &mut sub.z);
+    pick(&p.vx, active, &mut sub.vx);
+    pick(&p.vy, active, &mut sub.vy);
+    pick(&p.vz, active, &mut sub.vz);
+    pick(&p.fx, active, &mut sub.fx);
+    pick(&p.fy, active, &mut sub.fy);
+    pick(&p.fz, active, &mut sub.fz);
+    pick(&p.radius, active, &mut sub.radius);
+    pick(&p.inv_mass, active, &mut sub.inv_mass);
+    pick(&p.id, active, &mut sub.id);
     // The held gas acceleration exists only with gas.
     for (column, out) in [(&p.ax, &mut sub.ax), (&p.ay, &mut sub.ay), (&p.az, &mut sub.az)] {
         out.clear();
         if !column.is_empty() {
-            pick(column, out);
+            pick(column, active, out);
         }
     }
-    let pick32 = |column: &[f32], out: &mut Vec<f32>| {
-        out.clear();
-        out.extend(active.iter().map(|&s| column[s as usize]));
-    };
-    pick32(&list.ref_x, &mut sub_list.ref_x);
-    pick32(&list.ref_y, &mut sub_list.ref_y);
-    pick32(&list.ref_z, &mut sub_list.ref_z);
+    pick(&list.ref_x, active, &mut sub_list.ref_x);
+    pick(&list.ref_y, active, &mut sub_list.ref_y);
+    pick(&list.ref_z, active, &mut sub_list.ref_z);
     sub_list.pair_i.clear();
     sub_list.pair_j.clear();
     sub_list.contact.clear();
@@ -324,6 +315,12 @@ pub fn gather_active(
     for &k in pairs {
         local_pair[k as usize] = u32::MAX;
     }
+}
+
+/// `out` = `column` at `slots`, in order.
+fn pick<T: Copy>(column: &[T], slots: &[u32], out: &mut Vec<T>) {
+    out.clear();
+    out.extend(slots.iter().map(|&s| column[s as usize]));
 }
 
 /// Writes what sub-steps changed in `sub` and `sub_list` (gathered by [`gather_active`]
