@@ -83,7 +83,6 @@ pub(super) struct Multirate {
     other: Particles,
     other_list: NeighbourList,
     renumbering: Renumbering,
-
     /// Fraction of the particles classified as sub-stepped at the last interval's start.
     last_active_fraction: f64,
     pub(super) stats: MultirateStats,
