@@ -27,6 +27,7 @@
 use crate::fork_join::{split_reduce, Grain, Split};
 use crate::integrate::Drift;
 use crate::neighbours::NeighbourList;
+use crate::particles::pick;
 use crate::{Particles, PeriodicBox};
 
 /// Head room on the fastest particle's speed for the speed bound V: collisions between
@@ -261,25 +262,7 @@ pub fn gather_active(
     for (l, &k) in pairs.iter().enumerate() {
         local_pair[k as usize] = l as u32;
     }
-    pick(&p.x, active, &mut sub.x);
-    pick(&p.y, active, &mut sub.y);
-    pick(&p.z, active, &mut sub.z);
-    pick(&p.vx, active, &mut sub.vx);
-    pick(&p.vy, active, &mut sub.vy);
-    pick(&p.vz, active, &mut sub.vz);
-    pick(&p.fx, active, &mut sub.fx);
-    pick(&p.fy, active, &mut sub.fy);
-    pick(&p.fz, active, &mut sub.fz);
-    pick(&p.radius, active, &mut sub.radius);
-    pick(&p.inv_mass, active, &mut sub.inv_mass);
-    pick(&p.id, active, &mut sub.id);
-    // The held gas acceleration exists only with gas.
-    for (column, out) in [(&p.ax, &mut sub.ax), (&p.ay, &mut sub.ay), (&p.az, &mut sub.az)] {
-        out.clear();
-        if !column.is_empty() {
-            pick(column, active, out);
-        }
-    }
+    p.gather_into(active, sub);
     pick(&list.ref_x, active, &mut sub_list.ref_x);
     pick(&list.ref_y, active, &mut sub_list.ref_y);
     pick(&list.ref_z, active, &mut sub_list.ref_z);
@@ -317,12 +300,6 @@ pub fn gather_active(
     }
 }
 
-/// `out` = `column` at `slots`, in order.
-fn pick<T: Copy>(column: &[T], slots: &[u32], out: &mut Vec<T>) {
-    out.clear();
-    out.extend(slots.iter().map(|&s| column[s as usize]));
-}
-
 /// Writes what sub-steps changed in `sub` and `sub_list` (gathered by [`gather_active`]
 /// from the same `active` and `pairs`) back into `p` and `list`: positions, velocities,
 /// contact forces, and each pair's contact bits and force.
@@ -334,20 +311,7 @@ pub fn scatter_active(
     p: &mut Particles,
     list: &mut NeighbourList,
 ) {
-    let put = |column: &[f64], out: &mut [f64]| {
-        for (&value, &s) in column.iter().zip(active) {
-            out[s as usize] = value;
-        }
-    };
-    put(&sub.x, &mut p.x);
-    put(&sub.y, &mut p.y);
-    put(&sub.z, &mut p.z);
-    put(&sub.vx, &mut p.vx);
-    put(&sub.vy, &mut p.vy);
-    put(&sub.vz, &mut p.vz);
-    put(&sub.fx, &mut p.fx);
-    put(&sub.fy, &mut p.fy);
-    put(&sub.fz, &mut p.fz);
+    p.scatter_from(sub, active);
     for (l, &k) in pairs.iter().enumerate() {
         list.contact[k as usize] = sub_list.contact[l];
         list.pair_force[k as usize] = sub_list.pair_force[l];

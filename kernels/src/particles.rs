@@ -140,6 +140,49 @@ impl Particles {
         }
     }
 
+    /// Sets `out` to the particles at `slots`, in that order: every column, the held gas
+    /// acceleration where there is one.
+    pub fn gather_into(&self, slots: &[u32], out: &mut Self) {
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id, ax, ay, az } = self;
+        let state = [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass];
+        let into = [
+            &mut out.x,
+            &mut out.y,
+            &mut out.z,
+            &mut out.vx,
+            &mut out.vy,
+            &mut out.vz,
+            &mut out.fx,
+            &mut out.fy,
+            &mut out.fz,
+            &mut out.radius,
+            &mut out.inv_mass,
+        ];
+        for (column, picked) in state.into_iter().zip(into) {
+            pick(column, slots, picked);
+        }
+        pick(id, slots, &mut out.id);
+        for (column, picked) in [(ax, &mut out.ax), (ay, &mut out.ay), (az, &mut out.az)] {
+            if column.is_empty() {
+                picked.clear();
+            } else {
+                pick(column, slots, picked);
+            }
+        }
+    }
+
+    /// Writes back what a step changes (positions, velocities, contact forces) of `sub`,
+    /// gathered from `slots` by [`Particles::gather_into`].
+    pub fn scatter_from(&mut self, sub: &Self, slots: &[u32]) {
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, .. } = self;
+        let changed = [&sub.x, &sub.y, &sub.z, &sub.vx, &sub.vy, &sub.vz, &sub.fx, &sub.fy, &sub.fz];
+        for (column, values) in [x, y, z, vx, vy, vz, fx, fy, fz].into_iter().zip(changed) {
+            for (&value, &s) in values.iter().zip(slots) {
+                column[s as usize] = value;
+            }
+        }
+    }
+
     /// Total momentum [kg m/s], summed in the given slot order (pass an id-ordered
     /// index for a result that does not depend on storage order).
     #[must_use]
@@ -206,4 +249,10 @@ mod tests {
             assert_eq!(p.id[k], before.id[src as usize]);
         }
     }
+}
+
+/// `out` = `column` at `slots`, in order.
+pub(crate) fn pick<T: Copy>(column: &[T], slots: &[u32], out: &mut Vec<T>) {
+    out.clear();
+    out.extend(slots.iter().map(|&s| column[s as usize]));
 }
