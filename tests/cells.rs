@@ -115,6 +115,72 @@ proptest! {
         }
     }
 
+    /// Coarse cells (a dilute box) are pruned to the faces a particle can reach across:
+    /// partners a hair inside the cutoff, in any direction, across any face or edge of
+    /// the cell and across the periodic seam, are all still listed.
+    #[test]
+    fn pruned_coarse_cells_keep_pairs_just_inside_the_cutoff(
+        edges in prop::array::uniform3(2.0f64..12.0),
+        cutoff in 1e-6f64..1e-2,
+        pairs in prop::collection::vec(
+            (prop::array::uniform3(coordinate()), prop::array::uniform3(-1.0f64..1.0), 0.0f64..1e-9),
+            1..40,
+        ),
+    ) {
+        let length = edges.map(|e| e * cutoff);
+        let bx = PeriodicBox::new(length);
+        let mut p = Particles::with_capacity(2 * pairs.len());
+        for (k, (f, direction, shortfall)) in pairs.iter().enumerate() {
+            let norm = direction.iter().map(|d| d * d).sum::<f64>().sqrt().max(1e-3);
+            let at = [0, 1, 2].map(|a| f[a] * length[a]);
+            let partner = [0, 1, 2].map(|a| PeriodicBox::wrap(at[a] + direction[a] / norm * cutoff * (1.0 - shortfall), length[a]));
+            p.push(2 * k as u64, at, [0.0; 3], 0.1 * cutoff, 1.0);
+            p.push(2 * k as u64 + 1, partner, [0.0; 3], 0.1 * cutoff, 1.0);
+        }
+        let expected = brute_force(&p, &bx, |_, _| cutoff);
+        let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
+        let mut list = NeighbourList::default();
+        list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut Vec::new());
+        prop_assert_eq!(&listed(&list, &p), &expected);
+    }
+
+    /// The pruning's edge: a particle a hair less than one cutoff inside a cell face,
+    /// its partner a hair less than one cutoff away across that face (and the seam).
+    #[test]
+    fn partners_across_a_face_from_the_edge_of_the_reach_are_listed(
+        edges in prop::array::uniform3(2.0f64..12.0),
+        cutoff in 1e-6f64..1e-2,
+        faces in prop::collection::vec((0usize..3, 0.0f64..1.0, prop::array::uniform3(0.0f64..1.0), -12.0f64..-3.0), 1..40),
+        scatter in 0usize..400,
+    ) {
+        let length = edges.map(|e| e * cutoff);
+        let bx = PeriodicBox::new(length);
+        let count = 2 * faces.len() + scatter;
+        let dims = CellGrid::new(&bx, cutoff, count).unwrap().dims;
+        let mut p = Particles::with_capacity(count);
+        for (k, &(axis, face, f, depth)) in faces.iter().enumerate() {
+            // Inside by cutoff (1 - u), partner cutoff (1 - u/2) below: across the face.
+            let u = 10f64.powf(depth);
+            let mut at = [0, 1, 2].map(|a| f[a] * length[a]);
+            let face = (face * dims[axis] as f64).floor() * length[axis] / dims[axis] as f64;
+            at[axis] = PeriodicBox::wrap(face + cutoff * (1.0 - u), length[axis]);
+            let mut partner = at;
+            partner[axis] = PeriodicBox::wrap(at[axis] - cutoff * (1.0 - 0.5 * u), length[axis]);
+            p.push(2 * k as u64, at, [0.0; 3], 0.1 * cutoff, 1.0);
+            p.push(2 * k as u64 + 1, partner, [0.0; 3], 0.1 * cutoff, 1.0);
+        }
+        for k in 0..scatter {
+            // Filler, so the grid's coarsening varies; placed by a fixed hash of k.
+            let h = [0.618_033_988_75, 0.754_877_666_25, 0.569_840_290_99].map(|g: f64| (g * (k + 1) as f64).fract());
+            p.push((2 * faces.len() + k) as u64, [0, 1, 2].map(|a| h[a] * length[a]), [0.0; 3], 0.1 * cutoff, 1.0);
+        }
+        let expected = brute_force(&p, &bx, |_, _| cutoff);
+        let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
+        let mut list = NeighbourList::default();
+        list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut Vec::new());
+        prop_assert_eq!(&listed(&list, &p), &expected);
+    }
+
     /// The sort order depends only on positions and ids, never on the order before.
     #[test]
     fn sort_order_is_independent_of_storage_order(

@@ -40,6 +40,9 @@ pub struct CellGrid {
     /// Offsets to visit along each axis: {0} for 1 cell, {0, 1} for 2 (where -1 and +1
     /// are the same cell), {-1, 0, 1} otherwise. So each neighbour cell is visited once.
     offsets: [Vec<isize>; 3],
+    /// The cutoff in cell widths per axis, widened by 1e-6 of a width so that rounding
+    /// in a point's place within its cell never prunes a cell it can reach.
+    reach: [f64; 3],
     /// Cell of each particle, in the order before the last sort.
     cell_of: Vec<u32>,
     /// Particles of cell c are slots `cell_start[c]..cell_start[c + 1]` after the sort.
@@ -76,10 +79,12 @@ impl CellGrid {
             2 => vec![0, 1],
             _ => vec![-1, 0, 1],
         });
+        let reach = inv_width.map(|inv| cutoff * inv + 1e-6);
         Ok(Self {
             dims,
             inv_width,
             offsets,
+            reach,
             cell_of: Vec::new(),
             cell_start: vec![0; dims[0] * dims[1] * dims[2] + 1],
             order: Vec::new(),
@@ -139,26 +144,66 @@ impl CellGrid {
         }
     }
 
-    /// Calls `visit(slot range)` for each distinct cell in the 3x3x3 block around
-    /// `cell` (periodic), each at most once.
+    /// The periodic 3x3x3 block of cells around cell (`cx`, `cy`, `cz`), each distinct
+    /// cell once. Made once per cell, not per particle.
     #[inline]
-    pub fn for_each_neighbour_cell(&self, cell: usize, mut visit: impl FnMut(usize, usize)) {
-        let [nx, ny, nz] = self.dims;
-        let cx = cell % nx;
-        let cy = (cell / nx) % ny;
-        let cz = cell / (nx * ny);
-        let wrap = |c: usize, o: isize, n: usize| ((c + n) as isize + o) as usize % n;
-        for &oz in &self.offsets[2] {
-            let z = wrap(cz, oz, nz);
-            for &oy in &self.offsets[1] {
-                let y = wrap(cy, oy, ny);
-                for &ox in &self.offsets[0] {
-                    let c = (z * ny + y) * nx + wrap(cx, ox, nx);
+    #[must_use]
+    pub fn stencil(&self, [cx, cy, cz]: [usize; 3]) -> Stencil {
+        let cell = [cx, cy, cz];
+        let wrapped: [[usize; 3]; 3] = std::array::from_fn(|a| {
+            std::array::from_fn(|k| match cell[a] as isize + self.offsets[a].get(k).copied().unwrap_or(0) {
+                -1 => self.dims[a] - 1,
+                w if w as usize == self.dims[a] => 0,
+                w => w as usize,
+            })
+        });
+        let [nx, ny, _] = self.dims;
+        Stencil {
+            cell,
+            row: wrapped[2].map(|z| wrapped[1].map(|y| (z * ny + y) * nx)),
+            column: wrapped[0],
+        }
+    }
+
+    /// Calls `visit(slot range)` for each cell of `stencil` that can hold a particle
+    /// within the cutoff of `point` (which lies in the stencil's centre cell), in stencil
+    /// order (z, y, x, each offset ascending). A cell wider than the cutoff is reached
+    /// across a face only by points near that face, so a dilute box's coarse cells
+    /// prune most of the block.
+    #[inline]
+    pub fn for_each_reachable_cell(&self, stencil: &Stencil, point: [f64; 3], mut visit: impl FnMut(usize, usize)) {
+        let reachable: [(usize, [usize; 3]); 3] = std::array::from_fn(|a| {
+            let within = point[a] * self.inv_width[a] - stencil.cell[a] as f64;
+            let (low, high) = (within < self.reach[a], within > 1.0 - self.reach[a]);
+            match (self.offsets[a].len(), low, high) {
+                (1, ..) | (2, false, false) => (1, [0, 0, 0]),
+                (2, ..) => (2, [0, 1, 0]),
+                (_, false, false) => (1, [1, 0, 0]),
+                (_, true, false) => (2, [0, 1, 0]),
+                (_, false, true) => (2, [1, 2, 0]),
+                (_, true, true) => (3, [0, 1, 2]),
+            }
+        });
+        let [(nx, kx), (ny, ky), (nz, kz)] = reachable;
+        for &z in &kz[..nz] {
+            for &y in &ky[..ny] {
+                let row = stencil.row[z][y];
+                for &x in &kx[..nx] {
+                    let c = row + stencil.column[x];
                     visit(self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
                 }
             }
         }
     }
+}
+
+/// The cells around one cell: `row[kz][ky] + column[kx]` is the cell at stencil offset
+/// index k along each axis (see `CellGrid::stencil`).
+#[derive(Clone, Copy, Debug)]
+pub struct Stencil {
+    cell: [usize; 3],
+    row: [[usize; 3]; 3],
+    column: [usize; 3],
 }
 
 impl CellGrid {

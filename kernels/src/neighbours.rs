@@ -129,22 +129,33 @@ impl NeighbourList {
         self.pair_j.clear();
         let [lx, ly, lz] = bx.length;
         let [hx, hy, hz] = bx.half;
-        for cell in 0..grid.cell_count() {
-            let (first, last) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
-            for i in first..last {
-                let (xi, yi, zi) = (p.x[i], p.y[i], p.z[i]);
-                grid.for_each_neighbour_cell(cell, |start, end| {
-                    for j in start.max(i + 1)..end {
-                        let dx = PeriodicBox::minimum_image(p.x[j] - xi, lx, hx);
-                        let dy = PeriodicBox::minimum_image(p.y[j] - yi, ly, hy);
-                        let dz = PeriodicBox::minimum_image(p.z[j] - zi, lz, hz);
-                        let c = cutoff(i, j);
-                        if dx * dx + dy * dy + dz * dz < c * c {
-                            self.pair_i.push(i as u32);
-                            self.pair_j.push(j as u32);
-                        }
+        let [nx, ny, nz] = grid.dims;
+        let mut cell = 0;
+        for cz in 0..nz {
+            for cy in 0..ny {
+                for cx in 0..nx {
+                    let (first, last) = (grid.cell_start[cell] as usize, grid.cell_start[cell + 1] as usize);
+                    cell += 1;
+                    if first == last {
+                        continue;
                     }
-                });
+                    let stencil = grid.stencil([cx, cy, cz]);
+                    for i in first..last {
+                        let (xi, yi, zi) = (p.x[i], p.y[i], p.z[i]);
+                        grid.for_each_reachable_cell(&stencil, [xi, yi, zi], |start, end| {
+                            for j in start.max(i + 1)..end {
+                                let dx = PeriodicBox::minimum_image(p.x[j] - xi, lx, hx);
+                                let dy = PeriodicBox::minimum_image(p.y[j] - yi, ly, hy);
+                                let dz = PeriodicBox::minimum_image(p.z[j] - zi, lz, hz);
+                                let c = cutoff(i, j);
+                                if dx * dx + dy * dy + dz * dz < c * c {
+                                    self.pair_i.push(i as u32);
+                                    self.pair_j.push(j as u32);
+                                }
+                            }
+                        });
+                    }
+                }
             }
         }
     }
