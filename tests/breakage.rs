@@ -4,6 +4,7 @@
 
 mod common;
 
+use riser::scene::CohesionSpec;
 use riser::sim::history::pair_key;
 use riser::studies::breakage::{BreakageError, Configuration, Doublet, Ending, A, B, C};
 
@@ -12,7 +13,7 @@ const TOL: f64 = 1e-3;
 
 fn doublet(fc: f64) -> Doublet {
     let mut scene = common::paper_scene();
-    scene.cohesion_force = Some(fc);
+    scene.cohesion = Some(CohesionSpec::SquareForce { force: fc });
     Doublet::new(&scene).expect("the paper's material makes a doublet")
 }
 
@@ -171,7 +172,7 @@ fn random_survey_is_deterministic_and_its_median_is_bracketed() {
 #[test]
 fn no_cohesion_is_refused_with_a_clear_error() {
     let mut scene = common::paper_scene();
-    scene.cohesion_force = None;
+    scene.cohesion = None;
     let e = Doublet::new(&scene).unwrap_err();
     assert_eq!(e, BreakageError::NoCohesion);
     assert!(e.to_string().contains("F_c"), "{e}");

@@ -5,6 +5,7 @@ mod common;
 
 use riser::sim::history::ContactRecord;
 use riser::sim::rng::Rng;
+use riser::scene::CohesionSpec;
 use riser::{Scene, Simulation};
 
 /// A cohesive, fairly dense scene with enough particles and pairs that every parallel
@@ -14,7 +15,7 @@ fn busy_scene() -> Scene {
     s.box_size = [36.0 * s.diameter; 3];
     s.particle_count =
         (0.2 * s.box_size.iter().product::<f64>() / (std::f64::consts::PI / 6.0 * s.diameter.powi(3))) as usize;
-    s.cohesion_force = Some(2720e-9);
+    s.cohesion = Some(CohesionSpec::SquareForce { force: 2720e-9 });
     s.granular_temperature = Some(0.05f64.powi(2));
     s.skin = 0.1 * s.diameter;
     s

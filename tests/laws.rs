@@ -6,6 +6,7 @@ mod common;
 use common::material;
 use proptest::prelude::*;
 use riser::analysis::formulas::capture_speed_formula;
+use riser::scene::CohesionSpec;
 use riser::studies::collision::{binary_collision, capture_speed, Outcome};
 
 fn unit(theta: f64, phi: f64) -> [f64; 3] {
@@ -83,7 +84,7 @@ fn mfix_damping_reproduces_its_known_bias() {
     let c = binary_collision(&scene, 0.05, [1.0, 0.0, 0.0], 0.5).unwrap();
     let Outcome::Rebound { restitution, .. } = c.outcome else { panic!("stuck") };
     assert!((restitution - 0.97312).abs() < 2e-4, "{restitution}");
-    scene.cohesion_force = Some(680e-9);
+    scene.cohesion = Some(CohesionSpec::SquareForce { force: 680e-9 });
     let f = capture_speed_formula(&scene).unwrap();
     assert!((f.c - 0.9831).abs() < 2e-3, "{}", f.c);
 }

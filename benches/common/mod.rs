@@ -4,6 +4,7 @@
 //! the absent-physics benchmark. Each bench uses a part of it.
 #![allow(dead_code)]
 
+use riser::scene::CohesionSpec;
 use riser::{Scene, Simulation};
 use riser_kernels::contact::{ContactLaw, Hertz, NoCohesion};
 use riser_kernels::integrate::{contact_kick, drift};
@@ -20,7 +21,7 @@ pub fn bench_scene(name: String, count: usize, solid_fraction: f64, cohesion: Op
     scene.name = name;
     scene.box_size = [w, 4.0 * w, w];
     scene.particle_count = count;
-    scene.cohesion_force = cohesion;
+    scene.cohesion = cohesion.map(|force| CohesionSpec::SquareForce { force });
     scene
 }
 

@@ -176,10 +176,12 @@ fn evaluate<N: NormalLaw, C: Cohesion>(
     let state = pair_state(p, bx, i, j);
     let was = (*contact & IN_CONTACT) << 1;
     let touching = state.overlap > 0.0;
-    // A jump law also acts on a pair about to touch within this kick's interval.
+    // A jump law also acts on a pair about to touch within this kick's interval, and an
+    // attraction across a gap on every pair within its range.
     let near = ContactLaw::<N, C>::JUMPS && state.overlap > -half_dt * state.normal_speed.abs();
+    let attracted = C::ACROSS_GAP && state.overlap > -law.cohesion.range();
     let mut bits = 0;
-    if touching || near {
+    if touching || near || attracted {
         let r_eff = effective_radius(p.radius[i], p.radius[j]);
         let m_eff = effective_mass(p.inv_mass[i], p.inv_mass[j]);
         let n = state.normal;

@@ -29,7 +29,7 @@ pub fn capture_speed_formula(scene: &Scene) -> Option<FormulaThreshold> {
     let NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } = scene.normal_law else {
         return None;
     };
-    let force = scene.cohesion_force.filter(|&f| f > 0.0)?;
+    let force = scene.square_force().filter(|&f| f > 0.0)?;
     let alpha = damping.alpha(scene.restitution);
     let d = scene.diameter;
     let hertz = riser_kernels::contact::Hertz::same_material(youngs_modulus, poisson_ratio, alpha);

@@ -3,7 +3,7 @@
 use super::{CliError, FamilyArg, LawArg, MaterialArgs, RunControl};
 use riser::analysis::formulas::capture_speed_formula;
 use riser::run::{self, Ending, RunOptions, RunSummary};
-use riser::scene::{NormalLawSpec, Scene};
+use riser::scene::{CohesionSpec, NormalLawSpec, Scene};
 use riser::studies::breakage::{self, Threshold};
 use riser::studies::collision::{binary_collision, capture_speed, Outcome, STUCK_AFTER};
 use riser::studies::tradeoff::{self, Knob};
@@ -421,7 +421,7 @@ fn material(args: &MaterialArgs) -> Result<Scene, CliError> {
                 "--fc {fc} is invalid: the cohesive force must be a finite force >= 0 N"
             )));
         }
-        scene.cohesion_force = (fc > 0.0).then_some(fc);
+        scene.cohesion = (fc > 0.0).then_some(CohesionSpec::SquareForce { force: fc });
     }
     if let Some(LawArg::Linear) = args.law {
         scene.normal_law = NormalLawSpec::Linear { stiffness: scene.linear_stiffness_matching(1.0, 1.0) };
@@ -477,7 +477,7 @@ pub fn collide(speed: f64, args: &MaterialArgs, json: bool) -> Result<(), CliErr
 
 pub fn threshold(args: &MaterialArgs, tolerance: f64, json: bool) -> Result<(), CliError> {
     let scene = material(args)?;
-    if scene.cohesion_force.is_none() {
+    if scene.cohesion.is_none() {
         return Err(CliError::Argument(
             "no cohesion: every impact rebounds, so there is no capture speed (give --fc)".into(),
         ));
@@ -501,7 +501,7 @@ pub fn threshold(args: &MaterialArgs, tolerance: f64, json: bool) -> Result<(), 
             say!("v_a,crit (formula)   {:.5} cm/s, c = {:.4}", 100.0 * f.speed, f.c);
             say!("engine / formula     {:.5}", v / f.speed);
         }
-        None => say!("(the closed formula is for the Hertz law only)"),
+        None => say!("(the closed formula is for the Hertz law with square-force cohesion only)"),
     }
     Ok(())
 }
@@ -536,7 +536,7 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64, 
         return print_json(&serde_json::json!({
             "equilibrium_overlap_m": r.overlap_eq,
             "dt_s": scene.dt,
-            "cohesion_force_n": scene.cohesion_force,
+            "cohesion_force_n": scene.square_force(),
             "speed_cap_m_s": breakage::SPEED_CAP,
             "collinear_m_s": r.collinear.speed,
             "perpendicular_m_s": r.perpendicular.speed,
@@ -561,7 +561,7 @@ pub fn breakage(args: &MaterialArgs, samples: usize, seed: u64, tolerance: f64, 
         "delta_eq             {:.4e} m (dt = {:e} s, F_c = {:e} N)",
         r.overlap_eq,
         scene.dt,
-        scene.cohesion_force.unwrap_or(0.0)
+        scene.square_force().unwrap_or(0.0)
     );
     say!("collinear C->A->B    {}", cm(&r.collinear));
     say!("perpendicular        {}", cm(&r.perpendicular));

@@ -62,7 +62,7 @@ impl fmt::Display for Number {
     }
 }
 
-pub use riser_kernels::contact::NormalLawSpec;
+pub use riser_kernels::contact::{CohesionSpec, NormalLawSpec};
 
 /// How the DEM step was set.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,8 +94,8 @@ pub struct Scene {
     pub box_size: [f64; 3],
     pub restitution: f64,
     pub normal_law: NormalLawSpec,
-    /// Square-force cohesion F_c [N], if any.
-    pub cohesion_force: Option<f64>,
+    /// Cohesion, if any: the square force F_c, or van der Waals.
+    pub cohesion: Option<CohesionSpec>,
     /// Uniform gravity [m/s²], if any.
     pub gravity: Option<[f64; 3]>,
     pub dt: f64,
@@ -246,14 +246,22 @@ impl Scene {
         validate::scene(raw, folder)
     }
 
-    /// Granular Bond number Bo = F_c / (m g) (`None` without cohesion), with g the
+    /// The square-force F_c [N], when that is the scene's cohesion: what the results
+    /// that hold for that law alone use (the capture-speed formula, the paper's Eq. 1).
+    #[must_use]
+    pub fn square_force(&self) -> Option<f64> {
+        self.cohesion.and_then(|c| c.square_force())
+    }
+
+    /// Granular Bond number Bo = F_c / (m g) (`None` without cohesion; F_c the pull in
+    /// contact of two grains of the reference size), with g the
     /// scene's gravity, or [`STANDARD_GRAVITY`] when it has none (a DEM-only cooling
     /// scene has the paper's Bo of its material). `check` and `analyze` both print this.
     #[must_use]
     pub fn bond_number(&self) -> Option<f64> {
         let g = self.gravity.map_or(0.0, |g| g.iter().map(|c| c * c).sum::<f64>().sqrt());
         let g = if g > 0.0 { g } else { STANDARD_GRAVITY };
-        self.cohesion_force.map(|f| f / (self.particle_mass() * g))
+        self.cohesion.map(|c| c.peak_force(self.diameter / 4.0) / (self.particle_mass() * g))
     }
 
     /// Particle mass [kg] (of the reference diameter, with `sizes`).

@@ -1,7 +1,7 @@
 //! The physics of a scene as text and its hash: what a checkpoint is tied to, and what
 //! `riser resume --scene` compares.
 
-use super::{NormalLawSpec, Scene};
+use super::{CohesionSpec, NormalLawSpec, Scene};
 
 impl Scene {
     /// The settings that decide the trajectory, as (field, exact value) pairs. Output
@@ -25,7 +25,7 @@ impl Scene {
             ("box.size", format!("{:?}", self.box_size)),
             ("contact.restitution", format!("{:?}", self.restitution)),
             ("contact", law),
-            ("cohesion.force", format!("{:?}", self.cohesion_force)),
+            ("cohesion.force", format!("{:?}", self.square_force())),
             ("gravity.acceleration", format!("{:?}", self.gravity)),
             ("time.dt", format!("{:?}", self.dt)),
             ("gas", format!("{:?}", self.gas)),
@@ -36,6 +36,9 @@ impl Scene {
         }
         if let Some(sizes) = &self.sizes {
             fields.push(("particles.sizes", sizes.given.clone()));
+        }
+        if let Some(CohesionSpec::VanDerWaals(vdw)) = &self.cohesion {
+            fields.push(("cohesion.van_der_waals", format!("{vdw:?}")));
         }
         fields
     }
@@ -55,7 +58,7 @@ impl Scene {
 
     /// The physics fields in which `other` differs from `self`: (field, self's value,
     /// other's value), "(absent)" for a field only one of them has (`particles.from`,
-    /// `particles.sizes`).
+    /// `particles.sizes`, `cohesion.van_der_waals`).
     #[must_use]
     pub fn physics_differences(&self, other: &Self) -> Vec<(&'static str, String, String)> {
         let (mine, theirs) = (self.physics_fields(), other.physics_fields());

@@ -6,7 +6,7 @@ use serde::Deserialize;
 use std::fmt;
 
 /// A length as written in a scene: metres as a number, or a string "<x> d" (particle
-/// diameters), "<x> m", "<x> mm" or "<x> um" (or "<x> µm").
+/// diameters), "<x> m", "<x> mm", "<x> um" (or "<x> µm") or "<x> nm".
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(untagged, expecting = "a length: metres as a number, or a string such as \"30 d\", \"2 mm\", \"69 um\"")]
 pub enum Length {
@@ -17,7 +17,7 @@ pub enum Length {
 impl Length {
     pub(super) fn to_metres(&self, field: &'static str, diameter: Option<f64>) -> Result<f64, SceneError> {
         let valid =
-            "a length: metres as a number, or a string such as \"30 d\" (particle diameters), \"2 mm\", \"69 um\"";
+            "a length: metres as a number, or a string such as \"30 d\" (particle diameters), \"2 mm\", \"69 um\", \"0.4 nm\"";
         let value = match self {
             Self::Metres(v) => *v,
             Self::Text(text) => {
@@ -42,6 +42,7 @@ impl Length {
                     "m" => x,
                     "mm" => x * 1e-3,
                     "um" | "µm" => x * 1e-6,
+                    "nm" => x * 1e-9,
                     _ => return Err(invalid(field, format!("{text:?}"), valid)),
                 }
             }
@@ -160,13 +161,20 @@ pub struct Contact {
 #[serde(rename_all = "snake_case")]
 pub enum CohesionModel {
     SquareForce,
+    VanDerWaals,
 }
 
+/// `[cohesion]`: `force` for the square force; `hamaker_constant`, `inner_cutoff`,
+/// `outer_cutoff` and `asperities` for van der Waals.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cohesion {
     pub model: CohesionModel,
-    pub force: f64,
+    pub force: Option<f64>,
+    pub hamaker_constant: Option<f64>,
+    pub inner_cutoff: Option<Length>,
+    pub outer_cutoff: Option<Length>,
+    pub asperities: Option<Length>,
 }
 
 #[derive(Debug, Deserialize)]

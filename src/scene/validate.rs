@@ -4,8 +4,9 @@
 //! diameters are converted to metres here, once.
 
 use super::raw;
+use riser_kernels::contact::VanDerWaals;
 use super::{
-    invalid, CheckpointPolicy, DiagnosticsSpec, FluidLimits, GasSpec, NormalLawSpec, Number, Scene, SceneError,
+    invalid, CheckpointPolicy, CohesionSpec, DiagnosticsSpec, FluidLimits, GasSpec, NormalLawSpec, Number, Scene, SceneError,
     TimeStepRule, DEFAULT_AVERAGE_FROM, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
     DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL, SCENE_FORMAT,
     STANDARD_GRAVITY,
@@ -88,7 +89,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
     }
     let p = particles(&raw.particles, &raw.domain, folder)?;
     let (restitution, normal_law) = contact(&raw.contact, p.density * p.particle_volume)?;
-    let cohesion_force = cohesion(raw.cohesion.as_ref(), p.density * p.particle_volume)?;
+    let cohesion = cohesion(raw.cohesion.as_ref(), p.density * p.particle_volume, p.diameter)?;
     let gravity = gravity(raw.gravity.as_ref())?;
     let t = &raw.time;
     if !(t.duration.is_finite() && t.duration >= 0.0) {
@@ -107,7 +108,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
         box_size: p.box_size,
         restitution,
         normal_law,
-        cohesion_force,
+        cohesion,
         gravity,
         dt: 0.0,
         dt_rule: TimeStepRule::Absolute,
@@ -433,19 +434,73 @@ fn contact(c: &raw::Contact, mass: f64) -> Result<(f64, NormalLawSpec), SceneErr
     Ok((restitution, normal_law))
 }
 
-/// `[cohesion]`: the square-force F_c [N].
-fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64) -> Result<Option<f64>, SceneError> {
-    Ok(match cohesion {
-        None => None,
-        Some(coh) => {
-            let raw::CohesionModel::SquareForce = coh.model;
-            // Up to a million times the grain's weight at 9.8 m/s^2 (the paper's Bo is 161):
-            // beyond that no step resolves the cohesive well.
-            let limit = 1e6 * mass * STANDARD_GRAVITY;
-            within("cohesion.force", coh.force, 0.0, limit, "N (Bond number <= 1e6)")?;
-            Some(coh.force)
+/// `[cohesion]`: the square force F_c [N], or van der Waals (Hamaker constant and cut-offs,
+/// lengths in metres or diameters `d`). Either way its largest pull, in contact, may be up
+/// to a million times the grain's weight at 9.8 m/s^2 (the paper's Bo is 161): beyond that
+/// no step resolves the cohesive well.
+fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64, diameter: f64) -> Result<Option<CohesionSpec>, SceneError> {
+    let Some(coh) = cohesion else { return Ok(None) };
+    let limit = 1e6 * mass * STANDARD_GRAVITY;
+    let refuse_for = |field: &'static str, given: bool, model: &str, valid: &str| {
+        if given {
+            Err(invalid(field, "given", format!("is not a parameter of model = \"{model}\" ({valid})")))
+        } else {
+            Ok(())
         }
-    })
+    };
+    match coh.model {
+        raw::CohesionModel::SquareForce => {
+            let square = "square_force takes only `force` [N]";
+            refuse_for("cohesion.hamaker_constant", coh.hamaker_constant.is_some(), "square_force", square)?;
+            refuse_for("cohesion.inner_cutoff", coh.inner_cutoff.is_some(), "square_force", square)?;
+            refuse_for("cohesion.outer_cutoff", coh.outer_cutoff.is_some(), "square_force", square)?;
+            refuse_for("cohesion.asperities", coh.asperities.is_some(), "square_force", square)?;
+            let force = coh.force.ok_or_else(|| {
+                invalid("cohesion.force", "missing", "model = \"square_force\" needs `force`, the pull in contact [N]")
+            })?;
+            within("cohesion.force", force, 0.0, limit, "N (Bond number <= 1e6)")?;
+            Ok(Some(CohesionSpec::SquareForce { force }))
+        }
+        raw::CohesionModel::VanDerWaals => {
+            let vdw = "van_der_waals takes `hamaker_constant`, `inner_cutoff`, `outer_cutoff` and `asperities`";
+            refuse_for("cohesion.force", coh.force.is_some(), "van_der_waals", vdw)?;
+            let needed = |field: &'static str, what: &str| {
+                invalid(field, "missing", format!("model = \"van_der_waals\" needs `{}`, {what}", &field[9..]))
+            };
+            let length = |field: &'static str, value: Option<&raw::Length>| {
+                value.map(|l| l.to_metres(field, Some(diameter))).transpose()
+            };
+            let hamaker = coh.hamaker_constant.ok_or_else(|| needed("cohesion.hamaker_constant", "A [J]"))?;
+            within("cohesion.hamaker_constant", hamaker, 1e-23, 1e-16, "J")?;
+            let inner = length("cohesion.inner_cutoff", coh.inner_cutoff.as_ref())?
+                .ok_or_else(|| needed("cohesion.inner_cutoff", "the gap z0 where the pull stops growing (e.g. \"0.4 nm\")"))?;
+            within("cohesion.inner_cutoff", inner, 1e-12, 1e-3 * diameter, "m (at most 1e-3 d)")?;
+            let outer = length("cohesion.outer_cutoff", coh.outer_cutoff.as_ref())?
+                .ok_or_else(|| needed("cohesion.outer_cutoff", "the gap from which the pull is zero (0: in contact only)"))?;
+            if outer != 0.0 && !(outer > inner && outer <= diameter) {
+                return Err(invalid(
+                    "cohesion.outer_cutoff",
+                    Number(outer),
+                    format!("must be 0 (in contact only) or in ({inner:e}, {diameter:e}] m: beyond inner_cutoff, at most 1 d"),
+                ));
+            }
+            let asperities = length("cohesion.asperities", coh.asperities.as_ref())?.unwrap_or(0.0);
+            within("cohesion.asperities", asperities, 0.0, diameter, "m (at most 1 d)")?;
+            let law = VanDerWaals { hamaker, inner_cutoff: inner, outer_cutoff: outer, asperities };
+            let peak = CohesionSpec::VanDerWaals(law).peak_force(diameter / 4.0);
+            if peak > limit {
+                return Err(invalid(
+                    "cohesion.hamaker_constant",
+                    Number(hamaker),
+                    format!(
+                        "pulls {peak:e} N in contact, more than 1e6 times the grain's weight ({limit:e} N): \
+                         lower it or raise inner_cutoff"
+                    ),
+                ));
+            }
+            Ok(Some(CohesionSpec::VanDerWaals(law)))
+        }
+    }
 }
 
 /// `[gravity]` [m/s²].

@@ -271,7 +271,7 @@ impl Simulation {
         }
         let bx = PeriodicBox::new(scene.box_size);
         // The list must hold every pair the law can reach before the next rebuild.
-        let law = Law::new(scene.normal_law, scene.restitution, scene.cohesion_force);
+        let law = Law::new(scene.normal_law, scene.restitution, scene.cohesion);
         let largest = particles.radius.iter().fold(0.5 * scene.diameter, |a, &r| a.max(r));
         let cutoff = law.reach(largest) + scene.skin;
         let one_size = particles.radius.iter().all(|&r| r == largest);

@@ -87,7 +87,7 @@ pub enum BreakageError {
 impl std::fmt::Display for BreakageError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Self::NoCohesion => write!(f, "no cohesion: a doublet needs a cohesive force F_c > 0 (give --fc)"),
+            Self::NoCohesion => write!(f, "no square-force cohesion: the doublet test needs cohesion.model = \"square_force\" with F_c > 0 (or give --fc)"),
             Self::Invalid(e) => write!(f, "{e}"),
             Self::Sim(e) => write!(f, "{e}"),
         }
@@ -218,8 +218,9 @@ impl Doublet {
     /// The test for `scene`'s material and time step (its box, gravity and gas are not
     /// used).
     pub fn new(scene: &Scene) -> Result<Self, BreakageError> {
-        let law = Law::new(scene.normal_law, scene.restitution, scene.cohesion_force);
-        let cohesion = law.cohesion_force().ok_or(BreakageError::NoCohesion)?;
+        // The well's depth and the thresholds are the square force's (in contact only).
+        let cohesion = scene.square_force().ok_or(BreakageError::NoCohesion)?;
+        let law = Law::new(scene.normal_law, scene.restitution, scene.cohesion);
         if !(cohesion.is_finite() && cohesion > 0.0) {
             return Err(BreakageError::NoCohesion);
         }

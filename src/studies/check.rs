@@ -1,7 +1,7 @@
 //! `riser check`: the derived numbers of a scene, before anything runs.
 
 use crate::analysis::formulas::capture_speed_formula;
-use crate::scene::{FluidLimits, NormalLawSpec, Scene, TimeStepRule, FLUID_CFL, MIN_STEPS_PER_COLLISION};
+use crate::scene::{CohesionSpec, FluidLimits, NormalLawSpec, Scene, TimeStepRule, FLUID_CFL, MIN_STEPS_PER_COLLISION};
 use riser_kernels::contact::Hertz;
 use riser_kernels::coupling::MIN_GAS_FRACTION;
 
@@ -79,8 +79,12 @@ pub struct ContactNumbers {
 /// The cohesion's derived numbers.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct CohesionNumbers {
-    /// Square-force F_c [N].
+    /// "square_force" or "van_der_waals".
+    pub model: &'static str,
+    /// The pull in contact of two grains of the reference size [N] (the square force's F_c).
     pub force: f64,
+    /// The gap across which it attracts [m] (0: in contact only).
+    pub range: f64,
     pub bond_number: f64,
     /// The closed-form capture speed v_a,crit [m/s] and its c(e), for the Hertz law.
     pub capture_speed_formula: Option<f64>,
@@ -190,11 +194,16 @@ pub fn derived(scene: &Scene) -> Derived {
             collision_times,
         },
     };
-    let cohesion = match (scene.cohesion_force, scene.bond_number()) {
-        (Some(force), Some(bond_number)) => {
+    let cohesion = match (scene.cohesion, scene.bond_number()) {
+        (Some(spec), Some(bond_number)) => {
             let formula = capture_speed_formula(scene);
             Some(CohesionNumbers {
-                force,
+                model: match spec {
+                    CohesionSpec::SquareForce { .. } => "square_force",
+                    CohesionSpec::VanDerWaals(_) => "van_der_waals",
+                },
+                force: spec.peak_force(scene.diameter / 4.0),
+                range: spec.range(),
                 bond_number,
                 capture_speed_formula: formula.map(|f| f.speed),
                 c: formula.map(|f| f.c),
@@ -329,11 +338,19 @@ impl std::fmt::Display for Derived {
         }
         match &self.cohesion {
             Some(co) => {
-                writeln!(
-                    f,
-                    "cohesion              square-force, F_c = {:.4e} N, Bond number {:.2}",
-                    co.force, co.bond_number
-                )?;
+                if co.model == "square_force" {
+                    writeln!(
+                        f,
+                        "cohesion              square-force, F_c = {:.4e} N, Bond number {:.2}",
+                        co.force, co.bond_number
+                    )?;
+                } else {
+                    writeln!(
+                        f,
+                        "cohesion              van der Waals, {:.4e} N in contact, Bond number {:.2}, across gaps up to {:.4e} m",
+                        co.force, co.bond_number, co.range
+                    )?;
+                }
                 if let (Some(speed), Some(c)) = (co.capture_speed_formula, co.c) {
                     writeln!(f, "v_a,crit (formula)    {:.5} cm/s (c = {c:.4})", 100.0 * speed)?;
                 }

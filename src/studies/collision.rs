@@ -34,17 +34,26 @@ pub struct Collision {
 pub const PAIR_BOX_DIAMETERS: f64 = 8.0;
 
 /// The fastest impact a binary collision can start at `phase`: the pair starts
-/// speed·dt·(2 + phase) apart, and its centres must stay nearer than half the box
-/// (4 d) or the periodic images meet first, so the gap is at most 3 d [m/s].
+/// speed·dt·(2 + phase) beyond the cohesion's range apart, and its centres must stay
+/// nearer than half the box (4 d) or the periodic images meet first, so the gap is at
+/// most 3 d [m/s].
 #[must_use]
 pub fn fastest_impact(scene: &Scene, phase: f64) -> f64 {
-    (0.5 * PAIR_BOX_DIAMETERS - 1.0) * scene.diameter / (scene.dt * (2.0 + phase))
+    ((0.5 * PAIR_BOX_DIAMETERS - 1.0) * scene.diameter - attraction_range(scene)) / (scene.dt * (2.0 + phase))
+}
+
+/// The gap across which the scene's cohesion attracts [m] (0 for the square force).
+fn attraction_range(scene: &Scene) -> f64 {
+    scene.cohesion.map_or(0.0, |c| c.range())
 }
 
 /// Two particles of `scene`'s material approaching head-on along the unit vector
 /// `direction` at relative speed `speed` [m/s]. `phase` in [0, 1) shifts where contact
 /// begins within a step, so tests can sample it. The box is 8 d on a side, centred on
-/// the pair.
+/// the pair. With an attraction across a gap (van der Waals) `speed` is the approach
+/// speed where the attraction begins, and a pair rebounds only once it leaves the
+/// attraction's range separating; one that falls back into contact first is still
+/// counted from its first onset.
 pub fn binary_collision(scene: &Scene, speed: f64, direction: [f64; 3], phase: f64) -> Result<Collision, SimError> {
     binary_collision_with(scene, speed, direction, phase, Limits::default())
 }
@@ -74,7 +83,8 @@ pub fn binary_collision_with(
     pair_scene.gravity = None;
     pair_scene.gas = None;
     pair_scene.granular_temperature = None;
-    let gap = speed * scene.dt * (2.0 + phase);
+    let range = attraction_range(scene);
+    let gap = range + speed * scene.dt * (2.0 + phase);
     let (centre, direction) = (DVec3::splat(4.0 * d), DVec3::from(direction));
     let half = 0.5 * (d + gap);
     let mut particles = Particles::with_capacity(2);
@@ -87,17 +97,23 @@ pub fn binary_collision_with(
     sim.set_limits(limits);
     let mut max_overlap = 0.0f64;
     let mut onset: Option<f64> = None;
+    let mut first_contact: Option<f64> = None;
     let approach_limit = 10.0 * gap / speed + 10.0 * scene.dt;
     loop {
         sim.step()?;
         let state = pair_state(sim.particles(), sim.periodic_box(), 0, 1);
         max_overlap = max_overlap.max(state.overlap);
         if let Some(e) = sim.events().began.first() {
-            onset = Some(e.1.onset_time);
+            onset = onset.or(Some(e.1.onset_time));
         }
         if let Some(end) = sim.events().ended.first() {
+            first_contact = first_contact.or(Some(end.duration));
+        }
+        // In contact only: rebound as the contact ends.
+        let escaped = range == 0.0 || (-state.overlap >= range && state.normal_speed < 0.0);
+        if let (Some(contact_duration), true) = (first_contact, escaped) {
             return Ok(Collision {
-                outcome: Outcome::Rebound { restitution: -state.normal_speed / speed, contact_duration: end.duration },
+                outcome: Outcome::Rebound { restitution: -state.normal_speed / speed, contact_duration },
                 max_overlap,
                 steps: sim.clock().step,
             });

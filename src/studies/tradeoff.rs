@@ -238,7 +238,7 @@ impl Options {
 fn collision_measures(scene: &Scene) -> Result<Vec<Measure>, SimError> {
     let mut m = Vec::new();
     let mut plain = scene.clone();
-    plain.cohesion_force = None;
+    plain.cohesion = None;
     for (name, speed) in [("restitution at 5 cm/s", 0.05), ("restitution at 50 cm/s", 0.5)] {
         let e = match binary_collision(&plain, speed, [1.0, 0.0, 0.0], 0.5)?.outcome {
             Outcome::Rebound { restitution, .. } => restitution,
@@ -256,7 +256,7 @@ fn collision_measures(scene: &Scene) -> Result<Vec<Measure>, SimError> {
             compare: Compare::Absolute,
         });
     }
-    if scene.cohesion_force.is_some() {
+    if scene.cohesion.is_some() {
         m.push(Measure {
             name: "v_a_crit",
             value: capture_speed(scene, 1e-4)?,

@@ -1,7 +1,7 @@
 // Shared helpers for the integration tests (included with `mod common;`).
 #![allow(dead_code)]
 
-use riser::scene::{NormalLawSpec, Scene};
+use riser::scene::{CohesionSpec, NormalLawSpec, Scene};
 use riser::sim::rng::Rng;
 use riser_kernels::Particles;
 
@@ -16,7 +16,7 @@ pub fn paper_scene() -> Scene {
 pub fn material(e: f64, fc: Option<f64>, linear: bool, steps_per_collision: f64) -> Scene {
     let mut s = paper_scene();
     s.restitution = e;
-    s.cohesion_force = fc;
+    s.cohesion = fc.map(|force| CohesionSpec::SquareForce { force });
     if linear {
         s.normal_law = NormalLawSpec::Linear { stiffness: s.linear_stiffness_matching(1.0, 1.0) };
     }

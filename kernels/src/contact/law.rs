@@ -6,7 +6,9 @@
 //! A new normal law is its own file (a [`NormalLaw`]), a variant of [`NormalLawSpec`],
 //! its variants here (with and without cohesion) and their arms in [`with_law!`].
 
-use super::{ContactLaw, DampingCalibration, Hertz, LinearSpringDashpot, NoCohesion, NormalLaw, SquareForce};
+use super::{
+    ContactLaw, DampingCalibration, Hertz, LinearSpringDashpot, NoCohesion, NormalLaw, SquareForce, VanDerWaals,
+};
 
 /// The normal law and its parameters, as a scene gives them.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,6 +35,47 @@ impl NormalLawSpec {
     }
 }
 
+/// The cohesion law and its parameters, as a scene gives them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CohesionSpec {
+    /// Constant attraction [N] while in contact (the paper's).
+    SquareForce { force: f64 },
+    /// MFiX's van der Waals attraction, across gaps up to its outer cut-off.
+    VanDerWaals(VanDerWaals),
+}
+
+impl CohesionSpec {
+    /// The largest attraction [N] a pair of effective radius `radius_eff` feels (in
+    /// contact): what the Bond number compares with the weight.
+    #[must_use]
+    pub fn peak_force(&self, radius_eff: f64) -> f64 {
+        use super::Cohesion;
+        match self {
+            Self::SquareForce { force } => *force,
+            Self::VanDerWaals(vdw) => vdw.force_in_contact(radius_eff),
+        }
+    }
+
+    /// The gap across which it attracts [m] (0: in contact only).
+    #[must_use]
+    pub fn range(&self) -> f64 {
+        match self {
+            Self::SquareForce { .. } => 0.0,
+            Self::VanDerWaals(vdw) => vdw.outer_cutoff,
+        }
+    }
+
+    /// The square-force F_c [N], for the results that hold for that law alone (the
+    /// capture-speed formula, the paper's Eq. 1).
+    #[must_use]
+    pub fn square_force(&self) -> Option<f64> {
+        match self {
+            Self::SquareForce { force } => Some(*force),
+            Self::VanDerWaals(_) => None,
+        }
+    }
+}
+
 /// The contact law of a run, monomorphised per combination a scene can ask for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Law {
@@ -40,6 +83,8 @@ pub enum Law {
     HertzCohesive(ContactLaw<Hertz, SquareForce>),
     Linear(ContactLaw<LinearSpringDashpot, NoCohesion>),
     LinearCohesive(ContactLaw<LinearSpringDashpot, SquareForce>),
+    HertzVanDerWaals(ContactLaw<Hertz, VanDerWaals>),
+    LinearVanDerWaals(ContactLaw<LinearSpringDashpot, VanDerWaals>),
 }
 
 /// `with_law!(law, l => expr)`: evaluates `expr` with `l` bound to the law's concrete
@@ -53,22 +98,27 @@ macro_rules! with_law {
             $crate::contact::Law::HertzCohesive($l) => $body,
             $crate::contact::Law::Linear($l) => $body,
             $crate::contact::Law::LinearCohesive($l) => $body,
+            $crate::contact::Law::HertzVanDerWaals($l) => $body,
+            $crate::contact::Law::LinearVanDerWaals($l) => $body,
         }
     };
 }
 
 impl Law {
-    /// The law of `spec` with restitution `restitution` and square-force cohesion
-    /// `cohesion` [N], if any. A zero cohesion force is kept as cohesion (the scene asked
-    /// for it), so its cost can be measured.
+    /// The law of `spec` with restitution `restitution` and cohesion `cohesion`, if any.
+    /// A zero cohesion force is kept as cohesion (the scene asked for it), so its cost
+    /// can be measured.
     #[must_use]
-    pub fn new(spec: NormalLawSpec, restitution: f64, cohesion: Option<f64>) -> Self {
+    pub fn new(spec: NormalLawSpec, restitution: f64, cohesion: Option<CohesionSpec>) -> Self {
         match spec {
             NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, damping } => {
                 let normal = Hertz::same_material(youngs_modulus, poisson_ratio, damping.alpha(restitution));
                 match cohesion {
                     None => Self::Hertz(ContactLaw { normal, cohesion: NoCohesion }),
-                    Some(force) => Self::HertzCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
+                    Some(CohesionSpec::SquareForce { force }) => {
+                        Self::HertzCohesive(ContactLaw { normal, cohesion: SquareForce { force } })
+                    }
+                    Some(CohesionSpec::VanDerWaals(cohesion)) => Self::HertzVanDerWaals(ContactLaw { normal, cohesion }),
                 }
             }
             NormalLawSpec::Linear { stiffness } => {
@@ -76,7 +126,12 @@ impl Law {
                     LinearSpringDashpot { stiffness, damping_ratio: super::damping::log_decrement_ratio(restitution) };
                 match cohesion {
                     None => Self::Linear(ContactLaw { normal, cohesion: NoCohesion }),
-                    Some(force) => Self::LinearCohesive(ContactLaw { normal, cohesion: SquareForce { force } }),
+                    Some(CohesionSpec::SquareForce { force }) => {
+                        Self::LinearCohesive(ContactLaw { normal, cohesion: SquareForce { force } })
+                    }
+                    Some(CohesionSpec::VanDerWaals(cohesion)) => {
+                        Self::LinearVanDerWaals(ContactLaw { normal, cohesion })
+                    }
                 }
             }
         }
@@ -110,15 +165,5 @@ impl Law {
     #[must_use]
     pub fn elastic_energy(&self, overlap: f64, radius_eff: f64) -> f64 {
         with_law!(self, l => l.normal.elastic_energy(overlap, radius_eff))
-    }
-
-    /// The square-force cohesion F_c [N], when the law has cohesion.
-    #[must_use]
-    pub fn cohesion_force(&self) -> Option<f64> {
-        match self {
-            Self::HertzCohesive(l) => Some(l.cohesion.force),
-            Self::LinearCohesive(l) => Some(l.cohesion.force),
-            Self::Hertz(_) | Self::Linear(_) => None,
-        }
     }
 }

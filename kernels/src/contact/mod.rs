@@ -9,10 +9,10 @@ pub mod hertz;
 pub mod law;
 pub mod linear;
 
-pub use cohesion::{Cohesion, NoCohesion, SquareForce};
+pub use cohesion::{Cohesion, NoCohesion, SquareForce, VanDerWaals};
 pub use damping::DampingCalibration;
 pub use hertz::Hertz;
-pub use law::{Law, NormalLawSpec};
+pub use law::{CohesionSpec, Law, NormalLawSpec};
 pub use linear::LinearSpringDashpot;
 
 /// The repulsive part of a normal contact law: spring plus dashpot.
@@ -62,15 +62,21 @@ impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
     pub const JUMPS: bool = N::JUMPS || C::ACTIVE;
 
     /// The force to apply for a kick interval of which the fraction `fraction` is spent
-    /// in contact: the continuous part where `overlap` > 0, plus `fraction` of the jump.
+    /// in contact: the continuous part (in contact, or the attraction across the gap
+    /// where `overlap` <= 0), plus `fraction` of the jump at contact.
     #[inline(always)]
     pub fn stepped_force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64, fraction: f64) -> f64 {
         let mut jump = self.normal.onset_jump(normal_speed, radius_eff, mass_eff);
         if C::ACTIVE {
-            jump -= self.cohesion.force_in_contact();
+            jump -= self.cohesion.onset_jump(radius_eff);
         }
-        let continuous =
-            if overlap > 0.0 { self.normal_force(overlap, normal_speed, radius_eff, mass_eff) - jump } else { 0.0 };
+        let continuous = if overlap > 0.0 {
+            self.normal_force(overlap, normal_speed, radius_eff, mass_eff) - jump
+        } else if C::ACROSS_GAP {
+            -self.cohesion.force_across_gap(-overlap, radius_eff)
+        } else {
+            0.0
+        };
         continuous + fraction * jump
     }
 
@@ -81,13 +87,13 @@ impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
     pub fn normal_force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64) -> f64 {
         let mut f = self.normal.force(overlap, normal_speed, radius_eff, mass_eff);
         if C::ACTIVE {
-            f -= self.cohesion.force_in_contact();
+            f -= self.cohesion.force_in_contact(radius_eff);
         }
         f
     }
 
-    /// ω + γ of the spring-dashpot at `overlap` (see [`NormalLaw::step_rate`]); the
-    /// square-force cohesion is constant in contact, so it adds nothing.
+    /// ω + γ of the spring-dashpot at `overlap` (see [`NormalLaw::step_rate`]); both
+    /// cohesion laws are constant in contact, so they add nothing.
     #[inline(always)]
     pub fn step_rate(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64 {
         self.normal.step_rate(overlap, radius_eff, mass_eff)
