@@ -167,10 +167,16 @@ fn draw_all_writes_every_figure_as_png_and_svg() {
             assert_eq!(stems.iter().filter(|s| **s == stem).count(), 2, "{stem} as PNG and SVG");
         }
     }
-    for stem in ["fig2_size", "fig3bc_temperature_velocity", "fig5_bond"] {
+    for stem in [
+        "fig2_size",
+        "fig3a_velocity_pdf_by_width",
+        "fig3bc_temperature_velocity",
+        "fig4_impacts_by_width",
+        "fig5_bond",
+    ] {
         assert_eq!(stems.iter().filter(|s| *s == stem).count(), 2, "{stem} as PNG and SVG");
     }
-    assert_eq!(files.len(), 2 * (3 * runs.len() + 3));
+    assert_eq!(files.len(), 2 * (3 * runs.len() + 5));
 
     // Axis labels with units, as text in the SVGs.
     let expect = [
@@ -180,6 +186,11 @@ fn draw_all_writes_every_figure_as_png_and_svg() {
         ("fig3bc_temperature_velocity", &["⟨T_i⟩ [m²/s²]", "⟨v_i⟩ [m/s]", "W/d [-]"][..]),
         ("fig4_impacts_paper_w60", &["v_n [cm/s]", "f(v_n) [s/cm]", "ψ_a = ", "ψ_b = ", "singlet–doublet"][..]),
         ("fig5_bond", &["Bo = F_c/(m g) [-]", "⟨T_i⟩ [m²/s²]", "W = 60 d"][..]),
+        (
+            "fig3a_velocity_pdf_by_width",
+            &["c = v'_x / √T_x [-]", "c = v'_y / √T_y [-]", "W = 30 d, Bo = 1.2", "W = 60 d, Bo = 4.8", "Gaussian"][..],
+        ),
+        ("fig4_impacts_by_width", &["f(v_n) [s/cm]", "W = 110 d, Bo = 1.2", "ψ_a (v_n ", "ψ_b (v_n ", "W/d [-]"][..]),
     ];
     for (stem, labels) in expect {
         let text = svg_text(&out, stem).replace("&apos;", "'").replace("&#39;", "'");
@@ -238,7 +249,9 @@ fn empty_and_nan_reports_do_not_panic() {
         assert!(path.is_file());
     }
     let skipped: Vec<String> = drawn.skipped.iter().map(ToString::to_string).collect();
-    assert_eq!(skipped.len(), 3, "{skipped:?}");
+    // The family figures need two runs.
+    assert_eq!(skipped.len(), 5, "{skipped:?}");
+    assert!(skipped.iter().any(|s| s.contains("fig4_impacts_by_width") && s.contains("two or more")), "{skipped:?}");
     assert!(skipped.iter().any(|s| s.contains("timeseries_empty") && s.contains("time-series rows")), "{skipped:?}");
     assert!(skipped.iter().any(|s| s.contains("fig4_impacts_empty") && s.contains("impacts")), "{skipped:?}");
     assert!(matches!(figures::fig4_impacts(&empty, &out), Err(FigureError::Missing { .. })));

@@ -48,6 +48,8 @@ pub fn draw_all_report(runs: &[RunReport], out: &Path) -> Result<Drawn, FigureEr
         keep(fig4_impacts_as(run, stem, out))?;
     }
     keep(fig2_size(runs, out))?;
+    keep(fig3a_velocity_pdf_by_width(runs, out))?;
+    keep(fig4_impacts_by_width(runs, out))?;
     keep(fig3bc_temperature_velocity(runs, out))?;
     keep(fig5_bond(runs, out))?;
     Ok(drawn)
@@ -586,6 +588,188 @@ fn fig4_impacts_as(run: &RunReport, stem: &str, out: &Path) -> Result<Vec<PathBu
     // The report's ψ when it has them, else from the histogram itself.
     let psi = run.model.or_else(|| psi_model(all, run.v_a_crit, run.v_b_crit).ok());
     save(out, &format!("fig4_impacts_{stem}"), &ImpactFigure { run, psi })
+}
+
+// ---------------------------------------------------------------------------------------
+// Figs. 3a and 4 across a family: one curve per box width
+// ---------------------------------------------------------------------------------------
+
+/// The runs of a family by increasing W, each with its label and colour (runs of
+/// several Bond numbers are labelled with both).
+fn by_width(runs: &[RunReport]) -> Vec<(&RunReport, String, RGBColor)> {
+    let mut sorted: Vec<&RunReport> = runs.iter().collect();
+    sorted.sort_by(|a, b| a.width_d.total_cmp(&b.width_d).then(a.bond_number.total_cmp(&b.bond_number)));
+    let one_bond = groups_by(runs, |r| r.bond_number).len() == 1;
+    sorted
+        .into_iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let mut label = format!("W = {} d", significant(r.width_d, 3));
+            if !one_bond {
+                label.push_str(&format!(", Bo = {}", significant(r.bond_number, 3)));
+            }
+            (r, label, GROUP_COLOURS[k % GROUP_COLOURS.len()])
+        })
+        .collect()
+}
+
+struct VelocityPdfFamilyFigure<'a> {
+    runs: Vec<(&'a RunReport, String, RGBColor)>,
+}
+
+impl Figure for VelocityPdfFamilyFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1500 + SIDE_LEGEND, 680)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let (plots, side) = root.split_horizontally(root.dim_in_pixel().0 - SIDE_LEGEND);
+        let panels = plots.split_evenly((1, 2));
+        let mut legend: Vec<(Swatch, String)> = Vec::new();
+        for (panel, (axis, title)) in panels.iter().zip([(0, "(a) transverse, x"), (1, "(b) streamwise, y")]) {
+            let densities: Vec<(Vec<f64>, Vec<f64>)> = self
+                .runs
+                .iter()
+                .map(|(r, ..)| {
+                    let h = &r.fluctuations;
+                    ((0..h.bins()).map(|k| h.centre(k)).collect(), h.density(axis))
+                })
+                .collect();
+            let positive = densities.iter().flat_map(|d| d.1.iter().copied()).chain([gaussian(0.0)]);
+            let y_range = log_range(positive).unwrap_or(1e-6..1.0);
+            let r = self.runs.iter().map(|(r, ..)| r.fluctuations.range).filter(|r| r.is_finite() && *r > 0.0);
+            let r = r.fold(0.0f64, f64::max);
+            let r = if r > 0.0 { r } else { 8.0 };
+            let mut chart = ChartBuilder::on(panel)
+                .caption(title, font(22.0))
+                .margin(15)
+                .x_label_area_size(55)
+                .y_label_area_size(90)
+                .build_cartesian_2d(-r..r, y_range.clone().log_scale())?;
+            mesh!(chart, format!("c = v'_{0} / √T_{0} [-]", AXIS_NAMES[axis]), "pdf f(c) [-]");
+            let xs: Vec<f64> = (0..=400).map(|k| -r + 2.0 * r * f64::from(k) / 400.0).collect();
+            let ys: Vec<f64> =
+                xs.iter().map(|&c| gaussian(c)).map(|y| if inside(&y_range, y) { y } else { f64::NAN }).collect();
+            let dashed = BLACK.stroke_width(2);
+            for run in finite_runs(&xs, &ys) {
+                chart.draw_series(DashedLineSeries::new(run, 8, 5, dashed))?;
+            }
+            for ((run, label, colour), (centres, density)) in self.runs.iter().zip(&densities) {
+                let ys: Vec<f64> =
+                    density.iter().map(|&f| if f > 0.0 && inside(&y_range, f) { f } else { f64::NAN }).collect();
+                let line = colour.stroke_width(2);
+                for part in finite_runs(centres, &ys) {
+                    chart.draw_series(LineSeries::new(part, line))?;
+                }
+                if axis == 0 {
+                    let samples = run.fluctuations.samples(0);
+                    legend.push((Swatch::Line(line), format!("{label} ({samples} samples)")));
+                }
+            }
+        }
+        legend.push((Swatch::Dashed(BLACK.stroke_width(2)), "Gaussian exp(-c²/2)/√(2π)".into()));
+        side_legend(&side, 60, &legend)
+    }
+}
+
+/// `fig3a_velocity_pdf_by_width`: the transverse (x) and streamwise (y) pdfs of
+/// c = v'_i/√T_i of every run, one curve per box width, with the unit Gaussian.
+///
+/// # Errors
+/// [`FigureError::Missing`] unless two or more runs have fluctuation counts; drawing or
+/// writing errors.
+pub fn fig3a_velocity_pdf_by_width(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    let with_counts: Vec<RunReport> = runs
+        .iter()
+        .filter(|r| r.fluctuations.bins() > 0 && r.fluctuations.counts.iter().any(|c| c.iter().any(|&n| n > 0)))
+        .cloned()
+        .collect();
+    if with_counts.len() < 2 {
+        return Err(FigureError::Missing {
+            figure: "fig3a_velocity_pdf_by_width".into(),
+            what: "two or more runs with velocity fluctuations".into(),
+        });
+    }
+    save(out, "fig3a_velocity_pdf_by_width", &VelocityPdfFamilyFigure { runs: by_width(&with_counts) })
+}
+
+struct ImpactFamilyFigure<'a> {
+    runs: Vec<(&'a RunReport, String, RGBColor)>,
+}
+
+impl Figure for ImpactFamilyFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000 + SIDE_LEGEND + 560, 700)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let (left, inset) = root.split_horizontally(1000 + SIDE_LEGEND);
+        let (plot, side) = left.split_horizontally(1000);
+        let densities: Vec<Vec<(f64, f64, f64)>> =
+            self.runs.iter().map(|(r, ..)| impact_density(&r.impacts.all, r.impacts.all.count())).collect();
+        let (va, vb) = (100.0 * self.runs[0].0.v_a_crit, 100.0 * self.runs[0].0.v_b_crit);
+        let speeds = densities.iter().flatten().flat_map(|b| [b.0, b.1]);
+        let x_range = log_range(speeds.chain([va, vb].into_iter().filter(|v| v.is_finite() && *v > 0.0)))
+            .unwrap_or(1e-2..1e2);
+        let y_range = log_range(densities.iter().flatten().map(|b| b.2)).unwrap_or(1e-6..1.0);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption("(a) normal impact speeds, all impacts", font(22.0))
+            .margin(15)
+            .x_label_area_size(55)
+            .y_label_area_size(90)
+            .build_cartesian_2d(x_range.clone().log_scale(), y_range.clone().log_scale())?;
+        mesh!(chart, "normal impact speed v_n [cm/s]", "f(v_n) [s/cm]");
+        let mut legend: Vec<(Swatch, String)> = Vec::new();
+        for ((run, label, colour), bins) in self.runs.iter().zip(&densities) {
+            let line = colour.stroke_width(2);
+            for part in step_outline(bins) {
+                chart.draw_series(LineSeries::new(part, line))?;
+            }
+            legend.push((Swatch::Line(line), format!("{label} ({} impacts)", run.impacts.all.count())));
+        }
+        for (name, v, colour) in [("v_a,crit", va, BLACK), ("v_b,crit", vb, RED)] {
+            if inside(&x_range, v) {
+                let style = colour.stroke_width(2);
+                chart.draw_series(DashedLineSeries::new([(v, y_range.start), (v, y_range.end)], 8, 6, style))?;
+                legend.push((Swatch::Dashed(style), format!("{name} = {} cm/s", significant(v, 3))));
+            }
+        }
+        side_legend(&side, 60, &legend)?;
+        // ψ with its binomial standard error over the window's impacts.
+        let psi = |pick: fn(&PsiModel) -> f64| -> Vec<(f64, f64, f64)> {
+            self.runs
+                .iter()
+                .filter_map(|(r, ..)| {
+                    let m = r.model?;
+                    let (p, n) = (pick(&m), r.impacts.all.count() as f64);
+                    Some((r.width_d, p, (p * (1.0 - p) / n).sqrt()))
+                })
+                .collect()
+        };
+        let sets = [
+            PointSet { label: "ψ_a (v_n < v_a,crit)".into(), colour: BLACK, marker: Marker::Circle, join: false, points: psi(|m| m.psi_a) },
+            PointSet { label: "ψ_b (v_n > v_b,crit)".into(), colour: RED, marker: Marker::Square, join: false, points: psi(|m| m.psi_b) },
+        ];
+        points_panel(&inset, "(b) ψ_a and ψ_b", "W/d [-]", "ψ [-]", &sets)
+    }
+}
+
+/// `fig4_impacts_by_width`: f(v_n) of all impacts of every run, one curve per box width,
+/// with the critical speeds, and ψ_a, ψ_b against W beside it (the paper's Fig. 4 inset).
+///
+/// # Errors
+/// [`FigureError::Missing`] unless two or more runs have impacts in their bins; drawing or
+/// writing errors.
+pub fn fig4_impacts_by_width(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    let with_impacts: Vec<RunReport> =
+        runs.iter().filter(|r| !impact_density(&r.impacts.all, r.impacts.all.count()).is_empty()).cloned().collect();
+    if with_impacts.len() < 2 {
+        return Err(FigureError::Missing {
+            figure: "fig4_impacts_by_width".into(),
+            what: "two or more runs with impacts".into(),
+        });
+    }
+    save(out, "fig4_impacts_by_width", &ImpactFamilyFigure { runs: by_width(&with_impacts) })
 }
 
 // ---------------------------------------------------------------------------------------
