@@ -34,6 +34,16 @@ fn listed(list: &NeighbourList, p: &Particles) -> BTreeSet<(u64, u64)> {
         .collect()
 }
 
+/// The cell list over `p` lists exactly the pairs an all-pairs search finds within `cutoff`.
+fn lists_all_pairs(mut p: Particles, bx: &PeriodicBox, cutoff: f64) -> Result<(), TestCaseError> {
+    let expected = brute_force(&p, bx, |_, _| cutoff);
+    let mut grid = CellGrid::new(bx, cutoff, p.len()).unwrap();
+    let mut list = NeighbourList::default();
+    list.rebuild(&mut grid, &mut p, bx, Cutoff::Uniform(cutoff), &mut Vec::new());
+    prop_assert_eq!(&listed(&list, &p), &expected);
+    Ok(())
+}
+
 /// Positions as fractions of the box: plain uniform, on the seam (0 or exactly L), one
 /// hair inside it, or a copy of an earlier particle (coincident).
 fn coordinate() -> impl Strategy<Value = f64> {
@@ -137,11 +147,7 @@ proptest! {
             p.push(2 * k as u64, at, [0.0; 3], 0.1 * cutoff, 1.0);
             p.push(2 * k as u64 + 1, partner, [0.0; 3], 0.1 * cutoff, 1.0);
         }
-        let expected = brute_force(&p, &bx, |_, _| cutoff);
-        let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
-        let mut list = NeighbourList::default();
-        list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut Vec::new());
-        prop_assert_eq!(&listed(&list, &p), &expected);
+        lists_all_pairs(p, &bx, cutoff)?;
     }
 
     /// The pruning's edge: a particle a hair less than one cutoff inside a cell face,
@@ -174,11 +180,7 @@ proptest! {
             let h = [0.618_033_988_75, 0.754_877_666_25, 0.569_840_290_99].map(|g: f64| (g * (k + 1) as f64).fract());
             p.push((2 * faces.len() + k) as u64, [0, 1, 2].map(|a| h[a] * length[a]), [0.0; 3], 0.1 * cutoff, 1.0);
         }
-        let expected = brute_force(&p, &bx, |_, _| cutoff);
-        let mut grid = CellGrid::new(&bx, cutoff, p.len()).unwrap();
-        let mut list = NeighbourList::default();
-        list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut Vec::new());
-        prop_assert_eq!(&listed(&list, &p), &expected);
+        lists_all_pairs(p, &bx, cutoff)?;
     }
 
     /// The sort order depends only on positions and ids, never on the order before.

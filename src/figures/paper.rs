@@ -679,18 +679,25 @@ impl Figure for VelocityPdfFamilyFigure<'_> {
 /// [`FigureError::Missing`] unless two or more runs have fluctuation counts; drawing or
 /// writing errors.
 pub fn fig3a_velocity_pdf_by_width(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
-    let with_counts: Vec<RunReport> = runs
-        .iter()
-        .filter(|r| r.fluctuations.bins() > 0 && r.fluctuations.counts.iter().any(|c| c.iter().any(|&n| n > 0)))
-        .cloned()
-        .collect();
-    if with_counts.len() < 2 {
-        return Err(FigureError::Missing {
-            figure: "fig3a_velocity_pdf_by_width".into(),
-            what: "two or more runs with velocity fluctuations".into(),
-        });
+    let stem = "fig3a_velocity_pdf_by_width";
+    let runs = two_or_more(runs, stem, "velocity fluctuations", |r| {
+        r.fluctuations.bins() > 0 && r.fluctuations.counts.iter().any(|c| c.iter().any(|&n| n > 0))
+    })?;
+    save(out, stem, &VelocityPdfFamilyFigure { runs: by_width(&runs) })
+}
+
+/// The runs with data (`has_data`), when there are two or more: a family figure's.
+fn two_or_more(
+    runs: &[RunReport],
+    figure: &str,
+    data: &str,
+    has_data: impl Fn(&RunReport) -> bool,
+) -> Result<Vec<RunReport>, FigureError> {
+    let kept: Vec<RunReport> = runs.iter().filter(|r| has_data(r)).cloned().collect();
+    if kept.len() < 2 {
+        return Err(FigureError::Missing { figure: figure.into(), what: format!("two or more runs with {data}") });
     }
-    save(out, "fig3a_velocity_pdf_by_width", &VelocityPdfFamilyFigure { runs: by_width(&with_counts) })
+    Ok(kept)
 }
 
 struct ImpactFamilyFigure<'a> {
@@ -761,15 +768,10 @@ impl Figure for ImpactFamilyFigure<'_> {
 /// [`FigureError::Missing`] unless two or more runs have impacts in their bins; drawing or
 /// writing errors.
 pub fn fig4_impacts_by_width(runs: &[RunReport], out: &Path) -> Result<Vec<PathBuf>, FigureError> {
-    let with_impacts: Vec<RunReport> =
-        runs.iter().filter(|r| !impact_density(&r.impacts.all, r.impacts.all.count()).is_empty()).cloned().collect();
-    if with_impacts.len() < 2 {
-        return Err(FigureError::Missing {
-            figure: "fig4_impacts_by_width".into(),
-            what: "two or more runs with impacts".into(),
-        });
-    }
-    save(out, "fig4_impacts_by_width", &ImpactFamilyFigure { runs: by_width(&with_impacts) })
+    let stem = "fig4_impacts_by_width";
+    let runs =
+        two_or_more(runs, stem, "impacts", |r| !impact_density(&r.impacts.all, r.impacts.all.count()).is_empty())?;
+    save(out, stem, &ImpactFamilyFigure { runs: by_width(&runs) })
 }
 
 // ---------------------------------------------------------------------------------------
