@@ -39,9 +39,15 @@ fn run(text: &str, multirate: bool, until_step: u64) -> Outcome {
     Outcome { onsets, positions, velocities, box_size: sim.scene().box_size }
 }
 
+/// The paper's cohesion, and van der Waals with the same pull in contact reaching 0.05 d
+/// across the gap (so classification must count the attraction's range).
+const SQUARE_FORCE: &str = "model = \"square_force\"\nforce = 680e-9";
+const VAN_DER_WAALS: &str =
+    "model = \"van_der_waals\"\nhamaker_constant = 3.78e-20\ninner_cutoff = \"0.4 nm\"\nouter_cutoff = \"0.05 d\"";
+
 /// A scene of the paper's material: `edge` diameters cubed (gas boxes are 1 x 2 x 1 of
 /// it), solid fraction `phi`, granular temperature `temperature` [m²/s²].
-fn scene(edge: u32, phi: f64, temperature: f64, cohesion: bool, gravity: bool, gas: bool, seed: u64) -> String {
+fn scene(edge: u32, phi: f64, temperature: f64, cohesion: Option<&str>, gravity: bool, gas: bool, seed: u64) -> String {
     let height = if gas { 2 * edge } else { edge };
     let mut text = format!(
         "format = 1\nname = \"multirate\"\nseed = {seed}\n\n[particles]\ndiameter = \"69 um\"\ndensity = 2500.0\n\
@@ -50,8 +56,8 @@ fn scene(edge: u32, phi: f64, temperature: f64, cohesion: bool, gravity: bool, g
          youngs_modulus = 1.0e7\npoisson_ratio = 0.22\ndamping = \"antypov_elliott\"\n\n\
          [time]\ndt = 1.0e-7\nduration = 1.0\nmultirate = true\n\n[neighbours]\nskin = \"0.5 d\"\n\n[output]\ninterval = 1.0e-3\n"
     );
-    if cohesion {
-        text.push_str("\n[cohesion]\nmodel = \"square_force\"\nforce = 680e-9\n");
+    if let Some(cohesion) = cohesion {
+        text.push_str(&format!("\n[cohesion]\n{cohesion}\n"));
     }
     if gravity {
         text.push_str("\n[gravity]\nacceleration = [0.0, -9.8, 0.0]\n");
@@ -100,12 +106,12 @@ proptest! {
         edge in 12u32..24,
         phi in prop::sample::select(vec![0.002, 0.01, 0.05, 0.2]),
         speed in prop::sample::select(vec![1e-3, 1e-2, 0.1, 1.0, 3.0]),
-        cohesion in any::<bool>(),
+        cohesion in prop::sample::select(vec![None, Some(SQUARE_FORCE), Some(VAN_DER_WAALS)]),
         gravity in any::<bool>(),
         seed in 0u64..1000,
     ) {
         let text = scene(edge, phi, speed * speed, cohesion, gravity, false, seed);
-        let label = format!("{edge} d, phi {phi}, {speed} m/s, cohesion {cohesion}, gravity {gravity}, seed {seed}");
+        let label = format!("{edge} d, phi {phi}, {speed} m/s, cohesion {cohesion:?}, gravity {gravity}, seed {seed}");
         let steps = 3000;
         compare(&label, &run(&text, true, steps), &run(&text, false, steps))?;
     }
@@ -114,7 +120,7 @@ proptest! {
     #[test]
     fn multirate_sees_every_contact_with_gas(half_edge in 5u32..8, phi in prop::sample::select(vec![0.01, 0.05]), seed in 0u64..1000) {
         let edge = 2 * half_edge;
-        let text = scene(edge, phi, 1e-4, true, true, true, seed);
+        let text = scene(edge, phi, 1e-4, Some(SQUARE_FORCE), true, true, seed);
         let label = format!("gas, {edge} d, phi {phi}, seed {seed}");
         compare(&label, &run(&text, true, 2000), &run(&text, false, 2000))?;
     }
@@ -125,7 +131,7 @@ proptest! {
 #[test]
 fn a_fast_pair_across_the_seam_meets_on_the_same_step() {
     for speed in [0.01, 1.0, 10.0] {
-        let text = scene(16, 0.0005, 1e-6, true, false, false, 1);
+        let text = scene(16, 0.0005, 1e-6, Some(SQUARE_FORCE), false, false, 1);
         let scene_on = Scene::parse(&text).unwrap();
         let scene_off = Scene::parse(&text.replace("multirate = true", "multirate = false")).unwrap();
         let l = scene_on.box_size[0];
