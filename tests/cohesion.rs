@@ -130,8 +130,10 @@ fn an_attraction_across_the_gap_raises_the_capture_speed() {
     let contact_only = VanDerWaals::as_square_force(fc, 4e-10, 0.25 * D);
     let reaching = VanDerWaals { outer_cutoff: 1e-7, ..contact_only };
     let dt = material(0.97, None, false, 100.0).dt;
-    let (near, far) =
-        (capture_speed(&scene_with(contact_only, dt), 1e-3).unwrap(), capture_speed(&scene_with(reaching, dt), 1e-3).unwrap());
+    let (near, far) = (
+        capture_speed(&scene_with(contact_only, dt), 1e-3).unwrap(),
+        capture_speed(&scene_with(reaching, dt), 1e-3).unwrap(),
+    );
     assert!(far > near * 1.001, "contact only {near} m/s, reaching 100 nm {far} m/s");
 }
 
@@ -144,25 +146,42 @@ fn a_van_der_waals_scene_names_each_bad_parameter() {
              [cohesion]\n{cohesion}\n[time]\ndt = 1e-7\nduration = 0.001\n"
         )
     };
-    let good = "model = \"van_der_waals\"\nhamaker_constant = 1e-19\ninner_cutoff = \"0.4 nm\"\nouter_cutoff = \"100 nm\"";
+    let good =
+        "model = \"van_der_waals\"\nhamaker_constant = 1e-19\ninner_cutoff = \"0.4 nm\"\nouter_cutoff = \"100 nm\"";
     let scene = Scene::parse(&base(good)).expect("a valid van der Waals scene");
     let Some(CohesionSpec::VanDerWaals(vdw)) = scene.cohesion else { panic!("not van der Waals") };
     assert!((vdw.inner_cutoff - 4e-10).abs() < 1e-22 && (vdw.outer_cutoff - 1e-7).abs() < 1e-20);
     assert!(scene.bond_number().unwrap() > 0.0);
     for (cohesion, field, hint) in [
-        ("model = \"van_der_waals\"\ninner_cutoff = \"0.4 nm\"\nouter_cutoff = 0.0", "cohesion.hamaker_constant", "needs"),
+        (
+            "model = \"van_der_waals\"\ninner_cutoff = \"0.4 nm\"\nouter_cutoff = 0.0",
+            "cohesion.hamaker_constant",
+            "needs",
+        ),
         ("model = \"van_der_waals\"\nhamaker_constant = 1e-19\nouter_cutoff = 0.0", "cohesion.inner_cutoff", "needs"),
-        ("model = \"van_der_waals\"\nhamaker_constant = 1e-19\ninner_cutoff = \"0.4 nm\"", "cohesion.outer_cutoff", "needs"),
+        (
+            "model = \"van_der_waals\"\nhamaker_constant = 1e-19\ninner_cutoff = \"0.4 nm\"",
+            "cohesion.outer_cutoff",
+            "needs",
+        ),
         (
             "model = \"van_der_waals\"\nhamaker_constant = 1e-19\ninner_cutoff = \"5 nm\"\nouter_cutoff = \"1 nm\"",
             "cohesion.outer_cutoff",
             "beyond inner_cutoff",
         ),
-        ("model = \"van_der_waals\"\nhamaker_constant = -1e-19\ninner_cutoff = \"0.4 nm\"\nouter_cutoff = 0.0", "cohesion.hamaker_constant", "J"),
+        (
+            "model = \"van_der_waals\"\nhamaker_constant = -1e-19\ninner_cutoff = \"0.4 nm\"\nouter_cutoff = 0.0",
+            "cohesion.hamaker_constant",
+            "J",
+        ),
         ("model = \"van_der_waals\"\nforce = 1e-6\nhamaker_constant = 1e-19", "cohesion.force", "not a parameter"),
         ("model = \"square_force\"\nforce = 1e-6\nouter_cutoff = \"1 nm\"", "cohesion.outer_cutoff", "not a parameter"),
         ("model = \"square_force\"", "cohesion.force", "needs"),
-        ("model = \"van_der_waals\"\nhamaker_constant = 1e-16\ninner_cutoff = 1e-12\nouter_cutoff = 0.0", "cohesion.hamaker_constant", "weight"),
+        (
+            "model = \"van_der_waals\"\nhamaker_constant = 1e-16\ninner_cutoff = 1e-12\nouter_cutoff = 0.0",
+            "cohesion.hamaker_constant",
+            "weight",
+        ),
     ] {
         let message = Scene::parse(&base(cohesion)).expect_err(cohesion).to_string();
         assert!(message.contains(field) && message.contains(hint), "{cohesion:?}: {message}");

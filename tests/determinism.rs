@@ -3,9 +3,9 @@
 
 mod common;
 
+use riser::scene::CohesionSpec;
 use riser::sim::history::ContactRecord;
 use riser::sim::rng::Rng;
-use riser::scene::CohesionSpec;
 use riser::{Scene, Simulation};
 
 /// A cohesive, fairly dense scene with enough particles and pairs that every parallel

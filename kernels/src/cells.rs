@@ -158,11 +158,7 @@ impl CellGrid {
             })
         });
         let [nx, ny, _] = self.dims;
-        Stencil {
-            cell,
-            row: wrapped[2].map(|z| wrapped[1].map(|y| (z * ny + y) * nx)),
-            column: wrapped[0],
-        }
+        Stencil { cell, row: wrapped[2].map(|z| wrapped[1].map(|y| (z * ny + y) * nx)), column: wrapped[0] }
     }
 
     /// Calls `visit(slot range)` for each cell of `stencil` that can hold a particle

@@ -582,8 +582,7 @@ mod tradeoff;
 
 pub use paper::{
     draw_all, draw_all_report, fig2_size, fig3a_velocity_pdf, fig3a_velocity_pdf_by_width, fig3bc_temperature_velocity,
-    fig4_impacts, fig4_impacts_by_width, fig5_bond,
-    file_stem, timeseries, Drawn,
+    fig4_impacts, fig4_impacts_by_width, fig5_bond, file_stem, timeseries, Drawn,
 };
 pub use tradeoff::{pareto_front, tradeoff, TradeoffLadder, TradeoffPoint};
 

@@ -716,8 +716,8 @@ impl Figure for ImpactFamilyFigure<'_> {
             self.runs.iter().map(|(r, ..)| impact_density(&r.impacts.all, r.impacts.all.count())).collect();
         let (va, vb) = (100.0 * self.runs[0].0.v_a_crit, 100.0 * self.runs[0].0.v_b_crit);
         let speeds = densities.iter().flatten().flat_map(|b| [b.0, b.1]);
-        let x_range = log_range(speeds.chain([va, vb].into_iter().filter(|v| v.is_finite() && *v > 0.0)))
-            .unwrap_or(1e-2..1e2);
+        let x_range =
+            log_range(speeds.chain([va, vb].into_iter().filter(|v| v.is_finite() && *v > 0.0))).unwrap_or(1e-2..1e2);
         let y_range = log_range(densities.iter().flatten().map(|b| b.2)).unwrap_or(1e-6..1.0);
         let mut chart = ChartBuilder::on(&plot)
             .caption("(a) normal impact speeds, all impacts", font(22.0))
@@ -754,8 +754,20 @@ impl Figure for ImpactFamilyFigure<'_> {
                 .collect()
         };
         let sets = [
-            PointSet { label: "ψ_a (v_n < v_a,crit)".into(), colour: BLACK, marker: Marker::Circle, join: false, points: psi(|m| m.psi_a) },
-            PointSet { label: "ψ_b (v_n > v_b,crit)".into(), colour: RED, marker: Marker::Square, join: false, points: psi(|m| m.psi_b) },
+            PointSet {
+                label: "ψ_a (v_n < v_a,crit)".into(),
+                colour: BLACK,
+                marker: Marker::Circle,
+                join: false,
+                points: psi(|m| m.psi_a),
+            },
+            PointSet {
+                label: "ψ_b (v_n > v_b,crit)".into(),
+                colour: RED,
+                marker: Marker::Square,
+                join: false,
+                points: psi(|m| m.psi_b),
+            },
         ];
         points_panel(&inset, "(b) ψ_a and ψ_b", "W/d [-]", "ψ [-]", &sets)
     }

@@ -4,13 +4,13 @@
 //! diameters are converted to metres here, once.
 
 use super::raw;
-use riser_kernels::contact::VanDerWaals;
 use super::{
-    invalid, CheckpointPolicy, CohesionSpec, DiagnosticsSpec, FluidLimits, GasSpec, NormalLawSpec, Number, Scene, SceneError,
-    TimeStepRule, DEFAULT_AVERAGE_FROM, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
+    invalid, CheckpointPolicy, CohesionSpec, DiagnosticsSpec, FluidLimits, GasSpec, NormalLawSpec, Number, Scene,
+    SceneError, TimeStepRule, DEFAULT_AVERAGE_FROM, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
     DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL, SCENE_FORMAT,
     STANDARD_GRAVITY,
 };
+use riser_kernels::contact::VanDerWaals;
 
 fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> {
     if v.is_finite() && v > 0.0 {
@@ -472,11 +472,13 @@ fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64, diameter: f64) -> Resul
             };
             let hamaker = coh.hamaker_constant.ok_or_else(|| needed("cohesion.hamaker_constant", "A [J]"))?;
             within("cohesion.hamaker_constant", hamaker, 1e-23, 1e-16, "J")?;
-            let inner = length("cohesion.inner_cutoff", coh.inner_cutoff.as_ref())?
-                .ok_or_else(|| needed("cohesion.inner_cutoff", "the gap z0 where the pull stops growing (e.g. \"0.4 nm\")"))?;
+            let inner = length("cohesion.inner_cutoff", coh.inner_cutoff.as_ref())?.ok_or_else(|| {
+                needed("cohesion.inner_cutoff", "the gap z0 where the pull stops growing (e.g. \"0.4 nm\")")
+            })?;
             within("cohesion.inner_cutoff", inner, 1e-12, 1e-3 * diameter, "m (at most 1e-3 d)")?;
-            let outer = length("cohesion.outer_cutoff", coh.outer_cutoff.as_ref())?
-                .ok_or_else(|| needed("cohesion.outer_cutoff", "the gap from which the pull is zero (0: in contact only)"))?;
+            let outer = length("cohesion.outer_cutoff", coh.outer_cutoff.as_ref())?.ok_or_else(|| {
+                needed("cohesion.outer_cutoff", "the gap from which the pull is zero (0: in contact only)")
+            })?;
             if outer != 0.0 && !(outer > inner && outer <= diameter) {
                 return Err(invalid(
                     "cohesion.outer_cutoff",

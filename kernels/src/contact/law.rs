@@ -118,7 +118,9 @@ impl Law {
                     Some(CohesionSpec::SquareForce { force }) => {
                         Self::HertzCohesive(ContactLaw { normal, cohesion: SquareForce { force } })
                     }
-                    Some(CohesionSpec::VanDerWaals(cohesion)) => Self::HertzVanDerWaals(ContactLaw { normal, cohesion }),
+                    Some(CohesionSpec::VanDerWaals(cohesion)) => {
+                        Self::HertzVanDerWaals(ContactLaw { normal, cohesion })
+                    }
                 }
             }
             NormalLawSpec::Linear { stiffness } => {
