@@ -29,7 +29,7 @@ proptest! {
     #[test]
     fn the_pull_across_a_gap_is_the_law_and_stops_at_the_outer_cutoff(
         gap_fraction in 0.0f64..1.5,
-        theta in 0.0f64..3.14, phi in 0.0f64..6.28,
+        theta in 0.0f64..std::f64::consts::PI, phi in 0.0f64..std::f64::consts::TAU,
         at in prop::array::uniform3(0.0f64..1.0),
         asperities in prop_oneof![Just(0.0), 1e-9f64..1e-7],
     ) {
