@@ -19,7 +19,8 @@ pub const INTERVAL_STEPS: u64 = 100;
 
 /// The fraction of particles a multi-rate interval sub-steps, estimated for `scene` with
 /// the fastest particle at `fastest` [m/s]: the chance that another centre lies within
-/// reach + 2 margin of a particle placed at random (Poisson, outside contact), not
+/// reach (contact plus the cohesion's range across a gap) + 2 margin of a particle
+/// placed at random (Poisson, outside contact), not
 /// counting particles already in agglomerates, which are always sub-stepped.
 #[must_use]
 pub fn estimated_active_fraction(scene: &crate::scene::Scene, fastest: f64) -> f64 {
@@ -28,7 +29,7 @@ pub fn estimated_active_fraction(scene: &crate::scene::Scene, fastest: f64) -> f
     let (_, margin) = riser_kernels::multirate::margin(fastest, strongest, interval, scene.dt);
     // The reference diameter: for a size distribution, a rough estimate.
     let d = scene.diameter;
-    let reach = d + 2.0 * margin;
+    let reach = d + scene.cohesion.map_or(0.0, |c| c.range()) + 2.0 * margin;
     let density = scene.particle_count as f64 / (scene.box_size[0] * scene.box_size[1] * scene.box_size[2]);
     1.0 - (-density * 4.0 / 3.0 * std::f64::consts::PI * (reach.powi(3) - d.powi(3))).exp()
 }
