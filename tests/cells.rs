@@ -1,6 +1,7 @@
 //! The sorted cell list finds exactly the pairs an all-pairs search finds, for random
 //! boxes (down to the smallest allowed, two cutoffs across), cutoffs and positions,
-//! including particles on the periodic seam and coincident particles.
+//! including particles on the periodic seam and coincident particles, and partners a hair
+//! inside the cutoff across the faces the stencil's pruning decides on.
 
 use proptest::prelude::*;
 use riser_kernels::cells::GridError;

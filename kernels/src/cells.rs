@@ -1,7 +1,8 @@
 //! The sorted cell list: a uniform grid of cells at least one cutoff wide, the particles
 //! counting-sorted into it (ties broken by `id`, so the order depends only on the
 //! positions, never on the previous order), and the periodic stencil of neighbour
-//! cells. The Verlet list built over it is `crate::neighbours`.
+//! cells, pruned per particle to the cells within one cutoff of it. The Verlet list
+//! built over it is `crate::neighbours`.
 
 use crate::PeriodicBox;
 
