@@ -465,7 +465,11 @@ fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64, diameter: f64) -> Resul
             let vdw = "van_der_waals takes `hamaker_constant`, `inner_cutoff`, `outer_cutoff` and `asperities`";
             refuse_for("cohesion.force", coh.force.is_some(), "van_der_waals", vdw)?;
             let needed = |field: &'static str, what: &str| {
-                invalid(field, "missing", format!("model = \"van_der_waals\" needs `{}`, {what}", &field[9..]))
+                invalid(
+                    field,
+                    "missing",
+                    format!("model = \"van_der_waals\" needs `{}`, {what}", field.trim_start_matches("cohesion.")),
+                )
             };
             let length = |field: &'static str, value: Option<&raw::Length>| {
                 value.map(|l| l.to_metres(field, Some(diameter))).transpose()
