@@ -71,7 +71,7 @@ pub struct Ledger {
     pub change: [f64; 3],
     /// Impulse of the external forces over the step (mean gradient, gravity on both).
     pub external: [f64; 3],
-    /// Σ |momentum| of gas and particles, the scale of round-off.
+    /// Σ |momentum| of gas and particles before the step plus Σ |external|, the scale of round-off.
     pub scale: f64,
 }
 

@@ -400,8 +400,10 @@ impl Simulation {
         let after = [p[0] + q[0], p[1] + q[1], p[2] + q[2]];
         let external = [0, 1, 2]
             .map(|a| (weight[a] + particle_mass * gravity[a] + if a == 1 { g * box_volume } else { 0.0 }) * dt_fluid);
-        gas.ledger =
-            crate::sim::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - before.0[a]), external, scale: before.1 };
+        // The round-off scale counts the impulse too: from rest the step's momenta are
+        // the impulse's own size, and the momentum before the step is zero.
+        let scale = before.1 + external.iter().map(|j| j.abs()).sum::<f64>();
+        gas.ledger = crate::sim::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - before.0[a]), external, scale };
         gas.worst_residual = gas.worst_residual.max(gas.ledger.residual());
         Ok(())
     }
