@@ -11,7 +11,7 @@
 //! (nx = 30 is W = 60 d, 55 is W = 110 d). Exchange fields are built outside the timing.
 //! `projection` is `split` (the default) or `exact`. Prints the stage timers too.
 
-use riser_kernels::gas::flow::{Exchange, Flow, FlowTimers, GasParameters, GasState};
+use riser_kernels::gas::flow::{Exchange, Flow, FlowTimers, GasParameters, GasState, CHECK_INTERVAL};
 use riser_kernels::gas::poisson::PeriodicGrid;
 use std::time::Instant;
 
@@ -132,7 +132,7 @@ fn main() {
         for step in 1..=warm + steps {
             exchange(&grid, &blobs, &lone, step, dt, &mut ex);
             let t = Instant::now();
-            let report = flow.step(&mut state, &ex, &gas, dt).expect("fluid step");
+            let report = flow.step(&mut state, &ex, &gas, dt, step as u64 % CHECK_INTERVAL == 0).expect("fluid step");
             let seconds = t.elapsed().as_secs_f64();
             if step > warm {
                 wall += seconds;

@@ -346,6 +346,7 @@ impl Coupling {
             solid,
             coefficient,
             pressure_share,
+            slot_cells,
             cell_start,
             entry_slot,
             entry_weight,
@@ -365,42 +366,50 @@ impl Coupling {
                     cells: [&mut solid[..], &mut exchange.eps[..], &mut exchange.drag[..], mx, my, mz],
                     coefficient: &mut entry_coefficient[..],
                 };
-                // One pass per cell: its solid volume and ε, then its particles' f̃ (the
-                // drag law's ε part once per cell, the gas velocity the cell's own) and
-                // their sums K and M; the exact reductions as below.
+                // Empty cells first (no solid, ε = 1 and no drag, as their sums give),
+                // then one pass per occupied cell, found from its entries: its solid
+                // volume and ε, then its particles' f̃ (the drag law's ε part once per
+                // cell, the gas velocity the cell's own) and their sums K and M; the exact
+                // reductions as below. At ε_s = 0.01 most cells are empty.
+                let slot_cells = &slot_cells[..];
                 let reduced = split_reduce(
                     whole,
                     Grain::Stream,
                     &|_, part: CellsAndEntries<'_>| {
                         let CellsAndEntries { first, cell_start, cells: [solid, eps, drag, mx, my, mz], coefficient } =
                             part;
-                        let base = cell_start[first] as usize;
+                        for column in [&mut *solid, &mut *drag, &mut *mx, &mut *my, &mut *mz] {
+                            column.fill(0.0);
+                        }
+                        eps.fill(1.0);
+                        let (base, end) = (cell_start[first] as usize, cell_start[first + solid.len()] as usize);
                         let (mut floored, mut low) = (0usize, (1.0f64, 0usize));
-                        for i in 0..solid.len() {
-                            let c = first + i;
+                        let mut e = base;
+                        while e < end {
+                            // Particle-in-cell: one entry per particle, at its slot's cell.
+                            let c = slot_cells[entry_slot[e] as usize] as usize;
+                            let i = c - first;
                             let range = cell_start[c] as usize..cell_start[c + 1] as usize;
+                            e = range.end;
                             let (sum, gas_fraction, cell_eps) = cell_gas_fraction(&entries, c, radius, volume);
                             solid[i] = sum;
                             low = densest(low, (gas_fraction, c));
                             floored += usize::from(gas_fraction < MIN_GAS_FRACTION);
                             eps[i] = cell_eps;
                             let (mut k_sum, mut m_sum) = (0.0, [0.0; 3]);
-                            if !range.is_empty() {
-                                let law = AtGasFraction::new(self.drag, cell_eps);
-                                let ug = cell_velocity(grid, vel, c);
-                                for e in range {
-                                    let (k, weight) = (entry_slot[e] as usize, entry_weight[e]);
-                                    let v = [p.vx[k], p.vy[k], p.vz[k]];
-                                    let slip =
-                                        ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2))
-                                            .sqrt();
-                                    let f = law.coefficient(&self.gas, 2.0 * radius[k], slip);
-                                    let f = f / (1.0 + dt * f * p.inv_mass[k]);
-                                    coefficient[e - base] = f;
-                                    k_sum += weight * f / volume;
-                                    for a in 0..3 {
-                                        m_sum[a] += weight * f * v[a] / volume;
-                                    }
+                            let law = AtGasFraction::new(self.drag, cell_eps);
+                            let ug = cell_velocity(grid, vel, c);
+                            for e in range {
+                                let (k, weight) = (entry_slot[e] as usize, entry_weight[e]);
+                                let v = [p.vx[k], p.vy[k], p.vz[k]];
+                                let slip =
+                                    ((ug[0] - v[0]).powi(2) + (ug[1] - v[1]).powi(2) + (ug[2] - v[2]).powi(2)).sqrt();
+                                let f = law.coefficient(&self.gas, 2.0 * radius[k], slip);
+                                let f = f / (1.0 + dt * f * p.inv_mass[k]);
+                                coefficient[e - base] = f;
+                                k_sum += weight * f / volume;
+                                for a in 0..3 {
+                                    m_sum[a] += weight * f * v[a] / volume;
                                 }
                             }
                             drag[i] = k_sum;

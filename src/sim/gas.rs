@@ -18,7 +18,7 @@
 use crate::scene::{GasSpec, Scene};
 use riser_kernels::coupling::{Coupling, CouplingScratch, Packing};
 use riser_kernels::drag::GasProperties;
-use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, FlowTimers, GasParameters, GasState};
+use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, FlowTimers, GasParameters, GasState, CHECK_INTERVAL};
 use riser_kernels::gas::poisson::{PeriodicGrid, SolveError};
 use riser_kernels::Particles;
 use std::time::{Duration, Instant};
@@ -30,7 +30,14 @@ pub enum GasError {
     Grid(SolveError),
     /// A pressure solve failed; `tolerance` and `max_iterations` are the run's settings.
     Solver { error: SolveError, tolerance: f64, max_iterations: usize },
+    /// A health check found the gas faster than its explicit convection allows.
+    Courant { cfl: f64, fastest: f64, dt: f64, cell_size: f64 },
 }
+
+/// Courant number above which the explicit convection is no longer stable: a health
+/// check past it stops the run (scene loading asks for [`crate::scene::FLUID_CFL`] at the
+/// speed it expects).
+pub const COURANT_LIMIT: f64 = 1.0;
 
 impl std::fmt::Display for GasError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -58,6 +65,14 @@ impl std::fmt::Display for GasError {
                     _ => write!(f, "the gas state is not usable: reduce gas.dt (and time.dt)"),
                 }
             }
+            Self::Courant { cfl, fastest, dt, cell_size } => write!(
+                f,
+                "gas unstable: the fastest face velocity {fastest:.4e} m/s gives a Courant number {cfl:.3} at gas.dt = \
+                 {dt:e} s and gas.cell_size = {cell_size:.4e} m, above the {COURANT_LIMIT} its explicit convection \
+                 allows; reduce gas.dt below {:.3e} s (CFL {} at this speed)",
+                crate::scene::FLUID_CFL * cell_size / fastest,
+                crate::scene::FLUID_CFL
+            ),
         }
     }
 }
@@ -255,14 +270,28 @@ impl GasPhase {
         self.packing = coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
         let deposited = Instant::now();
         let (tolerance, max_iterations) = (self.params.tolerance, self.params.max_iterations);
+        // The health check every CHECK_INTERVAL fluid steps from the phase's start (a
+        // run's start or resume): it only measures, so the schedule changes no bits.
+        let check = self.fluid_steps % CHECK_INTERVAL == 0;
         let report = self
             .flow
-            .step(&mut self.state, &self.exchange, &self.params, dt)
+            .step(&mut self.state, &self.exchange, &self.params, dt, check)
             .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
         let stepped = Instant::now();
-        self.momentum_now = None;
+        self.momentum_now = report.momentum;
         self.last = Some(report);
         self.fluid_steps += 1;
+        if let Some(health) = report.check {
+            // Not `<=`, so that a NaN speed stops too.
+            if !(health.cfl <= COURANT_LIMIT) {
+                return Err(GasError::Courant {
+                    cfl: health.cfl,
+                    fastest: health.fastest,
+                    dt,
+                    cell_size: self.grid.dx,
+                });
+            }
+        }
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
         coupling.hold_gas_forces(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing);

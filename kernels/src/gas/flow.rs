@@ -151,7 +151,8 @@ pub struct FlowTimers {
     pub correction: Duration,
     /// The exact projection's flux-constraint solve and correction (zero for the split).
     pub flux: Duration,
-    /// Continuity residual, CFL and measured flux; the gas fraction handed on.
+    /// The gas fraction handed on, and on a checked step the continuity residual, CFL
+    /// and measured flux.
     pub diagnostics: Duration,
 }
 
@@ -179,18 +180,37 @@ pub struct FlowReport {
     /// The projection used.
     pub projection: Projection,
     /// The pressure solve: PCG's iterations and residual, or for the split projection 0
-    /// iterations and the residual ‖∇·(ε u) + ∂ε/∂t‖₂ / ‖rhs‖₂ measured after the step.
+    /// iterations and, on a checked step, the residual ‖∇·(ε u) + ∂ε/∂t‖₂ / ‖rhs‖₂
+    /// measured after the step (NaN on an unchecked one).
     pub pressure: SolveReport,
     /// The exact projection's flux-constraint solve, when the superficial velocity is held.
     pub flux: Option<SolveReport>,
-    /// ⟨ε v⟩ over the y-faces after the step [m/s] (U when it is held).
-    pub superficial_velocity: f64,
-    /// Largest |velocity| Δt / Δ after the step.
-    pub cfl: f64,
-    /// max |∇·(ε u) + ∂ε/∂t| Δt after the step (dimensionless).
-    pub continuity_error: f64,
+    /// The gas's health after the step, when the step was asked to check it.
+    pub check: Option<FlowCheck>,
+    /// Gas momentum Σ_faces ρ ε_f u_f V after the step [kg m/s], when the step summed it
+    /// on the way (the split projection's correction does), as [`Flow::momentum`] does
+    /// but with per-row partials folded by the fixed tree.
+    pub momentum: Option<[f64; 3]>,
     /// Stage wall times.
     pub timers: FlowTimers,
+}
+
+/// Fluid steps between health checks a driver should ask for ([`Flow::step`]'s `check`):
+/// a check is a pass as long as the correction's, and it only measures.
+pub const CHECK_INTERVAL: u64 = 50;
+
+/// The gas's health after a step: a full pass over the grid, so a driver asks for it
+/// every [`CHECK_INTERVAL`] steps rather than every one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlowCheck {
+    /// ⟨ε v⟩ over the y-faces [m/s] (U when it is held).
+    pub superficial_velocity: f64,
+    /// Largest face |velocity| [m/s].
+    pub fastest: f64,
+    /// Largest |velocity| Δt / Δ, the convective Courant number.
+    pub cfl: f64,
+    /// max |∇·(ε u) + ∂ε/∂t| Δt (dimensionless).
+    pub continuity_error: f64,
 }
 
 /// The fields the particles are coupled to after a step: the momentum ledger balances
@@ -276,7 +296,7 @@ fn upwind(mass: f64, up: f64, up_up: f64, down: f64, down_down: f64) -> f64 {
 /// Flux of a-momentum along a at the cell centre between faces c and c + e_a:
 /// ρ ε (u_c + u_{c+a})/2 times the upwinded u. `eps` is ε at that centre; `u` the a
 /// velocity at c, c - a, c + a, c + 2a.
-#[inline]
+#[inline(always)]
 fn centre_flux(out: &mut [f64], rho: f64, eps: &[f64], u: [&[f64]; 4]) {
     let n = out.len();
     let (eps, [u0, um, up, upp]) = (&eps[..n], u.map(|s| &s[..n]));
@@ -289,7 +309,7 @@ fn centre_flux(out: &mut [f64], rho: f64, eps: &[f64], u: [&[f64]; 4]) {
 /// Flux of a-momentum along b ≠ a at the edge between faces (c, a) and (c + e_b, a):
 /// ρ ε_edge v_b times the upwinded u. `eps` at c, c + a, c + b, c + a + b; `vb` the b
 /// velocity at c and c + a; `u` the a velocity at c, c - b, c + b, c + 2b.
-#[inline]
+#[inline(always)]
 fn edge_flux(out: &mut [f64], rho: f64, eps: [&[f64]; 4], vb: [&[f64]; 2], u: [&[f64]; 4]) {
     let n = out.len();
     let ([e0, ea, eb, eab], [v0, va], [u0, um, up, upp]) =
@@ -365,6 +385,7 @@ impl<'a> Inputs<'a> {
     /// F_ab on row (j, k): the flux of a-momentum out of the control volume of face
     /// (c, a) through its +b side (its -b side is F_ab at c - e_b). Reads the flux ghosts
     /// of row (j, k).
+    #[inline(always)]
     fn flux<'b>(&'b self, ghosts: &'b [Vec<f64>; GHOSTS], a: usize, b: usize, at: &Around, out: &mut [f64]) {
         let g = &self.g;
         let n = g.nx;
@@ -425,6 +446,7 @@ impl<'a> Inputs<'a> {
 
     /// u* on row (j, k) of component a, from the row's convective term; reads all the
     /// ghosts of row (j, k).
+    #[inline(always)]
     fn predict<'b>(
         &'b self,
         ghosts: &'b [Vec<f64>; GHOSTS],
@@ -487,7 +509,31 @@ impl<'a> Inputs<'a> {
         }
     }
 
+    /// [`Inputs::predictor_block`] compiled for AVX2 when `avx2` (the CPU has it: see
+    /// [`Flow::avx2`]), else for the baseline's SSE2. The same operations in the same
+    /// order either way, only wider (and no fused multiply-adds, which would round
+    /// differently), so the same bits; the predictor is a fifth faster with AVX2.
+    fn predictor_block_widest(&self, avx2: bool, first_plane: usize, star: [&mut [f64]; 3], s: &mut Scratch) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // The one unsafe call in riser: a function compiled for a CPU feature may only
+            // run where the CPU has it.
+            #[allow(unsafe_code)]
+            // SAFETY: `avx2` is true only where `is_x86_feature_detected!("avx2")` is.
+            return unsafe { self.predictor_block_avx2(first_plane, star, s) };
+        }
+        let _ = avx2;
+        self.predictor_block(first_plane, star, s);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn predictor_block_avx2(&self, first_plane: usize, star: [&mut [f64]; 3], s: &mut Scratch) {
+        self.predictor_block(first_plane, star, s);
+    }
+
     /// The predictor on the planes of `block`: u* into `star` (this block's chunks).
+    #[inline(always)]
     fn predictor_block(&self, first_plane: usize, star: [&mut [f64]; 3], s: &mut Scratch) {
         let PeriodicGrid { nx, ny, nz, .. } = self.g;
         let planes = star[0].len() / (nx * ny);
@@ -623,6 +669,8 @@ pub struct Flow {
     rhs_norm: f64,
     /// The projection of the last step (None before the first).
     last: Option<Projection>,
+    /// The CPU has AVX2, so the predictor runs its AVX2 build (the same bits).
+    avx2: bool,
 }
 
 impl Flow {
@@ -660,7 +708,15 @@ impl Flow {
             row_sums: [rows(), rows(), rows()],
             rhs_norm: 0.0,
             last: None,
+            avx2: Self::cpu_has_avx2(),
         })
+    }
+
+    fn cpu_has_avx2() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        false
     }
 
     /// Cell count.
@@ -683,7 +739,8 @@ impl Flow {
         }
     }
 
-    /// Advances `state` by `dt` with the exchange fields `ex` (ε^n, K, M).
+    /// Advances `state` by `dt` with the exchange fields `ex` (ε^n, K, M), and with
+    /// `check` measures the gas's health after it ([`FlowReport::check`]).
     ///
     /// # Panics
     /// If a field's length differs from the grid's cell count.
@@ -693,6 +750,7 @@ impl Flow {
         ex: &Exchange,
         gas: &GasParameters,
         dt: f64,
+        check: bool,
     ) -> Result<FlowReport, SolveError> {
         let n = self.cells();
         for (name, len) in [
@@ -714,38 +772,52 @@ impl Flow {
         self.predictor(state, ex, gas, dt);
         let predicted = Instant::now();
         timers.predictor = predicted - start;
-        let (pressure, flux) = match gas.projection {
-            Projection::Split => (self.split_projection(state, ex, gas, dt, &mut timers)?, None),
-            Projection::Exact => self.exact_projection(state, ex, gas, dt, &mut timers)?,
+        let (pressure, flux, momentum) = match gas.projection {
+            Projection::Split => {
+                let (pressure, momentum) = self.split_projection(state, ex, gas, dt, &mut timers)?;
+                (pressure, None, Some(momentum))
+            }
+            Projection::Exact => {
+                let (pressure, flux) = self.exact_projection(state, ex, gas, dt, &mut timers)?;
+                (pressure, flux, None)
+            }
         };
         let checked = Instant::now();
-        let (continuity, fastest, superficial, residual) = self.diagnostics(state, ex, dt);
-        timers.diagnostics = checked.elapsed();
-        self.last = Some(gas.projection);
-        let pressure = match gas.projection {
-            // The split solve is direct: its residual is the continuity residual (both
-            // norms carry the factor Δt).
-            Projection::Split => SolveReport {
-                relative_residual: if self.rhs_norm > 0.0 { residual / (self.rhs_norm * dt) } else { 0.0 },
-                ..pressure
-            },
-            Projection::Exact => pressure,
-        };
-        Ok(FlowReport {
+        let mut report = FlowReport {
             projection: gas.projection,
             pressure,
             flux,
-            superficial_velocity: superficial,
-            cfl: fastest * dt / self.grid.dx,
-            continuity_error: continuity,
-            timers,
-        })
+            check: None,
+            momentum,
+            timers: FlowTimers::default(),
+        };
+        if check {
+            let (continuity, fastest, superficial, residual) = self.diagnostics(state, ex, dt);
+            report.check = Some(FlowCheck {
+                superficial_velocity: superficial,
+                fastest,
+                cfl: fastest * dt / self.grid.dx,
+                continuity_error: continuity,
+            });
+            if gas.projection == Projection::Split {
+                // The split solve is direct: its residual is the continuity residual
+                // (both norms carry the factor Δt).
+                report.pressure.relative_residual =
+                    if self.rhs_norm > 0.0 { residual / (self.rhs_norm * dt) } else { 0.0 };
+            }
+        } else {
+            state.eps.copy_from_slice(&ex.eps);
+        }
+        timers.diagnostics = checked.elapsed();
+        report.timers = timers;
+        self.last = Some(gas.projection);
+        Ok(report)
     }
 
     /// ∇·u^n, then u* on every face (and for the exact projection C_f, ε_f C_f).
     fn predictor(&mut self, state: &GasState, ex: &Exchange, gas: &GasParameters, dt: f64) {
         let g = self.grid;
-        let b = self.blocks;
+        let (b, avx2) = (self.blocks, self.avx2);
         let vel = [&state.vel[0][..], &state.vel[1][..], &state.vel[2][..]];
         let inv_h = 1.0 / g.dx;
         for_blocks(
@@ -791,7 +863,7 @@ impl Flow {
             [b.cells(); 3],
             [s0.as_mut_slice(), s1.as_mut_slice(), s2.as_mut_slice()],
             &mut self.scratch,
-            &|block, star, scratch| inputs.predictor_block(block * b.planes, star, scratch),
+            &|block, star, scratch| inputs.predictor_block_widest(avx2, block * b.planes, star, scratch),
             &|(), ()| (),
         );
     }
@@ -833,7 +905,8 @@ impl Flow {
         (pairwise_sum(top) / n, pairwise_sum(sum), pairwise_sum(squares))
     }
 
-    /// The split projection (module docs): one FFT solve and the closed-form ΔG.
+    /// The split projection (module docs): one FFT solve and the closed-form ΔG; returns
+    /// the solve's report and the new gas momentum, summed in the correction's pass.
     fn split_projection(
         &mut self,
         state: &mut GasState,
@@ -841,7 +914,7 @@ impl Flow {
         gas: &GasParameters,
         dt: f64,
         timers: &mut FlowTimers,
-    ) -> Result<SolveReport, SolveError> {
+    ) -> Result<(SolveReport, [f64; 3]), SolveError> {
         let start = Instant::now();
         let g = self.grid;
         let n = g.len() as f64;
@@ -871,24 +944,31 @@ impl Flow {
         let dt_rho = dt / gas.density;
         let inv_h = 1.0 / g.dx;
         let [u, v, w] = &mut state.vel;
+        let [mu, mv, mw] = &mut self.row_sums;
+        let c = b.cells();
+        let r = b.rows();
         for_blocks(
             b.count,
-            [b.cells(); 5],
+            [c, c, c, c, c, r, r, r],
             [
                 u.as_mut_slice(),
                 v.as_mut_slice(),
                 w.as_mut_slice(),
                 state.pressure.as_mut_slice(),
                 self.pressure_before.as_mut_slice(),
+                mu.as_mut_slice(),
+                mv.as_mut_slice(),
+                mw.as_mut_slice(),
             ],
             &mut self.scratch,
-            &|block, [u, v, w, pressure, before], s| {
+            &|block, [u, v, w, pressure, before, mu, mv, mw], s| {
                 let mut vel = [u, v, w];
+                let row_momentum = [mu, mv, mw];
                 for q in 0..pressure.len() / (g.nx * g.ny) {
                     let k = block * b.planes + q;
                     for j in 0..g.ny {
                         let around = Around::new(&g, j, k);
-                        let at = (q * g.ny + j) * g.nx;
+                        let (at, row) = ((q * g.ny + j) * g.nx, q * g.ny + j);
                         ghost(&mut s.ghost[NEW], around.row(eps, 0, 0));
                         ghost(&mut s.ghost[PRESSURE], around.row(phi, 0, 0));
                         let (e0, p0) = (around.row(eps, 0, 0), around.row(phi, 0, 0));
@@ -906,6 +986,9 @@ impl Flow {
                                 let eps_f = 0.5 * (e0[i] + ea[i]);
                                 out[i] = st[i] - dt_rho / eps_f * ((pa[i] - p0[i]) * inv_h - lift);
                             }
+                            let mut lanes = [0.0; 4];
+                            add_face_momentum(&mut lanes, e0, ea, out);
+                            row_momentum[a][row] = fold_lanes(lanes);
                         }
                         let (p, old) = (&mut pressure[at..at + g.nx], &mut before[at..at + g.nx]);
                         for i in 0..g.nx {
@@ -919,8 +1002,10 @@ impl Flow {
         );
         timers.correction = solved.elapsed();
         self.rhs_norm = rhs_norm;
-        // The residual is measured after the correction (in `step`).
-        Ok(SolveReport { iterations: 0, relative_residual: f64::NAN, rhs_mean })
+        let scale = gas.density * g.dx.powi(3);
+        let momentum = std::array::from_fn(|a| pairwise_sum(&self.row_sums[a]) * scale);
+        // The residual is measured after the correction (in `step`, when it checks).
+        Ok((SolveReport { iterations: 0, relative_residual: f64::NAN, rhs_mean }, momentum))
     }
 
     /// physics.md §7.2 as written: PCG with the consistent coefficient, then the second
@@ -1062,34 +1147,78 @@ impl Flow {
     }
 
     /// Total gas momentum Σ_faces ρ ε_f u_f V_cell [kg m/s], with ε the fraction the
-    /// velocities belong to (sums in index order).
+    /// velocities belong to: per-row sums in index order folded by the fixed pairwise
+    /// tree, the same bits as the split projection's [`FlowReport::momentum`].
     #[must_use]
     pub fn momentum(&self, state: &GasState, density: f64) -> [f64; 3] {
         let g = &self.grid;
-        let volume = g.dx.powi(3);
-        let mut total = [0.0; 3];
-        for k in 0..g.nz {
-            for j in 0..g.ny {
-                let around = Around::new(g, j, k);
-                let e0 = around.row(&state.eps, 0, 0);
-                for (a, total) in total.iter_mut().enumerate() {
-                    let u = around.row(&state.vel[a], 0, 0);
-                    if a == 0 {
-                        for i in 0..g.nx {
-                            let east = if i + 1 == g.nx { e0[0] } else { e0[i + 1] };
-                            *total += 0.5 * (e0[i] + east) * u[i];
-                        }
-                    } else {
-                        let ea = if a == 1 { around.row(&state.eps, 1, 0) } else { around.row(&state.eps, 0, 1) };
-                        for i in 0..g.nx {
-                            *total += 0.5 * (e0[i] + ea[i]) * u[i];
-                        }
+        let n = g.nx;
+        let row = |r: usize| {
+            let around = Around::new(g, r % g.ny, r / g.ny);
+            let e0 = around.row(&state.eps, 0, 0);
+            std::array::from_fn(|a| {
+                let u = around.row(&state.vel[a], 0, 0);
+                let mut lanes = [0.0; 4];
+                match a {
+                    // The x-faces' east neighbour wraps: the last face is added on its own,
+                    // in its lane and in its place (the last of that lane).
+                    0 => {
+                        add_face_momentum(&mut lanes, &e0[..n - 1], &e0[1..], &u[..n - 1]);
+                        lanes[(n - 1) % 4] += 0.5 * (e0[n - 1] + e0[0]) * u[n - 1];
                     }
+                    1 => add_face_momentum(&mut lanes, e0, around.row(&state.eps, 1, 0), u),
+                    _ => add_face_momentum(&mut lanes, e0, around.row(&state.eps, 0, 1), u),
                 }
+                fold_lanes(lanes)
+            })
+        };
+        let scale = density * g.dx.powi(3);
+        pairwise_sum_of(0..g.ny * g.nz, &row).map(|t| t * scale)
+    }
+}
+
+/// Adds ε_f u over one row's faces to four running sums, face i to sum i mod 4 in index
+/// order: a fixed order (the same bits wherever it runs) whose four chains do not wait
+/// on each other, unlike one running sum. ε_f is the mean of `eps` and `eps_next`.
+#[inline]
+fn add_face_momentum(lanes: &mut [f64; 4], eps: &[f64], eps_next: &[f64], u: &[f64]) {
+    let n = u.len();
+    let (eps, eps_next) = (&eps[..n], &eps_next[..n]);
+    let whole = n / 4 * 4;
+    for at in (0..whole).step_by(4) {
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            let i = at + l;
+            *lane += 0.5 * (eps[i] + eps_next[i]) * u[i];
+        }
+    }
+    for i in whole..n {
+        lanes[i - whole] += 0.5 * (eps[i] + eps_next[i]) * u[i];
+    }
+}
+
+/// The row sum of [`add_face_momentum`]'s lanes.
+#[inline]
+fn fold_lanes(lanes: [f64; 4]) -> f64 {
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+}
+
+/// [`pairwise_sum`] of `value(r)` over `rows`, per component, without storing them.
+fn pairwise_sum_of(rows: std::ops::Range<usize>, value: &impl Fn(usize) -> [f64; 3]) -> [f64; 3] {
+    if rows.len() <= 8 {
+        // The leaf through `pairwise_sum` itself, so that even the zeros' signs agree.
+        let mut leaf = [[0.0; 8]; 3];
+        let n = rows.len();
+        for (i, r) in rows.enumerate() {
+            let v = value(r);
+            for a in 0..3 {
+                leaf[a][i] = v[a];
             }
         }
-        total.map(|t| t * density * volume)
+        return leaf.map(|column| pairwise_sum(&column[..n]));
     }
+    let mid = rows.start + rows.len() / 2;
+    let (low, high) = (pairwise_sum_of(rows.start..mid, value), pairwise_sum_of(mid..rows.end, value));
+    [low[0] + high[0], low[1] + high[1], low[2] + high[2]]
 }
 
 #[cfg(test)]
@@ -1134,7 +1263,7 @@ mod tests {
         let rate = 2.0 * nu * k * k;
         let (dt, steps) = (2e-7, 2500);
         for _ in 0..steps {
-            flow.step(&mut state, &ex, &gas, dt).unwrap();
+            flow.step(&mut state, &ex, &gas, dt, true).unwrap();
         }
         let measured = -(amplitude(&state) / start).ln() / (dt * steps as f64);
         (measured / rate - 1.0).abs()
@@ -1164,7 +1293,7 @@ mod tests {
             ex.eps.fill(0.9);
             let mut flow = Flow::with_block_planes(grid, 1).unwrap();
             for _ in 0..20 {
-                flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
+                flow.step(&mut state, &ex, &gas, 1e-5, true).unwrap();
             }
             for (a, v) in [0.01, 0.43, -0.02].iter().enumerate() {
                 assert!(state.vel[a].iter().all(|u| (u - v).abs() < 1e-15), "{projection:?} component {a}");
@@ -1263,7 +1392,7 @@ mod tests {
                     // contrast: fewer steps keep the test short.
                     let steps = if projection == Projection::Split { 200 } else { 5 };
                     for _ in 0..steps {
-                        flow.step(&mut state, &ex, &gas, dt).unwrap();
+                        flow.step(&mut state, &ex, &gas, dt, true).unwrap();
                         let now = energy(&grid, &ex.eps, &state.vel);
                         worst = worst.max(now / last);
                         last = now;
@@ -1303,8 +1432,9 @@ mod tests {
             let steps = 30;
             for step in 1..=steps {
                 clusters(&grid, step, -0.1, &mut ex);
-                let report = flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
-                assert!(report.continuity_error < 1e-12, "{projection:?} step {step}: {report:?}");
+                let report = flow.step(&mut state, &ex, &gas, 1e-5, true).unwrap();
+                let check = report.check.expect("asked for");
+                assert!(check.continuity_error < 1e-12, "{projection:?} step {step}: {report:?}");
                 let plus_y = |c: usize| {
                     let [i, j, k] = grid.cell(c);
                     grid.index(i, (j + 1) % grid.ny, k)
@@ -1314,7 +1444,7 @@ mod tests {
                         / grid.len() as f64;
                 let error = superficial / 0.43 - 1.0;
                 assert!(error.abs() < 1e-12, "{projection:?} step {step}: flux error {error:e}");
-                assert!((report.superficial_velocity / superficial - 1.0).abs() < 1e-13, "{report:?}");
+                assert!((check.superficial_velocity / superficial - 1.0).abs() < 1e-13, "{report:?}");
                 bias += error / steps as f64;
                 if projection == Projection::Split {
                     assert!(report.pressure.iterations == 0 && report.pressure.relative_residual < 1e-10, "{report:?}");
@@ -1337,7 +1467,7 @@ mod tests {
             let mut state = GasState::uniform(&grid, 0.99, [0.0, 0.43 / 0.99, 0.0], 0.0);
             let mut flow = Flow::new(grid).unwrap();
             for _ in 0..10 {
-                flow.step(&mut state, &ex, &gas, 2e-5).unwrap();
+                flow.step(&mut state, &ex, &gas, 2e-5, true).unwrap();
             }
             let weight = 0.97 * 9.8;
             assert!((state.mean_gradient / weight - 1.0).abs() < 1e-12, "{projection:?}: G = {}", state.mean_gradient);
@@ -1356,7 +1486,7 @@ mod tests {
             let mut flow = Flow::new(grid).unwrap();
             let mut ex = Exchange::empty(grid.len());
             ex.eps.fill(0.97);
-            let error = flow.step(&mut state, &ex, &upflow(projection), 1e-5).unwrap_err();
+            let error = flow.step(&mut state, &ex, &upflow(projection), 1e-5, true).unwrap_err();
             assert!(error.to_string().contains("not finite"), "{projection:?}: {error}");
             assert!(matches!(error, SolveError::NonFinite { field: "rhs", .. }), "{projection:?}: {error:?}");
             assert_eq!(format!("{state:?}"), format!("{before:?}"), "{projection:?}");
@@ -1380,7 +1510,7 @@ mod tests {
                 let mut reports = Vec::new();
                 for step in 1..=6 {
                     clusters(&grid, step, -0.1, &mut ex);
-                    let report = flow.step(&mut state, &ex, &gas, 1e-5).unwrap();
+                    let report = flow.step(&mut state, &ex, &gas, 1e-5, true).unwrap();
                     reports.push(FlowReport { timers: FlowTimers::default(), ..report });
                 }
                 let coupling = flow.held_fields(&state);
@@ -1404,6 +1534,74 @@ mod tests {
                 assert_eq!(reference.0.mean_gradient.to_bits(), other.0.mean_gradient.to_bits(), "{what}");
                 assert_eq!(reference.1, other.1, "{what}: reports");
                 assert_eq!(bits(&reference.3), bits(&other.3), "{what}: momentum");
+            }
+        }
+    }
+
+    /// The predictor's AVX2 build gives the baseline's bits (trivially so on a CPU
+    /// without AVX2, where both are the baseline).
+    #[test]
+    fn the_avx2_predictor_gives_the_baseline_bits() {
+        let grid = PeriodicGrid::new(13, 10, 6, 1.38e-4).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for projection in Projection::ALL {
+            let run = |avx2: bool| {
+                let gas = upflow(projection);
+                let mut ex = Exchange::empty(grid.len());
+                clusters(&grid, 0, -0.1, &mut ex);
+                let mut state = GasState::uniform(&grid, 0.97, [0.03, 0.43 / 0.97, -0.02], 0.0);
+                state.eps.copy_from_slice(&ex.eps);
+                let mut flow = Flow::with_block_planes(grid, 2).unwrap();
+                flow.avx2 = avx2 && Flow::cpu_has_avx2();
+                for step in 1..=5 {
+                    clusters(&grid, step, -0.1, &mut ex);
+                    flow.step(&mut state, &ex, &gas, 1e-5, false).unwrap();
+                }
+                state
+            };
+            let (wide, baseline) = (run(true), run(false));
+            for a in 0..3 {
+                assert_eq!(bits(&wide.vel[a]), bits(&baseline.vel[a]), "{projection:?}: velocity {a}");
+            }
+            assert_eq!(bits(&wide.pressure), bits(&baseline.pressure), "{projection:?}: pressure");
+        }
+    }
+
+    /// The health check only measures: steps without it leave the same bits, and the
+    /// momentum the split correction sums on the way is [`Flow::momentum`]'s, bit for bit.
+    #[test]
+    fn unchecked_steps_change_nothing_and_the_summed_momentum_is_exact() {
+        let grid = PeriodicGrid::new(7, 10, 9, 1.38e-4).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for projection in Projection::ALL {
+            let run = |check: &dyn Fn(usize) -> bool| {
+                let gas = upflow(projection);
+                let mut ex = Exchange::empty(grid.len());
+                clusters(&grid, 0, -0.1, &mut ex);
+                let mut state = GasState::uniform(&grid, 0.97, [0.01, 0.43 / 0.97, -0.02], 0.0);
+                state.eps.copy_from_slice(&ex.eps);
+                let mut flow = Flow::with_block_planes(grid, 2).unwrap();
+                for step in 1..=6 {
+                    clusters(&grid, step, -0.1, &mut ex);
+                    let report = flow.step(&mut state, &ex, &gas, 1e-5, check(step)).unwrap();
+                    assert_eq!(report.check.is_some(), check(step));
+                    let summed = report.momentum.map(|m| m.map(f64::to_bits));
+                    let expected = flow.momentum(&state, 0.97).map(f64::to_bits);
+                    match projection {
+                        Projection::Split => assert_eq!(summed, Some(expected), "step {step}"),
+                        Projection::Exact => assert_eq!(summed, None),
+                    }
+                }
+                state
+            };
+            let (every, never, some) = (run(&|_| true), run(&|_| false), run(&|step| step % 3 == 0));
+            for other in [&never, &some] {
+                for a in 0..3 {
+                    assert_eq!(bits(&every.vel[a]), bits(&other.vel[a]), "{projection:?}: velocity {a}");
+                }
+                assert_eq!(bits(&every.pressure), bits(&other.pressure), "{projection:?}: pressure");
+                assert_eq!(bits(&every.eps), bits(&other.eps), "{projection:?}: gas fraction");
+                assert_eq!(every.mean_gradient.to_bits(), other.mean_gradient.to_bits());
             }
         }
     }
