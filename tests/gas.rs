@@ -117,3 +117,26 @@ fn a_single_particle_settles_at_its_terminal_slip() {
         );
     }
 }
+
+/// The gas health check stops a run whose gas outruns its explicit convection, with a
+/// message that names the Courant number and the gas.dt that would hold it.
+#[test]
+fn gas_faster_than_its_courant_limit_stops_the_run() {
+    let scene = gas_scene([6, 12, 6], 2.0, 20, DragLaw::Hkl, Scheme::ParticleInCell, Some(0.43));
+    let dx = scene.gas.as_ref().unwrap().cell_size;
+    let mut sim = Simulation::new(scene).unwrap();
+    // 1.5 cells per fluid step across every x-face (a uniform cross-flow, which the
+    // projection keeps); the first fluid step is checked.
+    let fast = 1.5 * dx / 1e-5;
+    sim.gas_fields_mut().unwrap().vel[0].fill(fast);
+    let error = sim.step().unwrap_err();
+    let message = error.to_string();
+    match error {
+        riser::sim::SimError::Gas(riser::sim::gas::GasError::Courant { cfl, .. }) => {
+            assert!((cfl / 1.5 - 1.0).abs() < 0.2, "{cfl}");
+        }
+        other => panic!("expected the Courant stop, got {other}"),
+    }
+    assert!(message.contains("Courant number") && message.contains("reduce gas.dt below"), "{message}");
+    eprintln!("{message}");
+}
