@@ -78,15 +78,31 @@ pub fn weights(grid: &PeriodicGrid, scheme: Scheme, position: [f64; 3]) -> Weigh
     }
 }
 
+/// Cell `c`'s indices along each axis and the index strides of the axes.
+#[inline]
+fn cell_axes(grid: &PeriodicGrid, c: usize) -> ([usize; 3], [usize; 3], [usize; 3]) {
+    let n = [grid.nx, grid.ny, grid.nz];
+    let row = c / n[0];
+    ([c % n[0], row % n[1], row / n[1]], n, [1, n[0], n[0] * n[1]])
+}
+
+/// The periodic neighbours of cell `c` below and above it along axis `a`, without a
+/// division (a neighbour past the edge wraps to the far side; on an axis of one cell,
+/// both are `c`).
+#[inline]
+fn below_above(c: usize, x: [usize; 3], n: [usize; 3], stride: [usize; 3], a: usize) -> (usize, usize) {
+    let span = (n[a] - 1) * stride[a];
+    let below = if x[a] == 0 { c + span } else { c - stride[a] };
+    let above = if x[a] + 1 == n[a] { c - span } else { c + stride[a] };
+    (below, above)
+}
+
 /// Gas velocity at cell centres: the mean of the two faces in each direction.
 #[must_use]
 pub fn cell_velocity(grid: &PeriodicGrid, vel: &[Vec<f64>; 3], c: usize) -> [f64; 3] {
-    let n = [grid.nx, grid.ny, grid.nz];
-    let x = [c % n[0], (c / n[0]) % n[1], c / (n[0] * n[1])];
+    let (x, n, stride) = cell_axes(grid, c);
     [0, 1, 2].map(|a| {
-        let mut m = x;
-        m[a] = (x[a] + n[a] - 1) % n[a];
-        let below = (m[2] * n[1] + m[1]) * n[0] + m[0];
+        let (below, _) = below_above(c, x, n, stride, a);
         0.5 * (vel[a][below] + vel[a][c])
     })
 }
@@ -95,14 +111,10 @@ pub fn cell_velocity(grid: &PeriodicGrid, vel: &[Vec<f64>; 3], c: usize) -> [f64
 /// mean of the two face gradients, consistent with the gas side's face gradients.
 #[must_use]
 pub fn cell_gradient(grid: &PeriodicGrid, field: &[f64], c: usize) -> [f64; 3] {
-    let n = [grid.nx, grid.ny, grid.nz];
-    let x = [c % n[0], (c / n[0]) % n[1], c / (n[0] * n[1])];
+    let (x, n, stride) = cell_axes(grid, c);
     [0, 1, 2].map(|a| {
-        let (mut up, mut down) = (x, x);
-        up[a] = (x[a] + 1) % n[a];
-        down[a] = (x[a] + n[a] - 1) % n[a];
-        let at = |i: [usize; 3]| field[(i[2] * n[1] + i[1]) * n[0] + i[0]];
-        (at(up) - at(down)) / (2.0 * grid.dx)
+        let (down, up) = below_above(c, x, n, stride, a);
+        (field[up] - field[down]) / (2.0 * grid.dx)
     })
 }
 
@@ -181,6 +193,11 @@ pub struct CouplingScratch {
     entry_weight: Vec<f64>,
     /// Per entry (particle-in-cell): the particle's f̃, before it goes to `coefficient`.
     entry_coefficient: Vec<f64>,
+    /// Particle-in-cell: the cells the last deposit found occupied, ascending. Every
+    /// other cell of the exchange deposited with this scratch holds the empty values
+    /// (ε = 1, no solid, no drag), so a deposit resets only these and writes the
+    /// occupied ones, instead of rewriting every cell.
+    occupied: Vec<u32>,
 }
 
 /// The cell-grouped entries of one fluid step, read by the per-cell sums.
@@ -351,6 +368,7 @@ impl Coupling {
             entry_slot,
             entry_weight,
             entry_coefficient,
+            occupied,
             ..
         } = scratch;
         let entries = Entries { cell_start, slot: entry_slot, weight: entry_weight };
@@ -366,24 +384,33 @@ impl Coupling {
                     cells: [&mut solid[..], &mut exchange.eps[..], &mut exchange.drag[..], mx, my, mz],
                     coefficient: &mut entry_coefficient[..],
                 };
-                // Empty cells first (no solid, ε = 1 and no drag, as their sums give),
+                // The cells occupied last time back to the empty values (no solid, ε = 1
+                // and no drag, as their sums give; every other cell holds them already),
                 // then one pass per occupied cell, found from its entries: its solid
                 // volume and ε, then its particles' f̃ (the drag law's ε part once per
                 // cell, the gas velocity the cell's own) and their sums K and M; the exact
-                // reductions as below. At ε_s = 0.01 most cells are empty.
-                let slot_cells = &slot_cells[..];
+                // reductions as below. At ε_s = 0.01 most cells are empty, and a pass
+                // over all of them would stream the six columns for nothing.
+                let (slot_cells, previous) = (&slot_cells[..], &occupied[..]);
                 let reduced = split_reduce(
                     whole,
                     Grain::Stream,
                     &|_, part: CellsAndEntries<'_>| {
                         let CellsAndEntries { first, cell_start, cells: [solid, eps, drag, mx, my, mz], coefficient } =
                             part;
-                        for column in [&mut *solid, &mut *drag, &mut *mx, &mut *my, &mut *mz] {
-                            column.fill(0.0);
+                        let cells = first..first + solid.len();
+                        let from = previous.partition_point(|&c| (c as usize) < cells.start);
+                        let to = previous.partition_point(|&c| (c as usize) < cells.end);
+                        for &c in &previous[from..to] {
+                            let i = c as usize - first;
+                            (solid[i], eps[i], drag[i], mx[i], my[i], mz[i]) = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0);
                         }
-                        eps.fill(1.0);
-                        let (base, end) = (cell_start[first] as usize, cell_start[first + solid.len()] as usize);
+                        let (base, end) = (cell_start[cells.start] as usize, cell_start[cells.end] as usize);
                         let (mut floored, mut low) = (0usize, (1.0f64, 0usize));
+                        // The law's ε part is a function of ε alone, and most occupied
+                        // cells hold one particle of the same size, so their ε repeats
+                        // to the bit: the last one is kept (the same bits as computing it).
+                        let mut last_law: Option<(u64, AtGasFraction)> = None;
                         let mut e = base;
                         while e < end {
                             // Particle-in-cell: one entry per particle, at its slot's cell.
@@ -397,7 +424,14 @@ impl Coupling {
                             floored += usize::from(gas_fraction < MIN_GAS_FRACTION);
                             eps[i] = cell_eps;
                             let (mut k_sum, mut m_sum) = (0.0, [0.0; 3]);
-                            let law = AtGasFraction::new(self.drag, cell_eps);
+                            let law = match last_law {
+                                Some((bits, law)) if bits == cell_eps.to_bits() => law,
+                                _ => {
+                                    let law = AtGasFraction::new(self.drag, cell_eps);
+                                    last_law = Some((cell_eps.to_bits(), law));
+                                    law
+                                }
+                            };
                             let ug = cell_velocity(grid, vel, c);
                             for e in range {
                                 let (k, weight) = (entry_slot[e] as usize, entry_weight[e]);
@@ -420,8 +454,13 @@ impl Coupling {
                     &|a, b| (a.0 + b.0, densest(a.1, b.1)),
                 );
                 coefficient.resize(p.len(), 0.0);
+                occupied.clear();
                 for (&k, &f) in entry_slot.iter().zip(entry_coefficient.iter()) {
                     coefficient[k as usize] = f;
+                    let c = slot_cells[k as usize];
+                    if occupied.last() != Some(&c) {
+                        occupied.push(c);
+                    }
                 }
                 reduced
             }
@@ -613,6 +652,36 @@ mod tests {
         assert!((x - 1.0).abs() < 1e-12, "{x}");
     }
 
+    /// The cell-centre velocity and gradient read the periodic neighbours that modular
+    /// index arithmetic names, on every cell, also on axes of one and two cells.
+    #[test]
+    fn cell_neighbours_wrap_as_modular_indices_do() {
+        for [nx, ny, nz] in [[4, 5, 3], [1, 3, 2], [2, 1, 1], [1, 1, 1], [7, 2, 5]] {
+            let grid = PeriodicGrid { nx, ny, nz, dx: 0.1 };
+            let len = nx * ny * nz;
+            let field: Vec<f64> = (0..len).map(|c| (c as f64 * 0.37).sin()).collect();
+            let vel: [Vec<f64>; 3] = std::array::from_fn(|a| field.iter().map(|v| v * (a + 2) as f64).collect());
+            let n = [nx, ny, nz];
+            let index = |x: [usize; 3]| (x[2] * ny + x[1]) * nx + x[0];
+            for c in 0..len {
+                let x = [c % nx, (c / nx) % ny, c / (nx * ny)];
+                let shifted = |a: usize, d: usize| {
+                    let mut m = x;
+                    m[a] = (x[a] + d) % n[a];
+                    index(m)
+                };
+                let velocity = cell_velocity(&grid, &vel, c);
+                let gradient = cell_gradient(&grid, &field, c);
+                for a in 0..3 {
+                    let expected = 0.5 * (vel[a][shifted(a, n[a] - 1)] + vel[a][c]);
+                    assert_eq!(velocity[a].to_bits(), expected.to_bits(), "{n:?} cell {c} axis {a}");
+                    let expected = (field[shifted(a, 1)] - field[shifted(a, n[a] - 1)]) / (2.0 * grid.dx);
+                    assert_eq!(gradient[a].to_bits(), expected.to_bits(), "{n:?} cell {c} axis {a}");
+                }
+            }
+        }
+    }
+
     /// The old serial deposit in id order, the reference the grouped sums must equal: ε
     /// per cell, f̃ per particle from its interpolated ε and gas velocity, then K and M.
     fn scatter_in_id_order(
@@ -712,6 +781,24 @@ mod tests {
             let floored = reference.eps.iter().filter(|&&e| e == MIN_GAS_FRACTION).count();
             proptest::prop_assert_eq!(packing.floored_cells, floored);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            proptest::prop_assert_eq!(bits(&ex.eps), bits(&reference.eps));
+            proptest::prop_assert_eq!(bits(&scratch.coefficient), bits(&coefficient));
+            proptest::prop_assert_eq!(bits(&ex.drag), bits(&reference.drag));
+            for a in 0..3 {
+                proptest::prop_assert_eq!(bits(&ex.drag_velocity[a]), bits(&reference.drag_velocity[a]));
+            }
+            // Deposited again into the same exchange and scratch after the even ids moved
+            // by a third of the box along y and z (cells emptied, filled and kept): the
+            // bits of a deposit from scratch, though particle-in-cell resets only the
+            // cells it occupied before.
+            for k in 0..stored.len() {
+                if stored.id[k] % 2 == 0 {
+                    stored.y[k] = (stored.y[k] + length[1] / 3.0) % length[1];
+                    stored.z[k] = (stored.z[k] + length[2] / 3.0) % length[2];
+                }
+            }
+            pool.install(|| coupling.deposit(&vel, &stored, &slots, 1e-5, &mut ex, &mut scratch));
+            let (reference, coefficient) = scatter_in_id_order(&coupling, &vel, &stored, &slots, 1e-5);
             proptest::prop_assert_eq!(bits(&ex.eps), bits(&reference.eps));
             proptest::prop_assert_eq!(bits(&scratch.coefficient), bits(&coefficient));
             proptest::prop_assert_eq!(bits(&ex.drag), bits(&reference.drag));
