@@ -21,10 +21,20 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-/// The time series without its header (whose column names gained units since).
+/// The time series without its header (whose column names gained units since) and
+/// without the momentum ledger's residual: that column is round-off (1e-16) whose bits
+/// follow the order the ledger sums the gas momentum in, which changed since (summed in
+/// the projection's pass); the state it measures is what must continue bit for bit.
 fn rows(run: &Path) -> String {
     let text = std::fs::read_to_string(run.join("timeseries.csv")).unwrap();
-    text.split_once('\n').unwrap().1.to_owned()
+    let (header, rows) = text.split_once('\n').unwrap();
+    let ledger = header.split(',').position(|name| name == "ledger_residual").expect("a ledger column");
+    rows.lines()
+        .map(|row| {
+            row.split(',').enumerate().filter(|&(i, _)| i != ledger).map(|(_, v)| v).collect::<Vec<_>>().join(",")
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]
