@@ -314,8 +314,10 @@ impl Coupling {
         for &c in &scratch.slot_cells {
             start[c as usize + 1] += 1;
         }
-        for c in 0..cells {
-            start[c + 1] += start[c];
+        let mut running = 0;
+        for entries_to_here in start.iter_mut() {
+            running += *entries_to_here;
+            *entries_to_here = running;
         }
         // Placement moves each cell's cursor from its start to the next cell's start, so
         // the cursors are kept in the slots of the cell above and shifted back after.
@@ -331,9 +333,7 @@ impl Coupling {
                 scratch.entry_weight[at] = scratch.slot_weights[e];
             }
         }
-        for c in (1..=cells).rev() {
-            start[c] = start[c - 1];
-        }
+        start.copy_within(0..cells, 1);
         start[0] = 0;
     }
 
