@@ -1502,11 +1502,7 @@ mod tests {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
                 let gas = upflow(projection);
-                let mut ex = Exchange::empty(grid.len());
-                clusters(&grid, 0, -0.1, &mut ex);
-                let mut state = GasState::uniform(&grid, 0.97, [0.01, 0.43 / 0.97, 0.0], 0.0);
-                state.eps.copy_from_slice(&ex.eps);
-                let mut flow = Flow::with_block_planes(grid, planes).unwrap();
+                let (mut ex, mut state, mut flow) = clustered_start(grid, [0.01, 0.43 / 0.97, 0.0], planes);
                 let mut reports = Vec::new();
                 for step in 1..=6 {
                     clusters(&grid, step, -0.1, &mut ex);
@@ -1538,6 +1534,16 @@ mod tests {
         }
     }
 
+    /// Gas at `velocity` over the clusters' first step, its fraction theirs, and a flow in
+    /// blocks of `planes` planes.
+    fn clustered_start(grid: PeriodicGrid, velocity: [f64; 3], planes: usize) -> (Exchange, GasState, Flow) {
+        let mut ex = Exchange::empty(grid.len());
+        clusters(&grid, 0, -0.1, &mut ex);
+        let mut state = GasState::uniform(&grid, 0.97, velocity, 0.0);
+        state.eps.copy_from_slice(&ex.eps);
+        (ex, state, Flow::with_block_planes(grid, planes).unwrap())
+    }
+
     /// The predictor's AVX2 build gives the baseline's bits (trivially so on a CPU
     /// without AVX2, where both are the baseline).
     #[test]
@@ -1547,11 +1553,7 @@ mod tests {
         for projection in Projection::ALL {
             let run = |avx2: bool| {
                 let gas = upflow(projection);
-                let mut ex = Exchange::empty(grid.len());
-                clusters(&grid, 0, -0.1, &mut ex);
-                let mut state = GasState::uniform(&grid, 0.97, [0.03, 0.43 / 0.97, -0.02], 0.0);
-                state.eps.copy_from_slice(&ex.eps);
-                let mut flow = Flow::with_block_planes(grid, 2).unwrap();
+                let (mut ex, mut state, mut flow) = clustered_start(grid, [0.03, 0.43 / 0.97, -0.02], 2);
                 flow.avx2 = avx2 && Flow::cpu_has_avx2();
                 for step in 1..=5 {
                     clusters(&grid, step, -0.1, &mut ex);
@@ -1576,11 +1578,7 @@ mod tests {
         for projection in Projection::ALL {
             let run = |check: &dyn Fn(usize) -> bool| {
                 let gas = upflow(projection);
-                let mut ex = Exchange::empty(grid.len());
-                clusters(&grid, 0, -0.1, &mut ex);
-                let mut state = GasState::uniform(&grid, 0.97, [0.01, 0.43 / 0.97, -0.02], 0.0);
-                state.eps.copy_from_slice(&ex.eps);
-                let mut flow = Flow::with_block_planes(grid, 2).unwrap();
+                let (mut ex, mut state, mut flow) = clustered_start(grid, [0.01, 0.43 / 0.97, -0.02], 2);
                 for step in 1..=6 {
                     clusters(&grid, step, -0.1, &mut ex);
                     let report = flow.step(&mut state, &ex, &gas, 1e-5, check(step)).unwrap();
