@@ -149,6 +149,26 @@ pub fn pairwise_sum(v: &[f64]) -> f64 {
     pairwise_sum(a) + pairwise_sum(b)
 }
 
+/// [`pairwise_sum`] of `value(r)` over `rows`, per component, without storing them:
+/// the same tree, so the same bits as summing the stored values.
+pub fn pairwise_sum_of(rows: std::ops::Range<usize>, value: &impl Fn(usize) -> [f64; 3]) -> [f64; 3] {
+    if rows.len() <= 8 {
+        // The leaf through `pairwise_sum` itself, so that even the zeros' signs agree.
+        let mut leaf = [[0.0; 8]; 3];
+        let n = rows.len();
+        for (i, r) in rows.enumerate() {
+            let v = value(r);
+            for a in 0..3 {
+                leaf[a][i] = v[a];
+            }
+        }
+        return leaf.map(|column| pairwise_sum(&column[..n]));
+    }
+    let mid = rows.start + rows.len() / 2;
+    let (low, high) = (pairwise_sum_of(rows.start..mid, value), pairwise_sum_of(mid..rows.end, value));
+    [low[0] + high[0], low[1] + high[1], low[2] + high[2]]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -38,7 +38,7 @@
 
 use std::time::{Duration, Instant};
 
-use super::blocks::{for_blocks, pairwise_sum, Blocks};
+use super::blocks::{for_blocks, pairwise_sum, pairwise_sum_of, Blocks};
 use super::grid::{wrap, PeriodicGrid};
 use super::poisson::{PoissonSolver, SolveError, SolveReport};
 
@@ -783,35 +783,27 @@ impl Flow {
             }
         };
         let checked = Instant::now();
-        let mut report = FlowReport {
-            projection: gas.projection,
-            pressure,
-            flux,
-            check: None,
-            momentum,
-            timers: FlowTimers::default(),
-        };
-        if check {
+        let mut pressure = pressure;
+        let health = if check {
             let (continuity, fastest, superficial, residual) = self.diagnostics(state, ex, dt);
-            report.check = Some(FlowCheck {
+            if gas.projection == Projection::Split {
+                // The split solve is direct: its residual is the continuity residual
+                // (both norms carry the factor Δt).
+                pressure.relative_residual = if self.rhs_norm > 0.0 { residual / (self.rhs_norm * dt) } else { 0.0 };
+            }
+            Some(FlowCheck {
                 superficial_velocity: superficial,
                 fastest,
                 cfl: fastest * dt / self.grid.dx,
                 continuity_error: continuity,
-            });
-            if gas.projection == Projection::Split {
-                // The split solve is direct: its residual is the continuity residual
-                // (both norms carry the factor Δt).
-                report.pressure.relative_residual =
-                    if self.rhs_norm > 0.0 { residual / (self.rhs_norm * dt) } else { 0.0 };
-            }
+            })
         } else {
             state.eps.copy_from_slice(&ex.eps);
-        }
+            None
+        };
         timers.diagnostics = checked.elapsed();
-        report.timers = timers;
         self.last = Some(gas.projection);
-        Ok(report)
+        Ok(FlowReport { projection: gas.projection, pressure, flux, check: health, momentum, timers })
     }
 
     /// ∇·u^n, then u* on every face (and for the exact projection C_f, ε_f C_f).
@@ -1200,25 +1192,6 @@ fn add_face_momentum(lanes: &mut [f64; 4], eps: &[f64], eps_next: &[f64], u: &[f
 #[inline]
 fn fold_lanes(lanes: [f64; 4]) -> f64 {
     (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
-}
-
-/// [`pairwise_sum`] of `value(r)` over `rows`, per component, without storing them.
-fn pairwise_sum_of(rows: std::ops::Range<usize>, value: &impl Fn(usize) -> [f64; 3]) -> [f64; 3] {
-    if rows.len() <= 8 {
-        // The leaf through `pairwise_sum` itself, so that even the zeros' signs agree.
-        let mut leaf = [[0.0; 8]; 3];
-        let n = rows.len();
-        for (i, r) in rows.enumerate() {
-            let v = value(r);
-            for a in 0..3 {
-                leaf[a][i] = v[a];
-            }
-        }
-        return leaf.map(|column| pairwise_sum(&column[..n]));
-    }
-    let mid = rows.start + rows.len() / 2;
-    let (low, high) = (pairwise_sum_of(rows.start..mid, value), pairwise_sum_of(mid..rows.end, value));
-    [low[0] + high[0], low[1] + high[1], low[2] + high[2]]
 }
 
 #[cfg(test)]
