@@ -10,7 +10,7 @@ use riser::{Scene, Simulation};
 
 mod common;
 use common::bench_scene;
-use riser_kernels::contact::{Cohesion, ContactLaw, NormalLaw};
+use riser_kernels::contact::{Cohesion, ContactLaw, Frictionless, NormalLaw};
 use riser_kernels::neighbours::Cutoff;
 use riser_kernels::pair::pair_forces;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
@@ -47,7 +47,7 @@ fn bench_pair<N: NormalLaw, C: Cohesion>(
     dt: f64,
 ) {
     let mut list = list.clone();
-    c.bench_function(id, |b| b.iter(|| black_box(pair_forces(law, bx, particles, &mut list, dt))));
+    c.bench_function(id, |b| b.iter(|| black_box(pair_forces(law, &Frictionless, bx, particles, &mut list, dt))));
 }
 
 fn pair_kernel(c: &mut Criterion) {

@@ -10,7 +10,7 @@ use proptest::prelude::*;
 use riser::scene::{CohesionSpec, Scene};
 use riser::studies::collision::capture_speed;
 use riser::Simulation;
-use riser_kernels::contact::{Cohesion, ContactLaw, Hertz, VanDerWaals};
+use riser_kernels::contact::{Cohesion, ContactLaw, Frictionless, Hertz, VanDerWaals};
 use riser_kernels::neighbours::{Cutoff, HAS_FORCE};
 use riser_kernels::pair::pair_forces;
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
@@ -48,7 +48,7 @@ proptest! {
         let mut list = NeighbourList::default();
         list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut Vec::new());
         prop_assert_eq!(list.pair_count(), 1, "the list reaches past the outer cut-off");
-        pair_forces(&law, &bx, &p, &mut list, 1e-7);
+        pair_forces(&law, &Frictionless, &bx, &p, &mut list, 1e-7);
         let has_force = list.contact[0] & HAS_FORCE != 0;
         // The gap as the kernel sees it (rounding in the positions moves it by ~1e-20 m).
         let pulled = gap < WIDE.outer_cutoff * (1.0 - 1e-9);

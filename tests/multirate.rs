@@ -7,7 +7,7 @@ mod common;
 
 use proptest::prelude::*;
 use riser::{Scene, Simulation};
-use riser_kernels::contact::{ContactLaw, Hertz, SquareForce};
+use riser_kernels::contact::{ContactLaw, Frictionless, Hertz, SquareForce};
 use riser_kernels::integrate::{contact_kick, drift, drift_bounded};
 use riser_kernels::multirate::{
     bounds, classify, gather_active, interval_lists, list_covers, scatter_active, Renumbering,
@@ -199,7 +199,7 @@ proptest! {
         let mut list = NeighbourList::default();
         list.rebuild(&mut grid, &mut p, &bx, Cutoff::Uniform(cutoff), &mut Vec::new());
         let full_step = |p: &mut Particles, list: &mut NeighbourList| {
-            pair_forces(&law, &bx, p, list, dt);
+            pair_forces(&law, &Frictionless, &bx, p, list, dt);
             contact_kick(p, list, dt);
             drift::<true, true>(p, list, &bx, dt, gravity, f64::INFINITY);
         };
@@ -220,7 +220,7 @@ proptest! {
         let mut outran = false;
         for _ in 0..steps {
             full_step(&mut full, &mut full_list);
-            pair_forces(&law, &bx, &sub, &mut sub_list, dt);
+            pair_forces(&law, &Frictionless, &bx, &sub, &mut sub_list, dt);
             contact_kick(&mut sub, &sub_list, dt);
             outran |= drift_bounded::<true, true>(&mut sub, &sub_list, &bx, dt, gravity, f64::INFINITY, b.speed_bound).1;
         }

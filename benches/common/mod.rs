@@ -6,7 +6,7 @@
 
 use riser::scene::CohesionSpec;
 use riser::{Scene, Simulation};
-use riser_kernels::contact::{ContactLaw, Hertz, NoCohesion};
+use riser_kernels::contact::{ContactLaw, Frictionless, Hertz, NoCohesion};
 use riser_kernels::integrate::{contact_kick, drift};
 use riser_kernels::neighbours::Cutoff;
 use riser_kernels::pair::pair_forces;
@@ -111,7 +111,7 @@ impl KernelOnly {
                 &mut self.scratch,
             );
         }
-        pair_forces(&self.law, &self.bx, &self.particles, &mut self.list, self.dt);
+        pair_forces(&self.law, &Frictionless, &self.bx, &self.particles, &mut self.list, self.dt);
         contact_kick(&mut self.particles, &self.list, self.dt);
         let d = drift::<false, false>(&mut self.particles, &self.list, &self.bx, self.dt, [0.0; 3], self.trigger);
         self.rebuild = d.beyond_trigger;

@@ -21,6 +21,8 @@ struct Kicked<'a> {
     base: usize,
     f: [&'a mut [f64]; 3],
     v: [&'a mut [f64]; 3],
+    /// Angular velocity; empty without friction.
+    w: [&'a mut [f64]; 3],
 }
 
 impl Split for Kicked<'_> {
@@ -33,9 +35,16 @@ impl Split for Kicked<'_> {
         let (ta, tb) = self.touched.split_at(mid);
         let [fx, fy, fz] = self.f.map(|c| c.split_at_mut(cut));
         let [vx, vy, vz] = self.v.map(|c| c.split_at_mut(cut));
+        let [wx, wy, wz] = self.w.map(|c| if c.is_empty() { (c, &mut [][..]) } else { c.split_at_mut(cut) });
         (
-            Self { touched: ta, base: self.base, f: [fx.0, fy.0, fz.0], v: [vx.0, vy.0, vz.0] },
-            Self { touched: tb, base: self.base + cut, f: [fx.1, fy.1, fz.1], v: [vx.1, vy.1, vz.1] },
+            Self { touched: ta, base: self.base, f: [fx.0, fy.0, fz.0], v: [vx.0, vy.0, vz.0], w: [wx.0, wy.0, wz.0] },
+            Self {
+                touched: tb,
+                base: self.base + cut,
+                f: [fx.1, fy.1, fz.1],
+                v: [vx.1, vy.1, vz.1],
+                w: [wx.1, wy.1, wz.1],
+            },
         )
     }
 }
@@ -44,23 +53,37 @@ impl Split for Kicked<'_> {
 /// forces (in the order of its partners' ids, so the sum does not depend on storage
 /// order) and kicks its velocity by f dt / m. Particles with no candidate pair keep the
 /// zero force the rebuild gave them.
+///
+/// With friction (the list carries `torque`), it also sums each particle's torque
+/// R (n × F_t) in the same order and kicks its spin by T dt / I, I = (2/5) m R² for a
+/// solid sphere.
 pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
+    if list.tangential {
+        contact_kick_with::<true>(p, list, dt);
+    } else {
+        contact_kick_with::<false>(p, list, dt);
+    }
+}
+
+fn contact_kick_with<const SPIN: bool>(p: &mut Particles, list: &NeighbourList, dt: f64) {
     let whole = Kicked {
         touched: &list.touched,
         base: 0,
         f: [&mut p.fx, &mut p.fy, &mut p.fz],
         v: [&mut p.vx, &mut p.vy, &mut p.vz],
+        w: [&mut p.wx, &mut p.wy, &mut p.wz],
     };
-    let inv_mass = &p.inv_mass;
+    let (inv_mass, radius) = (&p.inv_mass, &p.radius);
     split_reduce(
         whole,
         Grain::Pair,
         &|_, part: Kicked<'_>| {
-            let Kicked { touched, base, f: [fx, fy, fz], v: [vx, vy, vz] } = part;
+            let Kicked { touched, base, f: [fx, fy, fz], v: [vx, vy, vz], w: [wx, wy, wz] } = part;
             for &slot in touched {
                 let slot = slot as usize;
                 let (first, last) = (list.ref_start[slot] as usize, list.ref_start[slot + 1] as usize);
                 let mut sum = [0.0f64; 3];
+                let mut moment = [0.0f64; 3];
                 for &r in &list.refs[first..last] {
                     let pair = (r >> 1) as usize;
                     if list.contact[pair] & HAS_FORCE != 0 {
@@ -70,6 +93,11 @@ pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
                         let flip = u64::from(r & 1 == 0) << 63;
                         let g = list.pair_force[pair].force.map(|c| f64::from_bits(c.to_bits() ^ flip));
                         sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
+                        if SPIN {
+                            // Both sides turn the same way about n × F_t (see `pair`).
+                            let c = list.torque[pair];
+                            moment = [moment[0] + c[0], moment[1] + c[1], moment[2] + c[2]];
+                        }
                     }
                 }
                 let w = inv_mass[slot] * dt;
@@ -80,6 +108,13 @@ pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
                 vx[k] += sum[0] * w;
                 vy[k] += sum[1] * w;
                 vz[k] += sum[2] * w;
+                if SPIN {
+                    // T dt / I = R (Σ n × F_t) dt / ((2/5) m R²).
+                    let spin_kick = 2.5 * inv_mass[slot] * dt / radius[slot];
+                    wx[k] += moment[0] * spin_kick;
+                    wy[k] += moment[1] * spin_kick;
+                    wz[k] += moment[2] * spin_kick;
+                }
             }
         },
         &|(), ()| (),

@@ -270,12 +270,19 @@ pub fn gather_active(
     sub_list.pair_j.clear();
     sub_list.contact.clear();
     sub_list.pair_force.clear();
+    sub_list.tangential = list.tangential;
+    sub_list.shear.clear();
+    sub_list.torque.clear();
     for &k in pairs {
         let k = k as usize;
         sub_list.pair_i.push(local_slot[list.pair_i[k] as usize]);
         sub_list.pair_j.push(local_slot[list.pair_j[k] as usize]);
         sub_list.contact.push(list.contact[k]);
         sub_list.pair_force.push(list.pair_force[k]);
+        if list.tangential {
+            sub_list.shear.push(list.shear[k]);
+            sub_list.torque.push(list.torque[k]);
+        }
     }
     sub_list.ref_start.clear();
     sub_list.refs.clear();
@@ -302,7 +309,7 @@ pub fn gather_active(
 
 /// Writes what sub-steps changed in `sub` and `sub_list` (gathered by [`gather_active`]
 /// from the same `active` and `pairs`) back into `p` and `list`: positions, velocities,
-/// contact forces, and each pair's contact bits and force.
+/// contact forces and spin, and each pair's contact bits, force and tangential state.
 pub fn scatter_active(
     sub: &Particles,
     sub_list: &NeighbourList,
@@ -315,6 +322,10 @@ pub fn scatter_active(
     for (l, &k) in pairs.iter().enumerate() {
         list.contact[k as usize] = sub_list.contact[l];
         list.pair_force[k as usize] = sub_list.pair_force[l];
+        if list.tangential {
+            list.shear[k as usize] = sub_list.shear[l];
+            list.torque[k as usize] = sub_list.torque[l];
+        }
     }
 }
 

@@ -62,6 +62,13 @@ pub struct NeighbourList {
     pub ref_x: Vec<f32>,
     pub ref_y: Vec<f32>,
     pub ref_z: Vec<f32>,
+    /// Whether pairs carry a tangential part (friction): then `shear` and `torque` have
+    /// an entry per pair, else they are empty.
+    pub tangential: bool,
+    /// Tangential displacement ξ of each pair in contact [m] (zero out of contact).
+    pub shear: Vec<[f64; 3]>,
+    /// n × F_t on the pair's i [N]: each side's torque is its radius times this.
+    pub torque: Vec<[f64; 3]>,
 }
 
 impl NeighbourList {
@@ -85,6 +92,12 @@ impl NeighbourList {
         self.contact.resize(self.pair_i.len(), 0);
         self.pair_force.clear();
         self.pair_force.resize(self.pair_i.len(), PairForce::default());
+        if self.tangential {
+            for column in [&mut self.shear, &mut self.torque] {
+                column.clear();
+                column.resize(self.pair_i.len(), [0.0; 3]);
+            }
+        }
         // The contact kick skips particles outside every pair, so their force must read
         // zero (it already does unless a contact ended farther away than the cutoff).
         // Particles with pairs keep theirs: the dashpot's velocity predictor uses it.
@@ -205,8 +218,24 @@ impl NeighbourList {
     /// Heap bytes held, for memory reports.
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
-        let Self { pair_i, pair_j, contact, pair_force, ref_start, refs, touched, ref_x, ref_y, ref_z } = self;
+        let Self {
+            pair_i,
+            pair_j,
+            contact,
+            pair_force,
+            ref_start,
+            refs,
+            touched,
+            ref_x,
+            ref_y,
+            ref_z,
+            tangential: _,
+            shear,
+            torque,
+        } = self;
         [pair_i, pair_j, ref_start, refs, touched].into_iter().map(crate::heap_bytes).sum::<usize>()
+            + crate::heap_bytes(shear)
+            + crate::heap_bytes(torque)
             + crate::heap_bytes(contact)
             + crate::heap_bytes(pair_force)
             + [ref_x, ref_y, ref_z].into_iter().map(crate::heap_bytes).sum::<usize>()

@@ -3,7 +3,7 @@
 //! Each pair's force is computed once and stored as the force on its `j`; the
 //! integrator gives `i` exactly its negation, so Newton's third law holds to the bit.
 
-use crate::contact::{effective_mass, effective_radius, Cohesion, ContactLaw, NormalLaw};
+use crate::contact::{effective_mass, effective_radius, Cohesion, ContactLaw, NormalLaw, Tangential};
 use crate::fork_join::{split_reduce, Grain, Split};
 use crate::neighbours::{NeighbourList, PairForce, HAS_FORCE, IN_CONTACT, WAS_IN_CONTACT};
 use crate::{Particles, PeriodicBox};
@@ -97,6 +97,18 @@ struct PairOut<'a> {
     pair_j: &'a [u32],
     contact: &'a mut [u8],
     force: &'a mut [PairForce],
+    /// Empty without friction.
+    shear: &'a mut [[f64; 3]],
+    torque: &'a mut [[f64; 3]],
+}
+
+/// `column` cut at `mid`, or two empty halves when it is empty (an absent column).
+fn split_optional<T>(column: &mut [T], mid: usize) -> (&mut [T], &mut [T]) {
+    if column.is_empty() {
+        (&mut [], &mut [])
+    } else {
+        column.split_at_mut(mid)
+    }
 }
 
 impl Split for PairOut<'_> {
@@ -108,9 +120,11 @@ impl Split for PairOut<'_> {
         let (ja, jb) = self.pair_j.split_at(mid);
         let (ca, cb) = self.contact.split_at_mut(mid);
         let (fa, fb) = self.force.split_at_mut(mid);
+        let (sa, sb) = split_optional(self.shear, mid);
+        let (ta, tb) = split_optional(self.torque, mid);
         (
-            Self { pair_i: ia, pair_j: ja, contact: ca, force: fa },
-            Self { pair_i: ib, pair_j: jb, contact: cb, force: fb },
+            Self { pair_i: ia, pair_j: ja, contact: ca, force: fa, shear: sa, torque: ta },
+            Self { pair_i: ib, pair_j: jb, contact: cb, force: fb, shear: sb, torque: tb },
         )
     }
 }
@@ -130,16 +144,29 @@ impl Split for PairOut<'_> {
 /// rule for a step function. Without it a jump is felt for a whole step or not at all,
 /// depending on where contact begins within a step, which moved the capture speed by
 /// several percent at dt = t_c/70.
-pub fn pair_forces<N: NormalLaw, C: Cohesion>(
+///
+/// With a tangential law (`T::ACTIVE`), pairs in contact also get a tangential force,
+/// kept in `force` with the normal one, and `torque`'s n × F_t; pairs out of contact
+/// have their tangential displacement reset. `list.tangential` must be set.
+pub fn pair_forces<N: NormalLaw, C: Cohesion, T: Tangential>(
     law: &ContactLaw<N, C>,
+    tangential: &T,
     bx: &PeriodicBox,
     p: &Particles,
     list: &mut NeighbourList,
     dt: f64,
 ) -> PairSummary {
+    debug_assert_eq!(T::ACTIVE, list.tangential, "the list carries tangential state exactly when the law has it");
+    debug_assert!(!T::ACTIVE || p.spins(), "a tangential law needs the spin columns");
     let half_dt = 0.5 * dt;
-    let whole =
-        PairOut { pair_i: &list.pair_i, pair_j: &list.pair_j, contact: &mut list.contact, force: &mut list.pair_force };
+    let whole = PairOut {
+        pair_i: &list.pair_i,
+        pair_j: &list.pair_j,
+        contact: &mut list.contact,
+        force: &mut list.pair_force,
+        shear: &mut list.shear,
+        torque: &mut list.torque,
+    };
     split_reduce(
         whole,
         Grain::Pair,
@@ -148,7 +175,12 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
             for k in 0..part.pair_i.len() {
                 let (i, j) = (part.pair_i[k] as usize, part.pair_j[k] as usize);
                 let pair = (offset + k) as u32;
-                evaluate(law, bx, p, i, j, dt, half_dt, pair, &mut part.contact[k], &mut part.force[k], &mut summary);
+                let out = Out {
+                    contact: &mut part.contact[k],
+                    force: &mut part.force[k],
+                    shear: if T::ACTIVE { Some((&mut part.shear[k], &mut part.torque[k])) } else { None },
+                };
+                evaluate(law, tangential, bx, p, i, j, dt, half_dt, pair, out, &mut summary);
             }
             summary
         },
@@ -156,12 +188,21 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion>(
     )
 }
 
+/// What one pair's evaluation writes.
+struct Out<'a> {
+    contact: &'a mut u8,
+    force: &'a mut PairForce,
+    /// The tangential displacement and n × F_t, with friction.
+    shear: Option<(&'a mut [f64; 3], &'a mut [f64; 3])>,
+}
+
 /// One pair's evaluation: its contact bits shift, its force when it has one, and the
 /// summary's maxima and counts.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn evaluate<N: NormalLaw, C: Cohesion>(
+fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
     law: &ContactLaw<N, C>,
+    tangential: &T,
     bx: &PeriodicBox,
     p: &Particles,
     i: usize,
@@ -169,10 +210,10 @@ fn evaluate<N: NormalLaw, C: Cohesion>(
     dt: f64,
     half_dt: f64,
     pair: u32,
-    contact: &mut u8,
-    force: &mut PairForce,
+    out: Out<'_>,
     summary: &mut PairSummary,
 ) {
+    let Out { contact, force, mut shear } = out;
     let state = pair_state(p, bx, i, j);
     let was = (*contact & IN_CONTACT) << 1;
     let touching = state.overlap > 0.0;
@@ -201,7 +242,14 @@ fn evaluate<N: NormalLaw, C: Cohesion>(
         } else {
             law.normal_force(state.overlap, normal_speed, r_eff, m_eff)
         };
-        *force = PairForce { force: [fn_ * n[0], fn_ * n[1], fn_ * n[2]], normal_speed };
+        let mut f = [fn_ * n[0], fn_ * n[1], fn_ * n[2]];
+        if let (Some((shear, torque)), true) = (shear.as_mut(), touching) {
+            let ft = tangential_force(law, tangential, p, i, j, n, fn_, state.overlap, r_eff, m_eff, dt, shear);
+            // The force on j is the normal one less i's tangential force.
+            f = [f[0] - ft[0], f[1] - ft[1], f[2] - ft[2]];
+            **torque = cross(n, ft);
+        }
+        *force = PairForce { force: f, normal_speed };
         bits = HAS_FORCE;
         if touching {
             // The health check's measure: a root, a division and a compare per contact,
@@ -223,8 +271,50 @@ fn evaluate<N: NormalLaw, C: Cohesion>(
         summary.contacts += 1;
         bits |= IN_CONTACT;
     }
+    if let (Some((shear, torque)), false) = (shear, touching) {
+        // Out of contact the displacement is forgotten: a new contact starts unstrained.
+        *shear = [0.0; 3];
+        *torque = [0.0; 3];
+    }
     summary.changes += u32::from(((bits & IN_CONTACT) << 1) != was);
     *contact = was | bits;
+}
+
+/// The tangential force on i of a pair in contact (see [`Tangential::force`]): the slip
+/// of i's contact point relative to j's, v_i - v_j + (R_i ω_i + R_j ω_j) × n, without its
+/// normal part, and the Coulomb limit on the spring-dashpot's normal load (cohesion's
+/// pull presses the contact as a load does, so it is added back to the net force).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn tangential_force<N: NormalLaw, C: Cohesion, T: Tangential>(
+    law: &ContactLaw<N, C>,
+    tangential: &T,
+    p: &Particles,
+    i: usize,
+    j: usize,
+    n: [f64; 3],
+    normal_force: f64,
+    overlap: f64,
+    r_eff: f64,
+    m_eff: f64,
+    dt: f64,
+    shear: &mut [f64; 3],
+) -> [f64; 3] {
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let spin = [ri * p.wx[i] + rj * p.wx[j], ri * p.wy[i] + rj * p.wy[j], ri * p.wz[i] + rj * p.wz[j]];
+    let turn = cross(spin, n);
+    let v = [p.vx[i] - p.vx[j] + turn[0], p.vy[i] - p.vy[j] + turn[1], p.vz[i] - p.vz[j] + turn[2]];
+    let along = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
+    let slip = [v[0] - along * n[0], v[1] - along * n[1], v[2] - along * n[2]];
+    let load = if C::ACTIVE { normal_force + law.cohesion.force_in_contact(r_eff) } else { normal_force };
+    tangential.force(shear, n, slip, load, overlap, r_eff, m_eff, dt)
+}
+
+/// a × b.
+#[inline(always)]
+#[must_use]
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 /// True when a pair's contact began at the last evaluation.

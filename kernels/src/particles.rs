@@ -29,6 +29,10 @@ pub struct Particles {
     pub ax: Vec<f64>,
     pub ay: Vec<f64>,
     pub az: Vec<f64>,
+    /// Angular velocity [rad/s]; empty without friction (nothing else turns a sphere).
+    pub wx: Vec<f64>,
+    pub wy: Vec<f64>,
+    pub wz: Vec<f64>,
 }
 
 impl Particles {
@@ -52,6 +56,23 @@ impl Particles {
             ax: Vec::new(),
             ay: Vec::new(),
             az: Vec::new(),
+            wx: Vec::new(),
+            wy: Vec::new(),
+            wz: Vec::new(),
+        }
+    }
+
+    /// Whether the particles carry angular velocity.
+    #[must_use]
+    pub fn spins(&self) -> bool {
+        !self.wx.is_empty()
+    }
+
+    /// Gives every particle an angular velocity of zero, if it has none yet.
+    pub fn enable_spin(&mut self) {
+        let n = self.len();
+        for column in [&mut self.wx, &mut self.wy, &mut self.wz] {
+            column.resize(n, 0.0);
         }
     }
 
@@ -81,6 +102,11 @@ impl Particles {
         self.radius.push(radius);
         self.inv_mass.push(1.0 / mass);
         self.id.push(id);
+        if self.spins() {
+            for column in [&mut self.wx, &mut self.wy, &mut self.wz] {
+                column.push(0.0);
+            }
+        }
     }
 
     /// Every f64 column, so that code which must touch all of them (permute, checks)
@@ -105,8 +131,8 @@ impl Particles {
     /// (a new one fails to compile until it is counted).
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
-        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id, ax, ay, az } = self;
-        [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, ax, ay, az]
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id, ax, ay, az, wx, wy, wz } = self;
+        [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, ax, ay, az, wx, wy, wz]
             .into_iter()
             .map(crate::heap_bytes)
             .sum::<usize>()
@@ -121,9 +147,9 @@ impl Particles {
         assert_eq!(order.len(), self.len(), "permutation length must equal particle count");
         scratch.resize(order.len(), 0.0);
         let n = order.len();
-        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id: _, ax, ay, az } = self;
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id: _, ax, ay, az, wx, wy, wz } = self;
         let state = [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass];
-        let external = [ax, ay, az].into_iter().filter(|c| c.len() == n);
+        let external = [ax, ay, az, wx, wy, wz].into_iter().filter(|c| c.len() == n);
         for column in state.into_iter().chain(external) {
             for (dst, &src) in scratch.iter_mut().zip(order) {
                 *dst = column[src as usize];
@@ -143,7 +169,7 @@ impl Particles {
     /// Sets `out` to the particles at `slots`, in that order: every column, the held gas
     /// acceleration where there is one.
     pub fn gather_into(&self, slots: &[u32], out: &mut Self) {
-        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id, ax, ay, az } = self;
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass, id, ax, ay, az, wx, wy, wz } = self;
         let state = [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass];
         let into = [
             &mut out.x,
@@ -162,7 +188,9 @@ impl Particles {
             pick(column, slots, picked);
         }
         pick(id, slots, &mut out.id);
-        for (column, picked) in [(ax, &mut out.ax), (ay, &mut out.ay), (az, &mut out.az)] {
+        let optional = [(ax, &mut out.ax), (ay, &mut out.ay), (az, &mut out.az)];
+        let spin = [(wx, &mut out.wx), (wy, &mut out.wy), (wz, &mut out.wz)];
+        for (column, picked) in optional.into_iter().chain(spin) {
             if column.is_empty() {
                 picked.clear();
             } else {
@@ -171,12 +199,13 @@ impl Particles {
         }
     }
 
-    /// Writes back what a step changes (positions, velocities, contact forces) of `sub`,
-    /// gathered from `slots` by [`Particles::gather_into`].
+    /// Writes back what a step changes (positions, velocities, contact forces, spin) of
+    /// `sub`, gathered from `slots` by [`Particles::gather_into`].
     pub fn scatter_from(&mut self, sub: &Self, slots: &[u32]) {
-        let Self { x, y, z, vx, vy, vz, fx, fy, fz, .. } = self;
+        let Self { x, y, z, vx, vy, vz, fx, fy, fz, wx, wy, wz, .. } = self;
         let changed = [&sub.x, &sub.y, &sub.z, &sub.vx, &sub.vy, &sub.vz, &sub.fx, &sub.fy, &sub.fz];
-        for (column, values) in [x, y, z, vx, vy, vz, fx, fy, fz].into_iter().zip(changed) {
+        let spin = [(wx, &sub.wx), (wy, &sub.wy), (wz, &sub.wz)].into_iter().filter(|(c, _)| !c.is_empty());
+        for (column, values) in [x, y, z, vx, vy, vz, fx, fy, fz].into_iter().zip(changed).chain(spin) {
             for (&value, &s) in values.iter().zip(slots) {
                 column[s as usize] = value;
             }

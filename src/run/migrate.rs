@@ -8,6 +8,8 @@
 //!   count per direction. Today's keeps them apart; the old sum is carried as the lower
 //!   tail (only the tails' sum enters the densities and sample counts, so no result
 //!   changes), as `riser analyze` reads the old fluctuations.csv.
+//! - Schema 4 (before 2026-12-22): no spin columns and no tangential displacement per
+//!   contact; every run before was frictionless, so they are empty and zero.
 
 use super::state::{ContactState, GasSnapshot, SeriesState, SimState, STATE_SCHEMA};
 use crate::analysis::diagnostics::{DiagnosticsState, FluctuationHistogram, ImpactSet};
@@ -32,6 +34,79 @@ struct DiagnosticsStateV3 {
     window_samples: u64,
 }
 
+/// A contact before schema 5: no tangential displacement.
+#[derive(Archive, Deserialize)]
+struct ContactStateV4 {
+    lower_id: u64,
+    higher_id: u64,
+    onset_step: u64,
+    onset_time: f64,
+    impact_speed: f64,
+}
+
+impl From<ContactStateV4> for ContactState {
+    fn from(c: ContactStateV4) -> Self {
+        Self {
+            lower_id: c.lower_id,
+            higher_id: c.higher_id,
+            onset_step: c.onset_step,
+            onset_time: c.onset_time,
+            impact_speed: c.impact_speed,
+            shear: [0.0; 3],
+        }
+    }
+}
+
+#[derive(Archive, Deserialize)]
+struct SimStateV4 {
+    step: u64,
+    time: f64,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    vz: Vec<f64>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    fz: Vec<f64>,
+    radius: Vec<f64>,
+    inv_mass: Vec<f64>,
+    contacts: Vec<ContactStateV4>,
+    collisions: u64,
+    series: SeriesState,
+    gas: Option<GasSnapshot>,
+    diagnostics: DiagnosticsState,
+}
+
+impl From<SimStateV4> for SimState {
+    fn from(s: SimStateV4) -> Self {
+        Self {
+            step: s.step,
+            time: s.time,
+            x: s.x,
+            y: s.y,
+            z: s.z,
+            vx: s.vx,
+            vy: s.vy,
+            vz: s.vz,
+            fx: s.fx,
+            fy: s.fy,
+            fz: s.fz,
+            radius: s.radius,
+            inv_mass: s.inv_mass,
+            wx: Vec::new(),
+            wy: Vec::new(),
+            wz: Vec::new(),
+            contacts: s.contacts.into_iter().map(ContactState::from).collect(),
+            collisions: s.collisions,
+            series: s.series,
+            gas: s.gas,
+            diagnostics: s.diagnostics,
+        }
+    }
+}
+
 #[derive(Archive, Deserialize)]
 struct SimStateV3 {
     step: u64,
@@ -47,14 +122,14 @@ struct SimStateV3 {
     fz: Vec<f64>,
     radius: Vec<f64>,
     inv_mass: Vec<f64>,
-    contacts: Vec<ContactState>,
+    contacts: Vec<ContactStateV4>,
     collisions: u64,
     series: SeriesState,
     gas: Option<GasSnapshot>,
     diagnostics: DiagnosticsStateV3,
 }
 
-impl From<SimStateV3> for SimState {
+impl From<SimStateV3> for SimStateV4 {
     fn from(s: SimStateV3) -> Self {
         let f = s.diagnostics.fluctuations;
         Self {
@@ -105,7 +180,13 @@ pub fn current_layout(checkpoint: &Checkpoint) -> Result<Option<rkyv::util::Alig
     let state: SimState = match found {
         3 => {
             let archived = checkpoint.access::<ArchivedSimStateV3>(3)?;
-            rkyv::deserialize::<SimStateV3, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?.into()
+            let v3 =
+                rkyv::deserialize::<SimStateV3, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?;
+            SimStateV4::from(v3).into()
+        }
+        4 => {
+            let archived = checkpoint.access::<ArchivedSimStateV4>(4)?;
+            rkyv::deserialize::<SimStateV4, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?.into()
         }
         _ => {
             return Err(CheckpointError::WrongSchema {

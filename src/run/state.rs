@@ -13,8 +13,9 @@ use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};
 
 /// Layout version of [`SimState`]; bump on any change to it. 2: gas fields; 3: diagnostics;
-/// 4: the fluctuation histogram counts its two tails apart.
-pub const STATE_SCHEMA: u32 = 4;
+/// 4: the fluctuation histogram counts its two tails apart; 5: spin and each contact's
+/// tangential displacement (friction).
+pub const STATE_SCHEMA: u32 = 5;
 
 /// The gas phase's evolving fields (cell-indexed, see `riser_kernels::gas::flow`).
 #[derive(Archive, Serialize, Deserialize, Clone, Debug, PartialEq)]
@@ -37,6 +38,8 @@ pub struct ContactState {
     pub onset_step: u64,
     pub onset_time: f64,
     pub impact_speed: f64,
+    /// Tangential displacement [m] (zero without friction).
+    pub shear: [f64; 3],
 }
 
 /// Where the run's time series stands.
@@ -67,6 +70,10 @@ pub struct SimState {
     pub fz: Vec<f64>,
     pub radius: Vec<f64>,
     pub inv_mass: Vec<f64>,
+    /// Angular velocity [rad/s]; empty without friction.
+    pub wx: Vec<f64>,
+    pub wy: Vec<f64>,
+    pub wz: Vec<f64>,
     /// Active contacts in key order.
     pub contacts: Vec<ContactState>,
     /// Collisions since the run began.
@@ -84,7 +91,7 @@ impl SimState {
     pub fn capture(sim: &Simulation, series: SeriesState, diagnostics: &DiagnosticsState) -> Self {
         let slots = sim.slots_by_id();
         let p = sim.particles();
-        let (clock, history) = (sim.clock(), sim.history());
+        let (clock, history) = (sim.clock(), sim.history_as_it_stands());
         let column = |c: &[f64]| slots.iter().map(|&k| c[k as usize]).collect::<Vec<f64>>();
         Self {
             step: clock.step,
@@ -100,6 +107,9 @@ impl SimState {
             fz: column(&p.fz),
             radius: column(&p.radius),
             inv_mass: column(&p.inv_mass),
+            wx: column(&p.wx),
+            wy: column(&p.wy),
+            wz: column(&p.wz),
             contacts: history
                 .iter()
                 .map(|(&(lower_id, higher_id), r)| ContactState {
@@ -108,6 +118,7 @@ impl SimState {
                     onset_step: r.onset_step,
                     onset_time: r.onset_time,
                     impact_speed: r.impact_speed,
+                    shear: history.shear((lower_id, higher_id)),
                 })
                 .collect(),
             collisions: history.collisions,
@@ -230,9 +241,28 @@ impl ArchivedSimState {
             let what = format!("as many entries as x ({n})");
             require(column.len() == n, || format!("length of {name}"), column.len(), &what)?;
         }
-        for (name, column) in
-            [("vx", &self.vx), ("vy", &self.vy), ("vz", &self.vz), ("fx", &self.fx), ("fy", &self.fy), ("fz", &self.fz)]
-        {
+        for (name, column) in [("wx", &self.wx), ("wy", &self.wy), ("wz", &self.wz)] {
+            let what = format!("as many entries as x ({n}), or none (no friction)");
+            require(column.len() == n || column.is_empty(), || format!("length of {name}"), column.len(), &what)?;
+        }
+        let spin_lengths = [self.wx.len(), self.wy.len(), self.wz.len()];
+        require(
+            spin_lengths.iter().all(|&l| l == spin_lengths[0]),
+            || "lengths of wx, wy, wz".into(),
+            format!("{spin_lengths:?}"),
+            "all three equal",
+        )?;
+        for (name, column) in [
+            ("vx", &self.vx),
+            ("vy", &self.vy),
+            ("vz", &self.vz),
+            ("fx", &self.fx),
+            ("fy", &self.fy),
+            ("fz", &self.fz),
+            ("wx", &self.wx),
+            ("wy", &self.wy),
+            ("wz", &self.wz),
+        ] {
             for (k, v) in column.iter().enumerate() {
                 let v = v.to_native();
                 require(v.is_finite(), || format!("{name}[{k}]"), v, "a finite number")?;
@@ -265,6 +295,10 @@ impl ArchivedSimState {
             require(t.is_finite() && t >= 0.0, || format!("contacts[{k}].onset_time"), t, "a finite time >= 0 s")?;
             let v = c.impact_speed.to_native();
             require(v.is_finite() && v >= 0.0, || format!("contacts[{k}].impact_speed"), v, "a finite speed >= 0 m/s")?;
+            for (a, s) in c.shear.iter().enumerate() {
+                let s = s.to_native();
+                require(s.is_finite(), || format!("contacts[{k}].shear[{a}]"), s, "a finite displacement in m")?;
+            }
         }
         if let Some(g) = self.gas.as_ref() {
             let cells = g.pressure.len();
@@ -332,9 +366,13 @@ impl ArchivedSimState {
         // Not the clock against this scene's dt: a study may continue a state with
         // another time step (`riser tradeoff --from`).
         self.check_alone().and_then(|()| self.check_fits(&scene)).map_err(SimError::BadState)?;
+        let mut history = ContactHistory::restored(self.contacts(), self.collisions.to_native());
+        for c in self.contacts.iter() {
+            history.set_shear((c.lower_id.to_native(), c.higher_id.to_native()), c.shear.map(|s| s.to_native()));
+        }
         let parts = RestoredParts {
             particles: self.particles(),
-            history: ContactHistory::restored(self.contacts(), self.collisions.to_native()),
+            history,
             clock: Clock { step: self.step.to_native(), time: self.time.to_native() },
             gas: self.gas_state(),
         };
@@ -361,6 +399,9 @@ impl ArchivedSimState {
             ax: Vec::new(),
             ay: Vec::new(),
             az: Vec::new(),
+            wx: column(&self.wx),
+            wy: column(&self.wy),
+            wz: column(&self.wz),
         }
     }
 

@@ -62,7 +62,7 @@ impl fmt::Display for Number {
     }
 }
 
-pub use riser_kernels::contact::{CohesionSpec, NormalLawSpec};
+pub use riser_kernels::contact::{CohesionSpec, Friction, NormalLawSpec};
 
 /// How the DEM step was set.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +96,8 @@ pub struct Scene {
     pub normal_law: NormalLawSpec,
     /// Cohesion, if any: the square force F_c, or van der Waals.
     pub cohesion: Option<CohesionSpec>,
+    /// The tangential law: `Friction::None` for the paper's frictionless grains.
+    pub friction: Friction,
     /// Uniform gravity [m/s²], if any.
     pub gravity: Option<[f64; 3]>,
     pub dt: f64,

@@ -72,6 +72,7 @@ pub struct SceneFile {
     pub domain: Domain,
     pub contact: Contact,
     pub cohesion: Option<Cohesion>,
+    pub friction: Option<Friction>,
     pub gravity: Option<Gravity>,
     pub gas: Option<Gas>,
     pub time: Time,
@@ -175,6 +176,23 @@ pub struct Cohesion {
     pub inner_cutoff: Option<Length>,
     pub outer_cutoff: Option<Length>,
     pub asperities: Option<Length>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FrictionModel {
+    Mindlin,
+    LinearHistory,
+}
+
+/// `[friction]`: the tangential spring (Mindlin's from the Hertz contact's E and ν, or a
+/// linear one of `stiffness` N/m) and the Coulomb `coefficient`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Friction {
+    pub model: FrictionModel,
+    pub coefficient: f64,
+    pub stiffness: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

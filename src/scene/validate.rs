@@ -10,7 +10,7 @@ use super::{
     DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL, SCENE_FORMAT,
     STANDARD_GRAVITY,
 };
-use riser_kernels::contact::VanDerWaals;
+use riser_kernels::contact::{Friction, VanDerWaals};
 
 fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> {
     if v.is_finite() && v > 0.0 {
@@ -90,6 +90,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
     let p = particles(&raw.particles, &raw.domain, folder)?;
     let (restitution, normal_law) = contact(&raw.contact, p.density * p.particle_volume)?;
     let cohesion = cohesion(raw.cohesion.as_ref(), p.density * p.particle_volume, p.diameter)?;
+    let friction = friction(raw.friction.as_ref(), restitution, normal_law)?;
     let gravity = gravity(raw.gravity.as_ref())?;
     let t = &raw.time;
     if !(t.duration.is_finite() && t.duration >= 0.0) {
@@ -109,6 +110,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
         restitution,
         normal_law,
         cohesion,
+        friction,
         gravity,
         dt: 0.0,
         dt_rule: TimeStepRule::Absolute,
@@ -432,6 +434,49 @@ fn contact(c: &raw::Contact, mass: f64) -> Result<(f64, NormalLawSpec), SceneErr
         }
     };
     Ok((restitution, normal_law))
+}
+
+/// `[friction]`: Mindlin's no-slip spring (E and ν of the Hertz contact) or a linear one
+/// (`stiffness` [N/m]; with a linear normal spring it defaults to 2/7 of its stiffness, the
+/// ratio that gives the tangential and normal oscillations one period for spheres), and
+/// the Coulomb coefficient μ in [0, 10].
+fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) -> Result<Friction, SceneError> {
+    use riser_kernels::contact::{Coulomb, LinearShear, Mindlin};
+    let Some(f) = f else { return Ok(Friction::None) };
+    let mu = within("friction.coefficient", f.coefficient, 0.0, 10.0, "")?;
+    match f.model {
+        raw::FrictionModel::Mindlin => {
+            if f.stiffness.is_some() {
+                return Err(invalid(
+                    "friction.stiffness",
+                    "(given)",
+                    "is for model = \"linear_history\"; Mindlin's spring follows from the contact's E and nu",
+                ));
+            }
+            let NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, .. } = normal else {
+                return Err(invalid(
+                    "friction.model",
+                    "\"mindlin\"",
+                    "needs contact.model = \"hertz\" (its E and nu); with a linear contact use \"linear_history\"",
+                ));
+            };
+            Ok(Friction::Mindlin(Coulomb::new(mu, Mindlin::same_material(youngs_modulus, poisson_ratio), restitution)))
+        }
+        raw::FrictionModel::LinearHistory => {
+            let stiffness = match (f.stiffness, normal) {
+                (Some(k), _) => positive("friction.stiffness", k, "stiffness in N/m")?,
+                (None, NormalLawSpec::Linear { stiffness }) => stiffness * 2.0 / 7.0,
+                (None, NormalLawSpec::Hertz { .. }) => {
+                    return Err(invalid(
+                        "friction.stiffness",
+                        "(missing)",
+                        "model = \"linear_history\" with a Hertz contact needs the tangential stiffness in N/m",
+                    ))
+                }
+            };
+            Ok(Friction::LinearHistory(Coulomb::new(mu, LinearShear { stiffness }, restitution)))
+        }
+    }
 }
 
 /// `[cohesion]`: the square force F_c [N], or van der Waals (Hamaker constant and cut-offs,

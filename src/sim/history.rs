@@ -42,6 +42,9 @@ pub struct EndedContact {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactHistory {
     active: BTreeMap<PairKey, ContactRecord>,
+    /// Tangential displacement of the active contacts that have one (friction), as the
+    /// neighbour list last left them: what a rebuild or a restart hands on.
+    shear: BTreeMap<PairKey, [f64; 3]>,
     /// Collisions (contact onsets) since the run began.
     pub collisions: u64,
 }
@@ -88,20 +91,41 @@ impl ContactHistory {
 
     /// Closes a contact at simulated time `time`.
     pub fn end(&mut self, pair: PairKey, time: f64, events: &mut StepEvents) {
+        self.shear.remove(&pair);
         if let Some(record) = self.active.remove(&pair) {
             events.ended.push(EndedContact { pair, record, duration: time - record.onset_time });
+        }
+    }
+
+    /// The tangential displacement of contact `pair` [m] (zero when it has none).
+    #[must_use]
+    pub fn shear(&self, pair: PairKey) -> [f64; 3] {
+        self.shear.get(&pair).copied().unwrap_or([0.0; 3])
+    }
+
+    /// Keeps the tangential displacement of active contact `pair` (a zero one is not
+    /// stored).
+    pub fn set_shear(&mut self, pair: PairKey, shear: [f64; 3]) {
+        debug_assert!(self.active.contains_key(&pair), "only active contacts carry a displacement");
+        if shear == [0.0; 3] {
+            self.shear.remove(&pair);
+        } else {
+            self.shear.insert(pair, shear);
         }
     }
 
     /// A history from saved contacts (in any order) and its collision total.
     #[must_use]
     pub fn restored(contacts: impl IntoIterator<Item = (PairKey, ContactRecord)>, collisions: u64) -> Self {
-        Self { active: contacts.into_iter().collect(), collisions }
+        Self { active: contacts.into_iter().collect(), collisions, ..Self::default() }
     }
 
     /// Approximate heap bytes (B-tree nodes hold up to 11 entries plus links).
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
-        self.active.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<ContactRecord>()) * 3 / 2
+        (self.active.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<ContactRecord>())
+            + self.shear.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<[f64; 3]>()))
+            * 3
+            / 2
     }
 }

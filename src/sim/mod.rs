@@ -20,12 +20,12 @@ use crate::scene::Scene;
 use crate::sim::gas::GasPhase;
 use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
 use crate::sim::rng::Rng;
-pub use riser_kernels::contact::Law;
+pub use riser_kernels::contact::{Friction, Law};
 use riser_kernels::gas::flow::GasState;
 use riser_kernels::integrate::contact_kick;
 use riser_kernels::neighbours::{Cutoff, IN_CONTACT};
 use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
-use riser_kernels::with_law;
+use riser_kernels::{with_friction, with_law};
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 
 pub use health::{At, Limits, NonFiniteReport, OverlapReport, SimError, StepAdvice, UnresolvedReport};
@@ -87,6 +87,8 @@ pub struct Simulation {
     particles: Particles,
     bx: PeriodicBox,
     law: Law,
+    /// The tangential law (`Friction::None`: frictionless, no spin columns).
+    friction: Friction,
     history: ContactHistory,
     /// Contacts that began and ended in the last step.
     events: StepEvents,
@@ -258,8 +260,9 @@ impl Simulation {
         Self::from_particles(scene, particles)
     }
 
-    /// A simulation of given particles (ids 0..N in any storage order).
-    pub fn from_particles(scene: Scene, particles: Particles) -> Result<Self, SimError> {
+    /// A simulation of given particles (ids 0..N in any storage order). With friction,
+    /// particles without angular velocity columns start without spin.
+    pub fn from_particles(scene: Scene, mut particles: Particles) -> Result<Self, SimError> {
         let n = particles.len();
         let multirate_on = scene.multirate;
         let mut seen = vec![false; n];
@@ -281,6 +284,10 @@ impl Simulation {
             Cutoff::PerPair { beyond_contact: law.reach(0.0) + scene.skin }
         };
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
+        let friction = scene.friction;
+        if friction.is_active() {
+            particles.enable_spin();
+        }
         let mut gas = scene.gas.map(|spec| GasPhase::new(&scene, spec)).transpose().map_err(SimError::Gas)?;
         if let Some(gas) = gas.as_mut() {
             // The ids were checked above to be 0..n once each.
@@ -293,6 +300,7 @@ impl Simulation {
         Ok(Self {
             gas,
             law,
+            friction,
             cutoff,
             list_cutoff,
             scene,
@@ -305,7 +313,7 @@ impl Simulation {
             last_pairs: PairSummary::default(),
             limits: Limits::default(),
             grid,
-            neighbours: NeighbourList::default(),
+            neighbours: NeighbourList { tangential: friction.is_active(), ..NeighbourList::default() },
             needs_rebuild: true,
             slot_of_id: vec![0; n],
             slot_map_valid: false,
@@ -448,7 +456,9 @@ impl Simulation {
         }
         let t1 = Instant::now();
 
-        let summary = with_law!(&self.law, l => pair_forces(l, &self.bx, &self.particles, &mut self.neighbours, dt));
+        let summary = with_law!(&self.law, l => with_friction!(&self.friction, t => {
+            pair_forces(l, t, &self.bx, &self.particles, &mut self.neighbours, dt)
+        }));
         self.last_pairs = summary;
         let t2 = Instant::now();
 
@@ -483,8 +493,13 @@ impl Simulation {
         Ok(())
     }
 
-    /// Sorts, rebuilds the pair list and marks the pairs the history says are in contact.
+    /// Sorts, rebuilds the pair list and marks the pairs the history says are in contact
+    /// (with friction, handing on each contact's tangential displacement through the
+    /// history, by id).
     fn rebuild(&mut self) {
+        if self.friction.is_active() && self.slot_map_valid {
+            Self::keep_shear(&self.neighbours, &self.particles.id, &mut self.history);
+        }
         self.neighbours.rebuild(
             &mut self.grid,
             &mut self.particles,
@@ -504,11 +519,37 @@ impl Simulation {
                 let other = if r & 1 == 1 { list.pair_i[k] } else { list.pair_j[k] };
                 if self.particles.id[other as usize] == b {
                     list.contact[k] = IN_CONTACT;
+                    if list.tangential {
+                        list.shear[k] = self.history.shear((a, b));
+                    }
                 }
             }
         }
         self.needs_rebuild = false;
         self.remap_interval();
+    }
+
+    /// Writes the tangential displacement of every listed pair in contact into `history`.
+    fn keep_shear(list: &NeighbourList, ids: &[u64], history: &mut ContactHistory) {
+        for k in 0..list.pair_count() {
+            if list.contact[k] & IN_CONTACT != 0 {
+                let key = pair_key(ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
+                history.set_shear(key, list.shear[k]);
+            }
+        }
+    }
+
+    /// The contact history with every contact's tangential displacement as it stands
+    /// (what a checkpoint saves); the history itself without friction.
+    #[must_use]
+    pub fn history_as_it_stands(&self) -> std::borrow::Cow<'_, ContactHistory> {
+        if self.friction.is_active() && self.slot_map_valid {
+            let mut history = self.history.clone();
+            Self::keep_shear(&self.neighbours, &self.particles.id, &mut history);
+            std::borrow::Cow::Owned(history)
+        } else {
+            std::borrow::Cow::Borrowed(&self.history)
+        }
     }
 
     fn update_history(&mut self) {

@@ -1,16 +1,18 @@
-//! Normal contact laws for frictionless spheres, composed from a spring-dashpot part
-//! and a cohesion part. A law is a small `Copy` parameter struct plus pure functions;
+//! Contact laws, composed from a normal spring-dashpot part, a cohesion part and,
+//! for grains with friction, a tangential part (`friction`). A law is a small `Copy` parameter struct plus pure functions;
 //! the pair loop (`crate::pair`) is generic over [`ContactLaw`], so a run without
 //! cohesion compiles no cohesion term.
 
 pub mod cohesion;
 pub mod damping;
+pub mod friction;
 pub mod hertz;
 pub mod law;
 pub mod linear;
 
 pub use cohesion::{Cohesion, NoCohesion, SquareForce, VanDerWaals};
 pub use damping::DampingCalibration;
+pub use friction::{Coulomb, Friction, Frictionless, LinearShear, Mindlin, Tangential};
 pub use hertz::Hertz;
 pub use law::{CohesionSpec, Law, NormalLawSpec};
 pub use linear::LinearSpringDashpot;

@@ -1,0 +1,355 @@
+//! Friction: oblique impacts against the rigid-body result in gross sliding (Chung & Ooi
+//! 2011, test 5, for two spheres), the Coulomb bound on every collision's tangential
+//! impulse and energy, and tangential history through a restart, bit for bit.
+
+mod common;
+
+use common::{riser, scratch_dir};
+use proptest::prelude::*;
+use riser::scene::Scene;
+use riser::Simulation;
+use riser_kernels::neighbours::{HAS_FORCE, IN_CONTACT};
+use riser_kernels::Particles;
+
+const D: f64 = 69e-6;
+const DENSITY: f64 = 2500.0;
+
+/// Two grains of the paper's material in a 8 d periodic box, no gravity, no cohesion
+/// unless `cohesion` [N], with friction `model` of coefficient `mu`.
+fn scene(model: &str, mu: f64, restitution: f64, cohesion: Option<f64>) -> Scene {
+    let stiffness = if model == "linear_history" { "stiffness = 30.0\n" } else { "" };
+    let cohesion = cohesion.map_or(String::new(), |f| format!("[cohesion]\nmodel = \"square_force\"\nforce = {f:e}\n"));
+    let text = format!(
+        "format = 1\n[particles]\ndiameter = \"69 um\"\ndensity = 2500.0\ncount = 2\n[box]\nsize = [\"8 d\", \"8 d\", \"8 d\"]\n\
+         [contact]\nmodel = \"hertz\"\nrestitution = {restitution:?}\nyoungs_modulus = 1.0e7\npoisson_ratio = 0.22\n\
+         {cohesion}[friction]\nmodel = \"{model}\"\ncoefficient = {mu:?}\n{stiffness}[time]\ndt = 1.0e-8\nduration = 1.0\n"
+    );
+    Scene::parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+fn mass(radius: f64) -> f64 {
+    DENSITY * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)
+}
+
+/// A pair about to meet along x with relative velocity `relative` (of 0 with respect to
+/// 1; its x part the approach speed), spins `spin`, radii `radii`, centred in the box, or
+/// straddling the seam when `at_seam`.
+fn pair(relative: [f64; 3], spin: [[f64; 3]; 2], radii: [f64; 2], at_seam: bool) -> Particles {
+    let l = 8.0 * D;
+    let centre = if at_seam { 0.2 * radii[0] } else { 0.5 * l };
+    // Close enough that the pair meets with its normal along x (the tangential travel
+    // over the gap tilts it by gap x v_t / (v_n d)).
+    let gap = 1e-4 * D;
+    let x0 = (centre - radii[0] - 0.5 * gap).rem_euclid(l);
+    let x1 = (centre + radii[1] + 0.5 * gap).rem_euclid(l);
+    let (m0, m1) = (mass(radii[0]), mass(radii[1]));
+    // Zero total momentum: each takes its share of the relative velocity.
+    let v0 = relative.map(|v| v * m1 / (m0 + m1));
+    let v1 = relative.map(|v| -v * m0 / (m0 + m1));
+    let mut p = Particles::with_capacity(2);
+    p.push(0, [x0, 0.5 * l, 0.5 * l], v0, radii[0], m0);
+    p.push(1, [x1, 0.5 * l, 0.5 * l], v1, radii[1], m1);
+    p.enable_spin();
+    for (k, w) in spin.iter().enumerate() {
+        (p.wx[k], p.wy[k], p.wz[k]) = (w[0], w[1], w[2]);
+    }
+    p
+}
+
+/// What one collision did, from the state by id before and after, and the force of
+/// every step in contact.
+#[derive(Debug)]
+struct Collision {
+    before: [[f64; 11]; 2],
+    after: [[f64; 11]; 2],
+    /// Σ F_n dt (repulsive positive), Σ |F_t| dt and Σ μ |F_n| dt over the steps in
+    /// contact [N s], each in the contact's frame of its step.
+    normal_impulse: f64,
+    tangential_impulse: f64,
+    /// Σ n × F_t dt with F_t the tangential force on 0 [N s]: each sphere's angular
+    /// momentum changes by its radius times this.
+    turning_impulse: [f64; 3],
+    coulomb_impulse: f64,
+    /// Largest |F_t| / (μ |F_n|) of any step in contact.
+    worst_ratio: f64,
+    steps_in_contact: u64,
+    /// Whether the contact ended (a cohesive pair may stay captured).
+    ended: bool,
+}
+
+/// Each id's (vx, vy, vz, wx, wy, wz, radius, 1/m, x, y, z).
+fn by_id(sim: &Simulation) -> [[f64; 11]; 2] {
+    let p = sim.particles();
+    let mut rows = [[0.0; 11]; 2];
+    for k in 0..2 {
+        rows[p.id[k] as usize] =
+            [p.vx[k], p.vy[k], p.vz[k], p.wx[k], p.wy[k], p.wz[k], p.radius[k], p.inv_mass[k], p.x[k], p.y[k], p.z[k]];
+    }
+    rows
+}
+
+/// Runs the pair through one collision, until its contact has ended or for at most
+/// `max_steps`.
+fn collide(scene: Scene, particles: Particles, mu: f64) -> Collision {
+    collide_for(scene, particles, mu, 2_000_000)
+}
+
+/// [`collide`] for at most `max_steps`. The Coulomb load is the spring-dashpot's force,
+/// the net normal force plus the scene's square-force pull (which presses the contact).
+fn collide_for(scene: Scene, particles: Particles, mu: f64, max_steps: u64) -> Collision {
+    let pull = scene.square_force().unwrap_or(0.0);
+    let dt = scene.dt;
+    let l = scene.box_size[0];
+    let mut sim = Simulation::from_particles(scene, particles).unwrap();
+    let before = by_id(&sim);
+    let (mut tangential_impulse, mut coulomb_impulse, mut worst_ratio, mut steps_in_contact) = (0.0, 0.0, 0.0f64, 0);
+    let mut normal_impulse = 0.0;
+    let mut turning_impulse = [0.0; 3];
+    for _ in 0..max_steps {
+        // The force of a step is evaluated where the particles stand before it.
+        let start = by_id(&sim);
+        let d = [8, 9, 10].map(|k| {
+            let d = start[1][k] - start[0][k];
+            d - l * (d / l).round()
+        });
+        let s = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let n = d.map(|c| c / s);
+        sim.step().unwrap();
+        let list = sim.neighbour_list();
+        if list.pair_count() == 1 && list.contact[0] & (IN_CONTACT | HAS_FORCE) == IN_CONTACT | HAS_FORCE {
+            // The stored force is the one on the pair's j; n from id 0 to id 1 along x.
+            let j_is_one = sim.particles().id[list.pair_j[0] as usize] == 1;
+            let f = list.pair_force[0].force.map(|c| if j_is_one { c } else { -c });
+            let normal = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
+            let t = [0, 1, 2].map(|a| f[a] - normal * n[a]);
+            let tangential = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+            normal_impulse += normal * dt;
+            // F_t on 0 is minus the tangential part of the force on 1.
+            let turn = [n[1] * -t[2] + n[2] * t[1], n[2] * -t[0] + n[0] * t[2], n[0] * -t[1] + n[1] * t[0]];
+            turning_impulse = [0, 1, 2].map(|a| turning_impulse[a] + turn[a] * dt);
+            tangential_impulse += tangential * dt;
+            let load = (normal + pull).abs();
+            coulomb_impulse += mu * load * dt;
+            if mu > 0.0 && load != 0.0 {
+                worst_ratio = worst_ratio.max(tangential / (mu * load));
+            }
+            steps_in_contact += 1;
+        }
+        if sim.history().collisions == 1 && sim.history().active_count() == 0 {
+            let after = by_id(&sim);
+            return Collision {
+                before,
+                after,
+                normal_impulse,
+                tangential_impulse,
+                turning_impulse,
+                coulomb_impulse,
+                worst_ratio,
+                steps_in_contact,
+                ended: true,
+            };
+        }
+    }
+    let after = by_id(&sim);
+    Collision {
+        before,
+        after,
+        normal_impulse,
+        tangential_impulse,
+        turning_impulse,
+        coulomb_impulse,
+        worst_ratio,
+        steps_in_contact,
+        ended: false,
+    }
+}
+
+fn kinetic_energy(rows: &[[f64; 11]; 2]) -> f64 {
+    rows.iter()
+        .map(|r| {
+            let m = 1.0 / r[7];
+            let inertia = 0.4 * m * r[6] * r[6];
+            0.5 * m * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+                + 0.5 * inertia * (r[3] * r[3] + r[4] * r[4] + r[5] * r[5])
+        })
+        .sum()
+}
+
+/// Slip of 0's contact point relative to 1's: v0 - v1 + (R0 ω0 + R1 ω1) × n, n = x.
+fn slip(rows: &[[f64; 11]; 2]) -> [f64; 3] {
+    let [a, b] = rows;
+    let w = [0, 1, 2].map(|k| a[6] * a[3 + k] + b[6] * b[3 + k]);
+    // w × x = (0, w_z, -w_y)
+    [a[0] - b[0], a[1] - b[1] + w[2], a[2] - b[2] - w[1]]
+}
+
+/// Chung & Ooi test 5 for two equal spheres: an impact at 2 cm/s approach with a
+/// tangential speed 1.5 times the rigid-body sliding bound 7 μ v_n (1 + e)/2 slides for
+/// all of its contact (the spring's force outgrows μ F_n from the first step), so the
+/// rigid-body result holds: J_n = m*(1 + e) v_n, the tangential impulse J_t is μ J_n, each
+/// sphere spins up by R J_t / I and the slip falls by 7 J_t / m.
+#[test]
+fn oblique_impact_in_gross_sliding_gives_the_rigid_body_result() {
+    let (vn, mu) = (0.02, 0.1);
+    let r = 0.5 * D;
+    let m = mass(r);
+    for (model, e) in [("mindlin", 1.0), ("mindlin", 0.7), ("linear_history", 0.9)] {
+        let vt = 1.5 * 7.0 * mu * vn * (1.0 + e) / 2.0;
+        let c = collide(scene(model, mu, e, None), pair([vn, vt, 0.0], [[0.0; 3]; 2], [r, r], false), mu);
+        assert!(c.ended && c.steps_in_contact > 100, "{model}: resolved over {} steps", c.steps_in_contact);
+        let expected_jn = 0.5 * m * (1.0 + e) * vn;
+        // The spheres slide past each other, so the normal turns by some 0.3% of a radian
+        // over the contact (a wall's would not): J_n falls short by about as much.
+        assert!(
+            (c.normal_impulse / expected_jn - 1.0).abs() < 5e-3,
+            "{model}: J_n {} vs {expected_jn}",
+            c.normal_impulse
+        );
+        // Elastic grains slide from the first step to the last. With a dashpot the normal
+        // force at first touch is the dashpot's (η δ^{1/4} v_n, far above the spring's
+        // K δ^{3/2}), so the contact sticks for its first steps and falls short by ~1%.
+        let sliding = if e == 1.0 { 1e-9 } else { 0.02 };
+        let share = c.tangential_impulse / c.coulomb_impulse;
+        assert!(share <= 1.0 + 1e-12 && share > 1.0 - sliding, "{model} e = {e}: J_t / μ J_n = {share}");
+        // Friction on 0 points to -y at its contact point (+x): it spins 0 about -z, and
+        // 1 (friction +y at its contact point, -x) about -z as well, by R J_t / I while
+        // it slides; exactly R (Σ n × F_t dt) / I.
+        let spin = r * c.tangential_impulse / (0.4 * m * r * r);
+        for k in 0..2 {
+            let wz = c.after[k][5];
+            let exact = r * c.turning_impulse[2] / (0.4 * m * r * r);
+            assert!((wz - exact).abs() < 1e-9 * spin, "{model}: ω_z of {k} {wz} vs {exact}");
+            assert!((wz + spin).abs() < sliding.max(1e-6) * 2.0 * spin, "{model}: ω_z of {k} {wz} vs {}", -spin);
+        }
+        // The slip, against its rigid-body fall (the turning normal tilts the impulses).
+        // The net tangential impulse on 0 is -y: n × F_t ≈ x × F_t,y y = F_t,y z.
+        let expected_slip = vt + 7.0 * c.turning_impulse[2] / m;
+        let measured = slip(&c.after)[1];
+        assert!(
+            (measured - expected_slip).abs() < 0.02 * (vt - expected_slip),
+            "{model}: slip {measured} vs {expected_slip}"
+        );
+    }
+}
+
+/// Far below the sliding range the contact sticks: the tangential impulse falls well
+/// short of μ J_n, and the slip at separation is of the impact's own size (the
+/// spring's elastic recoil, Maw et al. 1976), not the sliding bound's.
+#[test]
+fn a_small_tangential_speed_sticks() {
+    let (vn, vt, mu) = (0.1, 0.01, 0.5);
+    let r = 0.5 * D;
+    let c = collide(scene("mindlin", mu, 1.0, None), pair([vn, vt, 0.0], [[0.0; 3]; 2], [r, r], false), mu);
+    assert!(c.tangential_impulse < 0.5 * c.coulomb_impulse, "{c:?}");
+    let after = slip(&c.after)[1].abs();
+    assert!(after < 1.5 * vt, "the slip at separation {after} vs {vt} before");
+    assert!(c.worst_ratio <= 1.0 + 1e-12);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// For any oblique impact (spins, size ratios to 3, restitution, either spring, with
+    /// and without cohesion, next to the periodic seam): the tangential force never
+    /// exceeds μ times the normal load in any step; without cohesion, the tangential
+    /// impulse is at most μ times the normal one, the energy friction removes at most
+    /// what sliding the whole impulse along the initial slip could, and the collision
+    /// creates no energy; linear momentum is conserved to round-off.
+    #[test]
+    fn friction_stays_within_the_coulomb_bound(
+        vn in 0.01f64..0.5,
+        tangent in (0.0f64..5.0, 0.0f64..std::f64::consts::TAU),
+        spin in prop::array::uniform2(prop::array::uniform3(-1.0f64..1.0)),
+        ratio in 1.0f64..3.0,
+        mu in 0.0f64..1.0,
+        e in 0.5f64..=1.0,
+        linear in any::<bool>(),
+        cohesive in any::<bool>(),
+        at_seam in any::<bool>(),
+    ) {
+        let radii = [0.5 * D / ratio.sqrt(), 0.5 * D * ratio.sqrt()];
+        let vt = tangent.0 * vn;
+        let relative = [vn, vt * tangent.1.cos(), vt * tangent.1.sin()];
+        // Spins up to the approach speed over the radius.
+        let spin = spin.map(|w| w.map(|c| c * vn / radii[0]));
+        let model = if linear { "linear_history" } else { "mindlin" };
+        let cohesion = cohesive.then_some(68e-9);
+        let c = collide_for(scene(model, mu, e, cohesion), pair(relative, spin, radii, at_seam), mu, 400_000);
+        prop_assert!(c.worst_ratio <= 1.0 + 1e-9, "{c:?}");
+        prop_assert!(c.ended || cohesive, "a cohesionless collision ends");
+        let momentum = |rows: &[[f64; 11]; 2], k: usize| rows.iter().map(|r| r[k] / r[7]).sum::<f64>();
+        for k in 0..3 {
+            let scale = c.before.iter().map(|r| (r[k] / r[7]).abs()).sum::<f64>() + mass(radii[0]) * vn;
+            prop_assert!((momentum(&c.after, k) - momentum(&c.before, k)).abs() <= 1e-12 * scale);
+        }
+        if !cohesive {
+            prop_assert!(c.tangential_impulse <= c.coulomb_impulse * (1.0 + 1e-9) + 1e-30, "{c:?}");
+            let (before, after) = (kinetic_energy(&c.before), kinetic_energy(&c.after));
+            prop_assert!(after <= before * (1.0 + 1e-6), "energy created: {before} -> {after}");
+        }
+    }
+}
+
+/// A frictional cohesive cooling run stopped and resumed (on another thread count)
+/// ends in the straight run's bytes: spin and every contact's tangential displacement
+/// go through the checkpoint.
+#[test]
+fn tangential_history_survives_a_restart_bit_for_bit() {
+    let dir = scratch_dir("friction-restart");
+    for (name, multirate) in [("plain", false), ("multirate", true)] {
+        let mut text = riser::COOLING_SCENE
+            .replace("duration = 0.25", "duration = 0.002")
+            .replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0e-4")
+            .replace("interval = 1.0e-3", "interval = 2.0e-4")
+            + "\n[friction]\nmodel = \"mindlin\"\ncoefficient = 0.3\n";
+        if multirate {
+            text = text.replace("[time]\n", "[time]\nmultirate = true\n");
+        }
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let scene = scene.to_str().unwrap();
+        let straight = dir.join(format!("straight-{name}"));
+        let (ok, _, err) = riser(&["--threads", "2", "run", scene, "--out", straight.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        let split = dir.join(format!("split-{name}"));
+        let (ok, _, err) =
+            riser(&["--threads", "1", "run", scene, "--out", split.to_str().unwrap(), "--until", "0.00113"]);
+        assert!(ok, "{err}");
+        let newest = |run: &std::path::Path| {
+            riser_checkpoints::list(&run.join("checkpoints")).unwrap().pop().expect("a checkpoint")
+        };
+        let (ok, report, _) = riser(&["inspect", newest(&split).to_str().unwrap()]);
+        assert!(ok);
+        assert!(!report.contains("contacts     0"), "the restart should cut through open contacts:\n{report}");
+        let (ok, _, err) = riser(&["--threads", "2", "resume", split.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        let same = std::fs::read(newest(&split)).unwrap() == std::fs::read(newest(&straight)).unwrap();
+        assert!(same, "{name}: the resumed run's last checkpoint differs from the straight run's");
+        assert_eq!(
+            std::fs::read_to_string(split.join("timeseries.csv")).unwrap(),
+            std::fs::read_to_string(straight.join("timeseries.csv")).unwrap()
+        );
+    }
+}
+
+#[test]
+fn bad_friction_settings_are_refused_by_name() {
+    let base = "format = 1\n[particles]\ndiameter = \"69 um\"\ndensity = 2500.0\ncount = 2\n[box]\nsize = [\"8 d\", \"8 d\", \"8 d\"]\n[time]\ndt = 1.0e-7\nduration = 1.0\n";
+    let hertz = "[contact]\nmodel = \"hertz\"\nrestitution = 0.9\nyoungs_modulus = 1.0e7\n";
+    let linear = "[contact]\nmodel = \"linear\"\nrestitution = 0.9\nstiffness = 100.0\n";
+    for (contact, friction, field) in [
+        (hertz, "model = \"mindlin\"\ncoefficient = -0.1\n", "friction.coefficient"),
+        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nstiffness = 5.0\n", "friction.stiffness"),
+        (linear, "model = \"mindlin\"\ncoefficient = 0.3\n", "friction.model"),
+        (hertz, "model = \"linear_history\"\ncoefficient = 0.3\n", "friction.stiffness"),
+        (hertz, "model = \"linear_history\"\ncoefficient = 0.3\nstiffness = -1.0\n", "friction.stiffness"),
+    ] {
+        let text = format!("{base}{contact}[friction]\n{friction}");
+        let err = Scene::parse(&text).expect_err(&text).to_string();
+        assert!(err.contains(field), "{field}: {err}");
+    }
+    let text = format!("{base}{linear}[friction]\nmodel = \"linear_history\"\ncoefficient = 0.3\n");
+    let scene = Scene::parse(&text).unwrap();
+    let riser_kernels::contact::Friction::LinearHistory(law) = scene.friction else { panic!("{:?}", scene.friction) };
+    assert_eq!(law.spring.stiffness, 100.0 * 2.0 / 7.0);
+}
