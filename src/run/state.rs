@@ -93,6 +93,8 @@ impl SimState {
         let p = sim.particles();
         let (clock, history) = (sim.clock(), sim.history_as_it_stands());
         let column = |c: &[f64]| slots.iter().map(|&k| c[k as usize]).collect::<Vec<f64>>();
+        // Absent without friction.
+        let spin = |c: &[f64]| if c.is_empty() { Vec::new() } else { column(c) };
         Self {
             step: clock.step,
             time: clock.time,
@@ -107,9 +109,9 @@ impl SimState {
             fz: column(&p.fz),
             radius: column(&p.radius),
             inv_mass: column(&p.inv_mass),
-            wx: column(&p.wx),
-            wy: column(&p.wy),
-            wz: column(&p.wz),
+            wx: spin(&p.wx),
+            wy: spin(&p.wy),
+            wz: spin(&p.wz),
             contacts: history
                 .iter()
                 .map(|(&(lower_id, higher_id), r)| ContactState {
