@@ -24,8 +24,18 @@ fn state() -> SimState {
         fz: column(9.0),
         radius: column(10.0),
         inv_mass: column(11.0),
+        wx: Vec::new(),
+        wy: Vec::new(),
+        wz: Vec::new(),
         contacts: (0..CONTACTS as u64)
-            .map(|i| ContactState { lower_id: i, higher_id: i + 1, onset_step: i, onset_time: 0.0, impact_speed: 0.01 })
+            .map(|i| ContactState {
+                lower_id: i,
+                higher_id: i + 1,
+                onset_step: i,
+                onset_time: 0.0,
+                impact_speed: 0.01,
+                shear: [0.0; 3],
+            })
             .collect(),
         collisions: 0,
         series: SeriesState::default(),

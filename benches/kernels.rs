@@ -70,6 +70,8 @@ fn pair_kernel(c: &mut Criterion) {
             Law::Hertz(law) => bench_pair(g, BenchmarkId::new("hertz", phi), law, bx, p, list, dt),
             Law::Linear(law) => bench_pair(g, BenchmarkId::new("linear", phi), law, bx, p, list, dt),
             Law::LinearCohesive(law) => bench_pair(g, BenchmarkId::new("linear_cohesive", phi), law, bx, p, list, dt),
+            Law::HertzVanDerWaals(law) => bench_pair(g, BenchmarkId::new("hertz_vdw", phi), law, bx, p, list, dt),
+            Law::LinearVanDerWaals(law) => bench_pair(g, BenchmarkId::new("linear_vdw", phi), law, bx, p, list, dt),
         }
     }
     group.finish();

@@ -36,6 +36,8 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
                 }
                 diagnostics.window_samples = impacts.len() as u64;
                 let [x, y, z, vx, vy, vz, fx, fy, fz, radius, inv_mass] = cols;
+                // Spin columns of their own values (a frictional state).
+                let (wx, wy, wz) = (fy.clone(), fz.clone(), fx.clone());
                 SimState {
                     step,
                     time,
@@ -50,6 +52,9 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
                     fz,
                     radius,
                     inv_mass,
+                    wx,
+                    wy,
+                    wz,
                     contacts: contacts
                         .into_iter()
                         .map(|(a, b, onset_step, onset_time, impact_speed)| ContactState {
@@ -58,6 +63,7 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
                             onset_step,
                             onset_time,
                             impact_speed,
+                            shear: [onset_time, -impact_speed, 1e-9 * impact_speed],
                         })
                         .collect(),
                     collisions,

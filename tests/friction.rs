@@ -105,6 +105,7 @@ fn collide_for(scene: Scene, particles: Particles, mu: f64, max_steps: u64) -> C
     let (mut tangential_impulse, mut coulomb_impulse, mut worst_ratio, mut steps_in_contact) = (0.0, 0.0, 0.0f64, 0);
     let mut normal_impulse = 0.0;
     let mut turning_impulse = [0.0; 3];
+    let mut ended = false;
     for _ in 0..max_steps {
         // The force of a step is evaluated where the particles stand before it.
         let start = by_id(&sim);
@@ -136,31 +137,20 @@ fn collide_for(scene: Scene, particles: Particles, mu: f64, max_steps: u64) -> C
             steps_in_contact += 1;
         }
         if sim.history().collisions == 1 && sim.history().active_count() == 0 {
-            let after = by_id(&sim);
-            return Collision {
-                before,
-                after,
-                normal_impulse,
-                tangential_impulse,
-                turning_impulse,
-                coulomb_impulse,
-                worst_ratio,
-                steps_in_contact,
-                ended: true,
-            };
+            ended = true;
+            break;
         }
     }
-    let after = by_id(&sim);
     Collision {
         before,
-        after,
+        after: by_id(&sim),
         normal_impulse,
         tangential_impulse,
         turning_impulse,
         coulomb_impulse,
         worst_ratio,
         steps_in_contact,
-        ended: false,
+        ended,
     }
 }
 
@@ -308,6 +298,8 @@ fn tangential_history_survives_a_restart_bit_for_bit() {
         let scene = dir.join(format!("{name}.toml"));
         std::fs::write(&scene, text).unwrap();
         let scene = scene.to_str().unwrap();
+        let (ok, check, err) = riser(&["check", scene]);
+        assert!(ok && check.contains("friction              mindlin, mu = 0.3"), "{check}{err}");
         let straight = dir.join(format!("straight-{name}"));
         let (ok, _, err) = riser(&["--threads", "2", "run", scene, "--out", straight.to_str().unwrap()]);
         assert!(ok, "{err}");
@@ -352,4 +344,77 @@ fn bad_friction_settings_are_refused_by_name() {
     let scene = Scene::parse(&text).unwrap();
     let riser_kernels::contact::Friction::LinearHistory(law) = scene.friction else { panic!("{:?}", scene.friction) };
     assert_eq!(law.spring.stiffness, 100.0 * 2.0 / 7.0);
+}
+
+/// Chung & Ooi test 5 between two spheres, riser beside LAMMPS `pair granular`
+/// (hertz/material, tangential mindlin, no damping; `tests/clients/oblique_impact.py`):
+/// a normal approach of 2 cm/s with tangential speeds from 5 to 85 degrees of impact
+/// angle, through sticking, partial slip and gross sliding. After each impact both give
+/// the same velocities (within 0.5% of the approach speed) and spins (within 1% of the
+/// largest spin, plus 1e-3 of v_n/R): LAMMPS turns the grains about the contact point
+/// at R - δ/2, riser at R, and integrates by velocity Verlet. Needs python3 with LAMMPS's
+/// wheel (`.ci/run` installs it); elsewhere the test says what it skipped.
+#[test]
+fn lammps_pair_granular_gives_the_same_oblique_impacts() {
+    let (vn, mu, dt) = (0.02, 0.3, 1e-8);
+    let r = 0.5 * D;
+    let angles: Vec<f64> = (0..9).map(|k| 5.0 + 10.0 * k as f64).collect();
+    let cases: Vec<[f64; 2]> = angles.iter().map(|a| [vn, vn * a.to_radians().tan()]).collect();
+    let dir = scratch_dir("friction-lammps");
+    let spec = format!(
+        "{{\"diameter\": {D:?}, \"density\": {DENSITY:?}, \"youngs_modulus\": 1e7, \"poisson_ratio\": 0.22, \"mu\": {mu:?}, \
+         \"dt\": {dt:?}, \"steps\": 8000, \"gap\": {:?}, \"cases\": {cases:?}}}",
+        1e-4 * D
+    );
+    let path = dir.join("cases.json");
+    std::fs::write(&path, spec).unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/clients/oblique_impact.py");
+    let out = std::process::Command::new("python3").args([script, path.to_str().unwrap()]).output();
+    let required = std::env::var("RISER_CLIENTS").is_ok_and(|v| v == "required");
+    let lammps: Vec<[[f64; 6]; 2]> = match out {
+        Ok(o) if o.status.success() => serde_json::from_slice(&o.stdout).expect("the script's JSON"),
+        other => {
+            let why = other.map_or_else(|e| e.to_string(), |o| String::from_utf8_lossy(&o.stderr).into_owned());
+            assert!(!required, "RISER_CLIENTS=required but LAMMPS's oblique impacts did not run: {why}");
+            eprintln!("skipped: LAMMPS's Python module not found (pip install lammps mpich): {why}");
+            return;
+        }
+    };
+    eprintln!("angle  v_t/v_n  |  riser: v_x, v_y of 0 [m/s], w_z [rad/s]  |  LAMMPS: v_x, v_y, w_z");
+    for ((angle, case), theirs) in angles.iter().zip(&cases).zip(&lammps) {
+        let mut s = scene("mindlin", mu, 1.0, None);
+        s.dt = dt;
+        let c = collide(s, pair([case[0], case[1], 0.0], [[0.0; 3]; 2], [r, r], false), mu);
+        assert!(c.ended);
+        let ours = c.after[0];
+        let spin_scale = lammps.iter().map(|l| l[0][5].abs()).fold(0.0, f64::max);
+        eprintln!(
+            "{angle:>4}  {:>7.4}  |  {:+.6e} {:+.6e} {:+.5e}  |  {:+.6e} {:+.6e} {:+.5e}",
+            case[1] / case[0],
+            ours[0],
+            ours[1],
+            ours[5],
+            theirs[0][0],
+            theirs[0][1],
+            theirs[0][5]
+        );
+        for k in 0..3 {
+            assert!(
+                (ours[k] - theirs[0][k]).abs() < 5e-3 * vn,
+                "{angle} deg: v[{k}] {} vs LAMMPS {}",
+                ours[k],
+                theirs[0][k]
+            );
+        }
+        for k in 3..6 {
+            let tolerance = 1e-2 * spin_scale + 1e-3 * vn / r;
+            assert!(
+                (ours[k] - theirs[0][k]).abs() < tolerance,
+                "{angle} deg: w[{}] {} vs LAMMPS {}",
+                k - 3,
+                ours[k],
+                theirs[0][k]
+            );
+        }
+    }
 }

@@ -7,7 +7,7 @@ use riser::analysis::diagnostics::Diagnostics;
 use riser::run::state::{SeriesState, SimState, STATE_SCHEMA};
 use riser::{Scene, Simulation};
 
-const GOLDEN_XXH3: u64 = 0x60c8_5af5_5d2a_8187;
+const GOLDEN_XXH3: u64 = 0x4709_1379_f4aa_c40d;
 
 #[test]
 fn tiny_scene_checkpoint_matches_its_golden_digest() {

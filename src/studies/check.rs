@@ -91,6 +91,17 @@ pub struct CohesionNumbers {
     pub c: Option<f64>,
 }
 
+/// The tangential law's numbers.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FrictionNumbers {
+    /// "mindlin" or "linear_history".
+    pub model: &'static str,
+    pub coefficient: f64,
+    /// The tangential spring's stiffness [N/m] (Mindlin: at an overlap of 1% of the
+    /// reference diameter between two grains of the reference size).
+    pub stiffness: f64,
+}
+
 /// The gas phase's derived numbers; limits that do not bind are `None`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct GasNumbers {
@@ -130,6 +141,7 @@ pub struct Derived {
     pub sizes: Option<SizeNumbers>,
     pub contact: ContactNumbers,
     pub cohesion: Option<CohesionNumbers>,
+    pub friction: Option<FrictionNumbers>,
     pub gravity: Option<[f64; 3]>,
     pub gas: Option<GasNumbers>,
     pub dt: f64,
@@ -273,6 +285,7 @@ pub fn derived(scene: &Scene) -> Derived {
         }),
         contact,
         cohesion,
+        friction: friction_numbers(scene),
         gravity: scene.gravity,
         gas,
         dt: scene.dt,
@@ -357,6 +370,17 @@ impl std::fmt::Display for Derived {
             }
             None => writeln!(f, "cohesion              none")?,
         }
+        match &self.friction {
+            Some(fr) => writeln!(
+                f,
+                "friction              {}, mu = {}, tangential stiffness {:.4e} N/m{}",
+                fr.model,
+                fr.coefficient,
+                fr.stiffness,
+                if fr.model == "mindlin" { " at 1% overlap" } else { "" }
+            )?,
+            None => writeln!(f, "friction              none (no spin)")?,
+        }
         writeln!(f, "gravity               {}", self.gravity.map_or("none".into(), |g| format!("{g:?} m/s^2")))?;
         if let Some(g) = &self.gas {
             let [nx, ny, nz] = g.cells;
@@ -428,5 +452,25 @@ impl std::fmt::Display for Derived {
             write!(f, " (this machine has {:.1} MB)", have / 1e6)?;
         }
         Ok(())
+    }
+}
+
+/// The scene's tangential law, if any, with its spring at a typical overlap.
+fn friction_numbers(scene: &Scene) -> Option<FrictionNumbers> {
+    use riser_kernels::contact::{Friction, ShearStiffness};
+    let radius_eff = 0.25 * scene.diameter;
+    let overlap = 0.01 * scene.diameter;
+    match scene.friction {
+        Friction::None => None,
+        Friction::Mindlin(law) => Some(FrictionNumbers {
+            model: "mindlin",
+            coefficient: law.coefficient,
+            stiffness: law.spring.stiffness(overlap, radius_eff),
+        }),
+        Friction::LinearHistory(law) => Some(FrictionNumbers {
+            model: "linear_history",
+            coefficient: law.coefficient,
+            stiffness: law.spring.stiffness(overlap, radius_eff),
+        }),
     }
 }

@@ -138,7 +138,9 @@ impl<S: ShearStiffness> Tangential for Coulomb<S> {
             let along = s[0] * n[0] + s[1] * n[1] + s[2] * n[2];
             let t = [s[0] - along * n[0], s[1] - along * n[1], s[2] - along * n[2]];
             let new_sq = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
-            if new_sq > 0.0 {
+            // A displacement (almost) along the new normal has no direction left in the
+            // plane worth keeping: the normal would have turned by ~90° in one step.
+            if new_sq > 1e-6 * old_sq {
                 let keep = (old_sq / new_sq).sqrt();
                 [t[0] * keep, t[1] * keep, t[2] * keep]
             } else {
@@ -227,12 +229,17 @@ mod tests {
     #[test]
     fn the_displacement_turns_into_the_new_tangent_plane_keeping_its_length() {
         let law = linear(1e9);
-        let mut shear = [0.1, 0.1, 0.0];
+        let mut shear = [0.1, 0.0, 0.0];
         let n = [std::f64::consts::FRAC_1_SQRT_2; 2];
         law.force(&mut shear, [n[0], n[1], 0.0], [0.0; 3], 1.0, 1e-3, 1e-3, 1e-3, 1e-3);
-        assert!(shear.iter().zip([n[0], n[1], 0.0]).map(|(s, n)| s * n).sum::<f64>().abs() < 1e-17);
+        assert!(shear.iter().zip([n[0], n[1], 0.0]).map(|(s, n)| s * n).sum::<f64>().abs() < 1e-17, "{shear:?}");
         let length = shear.iter().map(|s| s * s).sum::<f64>().sqrt();
-        assert!((length - 0.02f64.sqrt()).abs() < 1e-16, "{length}");
+        assert!((length - 0.1).abs() < 1e-16, "{length}");
+        assert!(shear[0] > 0.0 && shear[1] < 0.0, "{shear:?}");
+        // Along the new normal: round-off's direction is not kept.
+        let mut parallel = [0.1, 0.1, 0.0];
+        law.force(&mut parallel, [n[0], n[1], 0.0], [0.0; 3], 1.0, 1e-3, 1e-3, 1e-3, 1e-3);
+        assert_eq!(parallel, [0.0; 3]);
     }
 
     #[test]
