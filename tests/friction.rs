@@ -346,21 +346,12 @@ fn bad_friction_settings_are_refused_by_name() {
     assert_eq!(law.spring.stiffness, 100.0 * 2.0 / 7.0);
 }
 
-/// Chung & Ooi test 5 between two spheres, riser beside LAMMPS `pair granular`
-/// (hertz/material, tangential mindlin, no damping; `tests/clients/oblique_impact.py`):
-/// a normal approach of 2 cm/s with tangential speeds from 5 to 85 degrees of impact
-/// angle, through sticking, partial slip and gross sliding. After each impact both give
-/// the same velocities (within 0.5% of the approach speed) and spins (within 1% of the
-/// largest spin, plus 1e-3 of v_n/R): LAMMPS turns the grains about the contact point
-/// at R - δ/2, riser at R, and integrates by velocity Verlet. Needs python3 with LAMMPS's
-/// wheel (`.ci/run` installs it); elsewhere the test says what it skipped.
-#[test]
-fn lammps_pair_granular_gives_the_same_oblique_impacts() {
-    let (vn, mu, dt) = (0.02, 0.3, 1e-8);
-    let r = 0.5 * D;
-    let angles: Vec<f64> = (0..9).map(|k| 5.0 + 10.0 * k as f64).collect();
-    let cases: Vec<[f64; 2]> = angles.iter().map(|a| [vn, vn * a.to_radians().tan()]).collect();
-    let dir = scratch_dir("friction-lammps");
+/// LAMMPS `pair granular`'s impacts of the `cases` ([v_n, v_t, ω_z of both]) between two
+/// grains of the paper's size and material with Mindlin friction `mu` and no damping
+/// (`tests/clients/oblique_impact.py`), or `None` where its Python module is missing
+/// (an error under RISER_CLIENTS=required).
+fn lammps_impacts(name: &str, cases: &[[f64; 3]], mu: f64, dt: f64) -> Option<Vec<[[f64; 6]; 2]>> {
+    let dir = scratch_dir(name);
     let spec = format!(
         "{{\"diameter\": {D:?}, \"density\": {DENSITY:?}, \"youngs_modulus\": 1e7, \"poisson_ratio\": 0.22, \"mu\": {mu:?}, \
          \"dt\": {dt:?}, \"steps\": 8000, \"gap\": {:?}, \"cases\": {cases:?}}}",
@@ -371,26 +362,36 @@ fn lammps_pair_granular_gives_the_same_oblique_impacts() {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/clients/oblique_impact.py");
     let out = std::process::Command::new("python3").args([script, path.to_str().unwrap()]).output();
     let required = std::env::var("RISER_CLIENTS").is_ok_and(|v| v == "required");
-    let lammps: Vec<[[f64; 6]; 2]> = match out {
-        Ok(o) if o.status.success() => serde_json::from_slice(&o.stdout).expect("the script's JSON"),
+    match out {
+        Ok(o) if o.status.success() => Some(serde_json::from_slice(&o.stdout).expect("the script's JSON")),
         other => {
             let why = other.map_or_else(|e| e.to_string(), |o| String::from_utf8_lossy(&o.stderr).into_owned());
-            assert!(!required, "RISER_CLIENTS=required but LAMMPS's oblique impacts did not run: {why}");
+            assert!(!required, "RISER_CLIENTS=required but LAMMPS's impacts did not run: {why}");
             eprintln!("skipped: LAMMPS's Python module not found (pip install lammps mpich): {why}");
-            return;
+            None
         }
-    };
-    eprintln!("angle  v_t/v_n  |  riser: v_x, v_y of 0 [m/s], w_z [rad/s]  |  LAMMPS: v_x, v_y, w_z");
-    for ((angle, case), theirs) in angles.iter().zip(&cases).zip(&lammps) {
+    }
+}
+
+/// riser's impacts of the same `cases`, set beside LAMMPS's: the same velocities (within
+/// 0.5% of the approach speed) and spins (within 1% of the largest spin, plus 1e-3 of
+/// v_n/R): LAMMPS turns the grains about the contact point at R - δ/2, riser at R, and
+/// integrates by velocity Verlet. Prints the table.
+fn compare_with_lammps(label: &str, cases: &[[f64; 3]], lammps: &[[[f64; 6]; 2]], mu: f64, dt: f64) {
+    let r = 0.5 * D;
+    let spin_scale = lammps.iter().map(|l| l[0][5].abs()).fold(0.0, f64::max);
+    eprintln!("{label}: v_t/v_n, R w_z/v_n | riser: v_x, v_y of 0 [m/s], w_z [rad/s] | LAMMPS: the same");
+    for (case, theirs) in cases.iter().zip(lammps) {
         let mut s = scene("mindlin", mu, 1.0, None);
         s.dt = dt;
-        let c = collide(s, pair([case[0], case[1], 0.0], [[0.0; 3]; 2], [r, r], false), mu);
+        let spin = [0.0, 0.0, case[2]];
+        let c = collide(s, pair([case[0], case[1], 0.0], [spin; 2], [r, r], false), mu);
         assert!(c.ended);
         let ours = c.after[0];
-        let spin_scale = lammps.iter().map(|l| l[0][5].abs()).fold(0.0, f64::max);
         eprintln!(
-            "{angle:>4}  {:>7.4}  |  {:+.6e} {:+.6e} {:+.5e}  |  {:+.6e} {:+.6e} {:+.5e}",
+            "{:>8.4} {:>8.4} | {:+.6e} {:+.6e} {:+.5e} | {:+.6e} {:+.6e} {:+.5e}",
             case[1] / case[0],
+            r * case[2] / case[0],
             ours[0],
             ours[1],
             ours[5],
@@ -400,21 +401,46 @@ fn lammps_pair_granular_gives_the_same_oblique_impacts() {
         );
         for k in 0..3 {
             assert!(
-                (ours[k] - theirs[0][k]).abs() < 5e-3 * vn,
-                "{angle} deg: v[{k}] {} vs LAMMPS {}",
+                (ours[k] - theirs[0][k]).abs() < 5e-3 * case[0],
+                "{case:?}: v[{k}] {} vs LAMMPS {}",
                 ours[k],
                 theirs[0][k]
             );
         }
         for k in 3..6 {
-            let tolerance = 1e-2 * spin_scale + 1e-3 * vn / r;
+            let tolerance = 1e-2 * spin_scale + 1e-3 * case[0] / r;
             assert!(
                 (ours[k] - theirs[0][k]).abs() < tolerance,
-                "{angle} deg: w[{}] {} vs LAMMPS {}",
+                "{case:?}: w[{}] {} vs LAMMPS {}",
                 k - 3,
                 ours[k],
                 theirs[0][k]
             );
         }
+    }
+}
+
+/// Chung & Ooi (2011) test 5 between two spheres, riser beside LAMMPS `pair granular`
+/// (hertz/material, tangential mindlin): a normal approach of 2 cm/s with tangential
+/// speeds from 5 to 85 degrees of impact angle, through sticking, partial slip and gross
+/// sliding.
+#[test]
+fn lammps_pair_granular_gives_the_same_oblique_impacts() {
+    let (vn, mu, dt) = (0.02, 0.3, 1e-8);
+    let cases: Vec<[f64; 3]> = (0..9).map(|k| [vn, vn * (5.0 + 10.0 * k as f64).to_radians().tan(), 0.0]).collect();
+    if let Some(lammps) = lammps_impacts("friction-lammps-oblique", &cases, mu, dt) {
+        compare_with_lammps("oblique impacts (test 5)", &cases, &lammps, mu, dt);
+    }
+}
+
+/// Chung & Ooi test 7 between two spheres: a head-on approach of 2 cm/s with both grains
+/// spinning about z (their contact points slipping at 2 R ω), from 0.05 to 20 times v_n.
+#[test]
+fn lammps_pair_granular_gives_the_same_impacts_of_spinning_spheres() {
+    let (vn, mu, dt) = (0.02, 0.3, 1e-8);
+    let r = 0.5 * D;
+    let cases: Vec<[f64; 3]> = [0.025, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0].map(|s| [vn, 0.0, s * vn / r]).to_vec();
+    if let Some(lammps) = lammps_impacts("friction-lammps-spin", &cases, mu, dt) {
+        compare_with_lammps("spinning impacts (test 7)", &cases, &lammps, mu, dt);
     }
 }

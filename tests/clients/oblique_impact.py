@@ -4,8 +4,9 @@ tests/friction.rs to set beside riser's: Chung & Ooi (2011) test 5 between spher
 
 Usage: python3 oblique_impact.py CASES.json > RESULTS.json, where CASES.json holds
 {"diameter", "density", "youngs_modulus", "poisson_ratio", "mu", "dt", "steps",
-"gap", "cases": [[vn, vt], ...]}; each result is the pair's velocities and spins after
-the impact, [[vx, vy, vz, wx, wy, wz] of sphere 1, of sphere 2].
+"gap", "cases": [[vn, vt, wz], ...]}: sphere 1 at vx = vn/2, vy = vt/2, sphere 2 the
+opposite, both spinning at wz about z; each result is the pair's velocities and spins
+after the impact, [[vx, vy, vz, wx, wy, wz] of sphere 1, of sphere 2].
 """
 import ctypes
 import json
@@ -23,7 +24,7 @@ def lammps_instance():
     return lammps(cmdargs=["-log", "none", "-screen", "none"])
 
 
-def impact(spec, vn, vt):
+def impact(spec, vn, vt, wz):
     d, rho = spec["diameter"], spec["density"]
     length = 8.0 * d
     r = 0.5 * d
@@ -44,6 +45,7 @@ def impact(spec, vn, vt):
         f"velocity all set 0 0 0",
         f"set atom 1 vx {0.5 * vn!r} vy {0.5 * vt!r}",
         f"set atom 2 vx {-0.5 * vn!r} vy {-0.5 * vt!r}",
+        f"set type 1 omega 0 0 {wz!r}",
         "pair_style granular",
         f"pair_coeff * * hertz/material {spec['youngs_modulus']!r} 0.0 {spec['poisson_ratio']!r} "
         f"tangential mindlin NULL 0.0 {spec['mu']!r} damping viscoelastic",
@@ -63,7 +65,7 @@ def impact(spec, vn, vt):
 
 def main():
     spec = json.load(open(sys.argv[1]))
-    json.dump([impact(spec, vn, vt) for vn, vt in spec["cases"]], sys.stdout)
+    json.dump([impact(spec, vn, vt, wz) for vn, vt, wz in spec["cases"]], sys.stdout)
 
 
 if __name__ == "__main__":
