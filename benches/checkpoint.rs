@@ -35,6 +35,7 @@ fn state() -> SimState {
                 onset_time: 0.0,
                 impact_speed: 0.01,
                 shear: [0.0; 3],
+                roll: [0.0; 3],
             })
             .collect(),
         collisions: 0,

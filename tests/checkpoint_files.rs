@@ -64,6 +64,7 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
                             onset_time,
                             impact_speed,
                             shear: [onset_time, -impact_speed, 1e-9 * impact_speed],
+                            roll: [impact_speed, 0.0, -onset_time],
                         })
                         .collect(),
                     collisions,

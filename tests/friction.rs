@@ -8,6 +8,7 @@ use common::{riser, scratch_dir};
 use proptest::prelude::*;
 use riser::scene::Scene;
 use riser::Simulation;
+use riser_kernels::contact::RollingSds;
 use riser_kernels::neighbours::{HAS_FORCE, IN_CONTACT};
 use riser_kernels::Particles;
 
@@ -346,16 +347,23 @@ fn bad_friction_settings_are_refused_by_name() {
     assert_eq!(law.spring.stiffness, 100.0 * 2.0 / 7.0);
 }
 
-/// LAMMPS `pair granular`'s impacts of the `cases` ([v_n, v_t, ω_z of both]) between two
-/// grains of the paper's size and material with Mindlin friction `mu` and no damping
-/// (`tests/clients/oblique_impact.py`), or `None` where its Python module is missing
-/// (an error under RISER_CLIENTS=required).
-fn lammps_impacts(name: &str, cases: &[[f64; 3]], mu: f64, dt: f64) -> Option<Vec<[[f64; 6]; 2]>> {
+/// LAMMPS `pair granular`'s impacts of the `cases` ([v_n, v_t, ω_z of each]) between two
+/// grains of the paper's size and material with Mindlin friction `mu`, the rolling
+/// resistance `rolling` ([k_r, γ_r, μ_r]) and no damping (`tests/clients/oblique_impact.py`),
+/// or `None` where its Python module is missing (an error under RISER_CLIENTS=required).
+fn lammps_impacts(
+    name: &str,
+    cases: &[[f64; 4]],
+    mu: f64,
+    rolling: Option<[f64; 3]>,
+    dt: f64,
+) -> Option<Vec<[[f64; 6]; 2]>> {
     let dir = scratch_dir(name);
     let spec = format!(
         "{{\"diameter\": {D:?}, \"density\": {DENSITY:?}, \"youngs_modulus\": 1e7, \"poisson_ratio\": 0.22, \"mu\": {mu:?}, \
-         \"dt\": {dt:?}, \"steps\": 8000, \"gap\": {:?}, \"cases\": {cases:?}}}",
-        1e-4 * D
+         \"dt\": {dt:?}, \"steps\": 8000, \"gap\": {:?}, \"rolling\": {}, \"cases\": {cases:?}}}",
+        1e-4 * D,
+        rolling.map_or("null".to_owned(), |r| format!("{r:?}"))
     );
     let path = dir.join("cases.json");
     std::fs::write(&path, spec).unwrap();
@@ -377,15 +385,25 @@ fn lammps_impacts(name: &str, cases: &[[f64; 3]], mu: f64, dt: f64) -> Option<Ve
 /// 0.5% of the approach speed) and spins (within 1% of the largest spin, plus 1e-3 of
 /// v_n/R): LAMMPS turns the grains about the contact point at R - δ/2, riser at R, and
 /// integrates by velocity Verlet. Prints the table.
-fn compare_with_lammps(label: &str, cases: &[[f64; 3]], lammps: &[[[f64; 6]; 2]], mu: f64, dt: f64) {
+fn compare_with_lammps(
+    label: &str,
+    cases: &[[f64; 4]],
+    lammps: &[[[f64; 6]; 2]],
+    mu: f64,
+    rolling: Option<[f64; 3]>,
+    dt: f64,
+) {
     let r = 0.5 * D;
     let spin_scale = lammps.iter().map(|l| l[0][5].abs()).fold(0.0, f64::max);
     eprintln!("{label}: v_t/v_n, R w_z/v_n | riser: v_x, v_y of 0 [m/s], w_z [rad/s] | LAMMPS: the same");
     for (case, theirs) in cases.iter().zip(lammps) {
         let mut s = scene("mindlin", mu, 1.0, None);
         s.dt = dt;
-        let spin = [0.0, 0.0, case[2]];
-        let c = collide(s, pair([case[0], case[1], 0.0], [spin; 2], [r, r], false), mu);
+        if let Some([stiffness, damping, coefficient]) = rolling {
+            s.friction = s.friction.with_rolling(RollingSds { stiffness, damping, coefficient });
+        }
+        let spin = [[0.0, 0.0, case[2]], [0.0, 0.0, case[3]]];
+        let c = collide(s, pair([case[0], case[1], 0.0], spin, [r, r], false), mu);
         assert!(c.ended);
         let ours = c.after[0];
         eprintln!(
@@ -407,15 +425,17 @@ fn compare_with_lammps(label: &str, cases: &[[f64; 3]], lammps: &[[[f64; 6]; 2]]
                 theirs[0][k]
             );
         }
-        for k in 3..6 {
-            let tolerance = 1e-2 * spin_scale + 1e-3 * case[0] / r;
-            assert!(
-                (ours[k] - theirs[0][k]).abs() < tolerance,
-                "{case:?}: w[{}] {} vs LAMMPS {}",
-                k - 3,
-                ours[k],
-                theirs[0][k]
-            );
+        for (side, ours) in c.after.iter().enumerate() {
+            for k in 3..6 {
+                let tolerance = 1e-2 * spin_scale + 1e-3 * case[0] / r;
+                let theirs = theirs[side][k];
+                assert!(
+                    (ours[k] - theirs).abs() < tolerance,
+                    "{case:?}: w[{}] of {side} {} vs LAMMPS {theirs}",
+                    k - 3,
+                    ours[k]
+                );
+            }
         }
     }
 }
@@ -427,9 +447,10 @@ fn compare_with_lammps(label: &str, cases: &[[f64; 3]], lammps: &[[[f64; 6]; 2]]
 #[test]
 fn lammps_pair_granular_gives_the_same_oblique_impacts() {
     let (vn, mu, dt) = (0.02, 0.3, 1e-8);
-    let cases: Vec<[f64; 3]> = (0..9).map(|k| [vn, vn * (5.0 + 10.0 * k as f64).to_radians().tan(), 0.0]).collect();
-    if let Some(lammps) = lammps_impacts("friction-lammps-oblique", &cases, mu, dt) {
-        compare_with_lammps("oblique impacts (test 5)", &cases, &lammps, mu, dt);
+    let cases: Vec<[f64; 4]> =
+        (0..9).map(|k| [vn, vn * (5.0 + 10.0 * k as f64).to_radians().tan(), 0.0, 0.0]).collect();
+    if let Some(lammps) = lammps_impacts("friction-lammps-oblique", &cases, mu, None, dt) {
+        compare_with_lammps("oblique impacts (test 5)", &cases, &lammps, mu, None, dt);
     }
 }
 
@@ -439,8 +460,51 @@ fn lammps_pair_granular_gives_the_same_oblique_impacts() {
 fn lammps_pair_granular_gives_the_same_impacts_of_spinning_spheres() {
     let (vn, mu, dt) = (0.02, 0.3, 1e-8);
     let r = 0.5 * D;
-    let cases: Vec<[f64; 3]> = [0.025, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0].map(|s| [vn, 0.0, s * vn / r]).to_vec();
-    if let Some(lammps) = lammps_impacts("friction-lammps-spin", &cases, mu, dt) {
-        compare_with_lammps("spinning impacts (test 7)", &cases, &lammps, mu, dt);
+    let cases: Vec<[f64; 4]> =
+        [0.025, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0].map(|s| [vn, 0.0, s * vn / r, s * vn / r]).to_vec();
+    if let Some(lammps) = lammps_impacts("friction-lammps-spin", &cases, mu, None, dt) {
+        compare_with_lammps("spinning impacts (test 7)", &cases, &lammps, mu, None, dt);
+    }
+}
+
+/// Rolling resistance (LAMMPS `rolling sds`) beside LAMMPS: head-on impacts of
+/// counter-rotating spheres (contact points moving together: they roll on each other,
+/// no slip) and of a spinning sphere meeting one that does not, obliquely (slip and
+/// rolling both), at 2 cm/s approach.
+#[test]
+fn lammps_pair_granular_gives_the_same_rolling_resistance() {
+    let (vn, mu, dt) = (0.02, 0.3, 1e-8);
+    let rolling = [10.0, 0.0, 0.1];
+    let r = 0.5 * D;
+    let mut cases: Vec<[f64; 4]> = [0.1, 0.5, 2.0, 10.0].map(|s| [vn, 0.0, s * vn / r, -s * vn / r]).to_vec();
+    cases.extend([0.5, 5.0].map(|s| [vn, 0.3 * vn, s * vn / r, 0.0]));
+    if let Some(lammps) = lammps_impacts("friction-lammps-rolling", &cases, mu, Some(rolling), dt) {
+        compare_with_lammps("rolling resistance", &cases, &lammps, mu, Some(rolling), dt);
+    }
+}
+
+/// Rolling resistance is a couple: counter-rotating spheres meeting head-on roll on each
+/// other without slip, so their spins stay opposite (Σ ω unchanged to round-off), their
+/// relative rotation slows (it is unchanged without the resistance), and no velocity
+/// changes but the normal one.
+#[test]
+fn rolling_resistance_is_a_pure_couple_that_slows_the_relative_rotation() {
+    let (vn, mu) = (0.02, 0.3);
+    let r = 0.5 * D;
+    let w = 2.0 * vn / r;
+    for rolling in [None, Some(RollingSds { stiffness: 10.0, damping: 1e-6, coefficient: 0.1 })] {
+        let mut s = scene("mindlin", mu, 1.0, None);
+        if let Some(law) = rolling {
+            s.friction = s.friction.with_rolling(law);
+        }
+        let c = collide(s, pair([vn, 0.0, 0.0], [[0.0, 0.0, w], [0.0, 0.0, -w]], [r, r], false), mu);
+        let (w0, w1) = (c.after[0][5], c.after[1][5]);
+        assert!((w0 + w1).abs() < 1e-9 * w, "{rolling:?}: spins {w0} and {w1} stay opposite");
+        assert!(c.after[0][1].abs() < 1e-9 * vn, "{rolling:?}: no slip, no tangential velocity: {}", c.after[0][1]);
+        if rolling.is_some() {
+            assert!(w0 < 0.99 * w && w0 > 0.0, "the relative rotation slows: {w0} of {w}");
+        } else {
+            assert!((w0 - w).abs() < 1e-9 * w, "without the resistance it is kept: {w0} of {w}");
+        }
     }
 }

@@ -345,6 +345,7 @@ fn forged_checkpoints_with_valid_checksums_are_refused() {
                     onset_time: 0.0,
                     impact_speed: 0.1,
                     shear: [0.0; 3],
+                    roll: [0.0; 3],
                 })
             }),
             "contacts[",

@@ -55,17 +55,17 @@ impl Split for Kicked<'_> {
 /// zero force the rebuild gave them.
 ///
 /// With friction (the list carries `torque`), it also sums each particle's torque
-/// R (n × F_t) in the same order and kicks its spin by T dt / I, I = (2/5) m R² for a
-/// solid sphere.
+/// R (n × F_t), and with rolling resistance the rolling couples, in the same order, and
+/// kicks its spin by T dt / I, I = (2/5) m R² for a solid sphere.
 pub fn contact_kick(p: &mut Particles, list: &NeighbourList, dt: f64) {
-    if list.tangential {
-        contact_kick_with::<true>(p, list, dt);
-    } else {
-        contact_kick_with::<false>(p, list, dt);
+    match (list.tangential, list.rolling) {
+        (false, _) => contact_kick_with::<false, false>(p, list, dt),
+        (true, false) => contact_kick_with::<true, false>(p, list, dt),
+        (true, true) => contact_kick_with::<true, true>(p, list, dt),
     }
 }
 
-fn contact_kick_with<const SPIN: bool>(p: &mut Particles, list: &NeighbourList, dt: f64) {
+fn contact_kick_with<const SPIN: bool, const ROLL: bool>(p: &mut Particles, list: &NeighbourList, dt: f64) {
     let whole = Kicked {
         touched: &list.touched,
         base: 0,
@@ -95,8 +95,13 @@ fn contact_kick_with<const SPIN: bool>(p: &mut Particles, list: &NeighbourList, 
                         sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
                         if SPIN {
                             // Both sides turn the same way about n × F_t (see `pair`).
-                            let c = list.torque[pair];
+                            let c = list.torque[pair].map(|c| c * radius[slot]);
                             moment = [moment[0] + c[0], moment[1] + c[1], moment[2] + c[2]];
+                        }
+                        if ROLL {
+                            // The rolling couple: +R* n × F_r on i, its negation on j.
+                            let q = list.roll_torque[pair].map(|c| f64::from_bits(c.to_bits() ^ flip ^ (1 << 63)));
+                            moment = [moment[0] + q[0], moment[1] + q[1], moment[2] + q[2]];
                         }
                     }
                 }
@@ -109,8 +114,8 @@ fn contact_kick_with<const SPIN: bool>(p: &mut Particles, list: &NeighbourList, 
                 vy[k] += sum[1] * w;
                 vz[k] += sum[2] * w;
                 if SPIN {
-                    // T dt / I = R (Σ n × F_t) dt / ((2/5) m R²).
-                    let spin_kick = 2.5 * inv_mass[slot] * dt / radius[slot];
+                    // T dt / I = (Σ R n × F_t + rolling couples) dt / ((2/5) m R²).
+                    let spin_kick = 2.5 * inv_mass[slot] * dt / (radius[slot] * radius[slot]);
                     wx[k] += moment[0] * spin_kick;
                     wy[k] += moment[1] * spin_kick;
                     wz[k] += moment[2] * spin_kick;

@@ -271,8 +271,10 @@ pub fn gather_active(
     sub_list.contact.clear();
     sub_list.pair_force.clear();
     sub_list.tangential = list.tangential;
-    sub_list.shear.clear();
-    sub_list.torque.clear();
+    sub_list.rolling = list.rolling;
+    for column in [&mut sub_list.shear, &mut sub_list.torque, &mut sub_list.roll, &mut sub_list.roll_torque] {
+        column.clear();
+    }
     for &k in pairs {
         let k = k as usize;
         sub_list.pair_i.push(local_slot[list.pair_i[k] as usize]);
@@ -282,6 +284,10 @@ pub fn gather_active(
         if list.tangential {
             sub_list.shear.push(list.shear[k]);
             sub_list.torque.push(list.torque[k]);
+        }
+        if list.rolling {
+            sub_list.roll.push(list.roll[k]);
+            sub_list.roll_torque.push(list.roll_torque[k]);
         }
     }
     sub_list.ref_start.clear();
@@ -325,6 +331,10 @@ pub fn scatter_active(
         if list.tangential {
             list.shear[k as usize] = sub_list.shear[l];
             list.torque[k as usize] = sub_list.torque[l];
+        }
+        if list.rolling {
+            list.roll[k as usize] = sub_list.roll[l];
+            list.roll_torque[k as usize] = sub_list.roll_torque[l];
         }
     }
 }

@@ -69,6 +69,13 @@ pub struct NeighbourList {
     pub shear: Vec<[f64; 3]>,
     /// n × F_t on the pair's i [N]: each side's torque is its radius times this.
     pub torque: Vec<[f64; 3]>,
+    /// Whether pairs carry a rolling resistance: then `roll` and `roll_torque` have an
+    /// entry per pair, else they are empty.
+    pub rolling: bool,
+    /// Rolling displacement ξ_r of each pair in contact [m] (zero out of contact).
+    pub roll: Vec<[f64; 3]>,
+    /// The rolling torque on the pair's i, R* n × F_r [N m]; j's is its negation.
+    pub roll_torque: Vec<[f64; 3]>,
 }
 
 impl NeighbourList {
@@ -92,8 +99,10 @@ impl NeighbourList {
         self.contact.resize(self.pair_i.len(), 0);
         self.pair_force.clear();
         self.pair_force.resize(self.pair_i.len(), PairForce::default());
-        if self.tangential {
-            for column in [&mut self.shear, &mut self.torque] {
+        let columns = [(self.tangential, &mut self.shear), (self.tangential, &mut self.torque)];
+        let rolling = [(self.rolling, &mut self.roll), (self.rolling, &mut self.roll_torque)];
+        for (present, column) in columns.into_iter().chain(rolling) {
+            if present {
                 column.clear();
                 column.resize(self.pair_i.len(), [0.0; 3]);
             }
@@ -232,10 +241,12 @@ impl NeighbourList {
             tangential: _,
             shear,
             torque,
+            rolling: _,
+            roll,
+            roll_torque,
         } = self;
         [pair_i, pair_j, ref_start, refs, touched].into_iter().map(crate::heap_bytes).sum::<usize>()
-            + crate::heap_bytes(shear)
-            + crate::heap_bytes(torque)
+            + [shear, torque, roll, roll_torque].into_iter().map(crate::heap_bytes).sum::<usize>()
             + crate::heap_bytes(contact)
             + crate::heap_bytes(pair_force)
             + [ref_x, ref_y, ref_z].into_iter().map(crate::heap_bytes).sum::<usize>()

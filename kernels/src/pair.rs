@@ -100,6 +100,9 @@ struct PairOut<'a> {
     /// Empty without friction.
     shear: &'a mut [[f64; 3]],
     torque: &'a mut [[f64; 3]],
+    /// Empty without rolling resistance.
+    roll: &'a mut [[f64; 3]],
+    roll_torque: &'a mut [[f64; 3]],
 }
 
 /// `column` cut at `mid`, or two empty halves when it is empty (an absent column).
@@ -122,9 +125,11 @@ impl Split for PairOut<'_> {
         let (fa, fb) = self.force.split_at_mut(mid);
         let (sa, sb) = split_optional(self.shear, mid);
         let (ta, tb) = split_optional(self.torque, mid);
+        let (ra, rb) = split_optional(self.roll, mid);
+        let (qa, qb) = split_optional(self.roll_torque, mid);
         (
-            Self { pair_i: ia, pair_j: ja, contact: ca, force: fa, shear: sa, torque: ta },
-            Self { pair_i: ib, pair_j: jb, contact: cb, force: fb, shear: sb, torque: tb },
+            Self { pair_i: ia, pair_j: ja, contact: ca, force: fa, shear: sa, torque: ta, roll: ra, roll_torque: qa },
+            Self { pair_i: ib, pair_j: jb, contact: cb, force: fb, shear: sb, torque: tb, roll: rb, roll_torque: qb },
         )
     }
 }
@@ -157,6 +162,7 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion, T: Tangential>(
     dt: f64,
 ) -> PairSummary {
     debug_assert_eq!(T::ACTIVE, list.tangential, "the list carries tangential state exactly when the law has it");
+    debug_assert_eq!(T::ROLLING, list.rolling, "the list carries rolling state exactly when the law has it");
     debug_assert!(!T::ACTIVE || p.spins(), "a tangential law needs the spin columns");
     let half_dt = 0.5 * dt;
     let whole = PairOut {
@@ -166,6 +172,8 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion, T: Tangential>(
         force: &mut list.pair_force,
         shear: &mut list.shear,
         torque: &mut list.torque,
+        roll: &mut list.roll,
+        roll_torque: &mut list.roll_torque,
     };
     split_reduce(
         whole,
@@ -179,6 +187,7 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion, T: Tangential>(
                     contact: &mut part.contact[k],
                     force: &mut part.force[k],
                     shear: if T::ACTIVE { Some((&mut part.shear[k], &mut part.torque[k])) } else { None },
+                    roll: if T::ROLLING { Some((&mut part.roll[k], &mut part.roll_torque[k])) } else { None },
                 };
                 evaluate(law, tangential, bx, p, i, j, dt, half_dt, pair, out, &mut summary);
             }
@@ -194,6 +203,8 @@ struct Out<'a> {
     force: &'a mut PairForce,
     /// The tangential displacement and n × F_t, with friction.
     shear: Option<(&'a mut [f64; 3], &'a mut [f64; 3])>,
+    /// The rolling displacement and torque, with rolling resistance.
+    roll: Option<(&'a mut [f64; 3], &'a mut [f64; 3])>,
 }
 
 /// One pair's evaluation: its contact bits shift, its force when it has one, and the
@@ -213,7 +224,7 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
     out: Out<'_>,
     summary: &mut PairSummary,
 ) {
-    let Out { contact, force, mut shear } = out;
+    let Out { contact, force, mut shear, mut roll } = out;
     let state = pair_state(p, bx, i, j);
     let was = (*contact & IN_CONTACT) << 1;
     let touching = state.overlap > 0.0;
@@ -249,6 +260,9 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
             f = [f[0] - ft[0], f[1] - ft[1], f[2] - ft[2]];
             **torque = cross(n, ft);
         }
+        if let (Some((roll, roll_torque)), true) = (roll.as_mut(), touching) {
+            **roll_torque = rolling_torque(law, tangential, p, i, j, n, fn_, r_eff, dt, roll);
+        }
         *force = PairForce { force: f, normal_speed };
         bits = HAS_FORCE;
         if touching {
@@ -271,10 +285,12 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
         summary.contacts += 1;
         bits |= IN_CONTACT;
     }
-    if let (Some((shear, torque)), false) = (shear, touching) {
-        // Out of contact the displacement is forgotten: a new contact starts unstrained.
-        *shear = [0.0; 3];
-        *torque = [0.0; 3];
+    if !touching {
+        // Out of contact the displacements are forgotten: a new contact starts unstrained.
+        for (history, torque) in [shear, roll].into_iter().flatten() {
+            *history = [0.0; 3];
+            *torque = [0.0; 3];
+        }
     }
     summary.changes += u32::from(((bits & IN_CONTACT) << 1) != was);
     *contact = was | bits;
@@ -308,6 +324,30 @@ fn tangential_force<N: NormalLaw, C: Cohesion, T: Tangential>(
     let slip = [v[0] - along * n[0], v[1] - along * n[1], v[2] - along * n[2]];
     let load = if C::ACTIVE { normal_force + law.cohesion.force_in_contact(r_eff) } else { normal_force };
     tangential.force(shear, n, slip, load, overlap, r_eff, m_eff, dt)
+}
+
+/// The rolling torque on i of a pair in contact, R* n × F_r (see
+/// [`Tangential::rolling_force`]), from the rolling velocity R* (ω_i - ω_j) × n and the
+/// same normal load as the Coulomb limit's.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn rolling_torque<N: NormalLaw, C: Cohesion, T: Tangential>(
+    law: &ContactLaw<N, C>,
+    tangential: &T,
+    p: &Particles,
+    i: usize,
+    j: usize,
+    n: [f64; 3],
+    normal_force: f64,
+    r_eff: f64,
+    dt: f64,
+    roll: &mut [f64; 3],
+) -> [f64; 3] {
+    let relative = [p.wx[i] - p.wx[j], p.wy[i] - p.wy[j], p.wz[i] - p.wz[j]];
+    let rolling = cross(relative, n).map(|c| r_eff * c);
+    let load = if C::ACTIVE { normal_force + law.cohesion.force_in_contact(r_eff) } else { normal_force };
+    let fr = tangential.rolling_force(roll, n, rolling, load, dt);
+    cross(n, fr).map(|c| r_eff * c)
 }
 
 /// a × b.

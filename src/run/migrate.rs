@@ -53,6 +53,7 @@ impl From<ContactStateV4> for ContactState {
             onset_time: c.onset_time,
             impact_speed: c.impact_speed,
             shear: [0.0; 3],
+            roll: [0.0; 3],
         }
     }
 }

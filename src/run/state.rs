@@ -6,7 +6,7 @@
 use crate::analysis::diagnostics::DiagnosticsState;
 use crate::scene::Scene;
 use crate::sim::history::ContactHistory;
-use crate::sim::history::ContactRecord;
+use crate::sim::history::{ContactRecord, Strain};
 use crate::sim::{Clock, RestoredParts, SimError, Simulation};
 use riser_checkpoints::{Checkpoint, CheckpointError};
 use riser_kernels::Particles;
@@ -40,6 +40,8 @@ pub struct ContactState {
     pub impact_speed: f64,
     /// Tangential displacement [m] (zero without friction).
     pub shear: [f64; 3],
+    /// Rolling displacement [m] (zero without rolling resistance).
+    pub roll: [f64; 3],
 }
 
 /// Where the run's time series stands.
@@ -120,7 +122,8 @@ impl SimState {
                     onset_step: r.onset_step,
                     onset_time: r.onset_time,
                     impact_speed: r.impact_speed,
-                    shear: history.shear((lower_id, higher_id)),
+                    shear: history.strain((lower_id, higher_id)).shear,
+                    roll: history.strain((lower_id, higher_id)).roll,
                 })
                 .collect(),
             collisions: history.collisions,
@@ -297,9 +300,11 @@ impl ArchivedSimState {
             require(t.is_finite() && t >= 0.0, || format!("contacts[{k}].onset_time"), t, "a finite time >= 0 s")?;
             let v = c.impact_speed.to_native();
             require(v.is_finite() && v >= 0.0, || format!("contacts[{k}].impact_speed"), v, "a finite speed >= 0 m/s")?;
-            for (a, s) in c.shear.iter().enumerate() {
-                let s = s.to_native();
-                require(s.is_finite(), || format!("contacts[{k}].shear[{a}]"), s, "a finite displacement in m")?;
+            for (name, column) in [("shear", &c.shear), ("roll", &c.roll)] {
+                for (a, s) in column.iter().enumerate() {
+                    let s = s.to_native();
+                    require(s.is_finite(), || format!("contacts[{k}].{name}[{a}]"), s, "a finite displacement in m")?;
+                }
             }
         }
         if let Some(g) = self.gas.as_ref() {
@@ -370,7 +375,8 @@ impl ArchivedSimState {
         self.check_alone().and_then(|()| self.check_fits(&scene)).map_err(SimError::BadState)?;
         let mut history = ContactHistory::restored(self.contacts(), self.collisions.to_native());
         for c in self.contacts.iter() {
-            history.set_shear((c.lower_id.to_native(), c.higher_id.to_native()), c.shear.map(|s| s.to_native()));
+            let strain = Strain { shear: c.shear.map(|s| s.to_native()), roll: c.roll.map(|s| s.to_native()) };
+            history.set_strain((c.lower_id.to_native(), c.higher_id.to_native()), strain);
         }
         let parts = RestoredParts {
             particles: self.particles(),

@@ -193,6 +193,10 @@ pub struct Friction {
     pub model: FrictionModel,
     pub coefficient: f64,
     pub stiffness: Option<f64>,
+    /// Rolling resistance (spring-dashpot-slider): k_r [N/m], γ_r [N s/m], μ_r.
+    pub rolling_stiffness: Option<f64>,
+    pub rolling_damping: Option<f64>,
+    pub rolling_coefficient: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

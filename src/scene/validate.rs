@@ -441,7 +441,7 @@ fn contact(c: &raw::Contact, mass: f64) -> Result<(f64, NormalLawSpec), SceneErr
 /// ratio that gives the tangential and normal oscillations one period for spheres), and
 /// the Coulomb coefficient μ in [0, 10].
 fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) -> Result<Friction, SceneError> {
-    use riser_kernels::contact::{Coulomb, LinearShear, Mindlin};
+    use riser_kernels::contact::{Coulomb, LinearShear, Mindlin, NoRolling};
     let Some(f) = f else { return Ok(Friction::None) };
     let mu = within("friction.coefficient", f.coefficient, 0.0, 10.0, "")?;
     match f.model {
@@ -460,7 +460,8 @@ fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) 
                     "needs contact.model = \"hertz\" (its E and nu); with a linear contact use \"linear_history\"",
                 ));
             };
-            Ok(Friction::Mindlin(Coulomb::new(mu, Mindlin::same_material(youngs_modulus, poisson_ratio), restitution)))
+            let law = Coulomb::new(mu, Mindlin::same_material(youngs_modulus, poisson_ratio), restitution, NoRolling);
+            Ok(with_rolling(Friction::Mindlin(law), f)?)
         }
         raw::FrictionModel::LinearHistory => {
             let stiffness = match (f.stiffness, normal) {
@@ -474,9 +475,32 @@ fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) 
                     ))
                 }
             };
-            Ok(Friction::LinearHistory(Coulomb::new(mu, LinearShear { stiffness }, restitution)))
+            let law = Coulomb::new(mu, LinearShear { stiffness }, restitution, NoRolling);
+            Ok(with_rolling(Friction::LinearHistory(law), f)?)
         }
     }
+}
+
+/// `friction`'s rolling resistance, when `[friction]` gives `rolling_stiffness` and
+/// `rolling_coefficient` (and optionally `rolling_damping`, default 0).
+fn with_rolling(friction: Friction, f: &raw::Friction) -> Result<Friction, SceneError> {
+    let given = f.rolling_stiffness.is_some() || f.rolling_damping.is_some() || f.rolling_coefficient.is_some();
+    if !given {
+        return Ok(friction);
+    }
+    let needed = |field: &'static str, what: &str| {
+        invalid(
+            field,
+            "(missing)",
+            format!("a rolling resistance needs `{}`, {what}", field.trim_start_matches("friction.")),
+        )
+    };
+    let stiffness = f.rolling_stiffness.ok_or_else(|| needed("friction.rolling_stiffness", "k_r in N/m"))?;
+    let stiffness = positive("friction.rolling_stiffness", stiffness, "stiffness in N/m")?;
+    let coefficient = f.rolling_coefficient.ok_or_else(|| needed("friction.rolling_coefficient", "mu_r"))?;
+    let coefficient = within("friction.rolling_coefficient", coefficient, 0.0, 10.0, "")?;
+    let damping = within("friction.rolling_damping", f.rolling_damping.unwrap_or(0.0), 0.0, 1.0, "N s/m")?;
+    Ok(friction.with_rolling(riser_kernels::contact::RollingSds { stiffness, damping, coefficient }))
 }
 
 /// `[cohesion]`: the square force F_c [N], or van der Waals (Hamaker constant and cut-offs,

@@ -29,6 +29,13 @@ pub struct ContactRecord {
     pub impact_speed: f64,
 }
 
+/// The displacements a frictional contact carries [m]: tangential ξ and rolling ξ_r.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Strain {
+    pub shear: [f64; 3],
+    pub roll: [f64; 3],
+}
+
 /// A contact that has just ended.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EndedContact {
@@ -42,9 +49,9 @@ pub struct EndedContact {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactHistory {
     active: BTreeMap<PairKey, ContactRecord>,
-    /// Tangential displacement of the active contacts that have one (friction), as the
-    /// neighbour list last left them: what a rebuild or a restart hands on.
-    shear: BTreeMap<PairKey, [f64; 3]>,
+    /// Displacements of the active contacts that have one (friction), as the neighbour
+    /// list last left them: what a rebuild or a restart hands on.
+    strain: BTreeMap<PairKey, Strain>,
     /// Collisions (contact onsets) since the run began.
     pub collisions: u64,
 }
@@ -91,7 +98,7 @@ impl ContactHistory {
 
     /// Closes a contact at simulated time `time`.
     pub fn end(&mut self, pair: PairKey, time: f64, events: &mut StepEvents) {
-        self.shear.remove(&pair);
+        self.strain.remove(&pair);
         if let Some(record) = self.active.remove(&pair) {
             events.ended.push(EndedContact { pair, record, duration: time - record.onset_time });
         }
@@ -99,18 +106,18 @@ impl ContactHistory {
 
     /// The tangential displacement of contact `pair` [m] (zero when it has none).
     #[must_use]
-    pub fn shear(&self, pair: PairKey) -> [f64; 3] {
-        self.shear.get(&pair).copied().unwrap_or([0.0; 3])
+    pub fn strain(&self, pair: PairKey) -> Strain {
+        self.strain.get(&pair).copied().unwrap_or_default()
     }
 
     /// Keeps the tangential displacement of active contact `pair` (a zero one is not
     /// stored).
-    pub fn set_shear(&mut self, pair: PairKey, shear: [f64; 3]) {
+    pub fn set_strain(&mut self, pair: PairKey, strain: Strain) {
         debug_assert!(self.active.contains_key(&pair), "only active contacts carry a displacement");
-        if shear == [0.0; 3] {
-            self.shear.remove(&pair);
+        if strain == Strain::default() {
+            self.strain.remove(&pair);
         } else {
-            self.shear.insert(pair, shear);
+            self.strain.insert(pair, strain);
         }
     }
 
@@ -124,7 +131,7 @@ impl ContactHistory {
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
         (self.active.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<ContactRecord>())
-            + self.shear.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<[f64; 3]>()))
+            + self.strain.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<Strain>()))
             * 3
             / 2
     }

@@ -18,7 +18,7 @@ pub mod rng;
 
 use crate::scene::Scene;
 use crate::sim::gas::GasPhase;
-use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents};
+use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents, Strain};
 use crate::sim::rng::Rng;
 pub use riser_kernels::contact::{Friction, Law};
 use riser_kernels::gas::flow::GasState;
@@ -313,7 +313,11 @@ impl Simulation {
             last_pairs: PairSummary::default(),
             limits: Limits::default(),
             grid,
-            neighbours: NeighbourList { tangential: friction.is_active(), ..NeighbourList::default() },
+            neighbours: NeighbourList {
+                tangential: friction.is_active(),
+                rolling: friction.rolls(),
+                ..NeighbourList::default()
+            },
             needs_rebuild: true,
             slot_of_id: vec![0; n],
             slot_map_valid: false,
@@ -520,7 +524,11 @@ impl Simulation {
                 if self.particles.id[other as usize] == b {
                     list.contact[k] = IN_CONTACT;
                     if list.tangential {
-                        list.shear[k] = self.history.shear((a, b));
+                        let strain = self.history.strain((a, b));
+                        list.shear[k] = strain.shear;
+                        if list.rolling {
+                            list.roll[k] = strain.roll;
+                        }
                     }
                 }
             }
@@ -534,7 +542,8 @@ impl Simulation {
         for k in 0..list.pair_count() {
             if list.contact[k] & IN_CONTACT != 0 {
                 let key = pair_key(ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
-                history.set_shear(key, list.shear[k]);
+                let roll = if list.rolling { list.roll[k] } else { [0.0; 3] };
+                history.set_strain(key, Strain { shear: list.shear[k], roll });
             }
         }
     }

@@ -100,6 +100,8 @@ pub struct FrictionNumbers {
     /// The tangential spring's stiffness [N/m] (Mindlin: at an overlap of 1% of the
     /// reference diameter between two grains of the reference size).
     pub stiffness: f64,
+    /// The rolling resistance, if any: k_r [N/m], γ_r [N s/m], μ_r.
+    pub rolling: Option<[f64; 3]>,
 }
 
 /// The gas phase's derived numbers; limits that do not bind are `None`.
@@ -373,11 +375,14 @@ impl std::fmt::Display for Derived {
         match &self.friction {
             Some(fr) => writeln!(
                 f,
-                "friction              {}, mu = {}, tangential stiffness {:.4e} N/m{}",
+                "friction              {}, mu = {}, tangential stiffness {:.4e} N/m{}{}",
                 fr.model,
                 fr.coefficient,
                 fr.stiffness,
-                if fr.model == "mindlin" { " at 1% overlap" } else { "" }
+                if fr.model == "mindlin" { " at 1% overlap" } else { "" },
+                fr.rolling.map_or(String::new(), |[k, g, m]| format!(
+                    "; rolling resistance k_r = {k:e} N/m, gamma_r = {g:e} N s/m, mu_r = {m}"
+                ))
             )?,
             None => writeln!(f, "friction              none (no spin)")?,
         }
@@ -457,20 +462,28 @@ impl std::fmt::Display for Derived {
 
 /// The scene's tangential law, if any, with its spring at a typical overlap.
 fn friction_numbers(scene: &Scene) -> Option<FrictionNumbers> {
-    use riser_kernels::contact::{Friction, ShearStiffness};
+    use riser_kernels::contact::{Coulomb, Friction, Rolling, RollingSds, ShearStiffness};
     let radius_eff = 0.25 * scene.diameter;
     let overlap = 0.01 * scene.diameter;
-    match scene.friction {
-        Friction::None => None,
-        Friction::Mindlin(law) => Some(FrictionNumbers {
-            model: "mindlin",
+    fn numbers<S: ShearStiffness, R: Rolling>(
+        model: &'static str,
+        law: Coulomb<S, R>,
+        rolling: Option<RollingSds>,
+        overlap: f64,
+        radius_eff: f64,
+    ) -> FrictionNumbers {
+        FrictionNumbers {
+            model,
             coefficient: law.coefficient,
             stiffness: law.spring.stiffness(overlap, radius_eff),
-        }),
-        Friction::LinearHistory(law) => Some(FrictionNumbers {
-            model: "linear_history",
-            coefficient: law.coefficient,
-            stiffness: law.spring.stiffness(overlap, radius_eff),
-        }),
+            rolling: rolling.map(|r| [r.stiffness, r.damping, r.coefficient]),
+        }
     }
+    Some(match scene.friction {
+        Friction::None => return None,
+        Friction::Mindlin(law) => numbers("mindlin", law, None, overlap, radius_eff),
+        Friction::LinearHistory(law) => numbers("linear_history", law, None, overlap, radius_eff),
+        Friction::MindlinRolling(law) => numbers("mindlin", law, Some(law.rolling), overlap, radius_eff),
+        Friction::LinearHistoryRolling(law) => numbers("linear_history", law, Some(law.rolling), overlap, radius_eff),
+    })
 }

@@ -4,8 +4,9 @@ tests/friction.rs to set beside riser's: Chung & Ooi (2011) test 5 between spher
 
 Usage: python3 oblique_impact.py CASES.json > RESULTS.json, where CASES.json holds
 {"diameter", "density", "youngs_modulus", "poisson_ratio", "mu", "dt", "steps",
-"gap", "cases": [[vn, vt, wz], ...]}: sphere 1 at vx = vn/2, vy = vt/2, sphere 2 the
-opposite, both spinning at wz about z; each result is the pair's velocities and spins
+"gap", "rolling": null or [k_r, gamma_r, mu_r], "cases": [[vn, vt, wz1, wz2], ...]}:
+sphere 1 at vx = vn/2, vy = vt/2 spinning at wz1 about z, sphere 2 at the opposite
+velocity spinning at wz2; each result is the pair's velocities and spins
 after the impact, [[vx, vy, vz, wx, wy, wz] of sphere 1, of sphere 2].
 """
 import ctypes
@@ -24,12 +25,14 @@ def lammps_instance():
     return lammps(cmdargs=["-log", "none", "-screen", "none"])
 
 
-def impact(spec, vn, vt, wz):
+def impact(spec, vn, vt, wz1, wz2):
     d, rho = spec["diameter"], spec["density"]
     length = 8.0 * d
     r = 0.5 * d
     gap = spec["gap"]
     c = 0.5 * length
+    roll = spec.get("rolling")
+    rolling = "" if roll is None else f" rolling sds {roll[0]!r} {roll[1]!r} {roll[2]!r}"
     lmp = lammps_instance()
     for line in [
         "units si",
@@ -45,10 +48,11 @@ def impact(spec, vn, vt, wz):
         f"velocity all set 0 0 0",
         f"set atom 1 vx {0.5 * vn!r} vy {0.5 * vt!r}",
         f"set atom 2 vx {-0.5 * vn!r} vy {-0.5 * vt!r}",
-        f"set type 1 omega 0 0 {wz!r}",
+        f"set atom 1 omega 0 0 {wz1!r}",
+        f"set atom 2 omega 0 0 {wz2!r}",
         "pair_style granular",
         f"pair_coeff * * hertz/material {spec['youngs_modulus']!r} 0.0 {spec['poisson_ratio']!r} "
-        f"tangential mindlin NULL 0.0 {spec['mu']!r} damping viscoelastic",
+        f"tangential mindlin NULL 0.0 {spec['mu']!r} damping viscoelastic{rolling}",
         f"neighbor {0.2 * d!r} bin",
         "fix 1 all nve/sphere",
         f"timestep {spec['dt']!r}",
@@ -65,7 +69,7 @@ def impact(spec, vn, vt, wz):
 
 def main():
     spec = json.load(open(sys.argv[1]))
-    json.dump([impact(spec, vn, vt, wz) for vn, vt, wz in spec["cases"]], sys.stdout)
+    json.dump([impact(spec, *case) for case in spec["cases"]], sys.stdout)
 
 
 if __name__ == "__main__":

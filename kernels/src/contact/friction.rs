@@ -31,6 +31,21 @@ pub trait Tangential: Copy + Send + Sync {
         mass_eff: f64,
         dt: f64,
     ) -> [f64; 3];
+
+    /// Whether there is a rolling resistance.
+    const ROLLING: bool;
+
+    /// The rolling resistance's "force" F_r [N] on i (its torque on i is R* n × F_r, on
+    /// j the opposite), given the stored rolling displacement `roll` [m] (updated here),
+    /// the rolling velocity R* (ω_i - ω_j) × n `rolling` [m/s] and the normal load [N].
+    fn rolling_force(
+        &self,
+        roll: &mut [f64; 3],
+        normal: [f64; 3],
+        rolling: [f64; 3],
+        normal_load: f64,
+        dt: f64,
+    ) -> [f64; 3];
 }
 
 /// No tangential force: the paper's frictionless grains.
@@ -43,6 +58,87 @@ impl Tangential for Frictionless {
     fn force(&self, _: &mut [f64; 3], _: [f64; 3], _: [f64; 3], _: f64, _: f64, _: f64, _: f64, _: f64) -> [f64; 3] {
         [0.0; 3]
     }
+    const ROLLING: bool = false;
+    #[inline(always)]
+    fn rolling_force(&self, _: &mut [f64; 3], _: [f64; 3], _: [f64; 3], _: f64, _: f64) -> [f64; 3] {
+        [0.0; 3]
+    }
+}
+
+/// A rolling resistance (or none) on top of the tangential law.
+pub trait Rolling: Copy + Send + Sync {
+    const ACTIVE: bool;
+    /// See [`Tangential::rolling_force`].
+    fn force(&self, roll: &mut [f64; 3], normal: [f64; 3], rolling: [f64; 3], normal_load: f64, dt: f64) -> [f64; 3];
+}
+
+/// No rolling resistance: grains roll on each other freely.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NoRolling;
+
+impl Rolling for NoRolling {
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn force(&self, _: &mut [f64; 3], _: [f64; 3], _: [f64; 3], _: f64, _: f64) -> [f64; 3] {
+        [0.0; 3]
+    }
+}
+
+/// Spring-dashpot-slider rolling resistance (LAMMPS `rolling sds`; Wang et al.,
+/// Particuology 23, 2015, eq. 31 for the rolling velocity): F_r = -k_r ξ_r - γ_r v_r,
+/// at most μ_r times the normal load.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RollingSds {
+    /// k_r [N/m].
+    pub stiffness: f64,
+    /// γ_r [N s/m].
+    pub damping: f64,
+    /// μ_r.
+    pub coefficient: f64,
+}
+
+impl Rolling for RollingSds {
+    const ACTIVE: bool = true;
+    #[inline(always)]
+    fn force(&self, roll: &mut [f64; 3], n: [f64; 3], rolling: [f64; 3], normal_load: f64, dt: f64) -> [f64; 3] {
+        slide(roll, n, rolling, self.stiffness, self.damping, self.coefficient * normal_load.abs(), dt)
+    }
+}
+
+/// One step of a spring-dashpot-slider on a displacement `history` kept in the contact's
+/// tangent plane (normal `n`): the displacement is first turned into today's plane
+/// keeping its length (the contact has rolled), then advanced by `velocity` dt; the trial
+/// force -k ξ - η v is scaled back to `limit` beyond it, and ξ set to what that force's
+/// spring part needs (LAMMPS). Returns the force.
+#[inline(always)]
+fn slide(history: &mut [f64; 3], n: [f64; 3], velocity: [f64; 3], k: f64, eta: f64, limit: f64, dt: f64) -> [f64; 3] {
+    let s = *history;
+    let old_sq = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+    let mut s = if old_sq > 0.0 {
+        let along = s[0] * n[0] + s[1] * n[1] + s[2] * n[2];
+        let t = [s[0] - along * n[0], s[1] - along * n[1], s[2] - along * n[2]];
+        let new_sq = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+        // A displacement (almost) along the new normal has no direction left in the
+        // plane worth keeping: the normal would have turned by ~90° in one step.
+        if new_sq > 1e-6 * old_sq {
+            let keep = (old_sq / new_sq).sqrt();
+            [t[0] * keep, t[1] * keep, t[2] * keep]
+        } else {
+            [0.0; 3]
+        }
+    } else {
+        s
+    };
+    s = [s[0] + velocity[0] * dt, s[1] + velocity[1] * dt, s[2] + velocity[2] * dt];
+    let mut f = [-k * s[0] - eta * velocity[0], -k * s[1] - eta * velocity[1], -k * s[2] - eta * velocity[2]];
+    let f_sq = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
+    if f_sq > limit * limit {
+        let scale = limit / f_sq.sqrt();
+        f = f.map(|c| c * scale);
+        s = [0, 1, 2].map(|a| -(f[a] + eta * velocity[a]) / k);
+    }
+    *history = s;
+    f
 }
 
 /// How the tangential spring's stiffness follows the contact.
@@ -94,32 +190,40 @@ impl ShearStiffness for LinearShear {
     const DAMPING_PREFACTOR: f64 = 2.0;
 }
 
-/// Spring-dashpot-slider tangential law with Coulomb coefficient `coefficient`.
+/// Spring-dashpot-slider tangential law with Coulomb coefficient `coefficient`, and a
+/// rolling resistance `R` (none by default).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Coulomb<S> {
+pub struct Coulomb<S, R = NoRolling> {
     /// μ, the ratio of the largest tangential force to the normal load.
     pub coefficient: f64,
     pub spring: S,
     /// ζ(e) = L/√(π²+L²), L = -ln e: 0 for elastic grains.
     pub damping_ratio: f64,
+    pub rolling: R,
 }
 
-impl<S: ShearStiffness> Coulomb<S> {
+impl<S: ShearStiffness, R: Rolling> Coulomb<S, R> {
     /// The law with the tangential dashpot calibrated from the normal restitution.
     #[must_use]
-    pub fn new(coefficient: f64, spring: S, restitution: f64) -> Self {
-        Self { coefficient, spring, damping_ratio: log_decrement_ratio(restitution) }
+    pub fn new(coefficient: f64, spring: S, restitution: f64, rolling: R) -> Self {
+        Self { coefficient, spring, damping_ratio: log_decrement_ratio(restitution), rolling }
     }
 }
 
-impl<S: ShearStiffness> Tangential for Coulomb<S> {
+impl<S> Coulomb<S, NoRolling> {
+    /// The same law with the rolling resistance `rolling`.
+    #[must_use]
+    pub fn with_rolling<R: Rolling>(self, rolling: R) -> Coulomb<S, R> {
+        Coulomb { coefficient: self.coefficient, spring: self.spring, damping_ratio: self.damping_ratio, rolling }
+    }
+}
+
+impl<S: ShearStiffness, R: Rolling> Tangential for Coulomb<S, R> {
     const ACTIVE: bool = true;
 
-    /// ξ is first turned into today's tangent plane keeping its length (the contact
-    /// has rolled), then advanced by the slip over the step. The slip is the
-    /// half-step velocity, so ξ advances by exactly the contact points' relative
-    /// tangential travel. Trial force F = -k_t ξ - η_t v_t; beyond μ|F_n| it is scaled
-    /// back to the limit and ξ set to what that force's spring part needs (LAMMPS).
+    /// The slip is the half-step velocity, so ξ advances by exactly the contact points'
+    /// relative tangential travel; k_t from the spring, η_t = c ζ(e) √(m* k_t), the
+    /// limit μ |F_n| (see [`slide`]).
     #[inline(always)]
     fn force(
         &self,
@@ -132,36 +236,23 @@ impl<S: ShearStiffness> Tangential for Coulomb<S> {
         mass_eff: f64,
         dt: f64,
     ) -> [f64; 3] {
-        let s = *shear;
-        let old_sq = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
-        let mut s = if old_sq > 0.0 {
-            let along = s[0] * n[0] + s[1] * n[1] + s[2] * n[2];
-            let t = [s[0] - along * n[0], s[1] - along * n[1], s[2] - along * n[2]];
-            let new_sq = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
-            // A displacement (almost) along the new normal has no direction left in the
-            // plane worth keeping: the normal would have turned by ~90° in one step.
-            if new_sq > 1e-6 * old_sq {
-                let keep = (old_sq / new_sq).sqrt();
-                [t[0] * keep, t[1] * keep, t[2] * keep]
-            } else {
-                [0.0; 3]
-            }
-        } else {
-            s
-        };
-        s = [s[0] + slip[0] * dt, s[1] + slip[1] * dt, s[2] + slip[2] * dt];
         let k = self.spring.stiffness(overlap, radius_eff);
         let eta = S::DAMPING_PREFACTOR * self.damping_ratio * (mass_eff * k).sqrt();
-        let mut f = [-k * s[0] - eta * slip[0], -k * s[1] - eta * slip[1], -k * s[2] - eta * slip[2]];
-        let f_sq = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
-        let limit = self.coefficient * normal_load.abs();
-        if f_sq > limit * limit {
-            let scale = limit / f_sq.sqrt();
-            f = f.map(|c| c * scale);
-            s = [0, 1, 2].map(|a| -(f[a] + eta * slip[a]) / k);
-        }
-        *shear = s;
-        f
+        slide(shear, n, slip, k, eta, self.coefficient * normal_load.abs(), dt)
+    }
+
+    const ROLLING: bool = R::ACTIVE;
+
+    #[inline(always)]
+    fn rolling_force(
+        &self,
+        roll: &mut [f64; 3],
+        n: [f64; 3],
+        rolling: [f64; 3],
+        normal_load: f64,
+        dt: f64,
+    ) -> [f64; 3] {
+        self.rolling.force(roll, n, rolling, normal_load, dt)
     }
 }
 
@@ -171,6 +262,8 @@ pub enum Friction {
     None,
     Mindlin(Coulomb<Mindlin>),
     LinearHistory(Coulomb<LinearShear>),
+    MindlinRolling(Coulomb<Mindlin, RollingSds>),
+    LinearHistoryRolling(Coulomb<LinearShear, RollingSds>),
 }
 
 impl Friction {
@@ -178,6 +271,22 @@ impl Friction {
     #[must_use]
     pub fn is_active(&self) -> bool {
         !matches!(self, Self::None)
+    }
+
+    /// Whether it has a rolling resistance (and so a rolling displacement per contact).
+    #[must_use]
+    pub fn rolls(&self) -> bool {
+        matches!(self, Self::MindlinRolling(_) | Self::LinearHistoryRolling(_))
+    }
+
+    /// The tangential law with the rolling resistance `rolling` added.
+    #[must_use]
+    pub fn with_rolling(self, rolling: RollingSds) -> Self {
+        match self {
+            Self::Mindlin(c) => Self::MindlinRolling(c.with_rolling(rolling)),
+            Self::LinearHistory(c) => Self::LinearHistoryRolling(c.with_rolling(rolling)),
+            other => other,
+        }
     }
 }
 
@@ -193,6 +302,8 @@ macro_rules! with_friction {
             }
             $crate::contact::Friction::Mindlin($t) => $body,
             $crate::contact::Friction::LinearHistory($t) => $body,
+            $crate::contact::Friction::MindlinRolling($t) => $body,
+            $crate::contact::Friction::LinearHistoryRolling($t) => $body,
         }
     };
 }
@@ -202,7 +313,7 @@ mod tests {
     use super::*;
 
     fn linear(mu: f64) -> Coulomb<LinearShear> {
-        Coulomb::new(mu, LinearShear { stiffness: 100.0 }, 1.0)
+        Coulomb::new(mu, LinearShear { stiffness: 100.0 }, 1.0, NoRolling)
     }
 
     #[test]

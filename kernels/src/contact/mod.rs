@@ -12,7 +12,9 @@ pub mod linear;
 
 pub use cohesion::{Cohesion, NoCohesion, SquareForce, VanDerWaals};
 pub use damping::DampingCalibration;
-pub use friction::{Coulomb, Friction, Frictionless, LinearShear, Mindlin, ShearStiffness, Tangential};
+pub use friction::{
+    Coulomb, Friction, Frictionless, LinearShear, Mindlin, NoRolling, Rolling, RollingSds, ShearStiffness, Tangential,
+};
 pub use hertz::Hertz;
 pub use law::{CohesionSpec, Law, NormalLawSpec};
 pub use linear::LinearSpringDashpot;
