@@ -282,17 +282,19 @@ proptest! {
 }
 
 /// A frictional cohesive cooling run stopped and resumed (on another thread count)
-/// ends in the straight run's bytes: spin and every contact's tangential displacement
-/// go through the checkpoint.
+/// ends in the straight run's bytes: spin and every contact's tangential and rolling
+/// displacements go through the checkpoint.
 #[test]
 fn tangential_history_survives_a_restart_bit_for_bit() {
     let dir = scratch_dir("friction-restart");
-    for (name, multirate) in [("plain", false), ("multirate", true)] {
+    let rolling = "rolling_stiffness = 10.0\nrolling_damping = 1e-7\nrolling_coefficient = 0.1\n";
+    for (name, multirate, rolling) in [("plain", false, ""), ("multirate", true, ""), ("rolling", true, rolling)] {
         let mut text = riser::COOLING_SCENE
             .replace("duration = 0.25", "duration = 0.002")
             .replace("granular_temperature = 4.0e-4", "granular_temperature = 1.0e-4")
             .replace("interval = 1.0e-3", "interval = 2.0e-4")
-            + "\n[friction]\nmodel = \"mindlin\"\ncoefficient = 0.3\n";
+            + "\n[friction]\nmodel = \"mindlin\"\ncoefficient = 0.3\n"
+            + rolling;
         if multirate {
             text = text.replace("[time]\n", "[time]\nmultirate = true\n");
         }
@@ -336,6 +338,13 @@ fn bad_friction_settings_are_refused_by_name() {
         (linear, "model = \"mindlin\"\ncoefficient = 0.3\n", "friction.model"),
         (hertz, "model = \"linear_history\"\ncoefficient = 0.3\n", "friction.stiffness"),
         (hertz, "model = \"linear_history\"\ncoefficient = 0.3\nstiffness = -1.0\n", "friction.stiffness"),
+        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nrolling_coefficient = 0.1\n", "friction.rolling_stiffness"),
+        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nrolling_stiffness = 10.0\n", "friction.rolling_coefficient"),
+        (
+            hertz,
+            "model = \"mindlin\"\ncoefficient = 0.3\nrolling_stiffness = 10.0\nrolling_coefficient = 0.1\nrolling_damping = -1.0\n",
+            "friction.rolling_damping",
+        ),
     ] {
         let text = format!("{base}{contact}[friction]\n{friction}");
         let err = Scene::parse(&text).expect_err(&text).to_string();
