@@ -8,7 +8,7 @@ use common::{riser, scratch_dir};
 use proptest::prelude::*;
 use riser::scene::Scene;
 use riser::Simulation;
-use riser_kernels::contact::RollingSds;
+use riser_kernels::contact::{RollingConstant, RollingSds, RollingSpec};
 use riser_kernels::neighbours::{HAS_FORCE, IN_CONTACT};
 use riser_kernels::Particles;
 
@@ -287,7 +287,7 @@ proptest! {
 #[test]
 fn tangential_history_survives_a_restart_bit_for_bit() {
     let dir = scratch_dir("friction-restart");
-    let rolling = "rolling_stiffness = 10.0\nrolling_damping = 1e-7\nrolling_coefficient = 0.1\n";
+    let rolling = "rolling = \"sds\"\nrolling_stiffness = 10.0\nrolling_damping = 1e-7\nrolling_coefficient = 0.1\n";
     for (name, multirate, rolling) in [("plain", false, ""), ("multirate", true, ""), ("rolling", true, rolling)] {
         let mut text = riser::COOLING_SCENE
             .replace("duration = 0.25", "duration = 0.002")
@@ -338,12 +338,18 @@ fn bad_friction_settings_are_refused_by_name() {
         (linear, "model = \"mindlin\"\ncoefficient = 0.3\n", "friction.model"),
         (hertz, "model = \"linear_history\"\ncoefficient = 0.3\n", "friction.stiffness"),
         (hertz, "model = \"linear_history\"\ncoefficient = 0.3\nstiffness = -1.0\n", "friction.stiffness"),
-        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nrolling_coefficient = 0.1\n", "friction.rolling_stiffness"),
-        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nrolling_stiffness = 10.0\n", "friction.rolling_coefficient"),
+        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nrolling_coefficient = 0.1\n", "friction.rolling_coefficient"),
+        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nrolling = \"sds\"\nrolling_coefficient = 0.1\n", "friction.rolling_stiffness"),
+        (hertz, "model = \"mindlin\"\ncoefficient = 0.3\nrolling = \"sds\"\nrolling_stiffness = 10.0\n", "friction.rolling_coefficient"),
         (
             hertz,
-            "model = \"mindlin\"\ncoefficient = 0.3\nrolling_stiffness = 10.0\nrolling_coefficient = 0.1\nrolling_damping = -1.0\n",
+            "model = \"mindlin\"\ncoefficient = 0.3\nrolling = \"sds\"\nrolling_stiffness = 10.0\nrolling_coefficient = 0.1\nrolling_damping = -1.0\n",
             "friction.rolling_damping",
+        ),
+        (
+            hertz,
+            "model = \"mindlin\"\ncoefficient = 0.3\nrolling = \"constant_torque\"\nrolling_coefficient = 0.1\nrolling_stiffness = 1.0\n",
+            "friction.rolling_stiffness",
         ),
     ] {
         let text = format!("{base}{contact}[friction]\n{friction}");
@@ -409,7 +415,11 @@ fn compare_with_lammps(
         let mut s = scene("mindlin", mu, 1.0, None);
         s.dt = dt;
         if let Some([stiffness, damping, coefficient]) = rolling {
-            s.friction = s.friction.with_rolling(RollingSds { stiffness, damping, coefficient });
+            s.friction = s.friction.with_rolling(RollingSpec::SpringDashpotSlider(RollingSds {
+                stiffness,
+                damping,
+                coefficient,
+            }));
         }
         let spin = [[0.0, 0.0, case[2]], [0.0, 0.0, case[3]]];
         let c = collide(s, pair([case[0], case[1], 0.0], spin, [r, r], false), mu);
@@ -504,7 +514,7 @@ fn rolling_resistance_is_a_pure_couple_that_slows_the_relative_rotation() {
     for rolling in [None, Some(RollingSds { stiffness: 10.0, damping: 1e-6, coefficient: 0.1 })] {
         let mut s = scene("mindlin", mu, 1.0, None);
         if let Some(law) = rolling {
-            s.friction = s.friction.with_rolling(law);
+            s.friction = s.friction.with_rolling(RollingSpec::SpringDashpotSlider(law));
         }
         let c = collide(s, pair([vn, 0.0, 0.0], [[0.0, 0.0, w], [0.0, 0.0, -w]], [r, r], false), mu);
         let (w0, w1) = (c.after[0][5], c.after[1][5]);
@@ -516,4 +526,23 @@ fn rolling_resistance_is_a_pure_couple_that_slows_the_relative_rotation() {
             assert!((w0 - w).abs() < 1e-9 * w, "without the resistance it is kept: {w0} of {w}");
         }
     }
+}
+
+/// The constant-torque form (Ai et al. 2011, model A): counter-rotating spheres meeting
+/// head-on each lose R* μ_r J_n / I of spin, J_n the normal impulse (the couple is
+/// μ_r R* F_n for the whole contact while they still roll), and stay opposite.
+#[test]
+fn the_constant_rolling_torque_takes_mu_r_r_star_times_the_normal_impulse() {
+    let (vn, mu, mu_r) = (0.02, 0.3, 0.05);
+    let r = 0.5 * D;
+    let w = 5.0 * vn / r;
+    let mut s = scene("mindlin", mu, 1.0, None);
+    s.friction = s.friction.with_rolling(RollingSpec::ConstantTorque(RollingConstant { coefficient: mu_r }));
+    let c = collide(s, pair([vn, 0.0, 0.0], [[0.0, 0.0, w], [0.0, 0.0, -w]], [r, r], false), mu);
+    let (w0, w1) = (c.after[0][5], c.after[1][5]);
+    assert!((w0 + w1).abs() < 1e-9 * w, "spins {w0} and {w1} stay opposite");
+    let inertia = 0.4 * mass(r) * r * r;
+    let expected = w - 0.5 * r * mu_r * c.normal_impulse / inertia;
+    assert!(expected > 0.0 && expected < 0.99 * w, "the case should slow the rotation, not stop it: {expected}");
+    assert!((w0 - expected).abs() < 1e-9 * (w - expected), "spin {w0} against {expected}");
 }

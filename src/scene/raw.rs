@@ -185,6 +185,13 @@ pub enum FrictionModel {
     LinearHistory,
 }
 
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RollingModel {
+    Sds,
+    ConstantTorque,
+}
+
 /// `[friction]`: the tangential spring (Mindlin's from the Hertz contact's E and ν, or a
 /// linear one of `stiffness` N/m) and the Coulomb `coefficient`.
 #[derive(Debug, Deserialize)]
@@ -193,7 +200,9 @@ pub struct Friction {
     pub model: FrictionModel,
     pub coefficient: f64,
     pub stiffness: Option<f64>,
-    /// Rolling resistance (spring-dashpot-slider): k_r [N/m], γ_r [N s/m], μ_r.
+    /// Rolling resistance: "sds" (spring-dashpot-slider: k_r [N/m], γ_r [N s/m], μ_r)
+    /// or "constant_torque" (μ_r).
+    pub rolling: Option<RollingModel>,
     pub rolling_stiffness: Option<f64>,
     pub rolling_damping: Option<f64>,
     pub rolling_coefficient: Option<f64>,

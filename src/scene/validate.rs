@@ -481,26 +481,60 @@ fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) 
     }
 }
 
-/// `friction`'s rolling resistance, when `[friction]` gives `rolling_stiffness` and
-/// `rolling_coefficient` (and optionally `rolling_damping`, default 0).
+/// `friction`'s rolling resistance, when `[friction]` names one with `rolling`: "sds"
+/// with `rolling_stiffness` and `rolling_coefficient` (and optionally `rolling_damping`,
+/// default 0), or "constant_torque" with `rolling_coefficient`.
 fn with_rolling(friction: Friction, f: &raw::Friction) -> Result<Friction, SceneError> {
-    let given = f.rolling_stiffness.is_some() || f.rolling_damping.is_some() || f.rolling_coefficient.is_some();
-    if !given {
+    use riser_kernels::contact::{RollingConstant, RollingSds, RollingSpec};
+    let Some(model) = f.rolling else {
+        for (field, given) in [
+            ("friction.rolling_stiffness", f.rolling_stiffness.is_some()),
+            ("friction.rolling_damping", f.rolling_damping.is_some()),
+            ("friction.rolling_coefficient", f.rolling_coefficient.is_some()),
+        ] {
+            if given {
+                return Err(invalid(
+                    field,
+                    "(given)",
+                    "needs `rolling = \"sds\"` or \"constant_torque\" to choose the model",
+                ));
+            }
+        }
         return Ok(friction);
-    }
+    };
     let needed = |field: &'static str, what: &str| {
         invalid(
             field,
             "(missing)",
-            format!("a rolling resistance needs `{}`, {what}", field.trim_start_matches("friction.")),
+            format!("this rolling resistance needs `{}`, {what}", field.trim_start_matches("friction.")),
         )
     };
-    let stiffness = f.rolling_stiffness.ok_or_else(|| needed("friction.rolling_stiffness", "k_r in N/m"))?;
-    let stiffness = positive("friction.rolling_stiffness", stiffness, "stiffness in N/m")?;
     let coefficient = f.rolling_coefficient.ok_or_else(|| needed("friction.rolling_coefficient", "mu_r"))?;
     let coefficient = within("friction.rolling_coefficient", coefficient, 0.0, 10.0, "")?;
-    let damping = within("friction.rolling_damping", f.rolling_damping.unwrap_or(0.0), 0.0, 1.0, "N s/m")?;
-    Ok(friction.with_rolling(riser_kernels::contact::RollingSds { stiffness, damping, coefficient }))
+    let spec = match model {
+        raw::RollingModel::Sds => {
+            let stiffness = f.rolling_stiffness.ok_or_else(|| needed("friction.rolling_stiffness", "k_r in N/m"))?;
+            let stiffness = positive("friction.rolling_stiffness", stiffness, "stiffness in N/m")?;
+            let damping = within("friction.rolling_damping", f.rolling_damping.unwrap_or(0.0), 0.0, 1.0, "N s/m")?;
+            RollingSpec::SpringDashpotSlider(RollingSds { stiffness, damping, coefficient })
+        }
+        raw::RollingModel::ConstantTorque => {
+            for (field, given) in [
+                ("friction.rolling_stiffness", f.rolling_stiffness.is_some()),
+                ("friction.rolling_damping", f.rolling_damping.is_some()),
+            ] {
+                if given {
+                    return Err(invalid(
+                        field,
+                        "(given)",
+                        "is for rolling = \"sds\"; the constant torque takes only `rolling_coefficient`",
+                    ));
+                }
+            }
+            RollingSpec::ConstantTorque(RollingConstant { coefficient })
+        }
+    };
+    Ok(friction.with_rolling(spec))
 }
 
 /// `[cohesion]`: the square force F_c [N], or van der Waals (Hamaker constant and cut-offs,

@@ -100,8 +100,8 @@ pub struct FrictionNumbers {
     /// The tangential spring's stiffness [N/m] (Mindlin: at an overlap of 1% of the
     /// reference diameter between two grains of the reference size).
     pub stiffness: f64,
-    /// The rolling resistance, if any: k_r [N/m], γ_r [N s/m], μ_r.
-    pub rolling: Option<[f64; 3]>,
+    /// The rolling resistance, if any, described.
+    pub rolling: Option<String>,
 }
 
 /// The gas phase's derived numbers; limits that do not bind are `None`.
@@ -380,9 +380,7 @@ impl std::fmt::Display for Derived {
                 fr.coefficient,
                 fr.stiffness,
                 if fr.model == "mindlin" { " at 1% overlap" } else { "" },
-                fr.rolling.map_or(String::new(), |[k, g, m]| format!(
-                    "; rolling resistance k_r = {k:e} N/m, gamma_r = {g:e} N s/m, mu_r = {m}"
-                ))
+                fr.rolling.as_ref().map_or(String::new(), |r| format!("; rolling resistance: {r}"))
             )?,
             None => writeln!(f, "friction              none (no spin)")?,
         }
@@ -462,13 +460,13 @@ impl std::fmt::Display for Derived {
 
 /// The scene's tangential law, if any, with its spring at a typical overlap.
 fn friction_numbers(scene: &Scene) -> Option<FrictionNumbers> {
-    use riser_kernels::contact::{Coulomb, Friction, Rolling, RollingSds, ShearStiffness};
+    use riser_kernels::contact::{Coulomb, Friction, Rolling, RollingConstant, RollingSds, ShearStiffness};
     let radius_eff = 0.25 * scene.diameter;
     let overlap = 0.01 * scene.diameter;
     fn numbers<S: ShearStiffness, R: Rolling>(
         model: &'static str,
         law: Coulomb<S, R>,
-        rolling: Option<RollingSds>,
+        rolling: Option<String>,
         overlap: f64,
         radius_eff: f64,
     ) -> FrictionNumbers {
@@ -476,14 +474,25 @@ fn friction_numbers(scene: &Scene) -> Option<FrictionNumbers> {
             model,
             coefficient: law.coefficient,
             stiffness: law.spring.stiffness(overlap, radius_eff),
-            rolling: rolling.map(|r| [r.stiffness, r.damping, r.coefficient]),
+            rolling,
         }
     }
+    let sds = |r: RollingSds| {
+        Some(format!(
+            "spring-dashpot-slider, k_r = {:e} N/m, gamma_r = {:e} N s/m, mu_r = {}",
+            r.stiffness, r.damping, r.coefficient
+        ))
+    };
+    let constant = |r: RollingConstant| Some(format!("constant torque, mu_r = {}", r.coefficient));
     Some(match scene.friction {
         Friction::None => return None,
         Friction::Mindlin(law) => numbers("mindlin", law, None, overlap, radius_eff),
         Friction::LinearHistory(law) => numbers("linear_history", law, None, overlap, radius_eff),
-        Friction::MindlinRolling(law) => numbers("mindlin", law, Some(law.rolling), overlap, radius_eff),
-        Friction::LinearHistoryRolling(law) => numbers("linear_history", law, Some(law.rolling), overlap, radius_eff),
+        Friction::MindlinRolling(law) => numbers("mindlin", law, sds(law.rolling), overlap, radius_eff),
+        Friction::LinearHistoryRolling(law) => numbers("linear_history", law, sds(law.rolling), overlap, radius_eff),
+        Friction::MindlinRollingConstant(law) => numbers("mindlin", law, constant(law.rolling), overlap, radius_eff),
+        Friction::LinearHistoryRollingConstant(law) => {
+            numbers("linear_history", law, constant(law.rolling), overlap, radius_eff)
+        }
     })
 }

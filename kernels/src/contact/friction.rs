@@ -105,6 +105,39 @@ impl Rolling for RollingSds {
     }
 }
 
+/// Constant-torque rolling resistance (Ai et al., Powder Technol. 206, 2011, model A;
+/// LIGGGHTS `rolling_friction cdt`): a couple of μ_r R* times the normal load against the
+/// pair's relative rolling, whatever its speed; no history. At rest it flips each step
+/// (bounded by μ_r R* F_n dt / I), as model A does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RollingConstant {
+    /// μ_r.
+    pub coefficient: f64,
+}
+
+impl Rolling for RollingConstant {
+    const ACTIVE: bool = true;
+    /// F_r = -μ_r F_n v_r / |v_r|, so that R* n × F_r = -μ_r R* F_n ω̂ (ω the relative
+    /// rotation's part in the tangent plane).
+    #[inline(always)]
+    fn force(&self, _: &mut [f64; 3], _: [f64; 3], rolling: [f64; 3], normal_load: f64, _: f64) -> [f64; 3] {
+        let speed = (rolling[0] * rolling[0] + rolling[1] * rolling[1] + rolling[2] * rolling[2]).sqrt();
+        if speed > 0.0 {
+            let scale = -self.coefficient * normal_load.abs() / speed;
+            rolling.map(|c| c * scale)
+        } else {
+            [0.0; 3]
+        }
+    }
+}
+
+/// A rolling resistance as a scene gives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RollingSpec {
+    SpringDashpotSlider(RollingSds),
+    ConstantTorque(RollingConstant),
+}
+
 /// One step of a spring-dashpot-slider on a displacement `history` kept in the contact's
 /// tangent plane (normal `n`): the displacement is first turned into today's plane
 /// keeping its length (the contact has rolled), then advanced by `velocity` dt; the trial
@@ -264,6 +297,8 @@ pub enum Friction {
     LinearHistory(Coulomb<LinearShear>),
     MindlinRolling(Coulomb<Mindlin, RollingSds>),
     LinearHistoryRolling(Coulomb<LinearShear, RollingSds>),
+    MindlinRollingConstant(Coulomb<Mindlin, RollingConstant>),
+    LinearHistoryRollingConstant(Coulomb<LinearShear, RollingConstant>),
 }
 
 impl Friction {
@@ -276,16 +311,25 @@ impl Friction {
     /// Whether it has a rolling resistance (and so a rolling displacement per contact).
     #[must_use]
     pub fn rolls(&self) -> bool {
-        matches!(self, Self::MindlinRolling(_) | Self::LinearHistoryRolling(_))
+        matches!(
+            self,
+            Self::MindlinRolling(_)
+                | Self::LinearHistoryRolling(_)
+                | Self::MindlinRollingConstant(_)
+                | Self::LinearHistoryRollingConstant(_)
+        )
     }
 
     /// The tangential law with the rolling resistance `rolling` added.
     #[must_use]
-    pub fn with_rolling(self, rolling: RollingSds) -> Self {
-        match self {
-            Self::Mindlin(c) => Self::MindlinRolling(c.with_rolling(rolling)),
-            Self::LinearHistory(c) => Self::LinearHistoryRolling(c.with_rolling(rolling)),
-            other => other,
+    pub fn with_rolling(self, rolling: RollingSpec) -> Self {
+        use RollingSpec::{ConstantTorque, SpringDashpotSlider};
+        match (self, rolling) {
+            (Self::Mindlin(c), SpringDashpotSlider(r)) => Self::MindlinRolling(c.with_rolling(r)),
+            (Self::LinearHistory(c), SpringDashpotSlider(r)) => Self::LinearHistoryRolling(c.with_rolling(r)),
+            (Self::Mindlin(c), ConstantTorque(r)) => Self::MindlinRollingConstant(c.with_rolling(r)),
+            (Self::LinearHistory(c), ConstantTorque(r)) => Self::LinearHistoryRollingConstant(c.with_rolling(r)),
+            (other, _) => other,
         }
     }
 }
@@ -304,6 +348,8 @@ macro_rules! with_friction {
             $crate::contact::Friction::LinearHistory($t) => $body,
             $crate::contact::Friction::MindlinRolling($t) => $body,
             $crate::contact::Friction::LinearHistoryRolling($t) => $body,
+            $crate::contact::Friction::MindlinRollingConstant($t) => $body,
+            $crate::contact::Friction::LinearHistoryRollingConstant($t) => $body,
         }
     };
 }
@@ -351,6 +397,16 @@ mod tests {
         let mut parallel = [0.1, 0.1, 0.0];
         law.force(&mut parallel, [n[0], n[1], 0.0], [0.0; 3], 1.0, 1e-3, 1e-3, 1e-3, 1e-3);
         assert_eq!(parallel, [0.0; 3]);
+    }
+
+    #[test]
+    fn the_constant_torque_opposes_the_rolling_at_mu_r_times_the_load() {
+        let law = RollingConstant { coefficient: 0.2 };
+        let f = law.force(&mut [0.0; 3], [1.0, 0.0, 0.0], [0.0, 3.0, -4.0], 5.0, 1e-3);
+        for (got, want) in f.into_iter().zip([0.0, -0.6, 0.8]) {
+            assert!((got - want).abs() < 1e-15, "{f:?}");
+        }
+        assert_eq!(law.force(&mut [0.0; 3], [1.0, 0.0, 0.0], [0.0; 3], 5.0, 1e-3), [0.0; 3]);
     }
 
     #[test]

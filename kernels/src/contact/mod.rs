@@ -13,7 +13,8 @@ pub mod linear;
 pub use cohesion::{Cohesion, NoCohesion, SquareForce, VanDerWaals};
 pub use damping::DampingCalibration;
 pub use friction::{
-    Coulomb, Friction, Frictionless, LinearShear, Mindlin, NoRolling, Rolling, RollingSds, ShearStiffness, Tangential,
+    Coulomb, Friction, Frictionless, LinearShear, Mindlin, NoRolling, Rolling, RollingConstant, RollingSds,
+    RollingSpec, ShearStiffness, Tangential,
 };
 pub use hertz::Hertz;
 pub use law::{CohesionSpec, Law, NormalLawSpec};
