@@ -254,14 +254,19 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
             law.normal_force(state.overlap, normal_speed, r_eff, m_eff)
         };
         let mut f = [fn_ * n[0], fn_ * n[1], fn_ * n[2]];
-        if let (Some((shear, torque)), true) = (shear.as_mut(), touching) {
-            let ft = tangential_force(law, tangential, p, i, j, n, fn_, state.overlap, r_eff, m_eff, dt, shear);
-            // The force on j is the normal one less i's tangential force.
-            f = [f[0] - ft[0], f[1] - ft[1], f[2] - ft[2]];
-            **torque = cross(n, ft);
-        }
-        if let (Some((roll, roll_torque)), true) = (roll.as_mut(), touching) {
-            **roll_torque = rolling_torque(law, tangential, p, i, j, n, fn_, r_eff, dt, roll);
+        if T::ACTIVE && touching {
+            // The Coulomb and rolling limits scale the spring-dashpot's force: cohesion's
+            // pull presses the contact as a load does, so it is added back to the net.
+            let load = if C::ACTIVE { fn_ + law.cohesion.force_in_contact(r_eff) } else { fn_ };
+            if let Some((shear, torque)) = shear.as_mut() {
+                let ft = tangential_force(tangential, p, i, j, n, load, state.overlap, r_eff, m_eff, dt, shear);
+                // The force on j is the normal one less i's tangential force.
+                f = [f[0] - ft[0], f[1] - ft[1], f[2] - ft[2]];
+                **torque = cross(n, ft);
+            }
+            if let Some((roll, roll_torque)) = roll.as_mut() {
+                **roll_torque = rolling_torque(tangential, p, i, j, n, load, r_eff, dt, roll);
+            }
         }
         *force = PairForce { force: f, normal_speed };
         bits = HAS_FORCE;
@@ -296,20 +301,18 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
     *contact = was | bits;
 }
 
-/// The tangential force on i of a pair in contact (see [`Tangential::force`]): the slip
-/// of i's contact point relative to j's, v_i - v_j + (R_i ω_i + R_j ω_j) × n, without its
-/// normal part, and the Coulomb limit on the spring-dashpot's normal load (cohesion's
-/// pull presses the contact as a load does, so it is added back to the net force).
+/// The tangential force on i of a pair in contact (see [`Tangential::force`]) under the
+/// normal load `load`: from the slip of i's contact point relative to j's,
+/// v_i - v_j + (R_i ω_i + R_j ω_j) × n, without its normal part.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn tangential_force<N: NormalLaw, C: Cohesion, T: Tangential>(
-    law: &ContactLaw<N, C>,
+fn tangential_force<T: Tangential>(
     tangential: &T,
     p: &Particles,
     i: usize,
     j: usize,
     n: [f64; 3],
-    normal_force: f64,
+    load: f64,
     overlap: f64,
     r_eff: f64,
     m_eff: f64,
@@ -322,30 +325,27 @@ fn tangential_force<N: NormalLaw, C: Cohesion, T: Tangential>(
     let v = [p.vx[i] - p.vx[j] + turn[0], p.vy[i] - p.vy[j] + turn[1], p.vz[i] - p.vz[j] + turn[2]];
     let along = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
     let slip = [v[0] - along * n[0], v[1] - along * n[1], v[2] - along * n[2]];
-    let load = if C::ACTIVE { normal_force + law.cohesion.force_in_contact(r_eff) } else { normal_force };
     tangential.force(shear, n, slip, load, overlap, r_eff, m_eff, dt)
 }
 
 /// The rolling torque on i of a pair in contact, R* n × F_r (see
-/// [`Tangential::rolling_force`]), from the rolling velocity R* (ω_i - ω_j) × n and the
-/// same normal load as the Coulomb limit's.
+/// [`Tangential::rolling_force`]), from the rolling velocity R* (ω_i - ω_j) × n under the
+/// normal load `load`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn rolling_torque<N: NormalLaw, C: Cohesion, T: Tangential>(
-    law: &ContactLaw<N, C>,
+fn rolling_torque<T: Tangential>(
     tangential: &T,
     p: &Particles,
     i: usize,
     j: usize,
     n: [f64; 3],
-    normal_force: f64,
+    load: f64,
     r_eff: f64,
     dt: f64,
     roll: &mut [f64; 3],
 ) -> [f64; 3] {
     let relative = [p.wx[i] - p.wx[j], p.wy[i] - p.wy[j], p.wz[i] - p.wz[j]];
     let rolling = cross(relative, n).map(|c| r_eff * c);
-    let load = if C::ACTIVE { normal_force + law.cohesion.force_in_contact(r_eff) } else { normal_force };
     let fr = tangential.rolling_force(roll, n, rolling, load, dt);
     cross(n, fr).map(|c| r_eff * c)
 }
