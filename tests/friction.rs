@@ -324,6 +324,21 @@ fn tangential_history_survives_a_restart_bit_for_bit() {
             std::fs::read_to_string(split.join("timeseries.csv")).unwrap(),
             std::fs::read_to_string(straight.join("timeseries.csv")).unwrap()
         );
+        // The spin leaves riser with the state: CSV columns and LAMMPS's Velocities.
+        let csv = dir.join(format!("{name}.csv"));
+        let (ok, _, err) = riser(&["export", straight.to_str().unwrap(), "--to", csv.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        let text = std::fs::read_to_string(&csv).unwrap();
+        assert!(text.lines().next().unwrap().ends_with(",wx [rad/s],wy [rad/s],wz [rad/s]"), "{}", &text[..200]);
+        let spinning =
+            text.lines().skip(1).filter(|l| l.rsplit(',').next().unwrap().parse::<f64>().unwrap() != 0.0).count();
+        assert!(spinning > 0, "some grain should spin about z after {name}'s frictional contacts");
+        let data = dir.join(format!("{name}.data"));
+        let (ok, _, err) = riser(&["export", straight.to_str().unwrap(), "--to", data.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        let data = std::fs::read_to_string(&data).unwrap();
+        let velocities = data.split("Velocities").nth(1).unwrap();
+        assert!(velocities.lines().filter(|l| l.split_whitespace().count() == 7).any(|l| !l.ends_with(" 0e0")));
     }
 }
 

@@ -4,10 +4,12 @@
 //! - `.vtu`: the particles as a VTK XML snapshot ([`super::vtk::write_particles`]);
 //! - `.vti`: the gas as a VTK XML image ([`super::vtk::write_gas`]), for a scene with gas;
 //! - `.csv`: one row per particle in id order, `id, x [m], y [m], z [m], vx [m/s],
-//!   vy [m/s], vz [m/s], diameter [m], density [kg/m3], agglomerate`;
+//!   vy [m/s], vz [m/s], diameter [m], density [kg/m3], agglomerate`, and with friction
+//!   `wx [rad/s], wy [rad/s], wz [rad/s]`;
 //! - `.data` (or `.lmp`): a LAMMPS data file for `units si` and `atom_style sphere`
 //!   (`read_data`): Atoms as `id type diameter density x y z`, ids from 1, one atom type,
-//!   the periodic box from 0 to L, then Velocities as `id vx vy vz wx wy wz` (no spin).
+//!   the periodic box from 0 to L, then Velocities as `id vx vy vz wx wy wz` (the spin
+//!   zero without friction).
 //!
 //! Numbers are printed in the shortest form that reads back to the same double, and
 //! velocities are riser's stored ones (the leapfrog's half-step velocity, as in a
@@ -109,7 +111,7 @@ fn write_csv(path: &Path, sim: &Simulation, labels: &[u32]) -> io::Result<()> {
     let density = sim.scene().density;
     riser_checkpoints::write_atomically(path, |file| {
         let mut w = csv::Writer::from_writer(file);
-        w.write_record([
+        let mut header = vec![
             "id",
             "x [m]",
             "y [m]",
@@ -120,13 +122,20 @@ fn write_csv(path: &Path, sim: &Simulation, labels: &[u32]) -> io::Result<()> {
             "diameter [m]",
             "density [kg/m3]",
             "agglomerate",
-        ])?;
+        ];
+        if p.spins() {
+            header.extend(["wx [rad/s]", "wy [rad/s]", "wz [rad/s]"]);
+        }
+        w.write_record(&header)?;
         for k in slots_by_id(sim) {
             let id = p.id[k];
             let numbers = [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], 2.0 * p.radius[k], density];
             let mut record = vec![id.to_string()];
             record.extend(numbers.iter().map(|v| format!("{v:e}")));
             record.push(labels[id as usize].to_string());
+            if p.spins() {
+                record.extend([p.wx[k], p.wy[k], p.wz[k]].iter().map(|v| format!("{v:e}")));
+            }
             w.write_record(&record)?;
         }
         w.flush()
@@ -155,7 +164,18 @@ fn write_lammps_data(path: &Path, sim: &Simulation) -> io::Result<()> {
         }
         writeln!(w, "\nVelocities\n")?;
         for &k in &slots {
-            writeln!(w, "{} {:e} {:e} {:e} 0 0 0", p.id[k] + 1, p.vx[k], p.vy[k], p.vz[k])?;
+            let spin = if p.spins() { [p.wx[k], p.wy[k], p.wz[k]] } else { [0.0; 3] };
+            writeln!(
+                w,
+                "{} {:e} {:e} {:e} {:e} {:e} {:e}",
+                p.id[k] + 1,
+                p.vx[k],
+                p.vy[k],
+                p.vz[k],
+                spin[0],
+                spin[1],
+                spin[2]
+            )?;
         }
         Ok(())
     })?;
