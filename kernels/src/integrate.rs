@@ -83,7 +83,9 @@ fn contact_kick_with<const SPIN: bool, const ROLL: bool>(p: &mut Particles, list
                 let slot = slot as usize;
                 let (first, last) = (list.ref_start[slot] as usize, list.ref_start[slot + 1] as usize);
                 let mut sum = [0.0f64; 3];
-                let mut moment = [0.0f64; 3];
+                // Σ n × F_t (each times this grain's R below) and Σ rolling couples.
+                let mut turning = [0.0f64; 3];
+                let mut couple = [0.0f64; 3];
                 for &r in &list.refs[first..last] {
                     let pair = (r >> 1) as usize;
                     if list.contact[pair] & HAS_FORCE != 0 {
@@ -95,13 +97,13 @@ fn contact_kick_with<const SPIN: bool, const ROLL: bool>(p: &mut Particles, list
                         sum = [sum[0] + g[0], sum[1] + g[1], sum[2] + g[2]];
                         if SPIN {
                             // Both sides turn the same way about n × F_t (see `pair`).
-                            let c = list.torque[pair].map(|c| c * radius[slot]);
-                            moment = [moment[0] + c[0], moment[1] + c[1], moment[2] + c[2]];
+                            let c = list.torque[pair];
+                            turning = [turning[0] + c[0], turning[1] + c[1], turning[2] + c[2]];
                         }
                         if ROLL {
                             // The rolling couple: +R* n × F_r on i, its negation on j.
                             let q = list.roll_torque[pair].map(|c| f64::from_bits(c.to_bits() ^ flip ^ (1 << 63)));
-                            moment = [moment[0] + q[0], moment[1] + q[1], moment[2] + q[2]];
+                            couple = [couple[0] + q[0], couple[1] + q[1], couple[2] + q[2]];
                         }
                     }
                 }
@@ -114,8 +116,10 @@ fn contact_kick_with<const SPIN: bool, const ROLL: bool>(p: &mut Particles, list
                 vy[k] += sum[1] * w;
                 vz[k] += sum[2] * w;
                 if SPIN {
-                    // T dt / I = (Σ R n × F_t + rolling couples) dt / ((2/5) m R²).
-                    let spin_kick = 2.5 * inv_mass[slot] * dt / (radius[slot] * radius[slot]);
+                    // T dt / I = (R Σ n × F_t + Σ rolling couples) dt / ((2/5) m R²).
+                    let r = radius[slot];
+                    let moment = [0, 1, 2].map(|a| r * turning[a] + couple[a]);
+                    let spin_kick = 2.5 * inv_mass[slot] * dt / (r * r);
                     wx[k] += moment[0] * spin_kick;
                     wy[k] += moment[1] * spin_kick;
                     wz[k] += moment[2] * spin_kick;

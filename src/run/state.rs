@@ -116,14 +116,17 @@ impl SimState {
             wz: spin(&p.wz),
             contacts: history
                 .iter()
-                .map(|(&(lower_id, higher_id), r)| ContactState {
-                    lower_id,
-                    higher_id,
-                    onset_step: r.onset_step,
-                    onset_time: r.onset_time,
-                    impact_speed: r.impact_speed,
-                    shear: history.strain((lower_id, higher_id)).shear,
-                    roll: history.strain((lower_id, higher_id)).roll,
+                .map(|(&(lower_id, higher_id), r)| {
+                    let Strain { shear, roll } = history.strain((lower_id, higher_id));
+                    ContactState {
+                        lower_id,
+                        higher_id,
+                        onset_step: r.onset_step,
+                        onset_time: r.onset_time,
+                        impact_speed: r.impact_speed,
+                        shear,
+                        roll,
+                    }
                 })
                 .collect(),
             collisions: history.collisions,
@@ -246,17 +249,13 @@ impl ArchivedSimState {
             let what = format!("as many entries as x ({n})");
             require(column.len() == n, || format!("length of {name}"), column.len(), &what)?;
         }
-        for (name, column) in [("wx", &self.wx), ("wy", &self.wy), ("wz", &self.wz)] {
-            let what = format!("as many entries as x ({n}), or none (no friction)");
-            require(column.len() == n || column.is_empty(), || format!("length of {name}"), column.len(), &what)?;
+        let spin = self.wx.len();
+        let what = format!("as many entries as x ({n}), or none (no friction)");
+        require(spin == n || spin == 0, || "length of wx".into(), spin, &what)?;
+        for (name, column) in [("wy", &self.wy), ("wz", &self.wz)] {
+            let what = format!("as many entries as wx ({spin})");
+            require(column.len() == spin, || format!("length of {name}"), column.len(), &what)?;
         }
-        let spin_lengths = [self.wx.len(), self.wy.len(), self.wz.len()];
-        require(
-            spin_lengths.iter().all(|&l| l == spin_lengths[0]),
-            || "lengths of wx, wy, wz".into(),
-            format!("{spin_lengths:?}"),
-            "all three equal",
-        )?;
         for (name, column) in [
             ("vx", &self.vx),
             ("vy", &self.vy),

@@ -441,7 +441,7 @@ fn contact(c: &raw::Contact, mass: f64) -> Result<(f64, NormalLawSpec), SceneErr
 /// ratio that gives the tangential and normal oscillations one period for spheres), and
 /// the Coulomb coefficient μ in [0, 10].
 fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) -> Result<Friction, SceneError> {
-    use riser_kernels::contact::{Coulomb, LinearShear, Mindlin, NoRolling};
+    use riser_kernels::contact::{Coulomb, LinearShear, Mindlin};
     let Some(f) = f else { return Ok(Friction::None) };
     let mu = within("friction.coefficient", f.coefficient, 0.0, 10.0, "")?;
     match f.model {
@@ -460,7 +460,7 @@ fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) 
                     "needs contact.model = \"hertz\" (its E and nu); with a linear contact use \"linear_history\"",
                 ));
             };
-            let law = Coulomb::new(mu, Mindlin::same_material(youngs_modulus, poisson_ratio), restitution, NoRolling);
+            let law = Coulomb::new(mu, Mindlin::same_material(youngs_modulus, poisson_ratio), restitution);
             Ok(with_rolling(Friction::Mindlin(law), f)?)
         }
         raw::FrictionModel::LinearHistory => {
@@ -475,7 +475,7 @@ fn friction(f: Option<&raw::Friction>, restitution: f64, normal: NormalLawSpec) 
                     ))
                 }
             };
-            let law = Coulomb::new(mu, LinearShear { stiffness }, restitution, NoRolling);
+            let law = Coulomb::new(mu, LinearShear { stiffness }, restitution);
             Ok(with_rolling(Friction::LinearHistory(law), f)?)
         }
     }

@@ -498,11 +498,11 @@ impl Simulation {
     }
 
     /// Sorts, rebuilds the pair list and marks the pairs the history says are in contact
-    /// (with friction, handing on each contact's tangential displacement through the
-    /// history, by id).
+    /// (with friction, handing on each contact's displacements through the history, by
+    /// id).
     fn rebuild(&mut self) {
         if self.friction.is_active() && self.slot_map_valid {
-            Self::keep_shear(&self.neighbours, &self.particles.id, &mut self.history);
+            Self::keep_strain(&self.neighbours, &self.particles.id, &mut self.history);
         }
         self.neighbours.rebuild(
             &mut self.grid,
@@ -537,8 +537,9 @@ impl Simulation {
         self.remap_interval();
     }
 
-    /// Writes the tangential displacement of every listed pair in contact into `history`.
-    fn keep_shear(list: &NeighbourList, ids: &[u64], history: &mut ContactHistory) {
+    /// Writes the tangential and rolling displacements of every listed pair in contact
+    /// into `history`.
+    fn keep_strain(list: &NeighbourList, ids: &[u64], history: &mut ContactHistory) {
         for k in 0..list.pair_count() {
             if list.contact[k] & IN_CONTACT != 0 {
                 let key = pair_key(ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
@@ -548,13 +549,13 @@ impl Simulation {
         }
     }
 
-    /// The contact history with every contact's tangential displacement as it stands
+    /// The contact history with every contact's displacements as they stand
     /// (what a checkpoint saves); the history itself without friction.
     #[must_use]
     pub fn history_as_it_stands(&self) -> std::borrow::Cow<'_, ContactHistory> {
         if self.friction.is_active() && self.slot_map_valid {
             let mut history = self.history.clone();
-            Self::keep_shear(&self.neighbours, &self.particles.id, &mut history);
+            Self::keep_strain(&self.neighbours, &self.particles.id, &mut history);
             std::borrow::Cow::Owned(history)
         } else {
             std::borrow::Cow::Borrowed(&self.history)

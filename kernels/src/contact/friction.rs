@@ -235,15 +235,14 @@ pub struct Coulomb<S, R = NoRolling> {
     pub rolling: R,
 }
 
-impl<S: ShearStiffness, R: Rolling> Coulomb<S, R> {
-    /// The law with the tangential dashpot calibrated from the normal restitution.
-    #[must_use]
-    pub fn new(coefficient: f64, spring: S, restitution: f64, rolling: R) -> Self {
-        Self { coefficient, spring, damping_ratio: log_decrement_ratio(restitution), rolling }
-    }
-}
-
 impl<S> Coulomb<S, NoRolling> {
+    /// The law, without rolling resistance, with the tangential dashpot calibrated from
+    /// the normal restitution.
+    #[must_use]
+    pub fn new(coefficient: f64, spring: S, restitution: f64) -> Self {
+        Self { coefficient, spring, damping_ratio: log_decrement_ratio(restitution), rolling: NoRolling }
+    }
+
     /// The same law with the rolling resistance `rolling`.
     #[must_use]
     pub fn with_rolling<R: Rolling>(self, rolling: R) -> Coulomb<S, R> {
@@ -305,19 +304,19 @@ impl Friction {
     /// Whether the run has a tangential force (and so spin and per-contact history).
     #[must_use]
     pub fn is_active(&self) -> bool {
-        !matches!(self, Self::None)
+        fn active<T: Tangential>(_: &T) -> bool {
+            T::ACTIVE
+        }
+        crate::with_friction!(self, t => active(t))
     }
 
     /// Whether it has a rolling resistance (and so a rolling displacement per contact).
     #[must_use]
     pub fn rolls(&self) -> bool {
-        matches!(
-            self,
-            Self::MindlinRolling(_)
-                | Self::LinearHistoryRolling(_)
-                | Self::MindlinRollingConstant(_)
-                | Self::LinearHistoryRollingConstant(_)
-        )
+        fn rolling<T: Tangential>(_: &T) -> bool {
+            T::ROLLING
+        }
+        crate::with_friction!(self, t => rolling(t))
     }
 
     /// The tangential law with the rolling resistance `rolling` added.
@@ -359,7 +358,7 @@ mod tests {
     use super::*;
 
     fn linear(mu: f64) -> Coulomb<LinearShear> {
-        Coulomb::new(mu, LinearShear { stiffness: 100.0 }, 1.0, NoRolling)
+        Coulomb::new(mu, LinearShear { stiffness: 100.0 }, 1.0)
     }
 
     #[test]
