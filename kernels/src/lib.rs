@@ -17,6 +17,7 @@ pub mod neighbours;
 pub mod pair;
 pub mod particles;
 pub mod periodic;
+pub mod wall;
 
 pub use cells::CellGrid;
 pub use neighbours::NeighbourList;

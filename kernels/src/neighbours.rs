@@ -76,6 +76,11 @@ pub struct NeighbourList {
     pub roll: Vec<[f64; 3]>,
     /// The rolling torque on the pair's i, R* n × F_r [N m]; j's is its negation.
     pub roll_torque: Vec<[f64; 3]>,
+    /// Axes closed by walls (`crate::wall`): no pair reaches across them.
+    pub walled: [bool; 3],
+    /// How far beyond touching a wall can act on a particle, plus the skin [m]: a
+    /// particle that close to a walled plane keeps its force through a rebuild.
+    pub wall_reach: f64,
 }
 
 impl NeighbourList {
@@ -94,6 +99,9 @@ impl NeighbourList {
         grid.sort(&particles.x, &particles.y, &particles.z, &particles.id);
         particles.permute(&grid.order, scratch);
         self.find_pairs(grid, particles, bx, cutoff);
+        if self.walled.iter().any(|&w| w) {
+            self.drop_pairs_across_walls(particles, bx);
+        }
         self.index_by_particle(particles);
         self.contact.clear();
         self.contact.resize(self.pair_i.len(), 0);
@@ -109,9 +117,10 @@ impl NeighbourList {
         }
         // The contact kick skips particles outside every pair, so their force must read
         // zero (it already does unless a contact ended farther away than the cutoff).
-        // Particles with pairs keep theirs: the dashpot's velocity predictor uses it.
+        // Particles with pairs keep theirs: the dashpot's velocity predictor uses it;
+        // so do particles by a wall, whose force the wall kick gives them.
         for q in 0..particles.len() {
-            if self.ref_start[q] == self.ref_start[q + 1] {
+            if self.ref_start[q] == self.ref_start[q + 1] && !self.near_wall(particles, bx, q) {
                 particles.fx[q] = 0.0;
                 particles.fy[q] = 0.0;
                 particles.fz[q] = 0.0;
@@ -129,6 +138,33 @@ impl NeighbourList {
     #[must_use]
     pub fn pair_count(&self) -> usize {
         self.pair_i.len()
+    }
+
+    /// Whether slot `q` is within its radius plus `wall_reach` of a walled plane.
+    #[inline]
+    fn near_wall(&self, p: &Particles, bx: &PeriodicBox, q: usize) -> bool {
+        let position = [p.x[q], p.y[q], p.z[q]];
+        let reach = p.radius[q] + self.wall_reach;
+        (0..3).any(|a| self.walled[a] && (position[a] < reach || bx.length[a] - position[a] < reach))
+    }
+
+    /// Drops the pairs whose minimum image crosses a walled axis: there the box is
+    /// closed, so the two are a box length apart, not neighbours. The scene keeps a
+    /// walled edge above twice the cutoff, so a real pair's separation never wraps.
+    fn drop_pairs_across_walls(&mut self, p: &Particles, bx: &PeriodicBox) {
+        let columns = [&p.x, &p.y, &p.z];
+        let mut kept = 0;
+        for k in 0..self.pair_i.len() {
+            let (i, j) = (self.pair_i[k] as usize, self.pair_j[k] as usize);
+            let across = (0..3).any(|a| self.walled[a] && (columns[a][j] - columns[a][i]).abs() > bx.half[a]);
+            if !across {
+                self.pair_i[kept] = self.pair_i[k];
+                self.pair_j[kept] = self.pair_j[k];
+                kept += 1;
+            }
+        }
+        self.pair_i.truncate(kept);
+        self.pair_j.truncate(kept);
     }
 
     fn find_pairs(&mut self, grid: &CellGrid, p: &Particles, bx: &PeriodicBox, cutoff: Cutoff) {
@@ -244,6 +280,8 @@ impl NeighbourList {
             rolling: _,
             roll,
             roll_torque,
+            walled: _,
+            wall_reach: _,
         } = self;
         [pair_i, pair_j, ref_start, refs, touched].into_iter().map(crate::heap_bytes).sum::<usize>()
             + [shear, torque, roll, roll_torque].into_iter().map(crate::heap_bytes).sum::<usize>()

@@ -189,7 +189,8 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion, T: Tangential>(
                     shear: if T::ACTIVE { Some((&mut part.shear[k], &mut part.torque[k])) } else { None },
                     roll: if T::ROLLING { Some((&mut part.roll[k], &mut part.roll_torque[k])) } else { None },
                 };
-                evaluate(law, tangential, bx, p, i, j, dt, half_dt, pair, out, &mut summary);
+                let state = pair_state(p, bx, i, j);
+                evaluate(law, tangential, p, i, Particle(j), state, dt, half_dt, pair, out, &mut summary);
             }
             summary
         },
@@ -197,27 +198,77 @@ pub fn pair_forces<N: NormalLaw, C: Cohesion, T: Tangential>(
     )
 }
 
-/// What one pair's evaluation writes.
-struct Out<'a> {
-    contact: &'a mut u8,
-    force: &'a mut PairForce,
-    /// The tangential displacement and n × F_t, with friction.
-    shear: Option<(&'a mut [f64; 3], &'a mut [f64; 3])>,
-    /// The rolling displacement and torque, with rolling resistance.
-    roll: Option<(&'a mut [f64; 3], &'a mut [f64; 3])>,
+/// What a particle meets in a contact: another particle ([`Particle`]) or a wall
+/// ([`crate::wall`]: infinite mass, at rest). The kernel reads the partner's motion
+/// through it, so one response serves both.
+pub(crate) trait Partner: Copy {
+    /// R* and m* of the contact of particle `i` with this partner.
+    fn effective(self, p: &Particles, i: usize) -> (f64, f64);
+    /// The distance of touching (R_i + R_j; a wall's is R_i), the overlap's scale.
+    fn reach(self, p: &Particles, i: usize) -> f64;
+    /// The partner's velocity, acceleration at the last evaluation (F/m), surface spin
+    /// R ω and spin ω.
+    fn velocity(self, p: &Particles) -> [f64; 3];
+    fn acceleration(self, p: &Particles) -> [f64; 3];
+    fn surface_spin(self, p: &Particles) -> [f64; 3];
+    fn spin(self, p: &Particles) -> [f64; 3];
 }
 
-/// One pair's evaluation: its contact bits shift, its force when it has one, and the
-/// summary's maxima and counts.
+/// The particle in slot `.0`.
+#[derive(Clone, Copy)]
+pub(crate) struct Particle(pub usize);
+
+impl Partner for Particle {
+    #[inline(always)]
+    fn effective(self, p: &Particles, i: usize) -> (f64, f64) {
+        (effective_radius(p.radius[i], p.radius[self.0]), effective_mass(p.inv_mass[i], p.inv_mass[self.0]))
+    }
+    #[inline(always)]
+    fn reach(self, p: &Particles, i: usize) -> f64 {
+        p.radius[i] + p.radius[self.0]
+    }
+    #[inline(always)]
+    fn velocity(self, p: &Particles) -> [f64; 3] {
+        [p.vx[self.0], p.vy[self.0], p.vz[self.0]]
+    }
+    #[inline(always)]
+    fn acceleration(self, p: &Particles) -> [f64; 3] {
+        let w = p.inv_mass[self.0];
+        [p.fx[self.0] * w, p.fy[self.0] * w, p.fz[self.0] * w]
+    }
+    #[inline(always)]
+    fn surface_spin(self, p: &Particles) -> [f64; 3] {
+        let (j, r) = (self.0, p.radius[self.0]);
+        [r * p.wx[j], r * p.wy[j], r * p.wz[j]]
+    }
+    #[inline(always)]
+    fn spin(self, p: &Particles) -> [f64; 3] {
+        [p.wx[self.0], p.wy[self.0], p.wz[self.0]]
+    }
+}
+
+/// What one pair's evaluation writes.
+pub(crate) struct Out<'a> {
+    pub contact: &'a mut u8,
+    pub force: &'a mut PairForce,
+    /// The tangential displacement and n × F_t, with friction.
+    pub shear: Option<(&'a mut [f64; 3], &'a mut [f64; 3])>,
+    /// The rolling displacement and torque, with rolling resistance.
+    pub roll: Option<(&'a mut [f64; 3], &'a mut [f64; 3])>,
+}
+
+/// One contact's evaluation, of particle `i` with `other` in geometry `state`: its
+/// contact bits shift, its force (on `other`) when it has one, and the summary's maxima
+/// and counts (`pair` is the index they report).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
+pub(crate) fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential, O: Partner>(
     law: &ContactLaw<N, C>,
     tangential: &T,
-    bx: &PeriodicBox,
     p: &Particles,
     i: usize,
-    j: usize,
+    other: O,
+    state: PairState,
     dt: f64,
     half_dt: f64,
     pair: u32,
@@ -225,7 +276,6 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
     summary: &mut PairSummary,
 ) {
     let Out { contact, force, mut shear, mut roll } = out;
-    let state = pair_state(p, bx, i, j);
     let was = (*contact & IN_CONTACT) << 1;
     let touching = state.overlap > 0.0;
     // A jump law also acts on a pair about to touch within this kick's interval, and an
@@ -234,13 +284,12 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
     let attracted = C::ACROSS_GAP && state.overlap > -law.cohesion.range();
     let mut bits = 0;
     if touching || near || attracted {
-        let r_eff = effective_radius(p.radius[i], p.radius[j]);
-        let m_eff = effective_mass(p.inv_mass[i], p.inv_mass[j]);
+        let (r_eff, m_eff) = other.effective(p, i);
         let n = state.normal;
-        let (wi, wj) = (p.inv_mass[i], p.inv_mass[j]);
-        let relative_accel = (p.fx[i] * wi - p.fx[j] * wj) * n[0]
-            + (p.fy[i] * wi - p.fy[j] * wj) * n[1]
-            + (p.fz[i] * wi - p.fz[j] * wj) * n[2];
+        let wi = p.inv_mass[i];
+        let aj = other.acceleration(p);
+        let relative_accel =
+            (p.fx[i] * wi - aj[0]) * n[0] + (p.fy[i] * wi - aj[1]) * n[1] + (p.fz[i] * wi - aj[2]) * n[2];
         let normal_speed = state.normal_speed + half_dt * relative_accel;
         let fn_ = if ContactLaw::<N, C>::JUMPS {
             let travel = dt * normal_speed.abs();
@@ -259,13 +308,13 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
             // pull presses the contact as a load does, so it is added back to the net.
             let load = if C::ACTIVE { fn_ + law.cohesion.force_in_contact(r_eff) } else { fn_ };
             if let Some((shear, torque)) = shear.as_mut() {
-                let ft = tangential_force(tangential, p, i, j, n, load, state.overlap, r_eff, m_eff, dt, shear);
+                let ft = tangential_force(tangential, p, i, other, n, load, state.overlap, r_eff, m_eff, dt, shear);
                 // The force on j is the normal one less i's tangential force.
                 f = [f[0] - ft[0], f[1] - ft[1], f[2] - ft[2]];
                 **torque = cross(n, ft);
             }
             if let Some((roll, roll_torque)) = roll.as_mut() {
-                **roll_torque = rolling_torque(tangential, p, i, j, n, load, r_eff, dt, roll);
+                **roll_torque = rolling_torque(tangential, p, i, other, n, load, r_eff, dt, roll);
             }
         }
         *force = PairForce { force: f, normal_speed };
@@ -282,7 +331,7 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
         }
     }
     if touching {
-        let ratio = state.overlap / (p.radius[i] + p.radius[j]);
+        let ratio = state.overlap / other.reach(p, i);
         if ratio > summary.max_overlap_ratio {
             summary.max_overlap_ratio = ratio;
             summary.max_overlap_pair = pair;
@@ -306,11 +355,11 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
 /// v_i - v_j + (R_i ω_i + R_j ω_j) × n, without its normal part.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn tangential_force<T: Tangential>(
+fn tangential_force<T: Tangential, O: Partner>(
     tangential: &T,
     p: &Particles,
     i: usize,
-    j: usize,
+    other: O,
     n: [f64; 3],
     load: f64,
     overlap: f64,
@@ -319,10 +368,11 @@ fn tangential_force<T: Tangential>(
     dt: f64,
     shear: &mut [f64; 3],
 ) -> [f64; 3] {
-    let (ri, rj) = (p.radius[i], p.radius[j]);
-    let spin = [ri * p.wx[i] + rj * p.wx[j], ri * p.wy[i] + rj * p.wy[j], ri * p.wz[i] + rj * p.wz[j]];
+    let ri = p.radius[i];
+    let (sj, vj) = (other.surface_spin(p), other.velocity(p));
+    let spin = [ri * p.wx[i] + sj[0], ri * p.wy[i] + sj[1], ri * p.wz[i] + sj[2]];
     let turn = cross(spin, n);
-    let v = [p.vx[i] - p.vx[j] + turn[0], p.vy[i] - p.vy[j] + turn[1], p.vz[i] - p.vz[j] + turn[2]];
+    let v = [p.vx[i] - vj[0] + turn[0], p.vy[i] - vj[1] + turn[1], p.vz[i] - vj[2] + turn[2]];
     let along = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
     let slip = [v[0] - along * n[0], v[1] - along * n[1], v[2] - along * n[2]];
     tangential.force(shear, n, slip, load, overlap, r_eff, m_eff, dt)
@@ -333,18 +383,19 @@ fn tangential_force<T: Tangential>(
 /// normal load `load`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn rolling_torque<T: Tangential>(
+fn rolling_torque<T: Tangential, O: Partner>(
     tangential: &T,
     p: &Particles,
     i: usize,
-    j: usize,
+    other: O,
     n: [f64; 3],
     load: f64,
     r_eff: f64,
     dt: f64,
     roll: &mut [f64; 3],
 ) -> [f64; 3] {
-    let relative = [p.wx[i] - p.wx[j], p.wy[i] - p.wy[j], p.wz[i] - p.wz[j]];
+    let wj = other.spin(p);
+    let relative = [p.wx[i] - wj[0], p.wy[i] - wj[1], p.wz[i] - wj[2]];
     let rolling = cross(relative, n).map(|c| r_eff * c);
     let fr = tangential.rolling_force(roll, n, rolling, load, dt);
     cross(n, fr).map(|c| r_eff * c)

@@ -80,7 +80,62 @@ struct SimStateV4 {
     diagnostics: DiagnosticsState,
 }
 
-impl From<SimStateV4> for SimState {
+/// Schema 5: as today's, without wall contacts.
+#[derive(Archive, Deserialize)]
+struct SimStateV5 {
+    step: u64,
+    time: f64,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    vz: Vec<f64>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    fz: Vec<f64>,
+    radius: Vec<f64>,
+    inv_mass: Vec<f64>,
+    wx: Vec<f64>,
+    wy: Vec<f64>,
+    wz: Vec<f64>,
+    contacts: Vec<ContactState>,
+    collisions: u64,
+    series: SeriesState,
+    gas: Option<GasSnapshot>,
+    diagnostics: DiagnosticsState,
+}
+
+impl From<SimStateV5> for SimState {
+    fn from(s: SimStateV5) -> Self {
+        Self {
+            step: s.step,
+            time: s.time,
+            x: s.x,
+            y: s.y,
+            z: s.z,
+            vx: s.vx,
+            vy: s.vy,
+            vz: s.vz,
+            fx: s.fx,
+            fy: s.fy,
+            fz: s.fz,
+            radius: s.radius,
+            inv_mass: s.inv_mass,
+            wx: s.wx,
+            wy: s.wy,
+            wz: s.wz,
+            contacts: s.contacts,
+            collisions: s.collisions,
+            series: s.series,
+            gas: s.gas,
+            diagnostics: s.diagnostics,
+            wall_contacts: Vec::new(),
+        }
+    }
+}
+
+impl From<SimStateV4> for SimStateV5 {
     fn from(s: SimStateV4) -> Self {
         Self {
             step: s.step,
@@ -183,11 +238,17 @@ pub fn current_layout(checkpoint: &Checkpoint) -> Result<Option<rkyv::util::Alig
             let archived = checkpoint.access::<ArchivedSimStateV3>(3)?;
             let v3 =
                 rkyv::deserialize::<SimStateV3, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?;
-            SimStateV4::from(v3).into()
+            SimStateV5::from(SimStateV4::from(v3)).into()
         }
         4 => {
             let archived = checkpoint.access::<ArchivedSimStateV4>(4)?;
-            rkyv::deserialize::<SimStateV4, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?.into()
+            let v4 =
+                rkyv::deserialize::<SimStateV4, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?;
+            SimStateV5::from(v4).into()
+        }
+        5 => {
+            let archived = checkpoint.access::<ArchivedSimStateV5>(5)?;
+            rkyv::deserialize::<SimStateV5, rkyv::rancor::Error>(archived).map_err(|e| invalid(e.to_string()))?.into()
         }
         _ => {
             return Err(CheckpointError::WrongSchema {

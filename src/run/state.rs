@@ -14,8 +14,8 @@ use rkyv::{Archive, Deserialize, Serialize};
 
 /// Layout version of [`SimState`]; bump on any change to it. 2: gas fields; 3: diagnostics;
 /// 4: the fluctuation histogram counts its two tails apart; 5: spin and each contact's
-/// tangential displacement (friction).
-pub const STATE_SCHEMA: u32 = 5;
+/// tangential displacement (friction); 6: wall contacts.
+pub const STATE_SCHEMA: u32 = 6;
 
 /// The gas phase's evolving fields (cell-indexed, see `riser_kernels::gas::flow`).
 #[derive(Archive, Serialize, Deserialize, Clone, Debug, PartialEq)]
@@ -41,6 +41,17 @@ pub struct ContactState {
     /// Tangential displacement [m] (zero without friction).
     pub shear: [f64; 3],
     /// Rolling displacement [m] (zero without rolling resistance).
+    pub roll: [f64; 3],
+}
+
+/// A particle's contact with a wall (`riser_kernels::wall`), in contact when saved.
+#[derive(Archive, Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct WallContactState {
+    pub id: u64,
+    /// 2 a for the plane x_a = 0, 2 a + 1 for x_a = L_a.
+    pub wall: u8,
+    /// Tangential and rolling displacements [m] (zero without friction).
+    pub shear: [f64; 3],
     pub roll: [f64; 3],
 }
 
@@ -85,6 +96,8 @@ pub struct SimState {
     pub gas: Option<GasSnapshot>,
     /// The diagnostics' accumulators (histograms), so a resumed run continues them.
     pub diagnostics: DiagnosticsState,
+    /// Wall contacts in contact, in (id, wall) order; empty without walls.
+    pub wall_contacts: Vec<WallContactState>,
 }
 
 impl SimState {
@@ -130,6 +143,10 @@ impl SimState {
                 })
                 .collect(),
             collisions: history.collisions,
+            wall_contacts: history
+                .wall_contacts()
+                .map(|(&(id, wall), s)| WallContactState { id, wall, shear: s.shear, roll: s.roll })
+                .collect(),
             series,
             gas: sim.gas().map(|g| GasSnapshot {
                 vel_x: g.state.vel[0].clone(),
@@ -306,6 +323,18 @@ impl ArchivedSimState {
                 }
             }
         }
+        for (k, c) in self.wall_contacts.iter().enumerate() {
+            let id = c.id.to_native();
+            require(id < n as u64, || format!("wall_contacts[{k}].id"), id, &format!("an id below {n}"))?;
+            require(c.wall < 6, || format!("wall_contacts[{k}].wall"), c.wall, "a wall index 0 to 5")?;
+            for (name, column) in [("shear", &c.shear), ("roll", &c.roll)] {
+                for (a, s) in column.iter().enumerate() {
+                    let s = s.to_native();
+                    let field = || format!("wall_contacts[{k}].{name}[{a}]");
+                    require(s.is_finite(), field, s, "a finite displacement in m")?;
+                }
+            }
+        }
         if let Some(g) = self.gas.as_ref() {
             let cells = g.pressure.len();
             for (name, column) in
@@ -357,6 +386,11 @@ impl ArchivedSimState {
                 require((0.0..=length).contains(&v), || format!("{name}[{k}]"), v, &inside)?;
             }
         }
+        for (k, c) in self.wall_contacts.iter().enumerate() {
+            let walled = scene.walled[usize::from(c.wall / 2)];
+            let what = "a wall of the scene's [walls]";
+            require(walled, || format!("wall_contacts[{k}].wall"), riser_kernels::wall::wall_name(c.wall), what)?;
+        }
         Ok(())
     }
 
@@ -377,6 +411,10 @@ impl ArchivedSimState {
             let strain = Strain { shear: c.shear.map(|s| s.to_native()), roll: c.roll.map(|s| s.to_native()) };
             history.set_strain((c.lower_id.to_native(), c.higher_id.to_native()), strain);
         }
+        history.set_wall_contacts(self.wall_contacts.iter().map(|c| {
+            let strain = Strain { shear: c.shear.map(|s| s.to_native()), roll: c.roll.map(|s| s.to_native()) };
+            ((c.id.to_native(), c.wall), strain)
+        }));
         let parts = RestoredParts {
             particles: self.particles(),
             history,

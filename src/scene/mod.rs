@@ -98,6 +98,8 @@ pub struct Scene {
     pub cohesion: Option<CohesionSpec>,
     /// The tangential law: `Friction::None` for the paper's frictionless grains.
     pub friction: Friction,
+    /// Axes closed by rigid walls at 0 and L (`[walls]`); the others are periodic.
+    pub walled: [bool; 3],
     /// Uniform gravity [m/s²], if any.
     pub gravity: Option<[f64; 3]>,
     pub dt: f64,

@@ -34,6 +34,9 @@ impl Scene {
         if let Some(initial) = &self.initial {
             fields.push(("particles.from", format!("{} xxh3={:016x}", initial.given, initial.digest)));
         }
+        if self.walled.iter().any(|&w| w) {
+            fields.push(("walls", format!("{:?}", self.walled)));
+        }
         if let Some(sizes) = &self.sizes {
             fields.push(("particles.sizes", sizes.given.clone()));
         }

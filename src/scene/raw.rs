@@ -73,6 +73,7 @@ pub struct SceneFile {
     pub contact: Contact,
     pub cohesion: Option<Cohesion>,
     pub friction: Option<Friction>,
+    pub walls: Option<Walls>,
     pub gravity: Option<Gravity>,
     pub gas: Option<Gas>,
     pub time: Time,
@@ -84,6 +85,14 @@ pub struct SceneFile {
     pub checkpoint: Checkpoint,
     #[serde(default)]
     pub diagnostics: Diagnostics,
+}
+
+/// `[walls]`: rigid planes closing the box at 0 and L of each named axis.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Walls {
+    /// Axes, of "x", "y", "z", each at most once.
+    pub axes: Vec<String>,
 }
 
 fn default_seed() -> u64 {

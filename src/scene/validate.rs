@@ -111,6 +111,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
         normal_law,
         cohesion,
         friction,
+        walled: [false; 3],
         gravity,
         dt: 0.0,
         dt_rule: TimeStepRule::Absolute,
@@ -164,7 +165,63 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
     // Multi-rate stepping is exact to round-off (kernels::multirate); without gas it
     // makes one step() an interval of DEM steps, so there it is asked for.
     scene.multirate = t.multirate.unwrap_or(scene.gas.is_some());
+    if let Some(w) = &raw.walls {
+        walls(w, &mut scene)?;
+    }
     Ok(scene)
+}
+
+/// `[walls]`: which axes are closed, on a scene that can have them.
+fn walls(w: &raw::Walls, scene: &mut Scene) -> Result<(), SceneError> {
+    if w.axes.is_empty() {
+        return Err(invalid("walls.axes", "[]", "must name at least one of \"x\", \"y\", \"z\" (or drop [walls])"));
+    }
+    let mut walled = [false; 3];
+    for name in &w.axes {
+        let axis = match name.as_str() {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => return Err(invalid("walls.axes", format!("{name:?}"), "each must be \"x\", \"y\" or \"z\"")),
+        };
+        if walled[axis] {
+            return Err(invalid("walls.axes", format!("{name:?}"), "names an axis twice: give each at most once"));
+        }
+        walled[axis] = true;
+    }
+    if scene.gas.is_some() {
+        return Err(invalid(
+            "walls",
+            format!("{:?}", w.axes),
+            "cannot be combined with [gas] yet (the gas solver has no wall boundaries): remove [walls] or [gas]",
+        ));
+    }
+    if scene.multirate {
+        return Err(invalid(
+            "time.multirate",
+            "true",
+            "cannot be combined with [walls] yet (free flight does not see the walls): set time.multirate = false",
+        ));
+    }
+    // [neighbours] already holds every edge above twice the neighbour cutoff, so no real
+    // pair's separation across a walled axis wraps (the pair list drops those that would).
+    if let Some(initial) = &scene.initial {
+        for (id, p) in initial.position.iter().enumerate() {
+            let r = 0.5 * scene.sizes.as_ref().map_or(scene.diameter, |s| s.diameters[id]);
+            if let Some(axis) = (0..3).find(|&a| walled[a] && !(p[a] >= r && p[a] <= scene.box_size[a] - r)) {
+                return Err(invalid(
+                    "particles.from",
+                    format!("(particle {id} at {} = {:e} m)", ["x", "y", "z"][axis], p[axis]),
+                    format!(
+                        "every centre must lie at least its radius ({r:e} m) inside the walls of axis {}",
+                        ["x", "y", "z"][axis]
+                    ),
+                ));
+            }
+        }
+    }
+    scene.walled = walled;
+    Ok(())
 }
 
 /// The particles and the box they fill.

@@ -24,6 +24,8 @@ pub enum SimError {
     Unresolved(Box<UnresolvedReport>),
     /// A position or velocity became NaN or infinite.
     NonFinite(Box<NonFiniteReport>),
+    /// A particle's contact with a wall overlaps beyond the bound or is not resolved.
+    Wall(Box<WallReport>),
     /// Particle ids must be 0..N exactly once each.
     BadIds,
     /// The gas phase could not be set up or advanced.
@@ -98,6 +100,22 @@ pub struct UnresolvedReport {
     /// δ / (R_i + R_j).
     pub ratio: f64,
     /// Normal approach speed [m/s].
+    pub normal_speed: f64,
+    pub advice: StepAdvice,
+}
+
+/// A wall contact beyond a health bound: the overlap (`rate` None) or the step rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallReport {
+    pub at: At,
+    pub id: u64,
+    /// The wall, as in `riser_kernels::wall`.
+    pub wall: u8,
+    /// δ / (2 R): the overlap over the particle's diameter.
+    pub ratio: f64,
+    /// dt·(ω + γ) when that is the bound crossed.
+    pub rate: Option<f64>,
+    pub bound: f64,
     pub normal_speed: f64,
     pub advice: StepAdvice,
 }
@@ -198,6 +216,29 @@ impl std::fmt::Display for SimError {
                         ""
                     }
                 )
+            }
+            Self::Wall(r) => {
+                let At { step, time, dt } = r.at;
+                let wall = riser_kernels::wall::wall_name(r.wall);
+                write!(f, "step {step} (t = {time:.6e} s): particle {} against the wall {wall} ", r.id)?;
+                match r.rate {
+                    Some(rate) => write!(
+                        f,
+                        "(overlap {} of its diameter, approach speed {:.3e} m/s) is not resolved by the time                          step: dt (omega + gamma) = {rate:.3}, above the bound {}. time.dt = {dt:e} s is too                          large for this contact: {}",
+                        percent(r.ratio),
+                        r.normal_speed,
+                        r.bound,
+                        r.advice
+                    ),
+                    None => write!(
+                        f,
+                        "overlaps it by {} of its diameter (approach speed {:.3e} m/s), more than the {} bound:                          time.dt = {dt:e} s is too coarse for this stiffness and speed, or the particle was driven                          through the wall: {}",
+                        percent(r.ratio),
+                        r.normal_speed,
+                        percent(r.bound),
+                        r.advice
+                    ),
+                }
             }
             Self::BadIds => write!(f, "particle ids must be 0..N, each once"),
             Self::Gas(e) => write!(f, "{e}"),
@@ -316,6 +357,26 @@ impl Simulation {
             normal_speed,
             impact_speed,
             elastic_ratio,
+            advice: self.advice(rate, dt),
+        }))
+    }
+
+    /// The wall contact that crossed a bound in `summary` (the wall list's), `unresolved`
+    /// for the step rate, else the overlap.
+    pub(super) fn wall_stop(&self, summary: &PairSummary, unresolved: bool, dt: f64) -> SimError {
+        let k = if unresolved { summary.max_step_rate_pair } else { summary.max_overlap_pair } as usize;
+        let (slot, wall) = (self.walls.slot[k] as usize, self.walls.wall[k]);
+        let p = &self.particles;
+        let state = riser_kernels::wall::wall_state(p, &self.bx, slot, wall);
+        let rate = dt * self.law.step_rate(state.overlap, p.radius[slot], 1.0 / p.inv_mass[slot]);
+        SimError::Wall(Box::new(WallReport {
+            at: self.at(dt),
+            id: p.id[slot],
+            wall,
+            ratio: state.overlap / (2.0 * p.radius[slot]),
+            rate: unresolved.then_some(summary.max_step_rate),
+            bound: if unresolved { self.limits.max_step_rate } else { self.limits.max_overlap_ratio },
+            normal_speed: state.normal_speed,
             advice: self.advice(rate, dt),
         }))
     }

@@ -52,9 +52,17 @@ pub struct ContactHistory {
     /// Displacements of the active contacts that have one (friction), as the neighbour
     /// list last left them: what a rebuild or a restart hands on.
     strain: BTreeMap<PairKey, Strain>,
+    /// The wall contacts in contact at the last rebuild (or as they stand, for a
+    /// checkpoint), by (particle id, wall index), with their displacements (zero
+    /// without friction): what a rebuild or a restart hands on. Walls are bodies, not
+    /// particles, so they keep no onset records and count no collisions.
+    walls: BTreeMap<WallKey, Strain>,
     /// Collisions (contact onsets) since the run began.
     pub collisions: u64,
 }
+
+/// A wall contact's key: (particle id, wall index as in `riser_kernels::wall`).
+pub type WallKey = (u64, u8);
 
 /// Contacts that began and ended in the last step, in key order.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -121,6 +129,23 @@ impl ContactHistory {
         }
     }
 
+    /// Wall contacts in contact, in key order.
+    pub fn wall_contacts(&self) -> impl Iterator<Item = (&WallKey, &Strain)> {
+        self.walls.iter()
+    }
+
+    /// Whether wall contact `key` is in contact, and its displacements.
+    #[must_use]
+    pub fn wall_contact(&self, key: WallKey) -> Option<Strain> {
+        self.walls.get(&key).copied()
+    }
+
+    /// Replaces the wall contacts with `contacts` (in any order).
+    pub fn set_wall_contacts(&mut self, contacts: impl IntoIterator<Item = (WallKey, Strain)>) {
+        self.walls.clear();
+        self.walls.extend(contacts);
+    }
+
     /// A history from saved contacts (in any order) and its collision total.
     #[must_use]
     pub fn restored(contacts: impl IntoIterator<Item = (PairKey, ContactRecord)>, collisions: u64) -> Self {
@@ -131,7 +156,8 @@ impl ContactHistory {
     #[must_use]
     pub fn heap_bytes(&self) -> usize {
         (self.active.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<ContactRecord>())
-            + self.strain.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<Strain>()))
+            + self.strain.len() * (std::mem::size_of::<PairKey>() + std::mem::size_of::<Strain>())
+            + self.walls.len() * (std::mem::size_of::<WallKey>() + std::mem::size_of::<Strain>()))
             * 3
             / 2
     }

@@ -18,13 +18,14 @@ pub mod rng;
 
 use crate::scene::Scene;
 use crate::sim::gas::GasPhase;
-use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents, Strain};
+use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents, Strain, WallKey};
 use crate::sim::rng::Rng;
 pub use riser_kernels::contact::{Friction, Law};
 use riser_kernels::gas::flow::GasState;
 use riser_kernels::integrate::contact_kick;
 use riser_kernels::neighbours::{Cutoff, IN_CONTACT};
 use riser_kernels::pair::{contact_began, contact_ended, pair_forces, PairSummary};
+use riser_kernels::wall::{wall_forces, wall_kick, WallList};
 use riser_kernels::{with_friction, with_law};
 use riser_kernels::{CellGrid, NeighbourList, Particles, PeriodicBox};
 
@@ -100,6 +101,8 @@ pub struct Simulation {
     limits: Limits,
     grid: CellGrid,
     neighbours: NeighbourList,
+    /// Contacts with the scene's walls (empty, and never evaluated, without walls).
+    walls: WallList,
     needs_rebuild: bool,
     /// Slot of each id, refreshed at every rebuild (valid once one has run).
     slot_of_id: Vec<u32>,
@@ -252,8 +255,20 @@ impl Simulation {
             Some(s) => init::Sizes::Each(&s.diameters),
             None => init::Sizes::One { count: scene.particle_count, diameter: scene.diameter },
         };
+        // With walls, centres are drawn in the box less a largest radius at each wall,
+        // so no particle starts against one (periodic in the inset box is stricter than
+        // the walled box needs, and leaves a scene without walls' draws as they were).
+        let inset =
+            0.5 * scene.sizes.as_ref().map_or(scene.diameter, |s| s.diameters.iter().fold(0.0, |a, &d| a.max(d)));
+        let placement_box =
+            std::array::from_fn(|a| scene.box_size[a] - if scene.walled[a] { 2.0 * inset } else { 0.0 });
         let mut particles =
-            init::random_placement(&mut rng, sizes, scene.density, scene.box_size).map_err(SimError::Placement)?;
+            init::random_placement(&mut rng, sizes, scene.density, placement_box).map_err(SimError::Placement)?;
+        for (a, column) in [&mut particles.x, &mut particles.y, &mut particles.z].into_iter().enumerate() {
+            if scene.walled[a] {
+                column.iter_mut().for_each(|c| *c += inset);
+            }
+        }
         if let Some(t) = scene.granular_temperature {
             init::gaussian_velocities(&mut rng, &mut particles, t);
         }
@@ -285,6 +300,8 @@ impl Simulation {
         };
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
         let friction = scene.friction;
+        let walled = scene.walled;
+        let wall_reach = law.reach(0.0) + scene.skin;
         if friction.is_active() {
             particles.enable_spin();
         }
@@ -316,7 +333,15 @@ impl Simulation {
             neighbours: NeighbourList {
                 tangential: friction.is_active(),
                 rolling: friction.rolls(),
+                walled,
+                wall_reach,
                 ..NeighbourList::default()
+            },
+            walls: WallList {
+                walled,
+                tangential: friction.is_active(),
+                rolling: friction.rolls(),
+                ..WallList::default()
             },
             needs_rebuild: true,
             slot_of_id: vec![0; n],
@@ -464,6 +489,13 @@ impl Simulation {
             pair_forces(l, t, &self.bx, &self.particles, &mut self.neighbours, dt)
         }));
         self.last_pairs = summary;
+        let on_walls = if self.walls.any() {
+            with_law!(&self.law, l => with_friction!(&self.friction, t => {
+                wall_forces(l, t, &self.bx, &self.particles, &mut self.walls, dt)
+            }))
+        } else {
+            PairSummary::default()
+        };
         let t2 = Instant::now();
 
         if summary.changes > 0 {
@@ -477,9 +509,18 @@ impl Simulation {
         if summary.max_overlap_ratio > self.limits.max_overlap_ratio {
             return Err(self.overlap(&summary, dt));
         }
+        if on_walls.max_step_rate > self.limits.max_step_rate {
+            return Err(self.wall_stop(&on_walls, true, dt));
+        }
+        if on_walls.max_overlap_ratio > self.limits.max_overlap_ratio {
+            return Err(self.wall_stop(&on_walls, false, dt));
+        }
         let t3 = Instant::now();
 
         contact_kick(&mut self.particles, &self.neighbours, dt);
+        if self.walls.any() {
+            wall_kick(&mut self.particles, &self.neighbours, &self.walls, dt);
+        }
         let drift = self.drift_particles(dt);
         if drift.non_finite {
             return Err(self.non_finite(dt));
@@ -504,6 +545,9 @@ impl Simulation {
         if self.friction.is_active() && self.slot_map_valid {
             Self::keep_strain(&self.neighbours, &self.particles.id, &mut self.history);
         }
+        if self.walls.any() && self.slot_map_valid {
+            Self::keep_wall_contacts(&self.walls, &self.particles.id, &mut self.history);
+        }
         self.neighbours.rebuild(
             &mut self.grid,
             &mut self.particles,
@@ -525,7 +569,8 @@ impl Simulation {
                     list.contact[k] = IN_CONTACT;
                     if list.tangential {
                         let strain = self.history.strain((a, b));
-                        list.shear[k] = strain.shear;
+                        // Kept as the lower id's; the list's is its i's (r & 1: `a` is j).
+                        list.shear[k] = if r & 1 == 1 { strain.shear.map(|c| -c) } else { strain.shear };
                         if list.rolling {
                             list.roll[k] = strain.roll;
                         }
@@ -533,29 +578,69 @@ impl Simulation {
                 }
             }
         }
+        if self.walls.any() {
+            self.rebuild_walls();
+        }
         self.needs_rebuild = false;
         self.remap_interval();
     }
 
-    /// Writes the tangential and rolling displacements of every listed pair in contact
-    /// into `history`.
-    fn keep_strain(list: &NeighbourList, ids: &[u64], history: &mut ContactHistory) {
-        for k in 0..list.pair_count() {
-            if list.contact[k] & IN_CONTACT != 0 {
-                let key = pair_key(ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
-                let roll = if list.rolling { list.roll[k] } else { [0.0; 3] };
-                history.set_strain(key, Strain { shear: list.shear[k], roll });
+    /// Lists the wall contacts anew and restores those the history holds in contact.
+    fn rebuild_walls(&mut self) {
+        let walls = &mut self.walls;
+        walls.rebuild(&self.particles, &self.bx, self.neighbours.wall_reach);
+        for k in 0..walls.len() {
+            let key: WallKey = (self.particles.id[walls.slot[k] as usize], walls.wall[k]);
+            if let Some(strain) = self.history.wall_contact(key) {
+                walls.contact[k] = IN_CONTACT;
+                if walls.tangential {
+                    walls.shear[k] = strain.shear;
+                }
+                if walls.rolling {
+                    walls.roll[k] = strain.roll;
+                }
             }
         }
     }
 
-    /// The contact history with every contact's displacements as they stand
-    /// (what a checkpoint saves); the history itself without friction.
+    /// Writes every wall contact in contact, with its displacements, into `history`.
+    fn keep_wall_contacts(walls: &WallList, ids: &[u64], history: &mut ContactHistory) {
+        history.set_wall_contacts((0..walls.len()).filter(|&k| walls.contact[k] & IN_CONTACT != 0).map(|k| {
+            let shear = if walls.tangential { walls.shear[k] } else { [0.0; 3] };
+            let roll = if walls.rolling { walls.roll[k] } else { [0.0; 3] };
+            ((ids[walls.slot[k] as usize], walls.wall[k]), Strain { shear, roll })
+        }));
+    }
+
+    /// Writes the tangential and rolling displacements of every listed pair in contact
+    /// into `history`. The list holds a pair's tangential displacement as its i's, and a
+    /// rebuild may swap i and j, so the history keeps the lower id's: the slip, and so
+    /// the displacement, changes sign with the pair's order, while the rolling one, from
+    /// (ω_i - ω_j) × n, does not.
+    fn keep_strain(list: &NeighbourList, ids: &[u64], history: &mut ContactHistory) {
+        for k in 0..list.pair_count() {
+            if list.contact[k] & IN_CONTACT != 0 {
+                let (id_i, id_j) = (ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
+                let key = pair_key(id_i, id_j);
+                let roll = if list.rolling { list.roll[k] } else { [0.0; 3] };
+                let shear = if id_i > id_j { list.shear[k].map(|c| -c) } else { list.shear[k] };
+                history.set_strain(key, Strain { shear, roll });
+            }
+        }
+    }
+
+    /// The contact history with every contact's displacements and wall contacts as they
+    /// stand (what a checkpoint saves); the history itself without friction and walls.
     #[must_use]
     pub fn history_as_it_stands(&self) -> std::borrow::Cow<'_, ContactHistory> {
-        if self.friction.is_active() && self.slot_map_valid {
+        if (self.friction.is_active() || self.walls.any()) && self.slot_map_valid {
             let mut history = self.history.clone();
-            Self::keep_strain(&self.neighbours, &self.particles.id, &mut history);
+            if self.friction.is_active() {
+                Self::keep_strain(&self.neighbours, &self.particles.id, &mut history);
+            }
+            if self.walls.any() {
+                Self::keep_wall_contacts(&self.walls, &self.particles.id, &mut history);
+            }
             std::borrow::Cow::Owned(history)
         } else {
             std::borrow::Cow::Borrowed(&self.history)
@@ -642,6 +727,7 @@ impl Simulation {
         self.particles.heap_bytes()
             + self.grid.heap_bytes()
             + self.neighbours.heap_bytes()
+            + self.walls.heap_bytes()
             + self.history.heap_bytes()
             + riser_kernels::heap_bytes(&self.slot_of_id)
             + riser_kernels::heap_bytes(&self.permute_scratch)

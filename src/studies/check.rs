@@ -144,6 +144,8 @@ pub struct Derived {
     pub contact: ContactNumbers,
     pub cohesion: Option<CohesionNumbers>,
     pub friction: Option<FrictionNumbers>,
+    /// The walled axes ("x", "y", "z"); empty when the box is periodic in all three.
+    pub walls: Vec<&'static str>,
     pub gravity: Option<[f64; 3]>,
     pub gas: Option<GasNumbers>,
     pub dt: f64,
@@ -288,6 +290,7 @@ pub fn derived(scene: &Scene) -> Derived {
         contact,
         cohesion,
         friction: friction_numbers(scene),
+        walls: (0..3).filter(|&a| scene.walled[a]).map(|a| ["x", "y", "z"][a]).collect(),
         gravity: scene.gravity,
         gas,
         dt: scene.dt,
@@ -383,6 +386,16 @@ impl std::fmt::Display for Derived {
                 fr.rolling.as_ref().map_or(String::new(), |r| format!("; rolling resistance: {r}"))
             )?,
             None => writeln!(f, "friction              none (no spin)")?,
+        }
+        if self.walls.is_empty() {
+            writeln!(f, "walls                 none (periodic in x, y, z)")?;
+        } else {
+            let planes: Vec<String> = self.walls.iter().map(|a| format!("{a} = 0 and {a} = L")).collect();
+            writeln!(
+                f,
+                "walls                 rigid planes at {} (infinite mass, the contact law's material)",
+                planes.join(", ")
+            )?;
         }
         writeln!(f, "gravity               {}", self.gravity.map_or("none".into(), |g| format!("{g:?} m/s^2")))?;
         if let Some(g) = &self.gas {
