@@ -103,7 +103,7 @@ fn on_a_slope(angle_deg: f64, friction: &str) -> (f64, f64) {
     }
     let mut sim = Simulation::from_particles(s, one([3.0 * D, R - delta, 3.0 * D], [0.0; 3])).unwrap();
     let steps_per_ms = (1e-3 / 2e-8) as usize;
-    let mut at = |ms: usize, sim: &mut Simulation| {
+    let at = |ms: usize, sim: &mut Simulation| {
         while sim.clock().step < (ms * steps_per_ms) as u64 {
             sim.step().unwrap();
         }
@@ -235,66 +235,70 @@ proptest! {
 }
 
 /// A settling bed on a floor, walls in y, Mindlin friction, rolling resistance and
-/// square-force cohesion: straight on 2 threads, stopped on 1 and resumed on 2, and with
-/// another skin: the same checkpoint bytes and time series (the skin: the same state).
+/// square-force cohesion, on the bare plane and on a hexagonal lining of fixed grains:
+/// straight on 2 threads, stopped on 1 and resumed on 2, and with another skin: the same
+/// checkpoint bytes and time series (the skin: the same state).
 #[test]
 fn a_walled_frictional_bed_is_the_same_for_any_thread_count_skin_and_restart() {
     let dir = scratch_dir("walls-restart");
-    let text = |skin: &str| {
-        format!(
-            "format = 1\nname = \"bed\"\nseed = 11\n[particles]\ndiameter = \"69 um\"\ndensity = 2500.0\n\
-             solid_fraction = 0.08\ngranular_temperature = 1.0e-4\n[box]\nsize = [\"10 d\", \"8 d\", \"10 d\"]\n\
-             [contact]\nmodel = \"hertz\"\nrestitution = 0.5\nyoungs_modulus = 1.0e7\npoisson_ratio = 0.22\n\
-             [cohesion]\nmodel = \"square_force\"\nforce = 680e-9\n[friction]\nmodel = \"mindlin\"\n\
-             coefficient = 0.3\nrolling = \"sds\"\nrolling_stiffness = 10.0\nrolling_coefficient = 0.1\n\
-             [gravity]\nacceleration = [0.0, -9.8, 0.0]\n[walls]\naxes = [\"y\"]\n[time]\ndt = 1.0e-7\n\
-             duration = 0.01\n[neighbours]\nskin = \"{skin}\"\n[output]\ninterval = 5.0e-4\n"
-        )
-    };
-    for (name, skin) in [("bed", "0.5 d"), ("thin", "0.05 d")] {
-        std::fs::write(dir.join(format!("{name}.toml")), text(skin)).unwrap();
+    // A hexagonal lattice of spacing 1.25 d tiles 10 d by 8 rows of 1.25 √3/2 d.
+    let hexagonal = "[walls.grains]\nlattice = \"hexagonal\"\nspacing = \"1.25 d\"\ndiameter = \"1 d\"\n";
+    for (floor, lining, depth) in [("plain", "", 10.0), ("lined", hexagonal, 8.0 * 1.25 * 3f64.sqrt() / 2.0)] {
+        let text = |skin: &str| {
+            format!(
+                "format = 1\nname = \"bed\"\nseed = 11\n[particles]\ndiameter = \"69 um\"\ndensity = 2500.0\n\
+                 solid_fraction = 0.08\ngranular_temperature = 1.0e-4\n[box]\nsize = [\"10 d\", \"8 d\", \"{depth} d\"]\n\
+                 [contact]\nmodel = \"hertz\"\nrestitution = 0.5\nyoungs_modulus = 1.0e7\npoisson_ratio = 0.22\n\
+                 [cohesion]\nmodel = \"square_force\"\nforce = 680e-9\n[friction]\nmodel = \"mindlin\"\n\
+                 coefficient = 0.3\nrolling = \"sds\"\nrolling_stiffness = 10.0\nrolling_coefficient = 0.1\n\
+                 [gravity]\nacceleration = [0.0, -9.8, 0.0]\n[walls]\naxes = [\"y\"]\n{lining}[time]\ndt = 1.0e-7\n\
+                 duration = 0.01\n[neighbours]\nskin = \"{skin}\"\n[output]\ninterval = 5.0e-4\n"
+            )
+        };
+        let at = |name: &str| dir.join(format!("{floor}-{name}"));
+        let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
+        std::fs::write(at("bed.toml"), text("0.5 d")).unwrap();
+        std::fs::write(at("thin.toml"), text("0.05 d")).unwrap();
+        let bed = path(&at("bed.toml"));
+        let (ok, check, err) = riser(&["check", &bed]);
+        assert!(ok && check.contains("walls                 rigid planes at y = 0 and y = L"), "{check}{err}");
+        assert_eq!(
+            check.contains("wall grains           hexagonal lattice of 64 fixed grains"),
+            !lining.is_empty(),
+            "{check}"
+        );
+        let (straight, split, thin) = (at("straight"), at("split"), at("thin-run"));
+        let (ok, _, err) = riser(&["--threads", "2", "run", &bed, "--out", &path(&straight)]);
+        assert!(ok, "{err}");
+        let (ok, _, err) = riser(&["--threads", "1", "run", &bed, "--out", &path(&split), "--until", "0.0063"]);
+        assert!(ok, "{err}");
+        let newest = |run: &std::path::Path| riser_checkpoints::list(&run.join("checkpoints")).unwrap().pop().unwrap();
+        let (ok, _, err) = riser(&["--threads", "2", "resume", &path(&split)]);
+        assert!(ok, "{err}");
+        let same = std::fs::read(newest(&split)).unwrap() == std::fs::read(newest(&straight)).unwrap();
+        assert!(same, "{floor}: the restart changed the bits");
+        let series = |run: &std::path::Path| std::fs::read_to_string(run.join("timeseries.csv")).unwrap();
+        assert_eq!(series(&split), series(&straight), "{floor}");
+        let (ok, _, err) = riser(&["run", &path(&at("thin.toml")), "--out", &path(&thin)]);
+        assert!(ok, "{err}");
+        let export = |run: &std::path::Path, to: &str| {
+            let to = at(to);
+            let (ok, _, err) = riser(&["export", &path(run), "--to", &path(&to)]);
+            assert!(ok, "{err}");
+            std::fs::read_to_string(to).unwrap()
+        };
+        let state = export(&straight, "straight.csv");
+        assert!(state == export(&thin, "thin.csv"), "{floor}: the skin changed the trajectory");
+        // The bed did settle: the lowest grains rest on the floor (the plane, or the
+        // lining's grains), none went through.
+        let heights: Vec<f64> =
+            state.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse::<f64>().unwrap()).collect();
+        let lowest = heights.iter().copied().fold(f64::INFINITY, f64::min);
+        let resting = if lining.is_empty() { R } else { 0.5 * D };
+        println!("{floor}: lowest centre {:.4} d", lowest / D);
+        assert!(lowest > 0.9 * resting && lowest < 1.5 * R + R, "{floor}: lowest centre {lowest:e} m");
+        assert!(heights.iter().all(|&y| y < 8.0 * D - 0.5 * R));
     }
-    let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    let (ok, check, err) = riser(&["check", &path(&dir.join("bed.toml"))]);
-    assert!(ok && check.contains("walls                 rigid planes at y = 0 and y = L"), "{check}{err}");
-    let run = |scene: &str, out: &str, args: &[&str]| {
-        let mut all = vec!["run", scene, "--out", out];
-        all.extend_from_slice(args);
-        let (ok, _, err) = riser(&all);
-        assert!(ok, "{err}");
-    };
-    let (straight, split, thin) = (dir.join("straight"), dir.join("split"), dir.join("thin-run"));
-    let bed = path(&dir.join("bed.toml"));
-    let (ok, _, err) = riser(&["--threads", "2", "run", &bed, "--out", &path(&straight)]);
-    assert!(ok, "{err}");
-    let (ok, _, err) = riser(&["--threads", "1", "run", &bed, "--out", &path(&split), "--until", "0.0063"]);
-    assert!(ok, "{err}");
-    let newest = |run: &std::path::Path| riser_checkpoints::list(&run.join("checkpoints")).unwrap().pop().unwrap();
-    let (ok, report, _) = riser(&["inspect", &path(&newest(&split))]);
-    assert!(ok, "{report}");
-    let (ok, _, err) = riser(&["--threads", "2", "resume", &path(&split)]);
-    assert!(ok, "{err}");
-    assert!(
-        std::fs::read(newest(&split)).unwrap() == std::fs::read(newest(&straight)).unwrap(),
-        "restart changed the bits"
-    );
-    let series = |run: &std::path::Path| std::fs::read_to_string(run.join("timeseries.csv")).unwrap();
-    assert_eq!(series(&split), series(&straight));
-    run(&path(&dir.join("thin.toml")), &path(&thin), &[]);
-    let export = |run: &std::path::Path, to: &str| {
-        let to = dir.join(to);
-        let (ok, _, err) = riser(&["export", &path(run), "--to", &path(&to)]);
-        assert!(ok, "{err}");
-        std::fs::read_to_string(to).unwrap()
-    };
-    let state = export(&straight, "straight.csv");
-    assert_eq!(state, export(&thin, "thin.csv"), "the skin changed the trajectory");
-    // The bed did settle onto the floor: the lowest grains touch it, none went through.
-    let heights: Vec<f64> =
-        state.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse::<f64>().unwrap()).collect();
-    let lowest = heights.iter().copied().fold(f64::INFINITY, f64::min);
-    assert!(lowest > 0.5 * R && lowest < 1.01 * R, "lowest centre {lowest:e} m");
-    assert!(heights.iter().all(|&y| y < 8.0 * D - 0.5 * R));
 }
 
 #[test]

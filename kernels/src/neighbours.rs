@@ -78,8 +78,9 @@ pub struct NeighbourList {
     pub roll_torque: Vec<[f64; 3]>,
     /// Axes closed by walls (`crate::wall`): no pair reaches across them.
     pub walled: [bool; 3],
-    /// How far beyond touching a wall can act on a particle, plus the skin [m]: a
-    /// particle that close to a walled plane keeps its force through a rebuild.
+    /// How far from touching a walled plane a wall can act on a particle, plus the skin
+    /// [m] (with a lining, its grains' radius more): a particle that close keeps its
+    /// force through a rebuild.
     pub wall_reach: f64,
 }
 

@@ -8,7 +8,7 @@
 //! particle moves more than skin/2, so no entry can be missing. A scene without walls
 //! has an empty list and never calls into this module.
 
-use crate::contact::{Cohesion, ContactLaw, NormalLaw, Tangential};
+use crate::contact::{effective_radius, Cohesion, ContactLaw, NormalLaw, Tangential};
 use crate::neighbours::{NeighbourList, PairForce, HAS_FORCE, IN_CONTACT};
 use crate::pair::{evaluate, Out, PairState, PairSummary, Partner};
 use crate::{Particles, PeriodicBox};
@@ -30,21 +30,31 @@ pub fn wall_plane(wall: WallIndex) -> (usize, bool) {
     (usize::from(wall >> 1), wall & 1 == 1)
 }
 
-/// A wall met by a particle: no motion, no spin, infinite mass.
-#[derive(Clone, Copy)]
-struct Plane;
+/// The grain index of a wall's plane itself, as opposed to a grain of its lining.
+pub const PLANE: u32 = u32::MAX;
 
-impl Partner for Plane {
+/// What a particle meets at a wall: the plane, or a fixed grain of radius
+/// `grain_radius` on it. No motion, no spin, infinite mass.
+#[derive(Clone, Copy)]
+struct Fixed {
+    /// 0 for the plane.
+    grain_radius: f64,
+}
+
+impl Partner for Fixed {
+    /// The plane: R* = R; a grain: R* = R r / (R + r); m* = m for both.
     #[inline(always)]
     fn effective(self, p: &Particles, i: usize) -> (f64, f64) {
-        (p.radius[i], 1.0 / p.inv_mass[i])
+        let r = p.radius[i];
+        let radius = if self.grain_radius > 0.0 { effective_radius(r, self.grain_radius) } else { r };
+        (radius, 1.0 / p.inv_mass[i])
     }
-    /// Twice the radius, the radius sum of the particle and its mirror image, so the
-    /// overlap bound means the same for walls as for pairs (δ = R puts the centre on
-    /// the plane).
+    /// A grain's is the radius sum; the plane's twice the radius, the radius sum of the
+    /// particle and its mirror image, so the overlap bound means the same for walls as
+    /// for pairs (δ = R puts the centre on the plane).
     #[inline(always)]
     fn reach(self, p: &Particles, i: usize) -> f64 {
-        2.0 * p.radius[i]
+        p.radius[i] + if self.grain_radius > 0.0 { self.grain_radius } else { p.radius[i] }
     }
     #[inline(always)]
     fn velocity(self, _: &Particles) -> [f64; 3] {
@@ -64,8 +74,95 @@ impl Partner for Plane {
     }
 }
 
-/// The geometry of particle `i` against wall `wall` of box `bx`: the normal from the
-/// particle to the plane, the overlap R - distance, and the approach speed v·n.
+/// A layer of fixed grains lining each plane of the walled axis, centres on the plane
+/// on a square or hexagonal lattice that tiles the box exactly (LIGGGHTS users build
+/// rough walls from frozen particles; here the grains are lattice arithmetic, not
+/// particles: nothing is stored per grain).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GrainLayer {
+    /// The walled axis the layer lines (both its planes).
+    pub axis: usize,
+    pub radius: f64,
+    /// Grains along the plane's first and second in-plane axes (in x, y, z order).
+    pub counts: [usize; 2],
+    /// Centre spacing along them [m] (a hexagonal lattice's second is its row pitch).
+    pub spacing: [f64; 2],
+    /// Alternate rows shifted by half a spacing.
+    pub hexagonal: bool,
+}
+
+impl GrainLayer {
+    /// The plane's in-plane axes.
+    #[must_use]
+    pub fn plane_axes(&self) -> [usize; 2] {
+        match self.axis {
+            0 => [1, 2],
+            1 => [0, 2],
+            _ => [0, 1],
+        }
+    }
+
+    /// Grains per plane.
+    #[must_use]
+    pub fn count(&self) -> usize {
+        self.counts[0] * self.counts[1]
+    }
+
+    /// The centre of grain `grain` of wall `wall`.
+    #[must_use]
+    pub fn centre(&self, bx: &PeriodicBox, wall: WallIndex, grain: u32) -> [f64; 3] {
+        let (axis, upper) = wall_plane(wall);
+        let [u, v] = self.plane_axes();
+        let (i, j) = (grain as usize % self.counts[0], grain as usize / self.counts[0]);
+        let shift = if self.hexagonal && j % 2 == 1 { 0.5 } else { 0.0 };
+        let mut c = [0.0; 3];
+        c[axis] = if upper { bx.length[axis] } else { 0.0 };
+        c[u] = PeriodicBox::wrap((i as f64 + 0.5 + shift) * self.spacing[0], bx.length[u]);
+        c[v] = (j as f64 + 0.5) * self.spacing[1];
+        c
+    }
+
+    /// Appends to `out` every grain of the layer (each once, ascending) whose centre
+    /// lies within `reach` [m] of `position` along both in-plane axes (minimum image),
+    /// found by lattice arithmetic, however small the plane.
+    pub fn near(&self, bx: &PeriodicBox, position: [f64; 3], reach: f64, out: &mut Vec<u32>) {
+        let [u, v] = self.plane_axes();
+        let [nu, nv] = self.counts.map(|n| n as i64);
+        let [su, sv] = self.spacing;
+        // Lattice indices whose centres (k + 0.5 + offset) pitch can lie within reach of
+        // x, at most one period of them.
+        let window = |x: f64, pitch: f64, offset: f64, n: i64| {
+            let first = ((x - reach) / pitch - 0.5 - offset).floor() as i64;
+            let last = ((x + reach) / pitch - 0.5 - offset).ceil() as i64;
+            first..=last.min(first + n - 1)
+        };
+        let start = out.len();
+        for row in window(position[v], sv, 0.0, nv) {
+            let j = row.rem_euclid(nv) as usize;
+            let dv = PeriodicBox::minimum_image((j as f64 + 0.5) * sv - position[v], bx.length[v], bx.half[v]);
+            if dv.abs() >= reach {
+                continue;
+            }
+            let shift = if self.hexagonal && j % 2 == 1 { 0.5 } else { 0.0 };
+            for column in window(position[u], su, shift, nu) {
+                out.push((j * nu as usize + column.rem_euclid(nu) as usize) as u32);
+            }
+        }
+        out[start..].sort_unstable();
+        let mut kept = start;
+        for k in start..out.len() {
+            if kept == start || out[k] != out[kept - 1] {
+                out[kept] = out[k];
+                kept += 1;
+            }
+        }
+        out.truncate(kept);
+    }
+}
+
+/// The geometry of particle `i` against the plane of wall `wall` of box `bx`: the
+/// normal from the particle to the plane, the overlap R - distance, and the approach
+/// speed v·n.
 #[inline(always)]
 #[must_use]
 pub fn wall_state(p: &Particles, bx: &PeriodicBox, i: usize, wall: WallIndex) -> PairState {
@@ -78,6 +175,23 @@ pub fn wall_state(p: &Particles, bx: &PeriodicBox, i: usize, wall: WallIndex) ->
     PairState { normal, overlap: p.radius[i] - distance, normal_speed: sign * velocity }
 }
 
+/// The geometry of particle `i` against a fixed grain of radius `radius` centred at
+/// `centre`: the normal from the particle to the grain (minimum image in the periodic
+/// axes; the grain's centre is on a wall, so the walled axis never wraps), the overlap
+/// and the approach speed. A grain's centre lies on its plane, which no particle centre
+/// reaches, so the separation is never zero.
+#[inline(always)]
+#[must_use]
+pub fn grain_state(p: &Particles, bx: &PeriodicBox, i: usize, centre: [f64; 3], radius: f64) -> PairState {
+    let position = [p.x[i], p.y[i], p.z[i]];
+    let d: [f64; 3] =
+        std::array::from_fn(|a| PeriodicBox::minimum_image(centre[a] - position[a], bx.length[a], bx.half[a]));
+    let s = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let normal = d.map(|c| c / s);
+    let normal_speed = p.vx[i] * normal[0] + p.vy[i] * normal[1] + p.vz[i] * normal[2];
+    PairState { normal, overlap: p.radius[i] + radius - s, normal_speed }
+}
+
 /// The wall contacts of a run: a particle slot and a wall per entry, in (slot, wall)
 /// order, with each entry's contact bits, force and (with friction) displacements,
 /// kept as the pair list keeps them. Renewed at every neighbour-list rebuild.
@@ -85,8 +199,15 @@ pub fn wall_state(p: &Particles, bx: &PeriodicBox, i: usize, wall: WallIndex) ->
 pub struct WallList {
     /// Which axes are walled.
     pub walled: [bool; 3],
+    /// Fixed grains lining the walled planes, if any.
+    pub lining: Option<GrainLayer>,
+    /// The law's reach beyond touching plus the skin [m]: how near a plane or grain a
+    /// particle is listed.
+    pub beyond_contact: f64,
     pub slot: Vec<u32>,
     pub wall: Vec<WallIndex>,
+    /// The lining's grain met, or [`PLANE`] for the plane itself.
+    pub grain: Vec<u32>,
     /// `IN_CONTACT | WAS_IN_CONTACT | HAS_FORCE` bits per entry.
     pub contact: Vec<u8>,
     /// The force on the wall (the particle gets its negation) and the approach speed.
@@ -98,6 +219,8 @@ pub struct WallList {
     pub rolling: bool,
     pub roll: Vec<[f64; 3]>,
     pub roll_torque: Vec<[f64; 3]>,
+    /// The rebuild's grain candidates (scratch).
+    pub near: Vec<u32>,
 }
 
 impl WallList {
@@ -107,20 +230,44 @@ impl WallList {
         self.walled.iter().any(|&w| w)
     }
 
-    /// Lists every particle within `beyond_contact` [m] (the law's reach beyond touching
-    /// plus the skin) of a walled plane, in slot order, after the particles were sorted.
-    /// Every entry starts out of contact: the caller restores the contacts it knows.
-    pub fn rebuild(&mut self, p: &Particles, bx: &PeriodicBox, beyond_contact: f64) {
+    /// Lists every particle within `beyond_contact` of a walled plane or of a grain of its lining, in slot order, and
+    /// for a particle in (wall, grain) order with the plane last, so the order of a
+    /// particle's force sum does not depend on storage order or on when the list was
+    /// built. Every entry starts out of contact: the caller restores the contacts it
+    /// knows.
+    pub fn rebuild(&mut self, p: &Particles, bx: &PeriodicBox) {
+        let beyond_contact = self.beyond_contact;
         self.slot.clear();
         self.wall.clear();
+        self.grain.clear();
         for k in 0..p.len() {
             let position = [p.x[k], p.y[k], p.z[k]];
             let reach = p.radius[k] + beyond_contact;
             for axis in (0..3).filter(|&a| self.walled[a]) {
                 for (upper, distance) in [(false, position[axis]), (true, bx.length[axis] - position[axis])] {
+                    let wall = (axis as u8) << 1 | u8::from(upper);
+                    if let Some(layer) = self.lining.filter(|l| l.axis == axis && distance < reach + l.radius) {
+                        let grain_reach = reach + layer.radius;
+                        self.near.clear();
+                        layer.near(bx, position, grain_reach, &mut self.near);
+                        for &g in &self.near {
+                            let c = layer.centre(bx, wall, g);
+                            let d2: f64 = (0..3)
+                                .map(|a| {
+                                    PeriodicBox::minimum_image(c[a] - position[a], bx.length[a], bx.half[a]).powi(2)
+                                })
+                                .sum();
+                            if d2 < grain_reach * grain_reach {
+                                self.slot.push(k as u32);
+                                self.wall.push(wall);
+                                self.grain.push(g);
+                            }
+                        }
+                    }
                     if distance < reach {
                         self.slot.push(k as u32);
-                        self.wall.push((axis as u8) << 1 | u8::from(upper));
+                        self.wall.push(wall);
+                        self.grain.push(PLANE);
                     }
                 }
             }
@@ -143,6 +290,25 @@ impl WallList {
         }
     }
 
+    /// The geometry of entry `k` and the radius of the grain it meets (0 for the plane).
+    #[inline(always)]
+    #[must_use]
+    pub fn entry_state(&self, p: &Particles, bx: &PeriodicBox, k: usize) -> (PairState, f64) {
+        let (i, wall, grain) = (self.slot[k] as usize, self.wall[k], self.grain[k]);
+        match self.lining.filter(|_| grain != PLANE) {
+            Some(layer) => (grain_state(p, bx, i, layer.centre(bx, wall, grain), layer.radius), layer.radius),
+            None => (wall_state(p, bx, i, wall), 0.0),
+        }
+    }
+
+    /// R* of entry `k` and its touching distance (see [`Partner::reach`]).
+    #[must_use]
+    pub fn entry_scales(&self, p: &Particles, k: usize, grain_radius: f64) -> (f64, f64) {
+        let fixed = Fixed { grain_radius };
+        let i = self.slot[k] as usize;
+        (fixed.effective(p, i).0, fixed.reach(p, i))
+    }
+
     /// Number of entries.
     #[must_use]
     pub fn len(&self) -> usize {
@@ -161,6 +327,8 @@ impl WallList {
         use crate::heap_bytes as h;
         h(&self.slot)
             + h(&self.wall)
+            + h(&self.grain)
+            + h(&self.near)
             + h(&self.contact)
             + h(&self.force)
             + h(&self.shear)
@@ -187,14 +355,15 @@ pub fn wall_forces<N: NormalLaw, C: Cohesion, T: Tangential>(
     let half_dt = 0.5 * dt;
     for k in 0..walls.slot.len() {
         let i = walls.slot[k] as usize;
-        let state = wall_state(p, bx, i, walls.wall[k]);
+        let (state, grain_radius) = walls.entry_state(p, bx, k);
+        let partner = Fixed { grain_radius };
         let out = Out {
             contact: &mut walls.contact[k],
             force: &mut walls.force[k],
             shear: if T::ACTIVE { Some((&mut walls.shear[k], &mut walls.torque[k])) } else { None },
             roll: if T::ROLLING { Some((&mut walls.roll[k], &mut walls.roll_torque[k])) } else { None },
         };
-        evaluate(law, tangential, p, i, Plane, state, dt, half_dt, k as u32, out, &mut summary);
+        evaluate(law, tangential, p, i, partner, state, dt, half_dt, k as u32, out, &mut summary);
     }
     summary
 }

@@ -9,6 +9,7 @@ use crate::sim::history::ContactHistory;
 use crate::sim::history::{ContactRecord, Strain};
 use crate::sim::{Clock, RestoredParts, SimError, Simulation};
 use riser_checkpoints::{Checkpoint, CheckpointError};
+use riser_kernels::wall::PLANE;
 use riser_kernels::Particles;
 use rkyv::{Archive, Deserialize, Serialize};
 
@@ -50,6 +51,8 @@ pub struct WallContactState {
     pub id: u64,
     /// 2 a for the plane x_a = 0, 2 a + 1 for x_a = L_a.
     pub wall: u8,
+    /// The grain of the wall's lining met, or `riser_kernels::wall::PLANE`.
+    pub grain: u32,
     /// Tangential and rolling displacements [m] (zero without friction).
     pub shear: [f64; 3],
     pub roll: [f64; 3],
@@ -145,7 +148,7 @@ impl SimState {
             collisions: history.collisions,
             wall_contacts: history
                 .wall_contacts()
-                .map(|(&(id, wall), s)| WallContactState { id, wall, shear: s.shear, roll: s.roll })
+                .map(|(&(id, wall, grain), s)| WallContactState { id, wall, grain, shear: s.shear, roll: s.roll })
                 .collect(),
             series,
             gas: sim.gas().map(|g| GasSnapshot {
@@ -390,6 +393,10 @@ impl ArchivedSimState {
             let walled = scene.walled[usize::from(c.wall / 2)];
             let what = "a wall of the scene's [walls]";
             require(walled, || format!("wall_contacts[{k}].wall"), riser_kernels::wall::wall_name(c.wall), what)?;
+            let grain = c.grain.to_native();
+            let grains = scene.lining.map_or(0, |l| l.count());
+            let what = format!("a grain below {grains} of the scene's [walls.grains], or the plane ({PLANE})");
+            require(grain == PLANE || (grain as usize) < grains, || format!("wall_contacts[{k}].grain"), grain, &what)?;
         }
         Ok(())
     }
@@ -413,7 +420,7 @@ impl ArchivedSimState {
         }
         history.set_wall_contacts(self.wall_contacts.iter().map(|c| {
             let strain = Strain { shear: c.shear.map(|s| s.to_native()), roll: c.roll.map(|s| s.to_native()) };
-            ((c.id.to_native(), c.wall), strain)
+            ((c.id.to_native(), c.wall, c.grain.to_native()), strain)
         }));
         let parts = RestoredParts {
             particles: self.particles(),

@@ -100,6 +100,8 @@ pub struct Scene {
     pub friction: Friction,
     /// Axes closed by rigid walls at 0 and L (`[walls]`); the others are periodic.
     pub walled: [bool; 3],
+    /// Fixed grains lining the walled planes (`[walls.grains]`), if any.
+    pub lining: Option<riser_kernels::wall::GrainLayer>,
     /// Uniform gravity [m/s²], if any.
     pub gravity: Option<[f64; 3]>,
     pub dt: f64,

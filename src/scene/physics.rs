@@ -35,7 +35,7 @@ impl Scene {
             fields.push(("particles.from", format!("{} xxh3={:016x}", initial.given, initial.digest)));
         }
         if self.walled.iter().any(|&w| w) {
-            fields.push(("walls", format!("{:?}", self.walled)));
+            fields.push(("walls", format!("{:?} lining {:?}", self.walled, self.lining)));
         }
         if let Some(sizes) = &self.sizes {
             fields.push(("particles.sizes", sizes.given.clone()));

@@ -93,6 +93,18 @@ pub struct SceneFile {
 pub struct Walls {
     /// Axes, of "x", "y", "z", each at most once.
     pub axes: Vec<String>,
+    pub grains: Option<WallGrains>,
+}
+
+/// `[walls.grains]`: a layer of fixed grains centred on each walled plane.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallGrains {
+    /// "square" or "hexagonal".
+    pub lattice: String,
+    /// Centre spacing (a hexagonal lattice's rows are √3/2 of it apart).
+    pub spacing: Length,
+    pub diameter: Length,
 }
 
 fn default_seed() -> u64 {

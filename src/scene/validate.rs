@@ -112,6 +112,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
         cohesion,
         friction,
         walled: [false; 3],
+        lining: None,
         gravity,
         dt: 0.0,
         dt_rule: TimeStepRule::Absolute,
@@ -221,7 +222,90 @@ fn walls(w: &raw::Walls, scene: &mut Scene) -> Result<(), SceneError> {
         }
     }
     scene.walled = walled;
+    if let Some(g) = &w.grains {
+        scene.lining = Some(wall_grains(g, scene)?);
+    }
     Ok(())
+}
+
+/// `[walls.grains]`: the lattice, tiling the walled planes exactly.
+fn wall_grains(g: &raw::WallGrains, scene: &Scene) -> Result<riser_kernels::wall::GrainLayer, SceneError> {
+    let axes: Vec<usize> = (0..3).filter(|&a| scene.walled[a]).collect();
+    let [axis] = axes[..] else {
+        return Err(invalid(
+            "walls.grains",
+            format!("({} walled axes)", axes.len()),
+            "lines the walls of one axis: give walls.axes a single axis",
+        ));
+    };
+    let hexagonal = match g.lattice.as_str() {
+        "square" => false,
+        "hexagonal" => true,
+        other => {
+            return Err(invalid("walls.grains.lattice", format!("{other:?}"), "must be \"square\" or \"hexagonal\""))
+        }
+    };
+    let d = scene.diameter;
+    let length = |field: &'static str, l: &raw::Length| -> Result<f64, SceneError> {
+        let v = l.to_metres(field, Some(d))?;
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(invalid(field, l, "must be a positive length"))
+        }
+    };
+    let spacing = length("walls.grains.spacing", &g.spacing)?;
+    let diameter = length("walls.grains.diameter", &g.diameter)?;
+    let plane = match axis {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    };
+    let names = ["x", "y", "z"];
+    let pitch = [spacing, if hexagonal { spacing * 3f64.sqrt() / 2.0 } else { spacing }];
+    let mut counts = [0usize; 2];
+    for k in 0..2 {
+        let edge = scene.box_size[plane[k]];
+        let n = (edge / pitch[k]).round();
+        let what = if k == 1 && hexagonal { "row pitch (sqrt(3)/2 of the spacing)" } else { "spacing" };
+        if !(n >= 1.0 && (n * pitch[k] / edge - 1.0).abs() < 1e-6) {
+            return Err(invalid(
+                "walls.grains.spacing",
+                &g.spacing,
+                format!(
+                    "must tile the box: edge {} ({edge:e} m) over the {what} ({:e} m) is {:.4}, not a whole number",
+                    names[plane[k]],
+                    pitch[k],
+                    edge / pitch[k]
+                ),
+            ));
+        }
+        if k == 1 && hexagonal && n as u64 % 2 == 1 {
+            return Err(invalid(
+                "walls.grains.spacing",
+                &g.spacing,
+                format!(
+                    "gives {n} rows along {}: a hexagonal lattice needs an even row count to be periodic",
+                    names[plane[1]]
+                ),
+            ));
+        }
+        counts[k] = n as usize;
+    }
+    let largest = scene.sizes.as_ref().map_or(d, |s| s.diameters.iter().fold(0.0, |a: f64, &x| a.max(x)));
+    if !(scene.box_size[axis] > diameter + 2.0 * largest) {
+        return Err(invalid(
+            "walls.grains.diameter",
+            &g.diameter,
+            format!(
+                "leaves no room between the linings: the walled edge {} must exceed the grain diameter plus two \
+                 particle diameters",
+                names[axis]
+            ),
+        ));
+    }
+    let spacing = [0, 1].map(|k| scene.box_size[plane[k]] / counts[k] as f64);
+    Ok(riser_kernels::wall::GrainLayer { axis, radius: 0.5 * diameter, counts, spacing, hexagonal })
 }
 
 /// The particles and the box they fill.

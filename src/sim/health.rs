@@ -109,9 +109,10 @@ pub struct UnresolvedReport {
 pub struct WallReport {
     pub at: At,
     pub id: u64,
-    /// The wall, as in `riser_kernels::wall`.
+    /// The wall, as in `riser_kernels::wall`, and the grain of its lining, if one.
     pub wall: u8,
-    /// δ / (2 R): the overlap over the particle's diameter.
+    pub grain: Option<u32>,
+    /// δ over the touching distance: the diameter for the plane, R + r for a grain.
     pub ratio: f64,
     /// dt·(ω + γ) when that is the bound crossed.
     pub rate: Option<f64>,
@@ -220,11 +221,12 @@ impl std::fmt::Display for SimError {
             Self::Wall(r) => {
                 let At { step, time, dt } = r.at;
                 let wall = riser_kernels::wall::wall_name(r.wall);
-                write!(f, "step {step} (t = {time:.6e} s): particle {} against the wall {wall} ", r.id)?;
+                let what = r.grain.map_or(format!("the wall {wall}"), |g| format!("grain {g} lining the wall {wall}"));
+                write!(f, "step {step} (t = {time:.6e} s): particle {} against {what} ", r.id)?;
                 match r.rate {
                     Some(rate) => write!(
                         f,
-                        "(overlap {} of its diameter, approach speed {:.3e} m/s) is not resolved by the time                          step: dt (omega + gamma) = {rate:.3}, above the bound {}. time.dt = {dt:e} s is too                          large for this contact: {}",
+                        "(overlap {} of the touching distance, approach speed {:.3e} m/s) is not resolved by the time                          step: dt (omega + gamma) = {rate:.3}, above the bound {}. time.dt = {dt:e} s is too                          large for this contact: {}",
                         percent(r.ratio),
                         r.normal_speed,
                         r.bound,
@@ -232,7 +234,7 @@ impl std::fmt::Display for SimError {
                     ),
                     None => write!(
                         f,
-                        "overlaps it by {} of its diameter (approach speed {:.3e} m/s), more than the {} bound:                          time.dt = {dt:e} s is too coarse for this stiffness and speed, or the particle was driven                          through the wall: {}",
+                        "overlaps it by {} of the touching distance (approach speed {:.3e} m/s), more than the {} bound:                          time.dt = {dt:e} s is too coarse for this stiffness and speed, or the particle was driven                          through the wall: {}",
                         percent(r.ratio),
                         r.normal_speed,
                         percent(r.bound),
@@ -365,15 +367,17 @@ impl Simulation {
     /// for the step rate, else the overlap.
     pub(super) fn wall_stop(&self, summary: &PairSummary, unresolved: bool, dt: f64) -> SimError {
         let k = if unresolved { summary.max_step_rate_pair } else { summary.max_overlap_pair } as usize;
-        let (slot, wall) = (self.walls.slot[k] as usize, self.walls.wall[k]);
+        let (slot, wall, grain) = (self.walls.slot[k] as usize, self.walls.wall[k], self.walls.grain[k]);
         let p = &self.particles;
-        let state = riser_kernels::wall::wall_state(p, &self.bx, slot, wall);
-        let rate = dt * self.law.step_rate(state.overlap, p.radius[slot], 1.0 / p.inv_mass[slot]);
+        let (state, grain_radius) = self.walls.entry_state(p, &self.bx, k);
+        let (r_eff, reach) = self.walls.entry_scales(p, k, grain_radius);
+        let rate = dt * self.law.step_rate(state.overlap, r_eff, 1.0 / p.inv_mass[slot]);
         SimError::Wall(Box::new(WallReport {
             at: self.at(dt),
             id: p.id[slot],
             wall,
-            ratio: state.overlap / (2.0 * p.radius[slot]),
+            grain: (grain != riser_kernels::wall::PLANE).then_some(grain),
+            ratio: state.overlap / reach,
             rate: unresolved.then_some(summary.max_step_rate),
             bound: if unresolved { self.limits.max_step_rate } else { self.limits.max_overlap_ratio },
             normal_speed: state.normal_speed,

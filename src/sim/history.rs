@@ -61,8 +61,9 @@ pub struct ContactHistory {
     pub collisions: u64,
 }
 
-/// A wall contact's key: (particle id, wall index as in `riser_kernels::wall`).
-pub type WallKey = (u64, u8);
+/// A wall contact's key: (particle id, wall index, grain of the wall's lining or
+/// `riser_kernels::wall::PLANE`), as in `riser_kernels::wall`.
+pub type WallKey = (u64, u8, u32);
 
 /// Contacts that began and ended in the last step, in key order.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -258,8 +258,8 @@ impl Simulation {
         // With walls, centres are drawn in the box less a largest radius at each wall,
         // so no particle starts against one (periodic in the inset box is stricter than
         // the walled box needs, and leaves a scene without walls' draws as they were).
-        let inset =
-            0.5 * scene.sizes.as_ref().map_or(scene.diameter, |s| s.diameters.iter().fold(0.0, |a, &d| a.max(d)));
+        let largest = scene.sizes.as_ref().map_or(scene.diameter, |s| s.diameters.iter().fold(0.0, |a, &d| a.max(d)));
+        let inset = 0.5 * largest + scene.lining.map_or(0.0, |l| l.radius);
         let placement_box =
             std::array::from_fn(|a| scene.box_size[a] - if scene.walled[a] { 2.0 * inset } else { 0.0 });
         let mut particles =
@@ -300,8 +300,11 @@ impl Simulation {
         };
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
         let friction = scene.friction;
-        let walled = scene.walled;
-        let wall_reach = law.reach(0.0) + scene.skin;
+        let (walled, lining) = (scene.walled, scene.lining);
+        // How far beyond touching a wall can reach, plus the skin; a particle that near a
+        // plane or its lining's grains keeps its force through a rebuild.
+        let beyond_contact = law.reach(0.0) + scene.skin;
+        let wall_reach = beyond_contact + lining.map_or(0.0, |l| l.radius);
         if friction.is_active() {
             particles.enable_spin();
         }
@@ -339,6 +342,8 @@ impl Simulation {
             },
             walls: WallList {
                 walled,
+                lining,
+                beyond_contact,
                 tangential: friction.is_active(),
                 rolling: friction.rolls(),
                 ..WallList::default()
@@ -588,9 +593,9 @@ impl Simulation {
     /// Lists the wall contacts anew and restores those the history holds in contact.
     fn rebuild_walls(&mut self) {
         let walls = &mut self.walls;
-        walls.rebuild(&self.particles, &self.bx, self.neighbours.wall_reach);
+        walls.rebuild(&self.particles, &self.bx);
         for k in 0..walls.len() {
-            let key: WallKey = (self.particles.id[walls.slot[k] as usize], walls.wall[k]);
+            let key: WallKey = (self.particles.id[walls.slot[k] as usize], walls.wall[k], walls.grain[k]);
             if let Some(strain) = self.history.wall_contact(key) {
                 walls.contact[k] = IN_CONTACT;
                 if walls.tangential {
@@ -608,7 +613,7 @@ impl Simulation {
         history.set_wall_contacts((0..walls.len()).filter(|&k| walls.contact[k] & IN_CONTACT != 0).map(|k| {
             let shear = if walls.tangential { walls.shear[k] } else { [0.0; 3] };
             let roll = if walls.rolling { walls.roll[k] } else { [0.0; 3] };
-            ((ids[walls.slot[k] as usize], walls.wall[k]), Strain { shear, roll })
+            ((ids[walls.slot[k] as usize], walls.wall[k], walls.grain[k]), Strain { shear, roll })
         }));
     }
 

@@ -130,6 +130,17 @@ pub struct GasNumbers {
     pub coupling_ratio: f64,
 }
 
+/// `[walls.grains]`, as `riser check` prints it.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WallGrainNumbers {
+    pub lattice: &'static str,
+    pub diameter: f64,
+    /// Centre spacing along the plane's two axes [m] (a hexagonal lattice's second is
+    /// its row pitch).
+    pub spacing: [f64; 2],
+    pub per_plane: usize,
+}
+
 /// A scene's derived numbers in SI units, as `riser check` prints them (and `--json`).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Derived {
@@ -146,6 +157,8 @@ pub struct Derived {
     pub friction: Option<FrictionNumbers>,
     /// The walled axes ("x", "y", "z"); empty when the box is periodic in all three.
     pub walls: Vec<&'static str>,
+    /// The fixed grains lining the walled planes, if any.
+    pub wall_grains: Option<WallGrainNumbers>,
     pub gravity: Option<[f64; 3]>,
     pub gas: Option<GasNumbers>,
     pub dt: f64,
@@ -291,6 +304,12 @@ pub fn derived(scene: &Scene) -> Derived {
         cohesion,
         friction: friction_numbers(scene),
         walls: (0..3).filter(|&a| scene.walled[a]).map(|a| ["x", "y", "z"][a]).collect(),
+        wall_grains: scene.lining.map(|l| WallGrainNumbers {
+            lattice: if l.hexagonal { "hexagonal" } else { "square" },
+            diameter: 2.0 * l.radius,
+            spacing: l.spacing,
+            per_plane: l.count(),
+        }),
         gravity: scene.gravity,
         gas,
         dt: scene.dt,
@@ -396,6 +415,14 @@ impl std::fmt::Display for Derived {
                 "walls                 rigid planes at {} (infinite mass, the contact law's material)",
                 planes.join(", ")
             )?;
+            if let Some(g) = &self.wall_grains {
+                writeln!(
+                    f,
+                    "wall grains           {} lattice of {} fixed grains per plane, diameter {:.4e} m, spacing \
+                     {:.4e} x {:.4e} m",
+                    g.lattice, g.per_plane, g.diameter, g.spacing[0], g.spacing[1]
+                )?;
+            }
         }
         writeln!(f, "gravity               {}", self.gravity.map_or("none".into(), |g| format!("{g:?} m/s^2")))?;
         if let Some(g) = &self.gas {
