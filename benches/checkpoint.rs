@@ -42,6 +42,7 @@ fn state() -> SimState {
         series: SeriesState::default(),
         gas: None,
         diagnostics: riser::analysis::diagnostics::DiagnosticsState::default(),
+        wall_contacts: Vec::new(),
     }
 }
 

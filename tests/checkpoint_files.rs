@@ -4,7 +4,7 @@
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use riser::analysis::diagnostics::DiagnosticsState;
-use riser::run::state::{ArchivedSimState, ContactState, SeriesState, SimState, STATE_SCHEMA};
+use riser::run::state::{ArchivedSimState, ContactState, SeriesState, SimState, WallContactState, STATE_SCHEMA};
 use riser_checkpoints::{Checkpoint, CheckpointError, Meta};
 use std::path::PathBuf;
 
@@ -55,6 +55,17 @@ fn state_strategy() -> impl Strategy<Value = SimState> {
                     wx,
                     wy,
                     wz,
+                    // Wall contacts of their own values too, planes and grains.
+                    wall_contacts: contacts
+                        .iter()
+                        .map(|&(a, b, _, onset_time, impact_speed)| WallContactState {
+                            id: a,
+                            wall: (b % 6) as u8,
+                            grain: if b % 2 == 0 { riser_kernels::wall::PLANE } else { b as u32 },
+                            shear: [impact_speed, onset_time, 0.0],
+                            roll: [0.0, -impact_speed, onset_time],
+                        })
+                        .collect(),
                     contacts: contacts
                         .into_iter()
                         .map(|(a, b, onset_step, onset_time, impact_speed)| ContactState {

@@ -138,12 +138,12 @@ fn a_head_on_impact_on_a_grain_keeps_the_restitution_and_hertz_time_for_its_r_st
         };
         let duration = touching as f64 * 1e-9;
         println!("e = {e}: rebound {rebound:.5}, contact {duration:.5e} s");
-        assert!((rebound - e).abs() < 2e-3, "e = {e}: {rebound}");
+        assert!((rebound - e).abs() < 1e-4, "e = {e}: {rebound}");
         if e == 1.0 {
             let r_star = R * D / (R + D);
             let expected = law.elastic_collision_time(speed, r_star, mass(R));
             println!("contact time {duration:.6e} s against Hertz's {expected:.6e} s for R* = R r/(R + r)");
-            assert!((duration / expected - 1.0).abs() < 1e-3);
+            assert!((duration / expected - 1.0).abs() < 2e-4, "{duration} vs {expected}");
             // The plane's R* = R would be 10% away.
             assert!((duration / law.elastic_collision_time(speed, R, mass(R)) - 1.0).abs() > 0.05);
         }

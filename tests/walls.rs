@@ -71,14 +71,15 @@ fn normal_wall_impacts_keep_the_restitution_and_hertz_contact_time() {
     for e in [0.3, 0.5, 0.9, 1.0] {
         let (measured, duration) = floor_impact(e, speed, 1e-9);
         println!("e = {e}: rebound {measured:.6}, contact {duration:.5e} s");
-        assert!((measured - e).abs() < 2e-3, "e = {e}: rebound ratio {measured}");
+        assert!((measured - e).abs() < 1e-4, "e = {e}: rebound ratio {measured}");
         if e == 1.0 {
             // Hertz against a rigid plane of the same material: R* = R, m* = m.
             let s = scene([6.0, 6.0, 6.0], "\"y\"", 1.0, "", 1e-9);
             let expected = s.normal_law.elastic_collision_time(speed, R, mass(R));
             println!("elastic contact time {duration:.6e} s against Hertz's {expected:.6e} s");
-            assert!((duration / expected - 1.0).abs() < 1e-3, "{duration} vs {expected}");
-            // A pair's R* and m* (half each) would give a time 2^{1/5}... away: the test
+            // To the step count's resolution (1e-9 s of 1.5e-5 s).
+            assert!((duration / expected - 1.0).abs() < 2e-4, "{duration} vs {expected}");
+            // A pair's R* and m* (half each) would give a time 2^{-1/5} away: the test
             // tells the wall's effective values apart.
             let pair = s.normal_law.elastic_collision_time(speed, 0.5 * R, 0.5 * mass(R));
             assert!((duration / pair - 1.0).abs() > 0.05);
@@ -128,8 +129,8 @@ fn a_sphere_on_a_tilted_floor_rolls_below_the_coulomb_angle_and_slides_above() {
         let theta: f64 = f64::to_radians(angle);
         let expected = if rolls { 5.0 / 7.0 * G * theta.sin() } else { G * (theta.sin() - mu * theta.cos()) };
         let (a, _) = on_a_slope(angle, &friction);
-        println!("{angle} deg: a = {a:.6} m/s^2, expected {expected:.6} ({})", if rolls { "rolls" } else { "slides" });
-        assert!((a / expected - 1.0).abs() < 1e-3, "{angle} deg: {a} vs {expected}");
+        println!("{angle} deg: a = {a:.8} m/s^2, expected {expected:.8} ({})", if rolls { "rolls" } else { "slides" });
+        assert!((a / expected - 1.0).abs() < 1e-5, "{angle} deg: {a} vs {expected}");
     }
     // Frictionless it slides at g sin θ.
     let (a, _) = on_a_slope(20.0, "");
@@ -151,8 +152,8 @@ fn constant_torque_rolling_resistance_holds_a_gentle_slope_and_slows_a_steep_one
     let theta = 20f64.to_radians();
     let expected = 5.0 / 7.0 * G * (theta.sin() - mu_r * theta.cos());
     let (a, _) = on_a_slope(20.0, &friction);
-    println!("20 deg: a = {a:.6}, expected {expected:.6}");
-    assert!((a / expected - 1.0).abs() < 2e-3, "{a} vs {expected}");
+    println!("20 deg: a = {a:.8}, expected {expected:.8}");
+    assert!((a / expected - 1.0).abs() < 1e-5, "{a} vs {expected}");
 }
 
 proptest! {

@@ -120,8 +120,9 @@ impl NeighbourList {
         // zero (it already does unless a contact ended farther away than the cutoff).
         // Particles with pairs keep theirs: the dashpot's velocity predictor uses it;
         // so do particles by a wall, whose force the wall kick gives them.
+        let walled = self.walled.iter().any(|&w| w);
         for q in 0..particles.len() {
-            if self.ref_start[q] == self.ref_start[q + 1] && !self.near_wall(particles, bx, q) {
+            if self.ref_start[q] == self.ref_start[q + 1] && !(walled && self.near_wall(particles, bx, q)) {
                 particles.fx[q] = 0.0;
                 particles.fy[q] = 0.0;
                 particles.fz[q] = 0.0;

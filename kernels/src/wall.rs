@@ -4,12 +4,13 @@
 //!
 //! A walled axis is not periodic: the pair list drops pairs that would reach across
 //! it (see [`NeighbourList::rebuild`]), and a particle has a wall contact entry for each
-//! plane within its reach plus the skin, renewed with the pair list. Between rebuilds no
+//! plane, and each grain of a plane's lining ([`GrainLayer`]), within its reach plus the
+//! skin, renewed with the pair list. Between rebuilds no
 //! particle moves more than skin/2, so no entry can be missing. A scene without walls
 //! has an empty list and never calls into this module.
 
 use crate::contact::{effective_radius, Cohesion, ContactLaw, NormalLaw, Tangential};
-use crate::neighbours::{NeighbourList, PairForce, HAS_FORCE, IN_CONTACT};
+use crate::neighbours::{NeighbourList, PairForce, HAS_FORCE};
 use crate::pair::{evaluate, Out, PairState, PairSummary, Partner};
 use crate::{Particles, PeriodicBox};
 
@@ -21,6 +22,16 @@ pub type WallIndex = u8;
 pub fn wall_name(wall: WallIndex) -> String {
     let (axis, upper) = wall_plane(wall);
     format!("{} = {}", ["x", "y", "z"][axis], if upper { "L" } else { "0" })
+}
+
+/// The two axes of a plane normal to `axis`, in x, y, z order.
+#[must_use]
+pub fn in_plane_axes(axis: usize) -> [usize; 2] {
+    match axis {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    }
 }
 
 /// The axis of wall `wall` and whether it is the upper plane.
@@ -95,11 +106,7 @@ impl GrainLayer {
     /// The plane's in-plane axes.
     #[must_use]
     pub fn plane_axes(&self) -> [usize; 2] {
-        match self.axis {
-            0 => [1, 2],
-            1 => [0, 2],
-            _ => [0, 1],
-        }
+        in_plane_axes(self.axis)
     }
 
     /// Grains per plane.
@@ -406,10 +413,4 @@ pub fn wall_kick(p: &mut Particles, pairs: &NeighbourList, walls: &WallList, dt:
             p.wz[i] += (r * turning[2] + couple[2]) * spin_kick;
         }
     }
-}
-
-/// True when entry `k` is in contact.
-#[must_use]
-pub fn in_contact(walls: &WallList, k: usize) -> bool {
-    walls.contact[k] & IN_CONTACT != 0
 }

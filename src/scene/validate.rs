@@ -256,11 +256,7 @@ fn wall_grains(g: &raw::WallGrains, scene: &Scene) -> Result<riser_kernels::wall
     };
     let spacing = length("walls.grains.spacing", &g.spacing)?;
     let diameter = length("walls.grains.diameter", &g.diameter)?;
-    let plane = match axis {
-        0 => [1, 2],
-        1 => [0, 2],
-        _ => [0, 1],
-    };
+    let plane = riser_kernels::wall::in_plane_axes(axis);
     let names = ["x", "y", "z"];
     let pitch = [spacing, if hexagonal { spacing * 3f64.sqrt() / 2.0 } else { spacing }];
     let mut counts = [0usize; 2];
