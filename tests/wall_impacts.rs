@@ -132,8 +132,9 @@ fn riser_impact(vx: f64, wz: f64, dt: f64) -> Rebound {
         let (dvx, dvy) = (p.vx[0] - vx0, p.vy[0] - vy0);
         if dvy != 0.0 {
             // The step's wall force, F dt/m: sliding when the tangential part is μ times
-            // the normal one.
-            slid_throughout &= dvx.abs() >= MU * dvy.abs() * (1.0 - 1e-9);
+            // the normal one, to the rounding of the velocity differences.
+            let rounding = 4.0 * f64::EPSILON * (vx0.abs() + vy0.abs());
+            slid_throughout &= dvx.abs() >= MU * dvy.abs() * (1.0 - 1e-9) - rounding;
         }
         if p.y[0] < R {
             steps_in_contact += 1;
@@ -180,7 +181,8 @@ fn reference_impact(vx: f64, wz: f64, h: f64) -> Rebound {
         let s = vx + R * wz;
         let sigma = if xi != 0.0 { xi.signum() } else { s.signum() };
         let dc = cap_per_overlap * rate;
-        let sliding = xi.abs() >= c && sigma * s >= dc;
+        // On the cap to rounding: RK4 carries ξ = σ c along with δ to the last bits.
+        let sliding = xi.abs() >= c * (1.0 - 1e-12) && sigma * s >= dc;
         let dxi = if sliding { sigma * dc } else { s };
         ([rate, -f_n / m, dxi, f_t / m, R * f_t / inertia], sliding)
     };
