@@ -35,6 +35,7 @@ mod common;
 use common::scratch_dir;
 use riser::scene::Scene;
 use riser::Simulation;
+use riser_kernels::contact::hertz::HERTZ_TIME_CONSTANT;
 use riser_kernels::Particles;
 
 const D: f64 = 69e-6;
@@ -259,7 +260,7 @@ fn oblique_wall_impacts_follow_the_reference_solution_at_every_angle() {
 }
 
 /// The reference is converged (halving h moves Ψ2 by less than 1e-6 and the spin by
-/// less than 1e-6 v_n/R), meets Maw et al.'s gross-sliding limit Ψ2 = Ψ1 - 4χ to 1e-6
+/// less than 1e-6 v_n/R), rebounds at v_n after Hertz's contact time, meets Maw et al.'s gross-sliding limit Ψ2 = Ψ1 - 4χ to 1e-6
 /// wherever it slides throughout (and does so at the largest Ψ1), never slides
 /// throughout below the onset Ψ1 = 2/3 (first touch sticks unless k_t s > μ dF_n/dt,
 /// i.e. 3/2 Ψ1 > 1), and gives tests 5 and 6 the same Ψ2.
@@ -281,8 +282,22 @@ fn the_reference_is_converged_and_meets_maws_limits() {
         assert!((coarse.psi2() - fine.psi2()).abs() < 1e-6, "Ψ1 = {psi1}: {} vs {}", coarse.psi2(), fine.psi2());
         assert!((R * (coarse.wz - fine.wz)).abs() < 1e-6 * VN);
         assert!((fine.vy / VN - 1.0).abs() < 1e-9, "elastic: v_n' = {}", fine.vy);
+        // The normal problem is Hertz's, whatever the friction: t_c = C_T (m/K_h)^{2/5}
+        // v_n^{-1/5}, C_T = 2 (2/5) B(2/5, 1/2) (5/4)^{2/5} (Johnson 1985).
+        let k_h = 4.0 / 3.0 * moduli().0 * R.sqrt();
+        let hertz_time = HERTZ_TIME_CONSTANT * (mass() / k_h).powf(0.4) * VN.powf(-0.2);
+        assert!(
+            (fine.contact_time / hertz_time - 1.0).abs() < 1e-6,
+            "t_c {} vs Hertz's {hertz_time}",
+            fine.contact_time
+        );
         let spun = reference_impact(incident(psi1, true).0, incident(psi1, true).1, H);
-        assert!((spun.psi2() - coarse.psi2()).abs() < 1e-9, "Ψ1 = {psi1}: test 6 {} vs test 5 {}", spun.psi2(), coarse.psi2());
+        assert!(
+            (spun.psi2() - coarse.psi2()).abs() < 1e-9,
+            "Ψ1 = {psi1}: test 6 {} vs test 5 {}",
+            spun.psi2(),
+            coarse.psi2()
+        );
         if fine.slid_throughout {
             sliding_cases += 1;
             let limit = psi1 - four_chi;
@@ -312,7 +327,12 @@ fn riser_meets_the_gross_sliding_limit_and_tests_5_and_6_agree() {
             plain.slid_throughout,
             plain.vy / VN - 1.0
         );
-        assert!((plain.psi2() - spun.psi2()).abs() < 1e-6, "Ψ1 = {psi1}: test 5 {} vs test 6 {}", plain.psi2(), spun.psi2());
+        assert!(
+            (plain.psi2() - spun.psi2()).abs() < 1e-6,
+            "Ψ1 = {psi1}: test 5 {} vs test 6 {}",
+            plain.psi2(),
+            spun.psi2()
+        );
         if plain.slid_throughout {
             sliding_cases += 1;
             let limit = psi1 - 4.0 * chi();
