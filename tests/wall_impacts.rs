@@ -343,9 +343,10 @@ fn riser_meets_the_gross_sliding_limit_and_tests_5_and_6_agree() {
 }
 
 /// LAMMPS `fix wall/gran granular` on `yplane` (tests/clients/wall_impact.py) for the
-/// cases [v_x, v_n, ω_z], or `None` where its Python module is missing (an error under
+/// cases [v_x, v_n, ω_z]: the velocity, spin and time in contact after each, or `None`
+/// where its Python module is missing (an error under
 /// RISER_CLIENTS=required).
-fn lammps_wall_impacts(cases: &[[f64; 3]]) -> Option<Vec<[f64; 6]>> {
+fn lammps_wall_impacts(cases: &[[f64; 3]]) -> Option<Vec<[f64; 7]>> {
     let dir = scratch_dir("wall-impacts-lammps");
     // The gap's 5 steps and twice the contact time.
     let steps = (5.0 + 2.0 * reference_impact(0.0, 0.0, 1e-9).contact_time / DT).ceil() as u64;
@@ -372,9 +373,12 @@ fn lammps_wall_impacts(cases: &[[f64; 3]]) -> Option<Vec<[f64; 6]>> {
 
 /// Tests 5 and 6 beside LAMMPS `fix wall/gran granular hertz/material ... tangential
 /// mindlin NULL 0.0 μ damping viscoelastic` with `fix nve/sphere`: the same velocities
-/// after the impact within 0.5% of v_n and spins within 1% of the largest spin (LAMMPS
-/// turns the sphere about its contact point at R - δ/2, riser at R, and integrates by
-/// velocity Verlet). Prints the table.
+/// after the impact within 0.5% of v_n, spins within 1% of the largest spin and the
+/// same time in contact to 0.1% and a step. (Between spheres LAMMPS turns a grain about
+/// its contact point at R - δ/2, riser at R; against a wall LAMMPS 2025's granular
+/// model uses R, as riser does. Velocity Verlet's positions are riser's kick-drift's and
+/// both evaluate the slip at the half-step velocity, so with no damping the two agree
+/// far inside the tolerances: 1e-14 of v_n when this was written.) Prints the table.
 #[test]
 fn lammps_fix_wall_gran_gives_the_same_wall_impacts() {
     let cases: Vec<[f64; 3]> = [false, true]
@@ -384,13 +388,14 @@ fn lammps_fix_wall_gran_gives_the_same_wall_impacts() {
         .collect();
     let Some(lammps) = lammps_wall_impacts(&cases) else { return };
     let spin_scale = lammps.iter().map(|l| l[5].abs()).fold(0.0, f64::max);
+    let (mut worst_v, mut worst_w) = (0.0f64, 0.0f64);
     eprintln!("test, Psi1 | riser: v_x, v_y [m/s], w_z [rad/s], Psi2 | LAMMPS: the same");
     for (k, (case, theirs)) in cases.iter().zip(&lammps).enumerate() {
         let ours = riser_impact(case[0], case[2], DT);
         let psi1 = PSI1[k % PSI1.len()];
         let their_psi2 = psi_scale() * (theirs[0] + R * theirs[5]) / VN;
         eprintln!(
-            "{} {psi1:>6.2} | {:+.6e} {:+.6e} {:+.5e} {:+.5} | {:+.6e} {:+.6e} {:+.5e} {:+.5}",
+            "{} {psi1:>6.2} | {:+.6e} {:+.6e} {:+.5e} {:+.6} | {:+.6e} {:+.6e} {:+.5e} {:+.6}",
             if k < PSI1.len() { 5 } else { 6 },
             ours.vx,
             ours.vy,
@@ -404,6 +409,15 @@ fn lammps_fix_wall_gran_gives_the_same_wall_impacts() {
         for (a, ours) in [ours.vx, ours.vy, 0.0].into_iter().enumerate() {
             assert!((ours - theirs[a]).abs() < 5e-3 * VN, "{case:?}: v[{a}] {ours} vs LAMMPS {}", theirs[a]);
         }
+        // The time in contact (which a wrong R* or m* would change, not Ψ2), to a step.
+        assert!(
+            (ours.contact_time - theirs[6]).abs() < 1e-3 * theirs[6] + DT,
+            "{case:?}: contact time {} vs LAMMPS {}",
+            ours.contact_time,
+            theirs[6]
+        );
+        worst_v = worst_v.max((ours.vx - theirs[0]).abs().max((ours.vy - theirs[1]).abs()) / VN);
+        worst_w = worst_w.max((ours.wz - theirs[5]).abs() / spin_scale);
         let our_spin = [0.0, 0.0, ours.wz];
         for a in 0..3 {
             assert!(
@@ -414,4 +428,5 @@ fn lammps_fix_wall_gran_gives_the_same_wall_impacts() {
             );
         }
     }
+    eprintln!("largest differences: velocity {worst_v:.2e} v_n, spin {worst_w:.2e} of the largest spin");
 }

@@ -7,7 +7,7 @@ Usage: python3 wall_impact.py CASES.json > RESULTS.json, where CASES.json holds
 {"diameter", "density", "youngs_modulus", "poisson_ratio", "mu", "dt", "steps", "gap",
 "cases": [[vx, vn, wz], ...]}: the sphere a gap above the plane y = 0 moving at
 (vx, -vn, 0) and spinning at wz about z; each result is its velocity and spin after
-the impact, [vx, vy, vz, wx, wy, wz].
+the impact and the time it spent in contact, [vx, vy, vz, wx, wy, wz, t_c].
 """
 import ctypes
 import json
@@ -36,6 +36,7 @@ def impact(spec, vx, vn, wz):
         "atom_style sphere",
         "boundary p f p",
         "comm_modify vel yes",
+        "atom_modify map array",
         f"region box block 0 {length!r} 0 {length!r} 0 {length!r}",
         "create_box 1 box",
         f"create_atoms 1 single {c!r} {r + spec['gap']!r} {c!r}",
@@ -49,6 +50,10 @@ def impact(spec, vx, vn, wz):
         f"{spec['poisson_ratio']!r} tangential mindlin NULL 0.0 {spec['mu']!r} "
         "damping viscoelastic yplane 0.0 NULL",
         f"timestep {spec['dt']!r}",
+        # The time in contact: the share of the run's steps that end with the centre
+        # within a radius of the plane.
+        f"variable touching equal \"y[1] < {r!r}\"",
+        f"fix 3 all ave/time 1 {spec['steps']} {spec['steps']} v_touching",
         f"run {spec['steps']}",
     ]:
         lmp.command(line)
@@ -56,6 +61,7 @@ def impact(spec, vx, vn, wz):
     v = lmp.extract_atom("v")
     w = lmp.extract_atom("omega")
     row = [float(v[0][k]) for k in range(3)] + [float(w[0][k]) for k in range(3)]
+    row.append(lmp.extract_fix("3", 0, 0) * spec["steps"] * spec["dt"])
     lmp.close()
     return row
 
