@@ -79,6 +79,16 @@ fn moduli() -> (f64, f64) {
     (e_star, g / (2.0 * (2.0 - NU)))
 }
 
+/// The Ψ1 from which the contact slides from touch to separation. While it slides the
+/// contact point's Ψ falls as Ψ1 - 2χ j, j = J_n(t)/(m v_n) rising from 0 to 2, and ξ on
+/// the cap c = μ E* δ/(6 G*) moves at c' = μ E* δ'/(6 G*), δ' = v_n (1 - j): it stays on
+/// the cap while the slip would carry it further, Ψ >= 2/3 (1 - j) in Ψ's units. At
+/// j = 0 that is Ψ1 >= 2/3 (slip from first touch), and the tightest is j = 2:
+/// Ψ1 >= 4χ - 2/3.
+fn gross_sliding_onset() -> f64 {
+    4.0 * chi() - 2.0 / 3.0
+}
+
 /// The centre's tangential velocity and spin of test 5 (no spin) or test 6 (the centre
 /// moving back at -v_c, the spin carrying the contact point forward by 2 v_c) at Ψ1.
 fn incident(psi1: f64, spinning: bool) -> (f64, f64) {
@@ -261,9 +271,8 @@ fn oblique_wall_impacts_follow_the_reference_solution_at_every_angle() {
 
 /// The reference is converged (halving h moves Ψ2 by less than 1e-6 and the spin by
 /// less than 1e-6 v_n/R), rebounds at v_n after Hertz's contact time, meets Maw et al.'s gross-sliding limit Ψ2 = Ψ1 - 4χ to 1e-6
-/// wherever it slides throughout (and does so at the largest Ψ1), never slides
-/// throughout below the onset Ψ1 = 2/3 (first touch sticks unless k_t s > μ dF_n/dt,
-/// i.e. 3/2 Ψ1 > 1), and gives tests 5 and 6 the same Ψ2.
+/// wherever it slides throughout, which it does exactly from Ψ1 = 4χ - 2/3 on (see
+/// [`gross_sliding_onset`]), and gives tests 5 and 6 the same Ψ2.
 #[test]
 fn the_reference_is_converged_and_meets_maws_limits() {
     let four_chi = 4.0 * chi();
@@ -303,14 +312,14 @@ fn the_reference_is_converged_and_meets_maws_limits() {
             let limit = psi1 - four_chi;
             assert!((fine.psi2() - limit).abs() < 1e-6, "Ψ1 = {psi1}: Ψ2 {} vs Ψ1 - 4χ = {limit}", fine.psi2());
         }
-        assert!(psi1 > 2.0 / 3.0 || !fine.slid_throughout, "Ψ1 = {psi1} cannot slide from first touch");
+        assert_eq!(fine.slid_throughout, psi1 >= gross_sliding_onset(), "Ψ1 = {psi1}");
     }
-    assert!(reference_impact(incident(12.0, false).0, 0.0, H).slid_throughout);
     assert!(sliding_cases >= 2, "gross sliding at {sliding_cases} angles");
 }
 
-/// riser in gross sliding: the rigid-body result Ψ2 = Ψ1 - 4χ to 1e-6 where it slid at
-/// every step, and tests 5 and 6 the same Ψ2 to 1e-6 at every Ψ1.
+/// riser in gross sliding: it slides at every step exactly from Ψ1 = 4χ - 2/3 on, and
+/// there meets the rigid-body result Ψ2 = Ψ1 - 4χ to 1e-6; tests 5 and 6 give the same
+/// Ψ2 to 1e-6 at every Ψ1.
 #[test]
 fn riser_meets_the_gross_sliding_limit_and_tests_5_and_6_agree() {
     let mut sliding_cases = 0;
@@ -333,6 +342,7 @@ fn riser_meets_the_gross_sliding_limit_and_tests_5_and_6_agree() {
             plain.psi2(),
             spun.psi2()
         );
+        assert_eq!(plain.slid_throughout, psi1 >= gross_sliding_onset(), "Ψ1 = {psi1}");
         if plain.slid_throughout {
             sliding_cases += 1;
             let limit = psi1 - 4.0 * chi();
