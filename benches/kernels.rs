@@ -72,6 +72,7 @@ fn pair_kernel(c: &mut Criterion) {
             Law::LinearCohesive(law) => bench_pair(g, BenchmarkId::new("linear_cohesive", phi), law, bx, p, list, dt),
             Law::HertzVanDerWaals(law) => bench_pair(g, BenchmarkId::new("hertz_vdw", phi), law, bx, p, list, dt),
             Law::LinearVanDerWaals(law) => bench_pair(g, BenchmarkId::new("linear_vdw", phi), law, bx, p, list, dt),
+            Law::Jkr(law) => bench_pair(g, BenchmarkId::new("jkr", phi), law, bx, p, list, dt),
         }
     }
     group.finish();

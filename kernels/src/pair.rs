@@ -143,12 +143,16 @@ impl Split for PairOut<'_> {
 /// a_{n-1} from the previous contact force in the force columns. Without it the
 /// restitution error is first order in dt; with it, second order.
 ///
-/// A law whose force jumps at contact (square-force cohesion, a linear dashpot) has the
-/// jump weighted by the fraction of this kick's interval [t - dt/2, t + dt/2] that the
+/// A law whose force jumps at contact (square-force cohesion, a linear dashpot, JKR's
+/// snap-in and let-go) has the jump weighted by the fraction of this kick's interval [t - dt/2, t + dt/2] that the
 /// pair spends in contact, assuming the overlap moves linearly within it: the midpoint
 /// rule for a step function. Without it a jump is felt for a whole step or not at all,
 /// depending on where contact begins within a step, which moved the capture speed by
 /// several percent at dt = t_c/70.
+///
+/// An adhesive law (JKR, `NormalLaw::ADHESIVE`) keeps a pair that was in contact
+/// (`IN_CONTACT` of the last evaluation) in contact while its overlap stays above the
+/// neck's edge, which may be negative; there it lets go, its jump weighted the same way.
 ///
 /// With a tangential law (`T::ACTIVE`), pairs in contact also get a tangential force,
 /// kept in `force` with the normal one, and `torque`'s n × F_t; pairs out of contact
@@ -227,10 +231,23 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
     let Out { contact, force, mut shear, mut roll } = out;
     let state = pair_state(p, bx, i, j);
     let was = (*contact & IN_CONTACT) << 1;
-    let touching = state.overlap > 0.0;
-    // A jump law also acts on a pair about to touch within this kick's interval, and an
-    // attraction across a gap on every pair within its range.
-    let near = ContactLaw::<N, C>::JUMPS && state.overlap > -half_dt * state.normal_speed.abs();
+    // An adhesive law's pair that was in contact holds its neck down to the edge
+    // overlap (< 0); every other pair is in contact while it overlaps.
+    let neck = if N::ADHESIVE && was != 0 {
+        Some(law.normal.neck_edge(effective_radius(p.radius[i], p.radius[j])))
+    } else {
+        None
+    };
+    let edge = neck.unwrap_or(0.0);
+    let touching = state.overlap > edge;
+    // A jump law also acts on a pair about to touch (or let go) within this kick's
+    // interval, and an attraction across a gap on every pair within its range.
+    let near = ContactLaw::<N, C>::JUMPS
+        && if N::ADHESIVE {
+            state.overlap > edge - half_dt * state.normal_speed.abs()
+        } else {
+            state.overlap > -half_dt * state.normal_speed.abs()
+        };
     let attracted = C::ACROSS_GAP && state.overlap > -law.cohesion.range();
     let mut bits = 0;
     if touching || near || attracted {
@@ -244,22 +261,25 @@ fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
         let normal_speed = state.normal_speed + half_dt * relative_accel;
         let fn_ = if ContactLaw::<N, C>::JUMPS {
             let travel = dt * normal_speed.abs();
-            let fraction = if travel > 0.0 {
-                (0.5 + state.overlap / travel).clamp(0.0, 1.0)
-            } else {
-                f64::from(u8::from(touching))
-            };
-            law.stepped_force(state.overlap, normal_speed, r_eff, m_eff, fraction)
+            let beyond_edge = if N::ADHESIVE { state.overlap - edge } else { state.overlap };
+            let fraction =
+                if travel > 0.0 { (0.5 + beyond_edge / travel).clamp(0.0, 1.0) } else { f64::from(u8::from(touching)) };
+            law.stepped_force(state.overlap, normal_speed, r_eff, m_eff, fraction, neck)
         } else {
             law.normal_force(state.overlap, normal_speed, r_eff, m_eff)
         };
         let mut f = [fn_ * n[0], fn_ * n[1], fn_ * n[2]];
         if T::ACTIVE && touching {
             // The Coulomb and rolling limits scale the spring-dashpot's force: cohesion's
-            // pull presses the contact as a load does, so it is added back to the net.
-            let load = if C::ACTIVE { fn_ + law.cohesion.force_in_contact(r_eff) } else { fn_ };
+            // pull presses the contact as a load does, so it is added back to the net
+            // (JKR's: twice the pull-off force, Marshall 2009).
+            let mut load = if C::ACTIVE { fn_ + law.cohesion.force_in_contact(r_eff) } else { fn_ };
+            if N::ADHESIVE {
+                load += law.normal.adhesion_load(r_eff);
+            }
             if let Some((shear, torque)) = shear.as_mut() {
-                let ft = tangential_force(tangential, p, i, j, n, load, state.overlap, r_eff, m_eff, dt, shear);
+                let a = law.normal.contact_radius(state.overlap, r_eff);
+                let ft = tangential_force(tangential, p, i, j, n, load, a, r_eff, m_eff, dt, shear);
                 // The force on j is the normal one less i's tangential force.
                 f = [f[0] - ft[0], f[1] - ft[1], f[2] - ft[2]];
                 **torque = cross(n, ft);
@@ -313,7 +333,7 @@ fn tangential_force<T: Tangential>(
     j: usize,
     n: [f64; 3],
     load: f64,
-    overlap: f64,
+    contact_radius: f64,
     r_eff: f64,
     m_eff: f64,
     dt: f64,
@@ -325,7 +345,7 @@ fn tangential_force<T: Tangential>(
     let v = [p.vx[i] - p.vx[j] + turn[0], p.vy[i] - p.vy[j] + turn[1], p.vz[i] - p.vz[j] + turn[2]];
     let along = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
     let slip = [v[0] - along * n[0], v[1] - along * n[1], v[2] - along * n[2]];
-    tangential.force(shear, n, slip, load, overlap, r_eff, m_eff, dt)
+    tangential.force(shear, n, slip, load, contact_radius, r_eff, m_eff, dt)
 }
 
 /// The rolling torque on i of a pair in contact, R* n × F_r (see

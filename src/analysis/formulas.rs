@@ -1,7 +1,7 @@
 //! The paper's closed-form formulas: the capture speed of the continuous contact model
 //! (physics.md §8.1), against which the engine's own bisection is compared.
 
-use crate::scene::{NormalLawSpec, Scene};
+use crate::scene::{CohesionSpec, NormalLawSpec, Scene};
 
 /// The capture speed of the continuous Hertz + δ^{1/4} damping + square-force model.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -41,6 +41,24 @@ pub fn capture_speed_formula(scene: &Scene) -> Option<FormulaThreshold> {
     let scale = force.powf(5.0 / 6.0) * (1.0 - poisson_ratio * poisson_ratio).cbrt()
         / (d.powf(5.0 / 3.0) * scene.density.sqrt() * youngs_modulus.cbrt());
     Some(FormulaThreshold { speed, c: speed / scale, scale })
+}
+
+/// JKR's undamped capture speed v_s = √(2 ΔE / m*) [m/s] for two grains of the
+/// reference size, ΔE the energy the neck takes from a collision (`Jkr::hysteresis_energy`):
+/// exact at e = 1 (an impact below it sticks, one above rebounds at √(v² - v_s²)); the
+/// dashpot raises it. `None` unless the scene's cohesion is JKR.
+#[must_use]
+pub fn jkr_elastic_capture_speed(scene: &Scene) -> Option<f64> {
+    let (
+        Some(CohesionSpec::Jkr { surface_energy, separation }),
+        NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, .. },
+    ) = (scene.cohesion, scene.normal_law)
+    else {
+        return None;
+    };
+    let law =
+        riser_kernels::contact::Jkr::same_material(youngs_modulus, poisson_ratio, surface_energy, 0.0, separation);
+    Some((2.0 * law.hysteresis_energy(scene.diameter / 4.0) / (scene.particle_mass() / 2.0)).sqrt())
 }
 
 /// Critical u₀ of x'' = 1 - x^{3/2} - α x^{1/4} x', x(0) = 0, x'(0) = u₀.

@@ -1,7 +1,7 @@
 //! One function per command: validate the arguments, call the library, print its report.
 
 use super::{CliError, FamilyArg, LawArg, MaterialArgs, RunControl};
-use riser::analysis::formulas::capture_speed_formula;
+use riser::analysis::formulas::{capture_speed_formula, jkr_elastic_capture_speed};
 use riser::run::{self, Ending, RunOptions, RunSummary};
 use riser::scene::{CohesionSpec, NormalLawSpec, Scene};
 use riser::studies::breakage::{self, Threshold};
@@ -424,6 +424,13 @@ fn material(args: &MaterialArgs) -> Result<Scene, CliError> {
         scene.cohesion = (fc > 0.0).then_some(CohesionSpec::SquareForce { force: fc });
     }
     if let Some(LawArg::Linear) = args.law {
+        if let Some(CohesionSpec::Jkr { .. }) = scene.cohesion {
+            return Err(CliError::Argument(
+                "--law linear is invalid with the scene's JKR cohesion: JKR needs a Hertz contact (give --fc to \
+                 replace it with a square force)"
+                    .into(),
+            ));
+        }
         scene.normal_law = NormalLawSpec::Linear { stiffness: scene.linear_stiffness_matching(1.0, 1.0) };
     }
     Ok(scene)
@@ -492,16 +499,21 @@ pub fn threshold(args: &MaterialArgs, tolerance: f64, json: bool) -> Result<(), 
             "implied_c": formula.map(|f| v / f.scale),
             "formula_capture_speed_m_s": formula.map(|f| f.speed),
             "formula_c": formula.map(|f| f.c),
+            "jkr_elastic_capture_speed_m_s": jkr_elastic_capture_speed(&scene),
         }));
     }
     say!("v_a,crit (engine)    {:.5} cm/s (dt = {:e} s)", 100.0 * v, scene.dt);
-    match capture_speed_formula(&scene) {
-        Some(f) => {
+    match (capture_speed_formula(&scene), jkr_elastic_capture_speed(&scene)) {
+        (Some(f), _) => {
             say!("c(e) implied         {:.4}", v / f.scale);
             say!("v_a,crit (formula)   {:.5} cm/s, c = {:.4}", 100.0 * f.speed, f.c);
             say!("engine / formula     {:.5}", v / f.speed);
         }
-        None => say!("(the closed formula is for the Hertz law with square-force cohesion only)"),
+        (None, Some(v_s)) => {
+            say!("v_s (JKR, undamped)  {:.5} cm/s = sqrt(2 dE / m*), dE the neck's hysteresis", 100.0 * v_s);
+            say!("engine / v_s         {:.5} (1 at e = 1; the dashpot raises it)", v / v_s);
+        }
+        (None, None) => say!("(the closed formula is for the Hertz law with square-force cohesion only)"),
     }
     Ok(())
 }

@@ -40,6 +40,9 @@ impl Scene {
         if let Some(CohesionSpec::VanDerWaals(vdw)) = &self.cohesion {
             fields.push(("cohesion.van_der_waals", format!("{vdw:?}")));
         }
+        if let Some(CohesionSpec::Jkr { surface_energy, separation }) = &self.cohesion {
+            fields.push(("cohesion.jkr", format!("surface_energy={surface_energy:?} separation={separation:?}")));
+        }
         if self.friction.is_active() {
             fields.push(("friction", format!("{:?}", self.friction)));
         }
@@ -61,7 +64,7 @@ impl Scene {
 
     /// The physics fields in which `other` differs from `self`: (field, self's value,
     /// other's value), "(absent)" for a field only one of them has (`particles.from`,
-    /// `particles.sizes`, `cohesion.van_der_waals`, `friction`).
+    /// `particles.sizes`, `cohesion.van_der_waals`, `cohesion.jkr`, `friction`).
     #[must_use]
     pub fn physics_differences(&self, other: &Self) -> Vec<(&'static str, String, String)> {
         let (mine, theirs) = (self.physics_fields(), other.physics_fields());

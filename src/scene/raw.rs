@@ -163,10 +163,12 @@ pub struct Contact {
 pub enum CohesionModel {
     SquareForce,
     VanDerWaals,
+    Jkr,
 }
 
 /// `[cohesion]`: `force` for the square force; `hamaker_constant`, `inner_cutoff`,
-/// `outer_cutoff` and `asperities` for van der Waals.
+/// `outer_cutoff` and `asperities` for van der Waals; `surface_energy` [J/m²] and
+/// `separation` ("neck_end" or "pull_off") for JKR.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cohesion {
@@ -176,6 +178,8 @@ pub struct Cohesion {
     pub inner_cutoff: Option<Length>,
     pub outer_cutoff: Option<Length>,
     pub asperities: Option<Length>,
+    pub surface_energy: Option<f64>,
+    pub separation: Option<String>,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]

@@ -10,7 +10,7 @@ use super::{
     DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL, SCENE_FORMAT,
     STANDARD_GRAVITY,
 };
-use riser_kernels::contact::{Friction, VanDerWaals};
+use riser_kernels::contact::{Friction, Separation, VanDerWaals};
 
 fn positive(field: &'static str, v: f64, what: &str) -> Result<f64, SceneError> {
     if v.is_finite() && v > 0.0 {
@@ -89,7 +89,7 @@ pub(super) fn scene(raw: raw::SceneFile, folder: Option<&std::path::Path>) -> Re
     }
     let p = particles(&raw.particles, &raw.domain, folder)?;
     let (restitution, normal_law) = contact(&raw.contact, p.density * p.particle_volume)?;
-    let cohesion = cohesion(raw.cohesion.as_ref(), p.density * p.particle_volume, p.diameter)?;
+    let cohesion = cohesion(raw.cohesion.as_ref(), p.density * p.particle_volume, p.diameter, normal_law)?;
     let friction = friction(raw.friction.as_ref(), restitution, normal_law)?;
     let gravity = gravity(raw.gravity.as_ref())?;
     let t = &raw.time;
@@ -541,7 +541,12 @@ fn with_rolling(friction: Friction, f: &raw::Friction) -> Result<Friction, Scene
 /// lengths in metres or diameters `d`). Either way its largest pull, in contact, may be up
 /// to a million times the grain's weight at 9.8 m/s^2 (the paper's Bo is 161): beyond that
 /// no step resolves the cohesive well.
-fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64, diameter: f64) -> Result<Option<CohesionSpec>, SceneError> {
+fn cohesion(
+    cohesion: Option<&raw::Cohesion>,
+    mass: f64,
+    diameter: f64,
+    normal_law: NormalLawSpec,
+) -> Result<Option<CohesionSpec>, SceneError> {
     let Some(coh) = cohesion else { return Ok(None) };
     let limit = 1e6 * mass * STANDARD_GRAVITY;
     let refuse_for = |field: &'static str, given: bool, model: &str, valid: &str| {
@@ -551,7 +556,14 @@ fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64, diameter: f64) -> Resul
             Ok(())
         }
     };
+    if coh.model != raw::CohesionModel::Jkr {
+        let model = if coh.model == raw::CohesionModel::SquareForce { "square_force" } else { "van_der_waals" };
+        let valid = "surface_energy and separation are JKR's (model = \"jkr\")";
+        refuse_for("cohesion.surface_energy", coh.surface_energy.is_some(), model, valid)?;
+        refuse_for("cohesion.separation", coh.separation.is_some(), model, valid)?;
+    }
     match coh.model {
+        raw::CohesionModel::Jkr => jkr(coh, limit, diameter, normal_law, refuse_for),
         raw::CohesionModel::SquareForce => {
             let square = "square_force takes only `force` [N]";
             refuse_for("cohesion.hamaker_constant", coh.hamaker_constant.is_some(), "square_force", square)?;
@@ -610,6 +622,59 @@ fn cohesion(cohesion: Option<&raw::Cohesion>, mass: f64, diameter: f64) -> Resul
             Ok(Some(CohesionSpec::VanDerWaals(law)))
         }
     }
+}
+
+/// `[cohesion] model = "jkr"`: the surface energy γ [J/m²] (positive; its pull-off force
+/// 3π γ R* between two grains of the reference size at most 1e6 weights) and where a neck
+/// lets go, with a Hertz contact only (JKR is Hertz's elastic sphere with adhesion).
+fn jkr(
+    coh: &raw::Cohesion,
+    limit: f64,
+    diameter: f64,
+    normal_law: NormalLawSpec,
+    refuse_for: impl Fn(&'static str, bool, &str, &str) -> Result<(), SceneError>,
+) -> Result<Option<CohesionSpec>, SceneError> {
+    let valid = "jkr takes `surface_energy` [J/m^2] and `separation` (\"neck_end\" or \"pull_off\")";
+    refuse_for("cohesion.force", coh.force.is_some(), "jkr", valid)?;
+    refuse_for("cohesion.hamaker_constant", coh.hamaker_constant.is_some(), "jkr", valid)?;
+    refuse_for("cohesion.inner_cutoff", coh.inner_cutoff.is_some(), "jkr", valid)?;
+    refuse_for("cohesion.outer_cutoff", coh.outer_cutoff.is_some(), "jkr", valid)?;
+    refuse_for("cohesion.asperities", coh.asperities.is_some(), "jkr", valid)?;
+    if let NormalLawSpec::Linear { .. } = normal_law {
+        return Err(invalid(
+            "cohesion.model",
+            "\"jkr\"",
+            "needs contact.model = \"hertz\" (JKR adds adhesion to the Hertz contact; the contact is linear)",
+        ));
+    }
+    let surface_energy = coh.surface_energy.ok_or_else(|| {
+        invalid("cohesion.surface_energy", "missing", "model = \"jkr\" needs `surface_energy`, gamma [J/m^2]")
+    })?;
+    let pull_off = 3.0 * std::f64::consts::PI * diameter / 4.0;
+    let largest = limit / pull_off;
+    if !(surface_energy > 0.0 && surface_energy <= largest) {
+        return Err(invalid(
+            "cohesion.surface_energy",
+            Number(surface_energy),
+            format!(
+                "must be positive, at most {largest:e} J/m^2 (a pull-off force 3 pi gamma R* of at most 1e6 times \
+                 the grain's weight, {limit:e} N)"
+            ),
+        ));
+    }
+    let separation = match coh.separation.as_deref() {
+        None | Some("neck_end") => Separation::NeckEnd,
+        Some("pull_off") => Separation::PullOff,
+        Some(other) => {
+            return Err(invalid(
+                "cohesion.separation",
+                format!("{other:?}"),
+                "must be \"neck_end\" (the default: the neck breaks where dδ/da = 0, F = -5/9 F_po) or \
+                 \"pull_off\" (at the force minimum -F_po, as LAMMPS)",
+            ))
+        }
+    };
+    Ok(Some(CohesionSpec::Jkr { surface_energy, separation }))
 }
 
 /// `[gravity]` [m/s²].

@@ -281,7 +281,7 @@ impl Simulation {
         let list_cutoff = if one_size {
             Cutoff::Uniform(cutoff)
         } else {
-            Cutoff::PerPair { beyond_contact: law.reach(0.0) + scene.skin }
+            Cutoff::PerPair { beyond_contact: law.beyond_contact(largest) + scene.skin }
         };
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
         let friction = scene.friction;

@@ -136,7 +136,8 @@ impl Simulation {
                 &self.particles,
                 &self.neighbours,
                 &self.bx,
-                self.law.reach(0.0),
+                // Across a gap: a held JKR neck is in contact, so active anyway.
+                self.law.gap_range(),
                 b.margin,
                 &mut m.is_active,
                 &mut m.active,

@@ -89,6 +89,27 @@ pub struct CohesionNumbers {
     /// The closed-form capture speed v_a,crit [m/s] and its c(e), for the Hertz law.
     pub capture_speed_formula: Option<f64>,
     pub c: Option<f64>,
+    /// JKR (`force` is then the pull-off force F_po = 3π γ R*): its numbers.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub jkr: Option<JkrNumbers>,
+}
+
+/// JKR's derived numbers, for two grains of the reference size.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct JkrNumbers {
+    /// γ [J/m²].
+    pub surface_energy: f64,
+    /// "neck_end" or "pull_off".
+    pub separation: &'static str,
+    /// How far into negative overlap a formed neck holds [m] (-δ at let-go).
+    pub neck_length: f64,
+    /// The force as the neck lets go [N] (-5/9 or -1 times F_po).
+    pub let_go_force: f64,
+    /// Energy an undamped collision loses to the neck [J].
+    pub hysteresis_energy: f64,
+    /// The undamped capture speed √(2 ΔE/m*) [m/s]: slower impacts stick (the dashpot
+    /// raises it).
+    pub elastic_capture_speed: f64,
 }
 
 /// The tangential law's numbers.
@@ -215,12 +236,14 @@ pub fn derived(scene: &Scene) -> Derived {
                 model: match spec {
                     CohesionSpec::SquareForce { .. } => "square_force",
                     CohesionSpec::VanDerWaals(_) => "van_der_waals",
+                    CohesionSpec::Jkr { .. } => "jkr",
                 },
                 force: spec.peak_force(scene.diameter / 4.0),
                 range: spec.range(),
                 bond_number,
                 capture_speed_formula: formula.map(|f| f.speed),
                 c: formula.map(|f| f.c),
+                jkr: jkr_numbers(scene),
             })
         }
         _ => None,
@@ -359,6 +382,22 @@ impl std::fmt::Display for Derived {
                         "cohesion              square-force, F_c = {:.4e} N, Bond number {:.2}",
                         co.force, co.bond_number
                     )?;
+                } else if let Some(j) = &co.jkr {
+                    writeln!(
+                        f,
+                        "cohesion              JKR, gamma = {:.4e} J/m^2, F_po = {:.4e} N, Bond number {:.2}",
+                        j.surface_energy, co.force, co.bond_number
+                    )?;
+                    writeln!(
+                        f,
+                        "JKR neck              lets go at {} ({:.4e} N) {:.4e} m beyond touching, loses {:.4e} J \
+                         (undamped capture speed {:.5} cm/s)",
+                        j.separation,
+                        j.let_go_force,
+                        j.neck_length,
+                        j.hysteresis_energy,
+                        100.0 * j.elastic_capture_speed
+                    )?;
                 } else {
                     writeln!(
                         f,
@@ -458,6 +497,30 @@ impl std::fmt::Display for Derived {
     }
 }
 
+/// JKR's numbers for two grains of the reference size, when that is the cohesion.
+fn jkr_numbers(scene: &Scene) -> Option<JkrNumbers> {
+    use riser_kernels::contact::{Jkr, NormalLaw, Separation};
+    let (CohesionSpec::Jkr { surface_energy, separation }, NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, .. }) =
+        (scene.cohesion?, scene.normal_law)
+    else {
+        return None;
+    };
+    let law = Jkr::same_material(youngs_modulus, poisson_ratio, surface_energy, 0.0, separation);
+    let (r_eff, m_eff) = (scene.diameter / 4.0, scene.particle_mass() / 2.0);
+    let loss = law.hysteresis_energy(r_eff);
+    Some(JkrNumbers {
+        surface_energy,
+        separation: match separation {
+            Separation::NeckEnd => "neck_end",
+            Separation::PullOff => "pull_off",
+        },
+        neck_length: -law.neck_edge(r_eff),
+        let_go_force: law.let_go_jump(0.0, r_eff, m_eff),
+        hysteresis_energy: loss,
+        elastic_capture_speed: (2.0 * loss / m_eff).sqrt(),
+    })
+}
+
 /// The scene's tangential law, if any, with its spring at a typical overlap.
 fn friction_numbers(scene: &Scene) -> Option<FrictionNumbers> {
     use riser_kernels::contact::{Coulomb, Friction, Rolling, RollingConstant, RollingSds, ShearStiffness};
@@ -473,7 +536,7 @@ fn friction_numbers(scene: &Scene) -> Option<FrictionNumbers> {
         FrictionNumbers {
             model,
             coefficient: law.coefficient,
-            stiffness: law.spring.stiffness(overlap, radius_eff),
+            stiffness: law.spring.stiffness((radius_eff * overlap).sqrt()),
             rolling,
         }
     }

@@ -1,7 +1,7 @@
 //! Binary collisions run with the engine itself and the capture-speed bisection
 //! (physics.md §8.1); the continuous model's capture speed is in `analysis::formulas`.
 
-use crate::analysis::formulas::capture_speed_formula;
+use crate::analysis::formulas::{capture_speed_formula, jkr_elastic_capture_speed};
 use crate::scene::Scene;
 use crate::sim::{Limits, SimError, Simulation};
 use glam::DVec3;
@@ -133,7 +133,8 @@ pub fn binary_collision_with(
 /// Capture speed measured with the engine: bisection on the impact speed between a
 /// sticking and a rebounding head-on collision, to `rel_tol` relative width.
 pub fn capture_speed(scene: &Scene, rel_tol: f64) -> Result<f64, SimError> {
-    let guess = capture_speed_formula(scene).map_or(0.01, |f| f.speed);
+    let guess =
+        capture_speed_formula(scene).map(|f| f.speed).or_else(|| jkr_elastic_capture_speed(scene)).unwrap_or(0.01);
     let sticks = |v: f64| -> Result<bool, SimError> {
         Ok(matches!(binary_collision(scene, v, [1.0, 0.0, 0.0], 0.5)?.outcome, Outcome::Stuck))
     };

@@ -18,7 +18,8 @@ pub trait Tangential: Copy + Send + Sync {
     /// displacement `shear` [m] (updated here), the unit normal `normal` from i to j, the
     /// contact point's slip velocity of i relative to j `slip` [m/s] (in the tangent
     /// plane), the normal load `normal_load` [N] that the Coulomb limit scales, the
-    /// `overlap` [m], effective radius and mass, and the step `dt` [s].
+    /// contact radius `contact_radius` [m] (see `NormalLaw::contact_radius`), effective
+    /// radius and mass, and the step `dt` [s].
     #[allow(clippy::too_many_arguments)]
     fn force(
         &self,
@@ -26,7 +27,7 @@ pub trait Tangential: Copy + Send + Sync {
         normal: [f64; 3],
         slip: [f64; 3],
         normal_load: f64,
-        overlap: f64,
+        contact_radius: f64,
         radius_eff: f64,
         mass_eff: f64,
         dt: f64,
@@ -176,14 +177,15 @@ fn slide(history: &mut [f64; 3], n: [f64; 3], velocity: [f64; 3], k: f64, eta: f
 
 /// How the tangential spring's stiffness follows the contact.
 pub trait ShearStiffness: Copy + Send + Sync {
-    /// k_t [N/m] at `overlap` for a pair of effective radius `radius_eff`.
-    fn stiffness(&self, overlap: f64, radius_eff: f64) -> f64;
+    /// k_t [N/m] at contact radius `contact_radius` [m].
+    fn stiffness(&self, contact_radius: f64) -> f64;
     /// The dashpot's prefactor c in η_t = c ζ(e) √(m* k_t).
     const DAMPING_PREFACTOR: f64;
 }
 
-/// Mindlin's no-slip stiffness k_t = 8 G* √(R* δ) (Mindlin 1949; LAMMPS `tangential
-/// mindlin`, LIGGGHTS `tangential history` with Hertz).
+/// Mindlin's no-slip stiffness k_t = 8 G* a (Mindlin 1949; LAMMPS `tangential
+/// mindlin`, LIGGGHTS `tangential history` with Hertz), a = √(R* δ) for Hertz and the
+/// JKR contact radius with JKR (a held neck's overlap is negative, a is not).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mindlin {
     /// Effective shear modulus G* = [(2-ν_i)/G_i + (2-ν_j)/G_j]^{-1} [Pa].
@@ -201,8 +203,8 @@ impl Mindlin {
 
 impl ShearStiffness for Mindlin {
     #[inline(always)]
-    fn stiffness(&self, overlap: f64, radius_eff: f64) -> f64 {
-        8.0 * self.shear_modulus_eff * (radius_eff * overlap).sqrt()
+    fn stiffness(&self, contact_radius: f64) -> f64 {
+        8.0 * self.shear_modulus_eff * contact_radius
     }
     // LIGGGHTS' 2 √(5/6) β √(S_t m*), with its β = ζ(e).
     const DAMPING_PREFACTOR: f64 = 1.825_741_858_350_553_8;
@@ -216,7 +218,7 @@ pub struct LinearShear {
 
 impl ShearStiffness for LinearShear {
     #[inline(always)]
-    fn stiffness(&self, _: f64, _: f64) -> f64 {
+    fn stiffness(&self, _: f64) -> f64 {
         self.stiffness
     }
     // 2 ζ √(m* k_t): the linear normal dashpot's form.
@@ -263,12 +265,12 @@ impl<S: ShearStiffness, R: Rolling> Tangential for Coulomb<S, R> {
         n: [f64; 3],
         slip: [f64; 3],
         normal_load: f64,
-        overlap: f64,
-        radius_eff: f64,
+        contact_radius: f64,
+        _radius_eff: f64,
         mass_eff: f64,
         dt: f64,
     ) -> [f64; 3] {
-        let k = self.spring.stiffness(overlap, radius_eff);
+        let k = self.spring.stiffness(contact_radius);
         let eta = S::DAMPING_PREFACTOR * self.damping_ratio * (mass_eff * k).sqrt();
         slide(shear, n, slip, k, eta, self.coefficient * normal_load.abs(), dt)
     }
@@ -412,6 +414,7 @@ mod tests {
     fn mindlin_stiffness_is_8_g_sqrt_r_delta() {
         let m = Mindlin::same_material(10e6, 0.22);
         let g = 10e6 / (2.0 * 1.22) / (2.0 * 1.78);
-        assert!((m.stiffness(1e-7, 1e-5) - 8.0 * g * 1e-6).abs() < 1e-9);
+        // a = √(R* δ) = 1 µm for R* = 10 µm, δ = 0.1 µm.
+        assert!((m.stiffness((1e-5f64 * 1e-7).sqrt()) - 8.0 * g * 1e-6).abs() < 1e-9);
     }
 }

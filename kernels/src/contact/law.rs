@@ -7,7 +7,8 @@
 //! its variants here (with and without cohesion) and their arms in [`with_law!`].
 
 use super::{
-    ContactLaw, DampingCalibration, Hertz, LinearSpringDashpot, NoCohesion, NormalLaw, SquareForce, VanDerWaals,
+    ContactLaw, DampingCalibration, Hertz, Jkr, LinearSpringDashpot, NoCohesion, NormalLaw, Separation, SquareForce,
+    VanDerWaals,
 };
 
 /// The normal law and its parameters, as a scene gives them.
@@ -42,6 +43,9 @@ pub enum CohesionSpec {
     SquareForce { force: f64 },
     /// MFiX's van der Waals attraction, across gaps up to its outer cut-off.
     VanDerWaals(VanDerWaals),
+    /// JKR adhesion of surface energy γ [J/m²] (with a Hertz contact only): the normal
+    /// law becomes [`Jkr`], whose neck lets go at `separation`.
+    Jkr { surface_energy: f64, separation: Separation },
 }
 
 impl CohesionSpec {
@@ -53,14 +57,17 @@ impl CohesionSpec {
         match self {
             Self::SquareForce { force } => *force,
             Self::VanDerWaals(vdw) => vdw.force_in_contact(radius_eff),
+            // F_po = 3π γ R*, the pull-off force.
+            Self::Jkr { surface_energy, .. } => 3.0 * std::f64::consts::PI * surface_energy * radius_eff,
         }
     }
 
-    /// The gap across which it attracts [m] (0: in contact only).
+    /// The gap across which it attracts [m] (0: in contact only; JKR's neck, held into
+    /// negative overlap, is in contact).
     #[must_use]
     pub fn range(&self) -> f64 {
         match self {
-            Self::SquareForce { .. } => 0.0,
+            Self::SquareForce { .. } | Self::Jkr { .. } => 0.0,
             Self::VanDerWaals(vdw) => vdw.outer_cutoff,
         }
     }
@@ -71,7 +78,7 @@ impl CohesionSpec {
     pub fn square_force(&self) -> Option<f64> {
         match self {
             Self::SquareForce { force } => Some(*force),
-            Self::VanDerWaals(_) => None,
+            Self::VanDerWaals(_) | Self::Jkr { .. } => None,
         }
     }
 }
@@ -85,6 +92,8 @@ pub enum Law {
     LinearCohesive(ContactLaw<LinearSpringDashpot, SquareForce>),
     HertzVanDerWaals(ContactLaw<Hertz, VanDerWaals>),
     LinearVanDerWaals(ContactLaw<LinearSpringDashpot, VanDerWaals>),
+    /// JKR: its adhesion is in the normal law (see `jkr`), so no separate cohesion.
+    Jkr(ContactLaw<Jkr, NoCohesion>),
 }
 
 /// `with_law!(law, l => expr)`: evaluates `expr` with `l` bound to the law's concrete
@@ -100,6 +109,7 @@ macro_rules! with_law {
             $crate::contact::Law::LinearCohesive($l) => $body,
             $crate::contact::Law::HertzVanDerWaals($l) => $body,
             $crate::contact::Law::LinearVanDerWaals($l) => $body,
+            $crate::contact::Law::Jkr($l) => $body,
         }
     };
 }
@@ -108,6 +118,11 @@ impl Law {
     /// The law of `spec` with restitution `restitution` and cohesion `cohesion`, if any.
     /// A zero cohesion force is kept as cohesion (the scene asked for it), so its cost
     /// can be measured.
+    ///
+    /// # Panics
+    ///
+    /// For JKR with a linear contact, which the scene refuses (JKR is a Hertz contact's
+    /// adhesion: `cohesion.model`).
     #[must_use]
     pub fn new(spec: NormalLawSpec, restitution: f64, cohesion: Option<CohesionSpec>) -> Self {
         match spec {
@@ -120,6 +135,10 @@ impl Law {
                     }
                     Some(CohesionSpec::VanDerWaals(cohesion)) => {
                         Self::HertzVanDerWaals(ContactLaw { normal, cohesion })
+                    }
+                    Some(CohesionSpec::Jkr { surface_energy, separation }) => {
+                        let normal = Jkr { work: 2.0 * surface_energy, separation, ..Jkr::from_hertz(normal) };
+                        Self::Jkr(ContactLaw { normal, cohesion: NoCohesion })
                     }
                 }
             }
@@ -134,6 +153,11 @@ impl Law {
                     Some(CohesionSpec::VanDerWaals(cohesion)) => {
                         Self::LinearVanDerWaals(ContactLaw { normal, cohesion })
                     }
+                    Some(CohesionSpec::Jkr { .. }) => {
+                        panic!(
+                            "JKR needs a Hertz contact (contact.model = \"hertz\"); the scene refuses it with linear"
+                        )
+                    }
                 }
             }
         }
@@ -143,6 +167,20 @@ impl Law {
     #[must_use]
     pub fn reach(&self, radius: f64) -> f64 {
         with_law!(self, l => l.reach(radius, radius))
+    }
+
+    /// How far beyond touching a pair of particles of radius at most `largest` can
+    /// interact [m] (the cohesion's range, or a JKR neck's length at the largest pair).
+    #[must_use]
+    pub fn beyond_contact(&self, largest: f64) -> f64 {
+        with_law!(self, l => l.beyond_contact(largest, largest))
+    }
+
+    /// The gap across which the law attracts a pair that is not in contact [m].
+    #[must_use]
+    pub fn gap_range(&self) -> f64 {
+        use super::Cohesion;
+        with_law!(self, l => l.cohesion.range())
     }
 
     /// ω + γ [1/s] of a contact at `overlap` (see [`NormalLaw::step_rate`]).

@@ -7,6 +7,7 @@ pub mod cohesion;
 pub mod damping;
 pub mod friction;
 pub mod hertz;
+pub mod jkr;
 pub mod law;
 pub mod linear;
 
@@ -17,6 +18,7 @@ pub use friction::{
     RollingSpec, ShearStiffness, Tangential,
 };
 pub use hertz::Hertz;
+pub use jkr::{Jkr, Separation};
 pub use law::{CohesionSpec, Law, NormalLawSpec};
 pub use linear::LinearSpringDashpot;
 
@@ -53,6 +55,38 @@ pub trait NormalLaw: Copy + Send + Sync {
     /// while it is well below 1 and creates energy beyond about 2 (an undamped linear
     /// spring is unstable for ω dt > 2).
     fn step_rate(&self, overlap: f64, radius_eff: f64, mass_eff: f64) -> f64;
+
+    /// Whether the law has its adhesion built in (JKR): a pair that touched then holds its
+    /// contact (a neck) down to the overlap [`NormalLaw::neck_edge`] < 0, lets go there with
+    /// the jump [`NormalLaw::let_go_jump`], and presses its Coulomb limit with
+    /// [`NormalLaw::adhesion_load`]. `false` compiles all of it out of the pair loop.
+    const ADHESIVE: bool = false;
+
+    /// The overlap down to which a formed contact holds [m] (<= 0).
+    #[inline(always)]
+    fn neck_edge(&self, _radius_eff: f64) -> f64 {
+        0.0
+    }
+
+    /// The force's limit as a held contact's overlap falls to [`NormalLaw::neck_edge`] [N]:
+    /// the jump as it lets go.
+    #[inline(always)]
+    fn let_go_jump(&self, _normal_speed: f64, _radius_eff: f64, _mass_eff: f64) -> f64 {
+        0.0
+    }
+
+    /// The pull the Coulomb limit adds to the net normal force [N].
+    #[inline(always)]
+    fn adhesion_load(&self, _radius_eff: f64) -> f64 {
+        0.0
+    }
+
+    /// The contact radius a [m] at `overlap` (in contact): √(R* δ) for Hertz's geometry,
+    /// what Mindlin's k_t = 8 G* a takes.
+    #[inline(always)]
+    fn contact_radius(&self, overlap: f64, radius_eff: f64) -> f64 {
+        (radius_eff * overlap).sqrt()
+    }
 }
 
 /// A complete normal law: spring-dashpot `N` plus cohesion `C`.
@@ -68,14 +102,28 @@ impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
 
     /// The force to apply for a kick interval of which the fraction `fraction` is spent
     /// in contact: the continuous part (in contact, or the attraction across the gap
-    /// where `overlap` <= 0), plus `fraction` of the jump at contact.
+    /// where `overlap` <= 0), plus `fraction` of the jump at contact. `neck` is the
+    /// held contact's edge (see [`NormalLaw::neck_edge`]) for an adhesive law's pair that
+    /// was in contact: then the contact reaches down to that overlap and the jump is the
+    /// let-go's; `None` otherwise.
     #[inline(always)]
-    pub fn stepped_force(&self, overlap: f64, normal_speed: f64, radius_eff: f64, mass_eff: f64, fraction: f64) -> f64 {
-        let mut jump = self.normal.onset_jump(normal_speed, radius_eff, mass_eff);
+    pub fn stepped_force(
+        &self,
+        overlap: f64,
+        normal_speed: f64,
+        radius_eff: f64,
+        mass_eff: f64,
+        fraction: f64,
+        neck: Option<f64>,
+    ) -> f64 {
+        let (edge, mut jump) = match neck {
+            Some(edge) if N::ADHESIVE => (edge, self.normal.let_go_jump(normal_speed, radius_eff, mass_eff)),
+            _ => (0.0, self.normal.onset_jump(normal_speed, radius_eff, mass_eff)),
+        };
         if C::ACTIVE {
             jump -= self.cohesion.onset_jump(radius_eff);
         }
-        let continuous = if overlap > 0.0 {
+        let continuous = if overlap > edge {
             self.normal_force(overlap, normal_speed, radius_eff, mass_eff) - jump
         } else if C::ACROSS_GAP {
             -self.cohesion.force_across_gap(-overlap, radius_eff)
@@ -104,10 +152,22 @@ impl<N: NormalLaw, C: Cohesion> ContactLaw<N, C> {
         self.normal.step_rate(overlap, radius_eff, mass_eff)
     }
 
+    /// How far beyond touching a pair of radii `ri`, `rj` can interact [m]: the
+    /// cohesion's range across a gap, or a held neck's length.
+    #[inline]
+    pub fn beyond_contact(&self, ri: f64, rj: f64) -> f64 {
+        let range = self.cohesion.range();
+        if N::ADHESIVE {
+            range.max(-self.normal.neck_edge(effective_radius(ri, rj)))
+        } else {
+            range
+        }
+    }
+
     /// Largest centre distance at which a pair of radii `ri`, `rj` can interact [m].
     #[inline]
     pub fn reach(&self, ri: f64, rj: f64) -> f64 {
-        ri + rj + self.cohesion.range()
+        ri + rj + self.beyond_contact(ri, rj)
     }
 }
 
