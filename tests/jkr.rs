@@ -225,8 +225,9 @@ fn a_held_neck_reaches_negative_overlap_and_friction_stays_finite() {
     let mut sim = Simulation::from_particles(s, p).unwrap();
     let (mut least, mut held_steps, mut worst) = (f64::INFINITY, 0, 0.0f64);
     for _ in 0..200_000 {
-        sim.step().unwrap();
+        // The step's force is evaluated where the pair stands before it.
         let state = pair_state(sim.particles(), sim.periodic_box(), 0, 1);
+        sim.step().unwrap();
         let list = sim.neighbour_list();
         assert!(list.pair_count() == 1);
         if list.contact[0] & IN_CONTACT != 0 {

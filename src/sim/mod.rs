@@ -525,7 +525,9 @@ impl Simulation {
                     list.contact[k] = IN_CONTACT;
                     if list.tangential {
                         let strain = self.history.strain((a, b));
-                        list.shear[k] = strain.shear;
+                        // The history keeps the lower id's displacement (see `keep_strain`):
+                        // negated when the rebuilt pair has the lower id `a` as its j.
+                        list.shear[k] = if r & 1 == 0 { strain.shear } else { strain.shear.map(|c| -c) };
                         if list.rolling {
                             list.roll[k] = strain.roll;
                         }
@@ -538,13 +540,17 @@ impl Simulation {
     }
 
     /// Writes the tangential and rolling displacements of every listed pair in contact
-    /// into `history`.
+    /// into `history`. The tangential one is the pair's i's relative to its j, and a
+    /// rebuild's cell order may swap which side is i, so it is kept as the lower id's
+    /// (negated when the lower id is j); the rolling one, R* (ω_i - ω_j) × n integrated,
+    /// is the same either way round.
     fn keep_strain(list: &NeighbourList, ids: &[u64], history: &mut ContactHistory) {
         for k in 0..list.pair_count() {
             if list.contact[k] & IN_CONTACT != 0 {
-                let key = pair_key(ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
+                let (a, b) = (ids[list.pair_i[k] as usize], ids[list.pair_j[k] as usize]);
                 let roll = if list.rolling { list.roll[k] } else { [0.0; 3] };
-                history.set_strain(key, Strain { shear: list.shear[k], roll });
+                let shear = if a < b { list.shear[k] } else { list.shear[k].map(|c| -c) };
+                history.set_strain(pair_key(a, b), Strain { shear, roll });
             }
         }
     }
