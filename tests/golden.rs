@@ -7,7 +7,7 @@ use riser::analysis::diagnostics::Diagnostics;
 use riser::run::state::{SeriesState, SimState, STATE_SCHEMA};
 use riser::{Scene, Simulation};
 
-const GOLDEN_XXH3: u64 = 0x4709_1379_f4aa_c40d;
+const GOLDEN_XXH3: u64 = 0x2aef_797e_de05_d7ec;
 
 #[test]
 fn tiny_scene_checkpoint_matches_its_golden_digest() {

@@ -296,14 +296,15 @@ impl Simulation {
         let list_cutoff = if one_size {
             Cutoff::Uniform(cutoff)
         } else {
-            Cutoff::PerPair { beyond_contact: law.reach(0.0) + scene.skin }
+            Cutoff::PerPair { beyond_contact: law.beyond_contact(0.5 * largest) + scene.skin }
         };
         let grid = CellGrid::new(&bx, cutoff, n).map_err(SimError::Grid)?;
         let friction = scene.friction;
         let (walled, lining) = (scene.walled, scene.lining);
-        // How far beyond touching a wall can reach, plus the skin; a particle that near a
-        // plane or its lining's grains keeps its force through a rebuild.
-        let beyond_contact = law.reach(0.0) + scene.skin;
+        // How far beyond touching a wall can reach (a plane's R* is the particle's radius,
+        // the largest a wall contact has), plus the skin; a particle that near a plane or
+        // its lining's grains keeps its force through a rebuild.
+        let beyond_contact = law.beyond_contact(largest) + scene.skin;
         let wall_reach = beyond_contact + lining.map_or(0.0, |l| l.radius);
         if friction.is_active() {
             particles.enable_spin();
