@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{riser, scratch_dir};
+use common::{assert_restart_is_bitwise, lammps_client, riser, scratch_dir};
 use proptest::prelude::*;
 use riser::scene::Scene;
 use riser::Simulation;
@@ -303,27 +303,7 @@ fn tangential_history_survives_a_restart_bit_for_bit() {
         let scene = scene.to_str().unwrap();
         let (ok, check, err) = riser(&["check", scene]);
         assert!(ok && check.contains("friction              mindlin, mu = 0.3"), "{check}{err}");
-        let straight = dir.join(format!("straight-{name}"));
-        let (ok, _, err) = riser(&["--threads", "2", "run", scene, "--out", straight.to_str().unwrap()]);
-        assert!(ok, "{err}");
-        let split = dir.join(format!("split-{name}"));
-        let (ok, _, err) =
-            riser(&["--threads", "1", "run", scene, "--out", split.to_str().unwrap(), "--until", "0.00113"]);
-        assert!(ok, "{err}");
-        let newest = |run: &std::path::Path| {
-            riser_checkpoints::list(&run.join("checkpoints")).unwrap().pop().expect("a checkpoint")
-        };
-        let (ok, report, _) = riser(&["inspect", newest(&split).to_str().unwrap()]);
-        assert!(ok);
-        assert!(!report.contains("contacts     0"), "the restart should cut through open contacts:\n{report}");
-        let (ok, _, err) = riser(&["--threads", "2", "resume", split.to_str().unwrap()]);
-        assert!(ok, "{err}");
-        let same = std::fs::read(newest(&split)).unwrap() == std::fs::read(newest(&straight)).unwrap();
-        assert!(same, "{name}: the resumed run's last checkpoint differs from the straight run's");
-        assert_eq!(
-            std::fs::read_to_string(split.join("timeseries.csv")).unwrap(),
-            std::fs::read_to_string(straight.join("timeseries.csv")).unwrap()
-        );
+        let (straight, _) = assert_restart_is_bitwise(scene, &dir, name, ["2", "1"], "0.00113");
         // The spin leaves riser with the state: CSV columns and LAMMPS's Velocities.
         let csv = dir.join(format!("{name}.csv"));
         let (ok, _, err) = riser(&["export", straight.to_str().unwrap(), "--to", csv.to_str().unwrap()]);
@@ -395,20 +375,7 @@ fn lammps_impacts(
         1e-4 * D,
         rolling.map_or("null".to_owned(), |r| format!("{r:?}"))
     );
-    let path = dir.join("cases.json");
-    std::fs::write(&path, spec).unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/clients/oblique_impact.py");
-    let out = std::process::Command::new("python3").args([script, path.to_str().unwrap()]).output();
-    let required = std::env::var("RISER_CLIENTS").is_ok_and(|v| v == "required");
-    match out {
-        Ok(o) if o.status.success() => Some(serde_json::from_slice(&o.stdout).expect("the script's JSON")),
-        other => {
-            let why = other.map_or_else(|e| e.to_string(), |o| String::from_utf8_lossy(&o.stderr).into_owned());
-            assert!(!required, "RISER_CLIENTS=required but LAMMPS's impacts did not run: {why}");
-            eprintln!("skipped: LAMMPS's Python module not found (pip install lammps mpich): {why}");
-            None
-        }
-    }
+    lammps_client("oblique_impact.py", &dir, &spec)
 }
 
 /// riser's impacts of the same `cases`, set beside LAMMPS's: the same velocities (within

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{riser, scratch_dir};
+use common::{assert_restart_is_bitwise, riser, scratch_dir};
 use proptest::prelude::*;
 use riser::scene::{CohesionSpec, Scene};
 use riser::studies::collision::{binary_collision, capture_speed, Outcome};
@@ -371,27 +371,7 @@ fn a_jkr_run_resumes_bit_for_bit_on_any_thread_count() {
         let scene = dir.join(format!("{name}.toml"));
         std::fs::write(&scene, text).unwrap();
         let scene = scene.to_str().unwrap();
-        let straight = dir.join(format!("straight-{name}"));
-        let (ok, _, err) = riser(&["--threads", "1", "run", scene, "--out", straight.to_str().unwrap()]);
-        assert!(ok, "{err}");
-        let split = dir.join(format!("split-{name}"));
-        let (ok, _, err) =
-            riser(&["--threads", "2", "run", scene, "--out", split.to_str().unwrap(), "--until", "0.00113"]);
-        assert!(ok, "{err}");
-        let newest = |run: &std::path::Path| {
-            riser_checkpoints::list(&run.join("checkpoints")).unwrap().pop().expect("a checkpoint")
-        };
-        let (ok, report, _) = riser(&["inspect", newest(&split).to_str().unwrap()]);
-        assert!(ok);
-        assert!(!report.contains("contacts     0"), "the restart should cut through open necks:\n{report}");
-        let (ok, _, err) = riser(&["--threads", "1", "resume", split.to_str().unwrap()]);
-        assert!(ok, "{err}");
-        let same = std::fs::read(newest(&split)).unwrap() == std::fs::read(newest(&straight)).unwrap();
-        assert!(same, "{name}: the resumed run's last checkpoint differs from the straight run's");
-        assert_eq!(
-            std::fs::read_to_string(split.join("timeseries.csv")).unwrap(),
-            std::fs::read_to_string(straight.join("timeseries.csv")).unwrap()
-        );
+        assert_restart_is_bitwise(scene, &dir, name, ["1", "2"], "0.00113");
     }
 }
 

@@ -32,7 +32,7 @@
 
 mod common;
 
-use common::scratch_dir;
+use common::{lammps_client, scratch_dir};
 use riser::scene::Scene;
 use riser::Simulation;
 use riser_kernels::contact::hertz::HERTZ_TIME_CONSTANT;
@@ -365,20 +365,7 @@ fn lammps_wall_impacts(cases: &[[f64; 3]]) -> Option<Vec<[f64; 7]>> {
          \"mu\": {MU:?}, \"dt\": {DT:?}, \"steps\": {steps}, \"gap\": {:?}, \"cases\": {cases:?}}}",
         5.0 * VN * DT
     );
-    let path = dir.join("cases.json");
-    std::fs::write(&path, spec).unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/clients/wall_impact.py");
-    let out = std::process::Command::new("python3").args([script, path.to_str().unwrap()]).output();
-    let required = std::env::var("RISER_CLIENTS").is_ok_and(|v| v == "required");
-    match out {
-        Ok(o) if o.status.success() => Some(serde_json::from_slice(&o.stdout).expect("the script's JSON")),
-        other => {
-            let why = other.map_or_else(|e| e.to_string(), |o| String::from_utf8_lossy(&o.stderr).into_owned());
-            assert!(!required, "RISER_CLIENTS=required but LAMMPS's wall impacts did not run: {why}");
-            eprintln!("skipped: LAMMPS's Python module not found (pip install lammps mpich): {why}");
-            None
-        }
-    }
+    lammps_client("wall_impact.py", &dir, &spec)
 }
 
 /// Tests 5 and 6 beside LAMMPS `fix wall/gran granular hertz/material ... tangential

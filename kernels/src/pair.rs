@@ -283,11 +283,7 @@ pub(crate) fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential, O: Partner>(
     let was = (*contact & IN_CONTACT) << 1;
     // An adhesive law's pair that was in contact holds its neck down to the edge
     // overlap (< 0); every other pair is in contact while it overlaps.
-    let neck = if N::ADHESIVE && was != 0 {
-        Some(law.normal.neck_edge(other.effective(p, i).0))
-    } else {
-        None
-    };
+    let neck = if N::ADHESIVE && was != 0 { Some(law.normal.neck_edge(other.effective(p, i).0)) } else { None };
     let edge = neck.unwrap_or(0.0);
     let touching = state.overlap > edge;
     // A jump law also acts on a pair about to touch (or let go) within this kick's

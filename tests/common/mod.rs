@@ -93,3 +93,59 @@ pub fn configuration(
     }
     p
 }
+
+/// Runs the LAMMPS client `script` (a file in tests/clients/) on the cases `spec` (JSON,
+/// written into `dir`) and parses the JSON it prints. `None`, said on stderr, when
+/// LAMMPS's Python module is absent; `RISER_CLIENTS=required` (`.ci/run`) makes that a
+/// failure.
+pub fn lammps_client<T: serde::de::DeserializeOwned>(script: &str, dir: &std::path::Path, spec: &str) -> Option<T> {
+    let path = dir.join("cases.json");
+    std::fs::write(&path, spec).unwrap();
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/clients").join(script);
+    let out = std::process::Command::new("python3").arg(&script).arg(&path).output();
+    let required = std::env::var("RISER_CLIENTS").is_ok_and(|v| v == "required");
+    match out {
+        Ok(o) if o.status.success() => Some(serde_json::from_slice(&o.stdout).expect("the script's JSON")),
+        other => {
+            let why = other.map_or_else(|e| e.to_string(), |o| String::from_utf8_lossy(&o.stderr).into_owned());
+            assert!(!required, "RISER_CLIENTS=required but {} did not run: {why}", script.display());
+            eprintln!("skipped: LAMMPS's Python module not found (pip install lammps mpich): {why}");
+            None
+        }
+    }
+}
+
+/// Runs `scene` straight on `threads[0]` threads into `dir/straight-NAME`, and into
+/// `dir/split-NAME` on `threads[1]` threads to `until` [s] (where a contact must be open)
+/// then resumed on `threads[0]`; asserts the two runs' last checkpoints and time series
+/// are the same bytes. Returns (straight, split).
+pub fn assert_restart_is_bitwise(
+    scene: &str,
+    dir: &std::path::Path,
+    name: &str,
+    threads: [&str; 2],
+    until: &str,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let straight = dir.join(format!("straight-{name}"));
+    let (ok, _, err) = riser(&["--threads", threads[0], "run", scene, "--out", straight.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let split = dir.join(format!("split-{name}"));
+    let (ok, _, err) =
+        riser(&["--threads", threads[1], "run", scene, "--out", split.to_str().unwrap(), "--until", until]);
+    assert!(ok, "{err}");
+    let newest =
+        |run: &std::path::Path| riser_checkpoints::list(&run.join("checkpoints")).unwrap().pop().expect("a checkpoint");
+    let (ok, report, _) = riser(&["inspect", newest(&split).to_str().unwrap()]);
+    assert!(ok);
+    assert!(!report.contains("contacts     0"), "{name}: the restart should cut through open contacts:\n{report}");
+    let (ok, _, err) = riser(&["--threads", threads[0], "resume", split.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let same = std::fs::read(newest(&split)).unwrap() == std::fs::read(newest(&straight)).unwrap();
+    assert!(same, "{name}: the resumed run's last checkpoint differs from the straight run's");
+    assert_eq!(
+        std::fs::read_to_string(split.join("timeseries.csv")).unwrap(),
+        std::fs::read_to_string(straight.join("timeseries.csv")).unwrap(),
+        "{name}: time series"
+    );
+    (straight, split)
+}
