@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{assert_restart_is_bitwise, riser, scratch_dir};
+use common::{assert_restart_is_bitwise, lammps_client, riser, scratch_dir};
 use proptest::prelude::*;
 use riser::scene::{CohesionSpec, Scene};
 use riser::studies::collision::{binary_collision, capture_speed, Outcome};
@@ -424,6 +424,54 @@ fn a_jkr_floor_captures_below_and_rebounds_above_its_hysteresis_speed() {
                 let e = vy / v;
                 eprintln!("v = {factor} v_s: e = {e:.8}, sqrt(1 - (v_s/v)^2) = {want:.8}");
                 assert!((e / want - 1.0).abs() < 1e-4, "v = {factor} v_s: e = {e}, want {want}");
+            }
+        }
+    }
+}
+
+/// Head-on undamped impacts beside LAMMPS `pair granular jkr E 0 nu gamma` (its neck lets
+/// go at the pull-off force, riser's `separation = "pull_off"`): both capture at 0.5 and
+/// 0.9 v_s, and above v_s both rebound at √(v² - v_s²). LAMMPS applies the snap-in jump
+/// whole at the first step in contact, riser weights it by the step's fraction in contact,
+/// which moves the energy taken by up to 8/9 F_po v dt: 2e-3 of the rebound speed just
+/// above v_s, 1e-4 well above it. Prints the table (docs/cohesion.md).
+#[test]
+fn lammps_pair_granular_jkr_gives_the_same_captures_and_rebounds() {
+    let gamma = 4.2e-3;
+    let dt = 2e-9;
+    let s = scene(gamma, "pull_off", 1.0, dt);
+    let (r_eff, m_eff) = (D / 4.0, mass(D / 2.0) / 2.0);
+    let law = Jkr::same_material(E, NU, gamma, 0.0, Separation::PullOff);
+    let v_s = (2.0 * law.hysteresis_energy(r_eff) / m_eff).sqrt();
+    let factors = [0.5, 0.9, 1.03, 1.5, 3.0, 10.0];
+    let cases: Vec<f64> = factors.iter().map(|f| f * v_s).collect();
+    let spec = format!(
+        "{{\"diameter\": {D:?}, \"density\": {DENSITY:?}, \"youngs_modulus\": {E:?}, \"poisson_ratio\": {NU:?}, \
+         \"surface_energy\": {gamma:?}, \"dt\": {dt:?}, \"steps\": 30000, \"gap\": {:?}, \"cases\": {cases:?}}}",
+        1e-10
+    );
+    let dir = scratch_dir("jkr-lammps");
+    let Some(lammps): Option<Vec<[f64; 2]>> = lammps_client("jkr_impact.py", &dir, &spec) else { return };
+    let edge = law.neck_edge(r_eff);
+    eprintln!("v / v_s | riser e | LAMMPS e | sqrt(1 - (v_s/v)^2)  (v_s = {:.6} cm/s)", 100.0 * v_s);
+    for ((factor, v), [relative, gap]) in factors.iter().zip(&cases).zip(&lammps) {
+        let lammps_left = *relative > 0.0 && *gap > -edge;
+        let c = binary_collision(&s, *v, [1.0, 0.0, 0.0], 0.5).unwrap();
+        let want = (1.0 - 1.0 / (factor * factor)).max(0.0).sqrt();
+        match c.outcome {
+            Outcome::Stuck => {
+                eprintln!("{factor} | stuck | {} | 0", if lammps_left { "rebound" } else { "stuck" });
+                assert!(*factor < 1.0 && !lammps_left, "{factor} v_s: riser stuck, LAMMPS left at {relative} m/s");
+            }
+            Outcome::Rebound { restitution, .. } => {
+                let theirs = relative / v;
+                eprintln!("{factor} | {restitution:.7} | {theirs:.7} | {want:.7}");
+                assert!(lammps_left, "{factor} v_s: riser rebounded, LAMMPS held (gap {gap} m)");
+                let tolerance = if *factor < 1.1 { 3e-3 } else { 3e-4 };
+                assert!(
+                    (restitution / theirs - 1.0).abs() < tolerance,
+                    "{factor} v_s: {restitution} vs LAMMPS {theirs}"
+                );
             }
         }
     }
