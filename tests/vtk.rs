@@ -155,6 +155,31 @@ fn particles_round_trip_in_id_order_whatever_the_storage_order() {
 }
 
 #[test]
+fn spinning_particles_carry_their_angular_velocity_in_id_order() {
+    let dir = common::scratch_dir("vtk-spin");
+    let stored = [2u64, 0, 1];
+    let mut p = particles(&stored);
+    let plain = dir.join("plain.vtu");
+    write_particles(&plain, &p, &[0, 0, 0], 0.0).unwrap();
+    assert!(!Vtk::open(&plain).xml.contains("angular_velocity"), "frictionless grains have no spin array");
+    p.enable_spin();
+    for k in 0..3 {
+        let f = stored[k] as f64;
+        (p.wx[k], p.wy[k], p.wz[k]) = (10.0 * f + 1.0, -3.0 * f, f * f - 0.5);
+    }
+    let path = dir.join("spin.vtu");
+    write_particles(&path, &p, &[0, 0, 0], 0.0).unwrap();
+    let f = Vtk::open(&path);
+    assert!(f.tiles_block(), "the arrays do not tile the appended block");
+    assert_eq!(f.tag("angular_velocity").1, 3);
+    let spin = f.doubles("angular_velocity", 3);
+    for id in 0..3 {
+        let k = stored.iter().position(|&s| s == id as u64).unwrap();
+        assert_eq!(spin[3 * id..3 * id + 3], [p.wx[k], p.wy[k], p.wz[k]], "spin of id {id}");
+    }
+}
+
+#[test]
 fn particle_inputs_are_checked_and_a_failed_write_leaves_the_old_file() {
     let dir = common::scratch_dir("vtk-checks");
     let path = dir.join("p.vtu");

@@ -2,7 +2,8 @@
 //! with their arrays in one appended raw block, little-endian, UInt64 block headers.
 //!
 //! - [`write_particles`]: an `UnstructuredGrid` (`.vtu`), one vertex cell per particle
-//!   at its centre, with point data `id`, `velocity`, `radius` and `agglomerate`. Rows
+//!   at its centre, with point data `id`, `velocity`, `radius`, `agglomerate` and, with
+//!   friction, `angular_velocity` [rad/s]. Rows
 //!   are in id order, so a file does not depend on how the particles happen to be stored.
 //! - [`write_gas`]: an `ImageData` (`.vti`) over the gas grid, with cell data
 //!   `gas_fraction`, the interstitial gas `velocity` and the `superficial_velocity` at
@@ -166,6 +167,12 @@ pub fn write_particles(path: &Path, particles: &Particles, labels: &[u32], time:
     let velocity = data.array("velocity", 3, triples([&p.vx, &p.vy, &p.vz]));
     let radius = data.array("radius", 1, by_id(&p.radius));
     let agglomerate = data.array("agglomerate", 1, labels.iter().copied());
+    // With friction the grains spin (rad/s, in id order as the rest).
+    let spin = if p.spins() {
+        format!("\n        {}", data.array("angular_velocity", 3, triples([&p.wx, &p.wy, &p.wz])))
+    } else {
+        String::new()
+    };
     let points = data.array("position", 3, triples([&p.x, &p.y, &p.z]));
     // One single-point cell per particle, so ParaView draws (and glyphs) them.
     let connectivity = data.array("connectivity", 1, 0..n as i64);
@@ -174,7 +181,7 @@ pub fn write_particles(path: &Path, particles: &Particles, labels: &[u32], time:
     let xml = format!(
         "{}  <UnstructuredGrid>\n{}    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">\n      \
          <PointData Scalars=\"radius\" Vectors=\"velocity\">\n        {id}\n        {velocity}\n        \
-         {radius}\n        {agglomerate}\n      </PointData>\n      <Points>\n        {points}\n      \
+         {radius}\n        {agglomerate}{spin}\n      </PointData>\n      <Points>\n        {points}\n      \
          </Points>\n      <Cells>\n        {connectivity}\n        {offsets}\n        {types}\n      </Cells>\n    \
          </Piece>\n  </UnstructuredGrid>\n",
         file_open("UnstructuredGrid"),
