@@ -186,6 +186,7 @@ fn json_output_holds_the_library_values() {
     assert_eq!(inspect["particles"], scene.particle_count);
     assert_eq!(inspect["skipped"], serde_json::json!([]));
     assert_eq!(inspect["physics_hash"], format!("{:016x}", scene.physics_hash()));
+    assert_eq!(inspect["rotational_energy"], serde_json::Value::Null, "no spin without friction");
 
     let bench = json(&["bench", &scene_path, "--steps", "20", "--warmup", "0", "--json"]);
     assert_eq!(bench["steps"], 20);

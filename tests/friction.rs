@@ -313,6 +313,25 @@ fn tangential_history_survives_a_restart_bit_for_bit() {
         let spinning =
             text.lines().skip(1).filter(|l| l.rsplit(',').next().unwrap().parse::<f64>().unwrap() != 0.0).count();
         assert!(spinning > 0, "some grain should spin about z after {name}'s frictional contacts");
+        // `riser inspect` reports the spin's energy: Σ ½ (2/5) m R² ω² over the exported rows.
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let column = |name: &str| header.iter().position(|h| h.starts_with(name)).unwrap();
+        let (d, rho, w) = (column("diameter"), column("density"), column("wx"));
+        let rotational: f64 = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
+                let mass = v[rho] * std::f64::consts::PI / 6.0 * v[d].powi(3);
+                0.5 * 0.4 * mass * (0.5 * v[d]).powi(2) * (v[w] * v[w] + v[w + 1] * v[w + 1] + v[w + 2] * v[w + 2])
+            })
+            .sum();
+        let (ok, json, err) = riser(&["inspect", straight.to_str().unwrap(), "--json"]);
+        assert!(ok, "{err}");
+        let inspected: serde_json::Value = serde_json::from_str(&json).unwrap();
+        let reported = inspected["rotational_energy"].as_f64().expect("a rotational energy with friction");
+        assert!(rotational > 0.0 && (reported / rotational - 1.0).abs() < 1e-9, "{reported} vs {rotational}");
+        assert_eq!(inspected["spin_momentum"].as_array().map(Vec::len), Some(3));
         let data = dir.join(format!("{name}.data"));
         let (ok, _, err) = riser(&["export", straight.to_str().unwrap(), "--to", data.to_str().unwrap()]);
         assert!(ok, "{err}");

@@ -18,6 +18,10 @@ pub struct Inspection {
     pub kinetic_energy: [f64; 3],
     /// Total momentum of the particles [kg m/s].
     pub momentum: [f64; 3],
+    /// With friction: the rotational kinetic energy [J] and the grains' spin angular
+    /// momentum Σ I ω [kg m²/s]; null without.
+    pub rotational_energy: Option<f64>,
+    pub spin_momentum: Option<[f64; 3]>,
     pub contacts: usize,
     pub collisions: u64,
     /// The scene's physics hash, 16 hex digits.
@@ -66,6 +70,7 @@ fn describe(checkpoint: &Checkpoint, scene: Option<&Scene>) -> Result<Inspection
     let state = open_state(checkpoint, &mut converted, scene)?;
     let meta = checkpoint.meta();
     let (kinetic_energy, momentum) = state.energy_and_momentum();
+    let spin = state.spin_energy_and_momentum();
     Ok(Inspection {
         checkpoint: checkpoint.path().to_path_buf(),
         step: meta.step,
@@ -73,6 +78,8 @@ fn describe(checkpoint: &Checkpoint, scene: Option<&Scene>) -> Result<Inspection
         particles: state.particle_count(),
         kinetic_energy,
         momentum,
+        rotational_energy: spin.map(|s| s.0),
+        spin_momentum: spin.map(|s| s.1),
         contacts: state.contacts.len(),
         collisions: state.collisions.to_native(),
         physics_hash: format!("{:016x}", meta.scene_hash),
@@ -91,6 +98,10 @@ impl std::fmt::Display for Inspection {
         writeln!(f, "particles            {}", self.particles)?;
         writeln!(f, "kinetic energy       {:.9e} J  ([{ex:.4e}, {ey:.4e}, {ez:.4e}])", ex + ey + ez)?;
         writeln!(f, "total momentum       [{px:.6e}, {py:.6e}, {pz:.6e}] kg m/s")?;
+        if let (Some(e), Some([lx, ly, lz])) = (self.rotational_energy, self.spin_momentum) {
+            writeln!(f, "rotational energy    {e:.9e} J")?;
+            writeln!(f, "spin momentum        [{lx:.6e}, {ly:.6e}, {lz:.6e}] kg m^2/s")?;
+        }
         writeln!(f, "contacts             {}", self.contacts)?;
         writeln!(f, "collisions so far    {}", self.collisions)?;
         writeln!(f, "scene physics hash   {}", self.physics_hash)?;

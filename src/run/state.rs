@@ -507,6 +507,27 @@ impl ArchivedSimState {
         })
     }
 
+    /// With spin columns (friction): the rotational kinetic energy Σ ½ I ω² [J] and the
+    /// grains' spin angular momentum Σ I ω [kg m²/s], I = (2/5) m R², summed in id order
+    /// from the archived columns; `None` without them.
+    #[must_use]
+    pub fn spin_energy_and_momentum(&self) -> Option<(f64, [f64; 3])> {
+        if self.wx.is_empty() {
+            return None;
+        }
+        let (mut energy, mut momentum) = (0.0, [0.0; 3]);
+        for k in 0..self.x.len() {
+            let r = self.radius[k].to_native();
+            let inertia = 0.4 * r * r / self.inv_mass[k].to_native();
+            let w = [self.wx[k].to_native(), self.wy[k].to_native(), self.wz[k].to_native()];
+            energy += 0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+            for a in 0..3 {
+                momentum[a] += inertia * w[a];
+            }
+        }
+        Some((energy, momentum))
+    }
+
     /// Kinetic energy per direction [J] and total momentum [kg m/s], summed in id order
     /// from the archived columns.
     #[must_use]
