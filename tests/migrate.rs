@@ -61,3 +61,29 @@ fn a_schema_3_run_resumes_to_the_bytes_of_a_fresh_one() {
     }
     assert!(rows(&fresh).lines().count() > 2, "the run should write rows after the checkpoint");
 }
+
+/// A frictional run of schema 5 (riser 9cf63dc kept each contact's tangential
+/// displacement as the pair list's i's, a side its file does not record): it resumes here
+/// with its open contacts unstrained, their onset and the grains' spins as saved, and runs
+/// to its end.
+#[test]
+fn a_schema_5_frictional_run_resumes_with_its_contacts_unstrained() {
+    let dir = scratch_dir("migrate-5");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/schema5_friction_run");
+    let old = dir.join("old");
+    copy_dir(&fixture, &old);
+    let checkpoint = old.join("checkpoints/checkpoint-00000000000000030000.rkyv");
+    assert_eq!(riser_checkpoints::Checkpoint::open(&checkpoint).unwrap().meta().schema_version, 5);
+    let (_, sim) = riser::run::restore(&checkpoint, None, |_| {}).unwrap();
+    let history = sim.history_as_it_stands();
+    assert_eq!(history.active_count(), 9, "the saved contacts are open");
+    for (&pair, _) in history.iter() {
+        assert_eq!(history.strain(pair).shear, [0.0; 3], "{pair:?} restarts unstrained");
+    }
+    let p = sim.particles();
+    assert!(p.wx.iter().chain(&p.wy).chain(&p.wz).any(|&w| w != 0.0), "the spins are kept");
+    let (ok, _, stderr) = riser(&["resume", old.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    let (ok, report, _) = riser(&["inspect", old.to_str().unwrap()]);
+    assert!(ok && report.contains("time                 6.000000000e-3 s"), "{report}");
+}

@@ -45,7 +45,7 @@ fn the_lattice_search_finds_exactly_the_grains_within_reach() {
     let mut rng = riser::sim::rng::Rng::new(7);
     for hexagonal in [false, true] {
         for (counts, spacing, radius) in
-            [([1, 2], 3.0, 1.5), ([2, 2], 2.0, 0.4), ([5, 8], 1.0, 0.5), ([7, 4], 1.3, 1.2)]
+            [([1, 2], 5.0, 1.5), ([2, 2], 2.0, 0.4), ([5, 8], 1.0, 0.5), ([7, 4], 1.3, 1.2)]
         {
             let pitch = if hexagonal { spacing * 3f64.sqrt() / 2.0 } else { spacing };
             let bx = PeriodicBox::new([counts[0] as f64 * spacing * D, 9.0 * D, counts[1] as f64 * pitch * D]);
@@ -55,7 +55,7 @@ fn the_lattice_search_finds_exactly_the_grains_within_reach() {
             for id in 0..400u64 {
                 let y = if id % 2 == 0 { rng.uniform() * 3.0 * D } else { bx.length[1] - rng.uniform() * 3.0 * D };
                 let x = [rng.uniform() * bx.length[0], y, rng.uniform() * bx.length[2]];
-                particles.push(id, x, [0.0; 3], R * (0.3 + 2.0 * rng.uniform()), 1e-9);
+                particles.push(id, x, [0.0; 3], R * (0.3 + rng.uniform()), 1e-9);
             }
             let beyond = 0.2 * D;
             let mut walls = WallList {
@@ -148,6 +148,31 @@ fn a_head_on_impact_on_a_grain_keeps_the_restitution_and_hertz_time_for_its_r_st
             assert!((duration / law.elastic_collision_time(speed, R, mass(R)) - 1.0).abs() > 0.05);
         }
     }
+}
+
+/// The walled axis is not periodic for grains either: in a box 5.05 d thick lined with
+/// grains of 3 d, with a 1.1 d skin (so the upper lining's grains are within the list's
+/// reach of a sphere on the lower one), a sphere pressed onto a lower grain feels that
+/// grain alone, bit for bit as in a box 12 d tall (a minimum image along the walled axis
+/// put the upper grain of the same index on top of the lower one, doubling the force).
+#[test]
+fn a_thin_lined_box_keeps_its_upper_grains_at_the_upper_plane() {
+    let lining = "lattice = \"square\"\nspacing = \"4 d\"\ndiameter = \"3 d\"\n";
+    let skin = "[neighbours]\nskin = \"1.1 d\"\n";
+    let run = |height: f64| {
+        let s = scene([8.0, height, 8.0], lining, 0.9, skin, 1e-8);
+        // On top of grain (0, 0) at (2 d, 0, 2 d), 1% of the touching distance 2 d inside it.
+        let p = one([2.0 * D, 1.98 * D, 2.0 * D], [0.0, -0.01, 0.0]);
+        let mut sim = Simulation::from_particles(s, p).unwrap();
+        for _ in 0..200 {
+            sim.step().unwrap();
+        }
+        let p = sim.particles();
+        [p.x[0], p.y[0], p.z[0], p.vx[0], p.vy[0], p.vz[0]]
+    };
+    let (thin, tall) = (run(5.05), run(12.0));
+    assert!(tall[4] > 0.0, "the grain pushes the sphere back up: {tall:?}");
+    assert_eq!(thin, tall, "the thin box's upper lining reached across the walled axis");
 }
 
 /// How far [m] a sphere starting at rest in the pocket of four touching grains (square
@@ -259,6 +284,15 @@ fn bad_linings_are_refused_by_name() {
         (base("\"y\"", "lattice = \"square\"\nspacing = \"1 d\"\ndiameter = \"5 d\"\n"), "no room"),
         (base("\"x\", \"y\"", good), "a single axis"),
         (base("\"y\"", "lattice = \"square\"\nspacing = \"1 d\"\ndiameter = \"1 d\"\nheight = 2\n"), "height"),
+        // A sphere could meet two images of a grain across the 6 d edge.
+        (
+            base(
+                "\"y\"",
+                "lattice = \"square\"\nspacing = \"6 d\"\ndiameter = \"3.5 d\"\n[neighbours]\nskin = \"1.5 d\"\n",
+            ),
+            "two images of a grain",
+        ),
+        (base("\"y\"", "lattice = \"square\"\nspacing = \"0.0005 d\"\ndiameter = \"0.0005 d\"\n"), "grains per plane"),
     ];
     for (text, expected) in cases {
         let err = Scene::parse(&text).expect_err(&text).to_string();
@@ -272,4 +306,24 @@ fn bad_linings_are_refused_by_name() {
     let sim = Simulation::new(Scene::parse(&text).unwrap()).unwrap();
     let ly = sim.scene().box_size[1];
     assert!(sim.particles().y.iter().all(|&y| y >= R + D && y <= ly - R - D));
+    // A file's particle may overlap a lining grain by 5% of the touching distance, no more:
+    // on top of grain (0, 0) at (0.5 d, 0, 0.5 d), touching at y = d.
+    let dir = common::scratch_dir("lining-file");
+    for (y, accepted) in [(0.96, true), (0.94, false)] {
+        let file = dir.join(format!("one-{y}.csv"));
+        std::fs::write(
+            &file,
+            format!("id,x,y,z,diameter,density\n0,{:e},{:e},{:e},{D:e},2500\n", 0.5 * D, y * D, 0.5 * D),
+        )
+        .unwrap();
+        let text = base("\"y\"", good).replace("count = 1", &format!("from = \"{}\"", file.display()));
+        match Scene::parse(&text) {
+            Ok(_) => assert!(accepted, "y = {y} d overlaps the grain by 6% and was accepted"),
+            Err(e) => {
+                assert!(!accepted, "y = {y} d: {e}");
+                let e = e.to_string();
+                assert!(e.contains("particles.from") && e.contains("particle 0 overlaps grain 0"), "{e}");
+            }
+        }
+    }
 }

@@ -155,15 +155,9 @@ impl GrainLayer {
                 out.push((j * nu as usize + column.rem_euclid(nu) as usize) as u32);
             }
         }
+        // Rows and columns are each at most one period of consecutive indices, so no
+        // grain comes twice; wrapped rows only need the order restored.
         out[start..].sort_unstable();
-        let mut kept = start;
-        for k in start..out.len() {
-            if kept == start || out[k] != out[kept - 1] {
-                out[kept] = out[k];
-                kept += 1;
-            }
-        }
-        out.truncate(kept);
     }
 }
 
@@ -182,17 +176,39 @@ pub fn wall_state(p: &Particles, bx: &PeriodicBox, i: usize, wall: WallIndex) ->
     PairState { normal, overlap: p.radius[i] - distance, normal_speed: sign * velocity }
 }
 
-/// The geometry of particle `i` against a fixed grain of radius `radius` centred at
-/// `centre`: the normal from the particle to the grain (minimum image in the periodic
-/// axes; the grain's centre is on a wall, so the walled axis never wraps), the overlap
+/// The separation from `position` to the centre `centre` of a grain of the lining on the
+/// planes of `walled_axis`: the minimum image along the periodic in-plane axes, the plain
+/// difference along the walled one (it is not periodic: in a thin box the upper plane's
+/// grains must not appear at the lower plane).
+#[inline(always)]
+fn grain_offset(bx: &PeriodicBox, walled_axis: usize, position: [f64; 3], centre: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|a| {
+        let d = centre[a] - position[a];
+        if a == walled_axis {
+            d
+        } else {
+            PeriodicBox::minimum_image(d, bx.length[a], bx.half[a])
+        }
+    })
+}
+
+/// The geometry of particle `i` against the fixed grain `grain` of wall `wall` in
+/// `layer`: the normal from the particle to the grain ([`grain_offset`]), the overlap
 /// and the approach speed. A grain's centre lies on its plane, which no particle centre
 /// reaches, so the separation is never zero.
 #[inline(always)]
 #[must_use]
-pub fn grain_state(p: &Particles, bx: &PeriodicBox, i: usize, centre: [f64; 3], radius: f64) -> PairState {
+pub fn grain_state(
+    p: &Particles,
+    bx: &PeriodicBox,
+    i: usize,
+    layer: &GrainLayer,
+    wall: WallIndex,
+    grain: u32,
+) -> PairState {
     let position = [p.x[i], p.y[i], p.z[i]];
-    let d: [f64; 3] =
-        std::array::from_fn(|a| PeriodicBox::minimum_image(centre[a] - position[a], bx.length[a], bx.half[a]));
+    let d = grain_offset(bx, layer.axis, position, layer.centre(bx, wall, grain));
+    let radius = layer.radius;
     let s = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
     let normal = d.map(|c| c / s);
     let normal_speed = p.vx[i] * normal[0] + p.vy[i] * normal[1] + p.vz[i] * normal[2];
@@ -258,13 +274,8 @@ impl WallList {
                         self.near.clear();
                         layer.near(bx, position, grain_reach, &mut self.near);
                         for &g in &self.near {
-                            let c = layer.centre(bx, wall, g);
-                            let d2: f64 = (0..3)
-                                .map(|a| {
-                                    PeriodicBox::minimum_image(c[a] - position[a], bx.length[a], bx.half[a]).powi(2)
-                                })
-                                .sum();
-                            if d2 < grain_reach * grain_reach {
+                            let d = grain_offset(bx, axis, position, layer.centre(bx, wall, g));
+                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < grain_reach * grain_reach {
                                 self.slot.push(k as u32);
                                 self.wall.push(wall);
                                 self.grain.push(g);
@@ -303,7 +314,7 @@ impl WallList {
     pub fn entry_state(&self, p: &Particles, bx: &PeriodicBox, k: usize) -> (PairState, f64) {
         let (i, wall, grain) = (self.slot[k] as usize, self.wall[k], self.grain[k]);
         match self.lining.filter(|_| grain != PLANE) {
-            Some(layer) => (grain_state(p, bx, i, layer.centre(bx, wall, grain), layer.radius), layer.radius),
+            Some(layer) => (grain_state(p, bx, i, &layer, wall, grain), layer.radius),
             None => (wall_state(p, bx, i, wall), 0.0),
         }
     }

@@ -49,6 +49,13 @@ pub fn capture_speed_formula(scene: &Scene) -> Option<FormulaThreshold> {
 /// dashpot raises it. `None` unless the scene's cohesion is JKR.
 #[must_use]
 pub fn jkr_elastic_capture_speed(scene: &Scene) -> Option<f64> {
+    let law = undamped_jkr(scene)?;
+    Some((2.0 * law.hysteresis_energy(scene.diameter / 4.0) / (scene.particle_mass() / 2.0)).sqrt())
+}
+
+/// The scene's JKR law without its dashpot, when JKR is its cohesion (on a Hertz contact).
+#[must_use]
+pub fn undamped_jkr(scene: &Scene) -> Option<riser_kernels::contact::Jkr> {
     let (
         Some(CohesionSpec::Jkr { surface_energy, separation }),
         NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, .. },
@@ -56,9 +63,7 @@ pub fn jkr_elastic_capture_speed(scene: &Scene) -> Option<f64> {
     else {
         return None;
     };
-    let law =
-        riser_kernels::contact::Jkr::same_material(youngs_modulus, poisson_ratio, surface_energy, 0.0, separation);
-    Some((2.0 * law.hysteresis_energy(scene.diameter / 4.0) / (scene.particle_mass() / 2.0)).sqrt())
+    Some(riser_kernels::contact::Jkr::same_material(youngs_modulus, poisson_ratio, surface_energy, 0.0, separation))
 }
 
 /// Critical u₀ of x'' = 1 - x^{3/2} - α x^{1/4} x', x(0) = 0, x'(0) = u₀.

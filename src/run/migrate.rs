@@ -10,6 +10,11 @@
 //!   changes), as `riser analyze` reads the old fluctuations.csv.
 //! - Schema 4 (before 2026-12-22): no spin columns and no tangential displacement per
 //!   contact; every run before was frictionless, so they are empty and zero.
+//! - Schema 5 (before 2026-12-24): no wall contacts (there were no walls), and each
+//!   contact's tangential displacement stored as its list side i's, a side the file does
+//!   not record (today's is the lower id's): those displacements are zeroed, so a
+//!   frictional run resumes with its contacts unstrained (their spin, velocities and
+//!   rolling displacements as saved); frictionless ones resume exactly.
 
 use super::state::{ContactState, GasSnapshot, SeriesState, SimState, STATE_SCHEMA};
 use crate::analysis::diagnostics::{DiagnosticsState, FluctuationHistogram, ImpactSet};
@@ -125,7 +130,9 @@ impl From<SimStateV5> for SimState {
             wx: s.wx,
             wy: s.wy,
             wz: s.wz,
-            contacts: s.contacts,
+            // Schema 5 kept a tangential displacement as the list's i's, which it did not
+            // record, so the side is unknown: such contacts restart unstrained.
+            contacts: s.contacts.into_iter().map(|c| ContactState { shear: [0.0; 3], ..c }).collect(),
             collisions: s.collisions,
             series: s.series,
             gas: s.gas,

@@ -5,10 +5,10 @@
 
 use super::raw;
 use super::{
-    invalid, CheckpointPolicy, CohesionSpec, DiagnosticsSpec, FluidLimits, GasSpec, NormalLawSpec, Number, Scene,
-    SceneError, TimeStepRule, DEFAULT_AVERAGE_FROM, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME, DEFAULT_FLUID_DT,
-    DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL, SCENE_FORMAT,
-    STANDARD_GRAVITY,
+    invalid, CheckpointPolicy, CohesionSpec, DiagnosticsSpec, FluidLimits, GasSpec, InitialParticles, NormalLawSpec,
+    Number, Scene, SceneError, TimeStepRule, DEFAULT_AVERAGE_FROM, DEFAULT_BIN_DIAMETERS, DEFAULT_BOND_TIME,
+    DEFAULT_FLUID_DT, DEFAULT_PRESSURE_MAX_ITERATIONS, DEFAULT_SKIN_DIAMETERS, DEFAULT_V_B_CRIT, FLUID_CFL,
+    MAX_IMPORT_OVERLAP, SCENE_FORMAT, STANDARD_GRAVITY,
 };
 use riser_kernels::contact::{Friction, Separation, VanDerWaals};
 
@@ -288,7 +288,15 @@ fn wall_grains(g: &raw::WallGrains, scene: &Scene) -> Result<riser_kernels::wall
         }
         counts[k] = n as usize;
     }
-    let largest = scene.sizes.as_ref().map_or(d, |s| s.diameters.iter().fold(0.0, |a: f64, &x| a.max(x)));
+    let grains = counts[0] as f64 * counts[1] as f64;
+    if grains > MAX_GRAINS_PER_PLANE {
+        return Err(invalid(
+            "walls.grains.spacing",
+            &g.spacing,
+            format!("gives {grains:e} grains per plane; at most {MAX_GRAINS_PER_PLANE:e}: give a larger spacing"),
+        ));
+    }
+    let largest = scene.diameter_range().1;
     if !(scene.box_size[axis] > diameter + 2.0 * largest) {
         return Err(invalid(
             "walls.grains.diameter",
@@ -300,8 +308,80 @@ fn wall_grains(g: &raw::WallGrains, scene: &Scene) -> Result<riser_kernels::wall
             ),
         ));
     }
+    // A contact is keyed by its grain's index, so a sphere must meet at most one image of
+    // each grain: the in-plane edges must exceed twice the farthest a grain can be listed.
+    let law = riser_kernels::contact::Law::new(scene.normal_law, scene.restitution, scene.cohesion);
+    let grain_reach = 0.5 * largest + law.beyond_contact(0.5 * largest) + scene.skin + 0.5 * diameter;
+    if let Some(k) = (0..2).find(|&k| !(scene.box_size[plane[k]] > 2.0 * grain_reach)) {
+        return Err(invalid(
+            "walls.grains.diameter",
+            &g.diameter,
+            format!(
+                "is too large for the box: edge {} ({:e} m) must exceed twice the particle radius plus the grain \
+                 radius, the skin and the cohesion's reach ({:e} m), or a sphere would meet two images of a grain",
+                names[plane[k]],
+                scene.box_size[plane[k]],
+                2.0 * grain_reach
+            ),
+        ));
+    }
     let spacing = [0, 1].map(|k| scene.box_size[plane[k]] / counts[k] as f64);
-    Ok(riser_kernels::wall::GrainLayer { axis, radius: 0.5 * diameter, counts, spacing, hexagonal })
+    let layer = riser_kernels::wall::GrainLayer { axis, radius: 0.5 * diameter, counts, spacing, hexagonal };
+    if let Some(initial) = &scene.initial {
+        file_particles_clear_the_lining(initial, scene, &layer)?;
+    }
+    Ok(layer)
+}
+
+/// Grains per plane of a `[walls.grains]` lining, at most: the rebuild lists them by a
+/// u32 index (`riser_kernels::wall::PLANE` is the plane's own).
+const MAX_GRAINS_PER_PLANE: f64 = 1e8;
+
+/// `particles.from` against the lining: a particle may overlap a grain by at most the
+/// pairs' allowance (5% of the touching distance), as it may another particle.
+fn file_particles_clear_the_lining(
+    initial: &InitialParticles,
+    scene: &Scene,
+    layer: &riser_kernels::wall::GrainLayer,
+) -> Result<(), SceneError> {
+    let bx = riser_kernels::PeriodicBox::new(scene.box_size);
+    let mut near = Vec::new();
+    for (id, &position) in initial.position.iter().enumerate() {
+        let r = 0.5 * scene.sizes.as_ref().map_or(scene.diameter, |s| s.diameters[id]);
+        let touching = r + layer.radius;
+        for upper in [false, true] {
+            let wall = (layer.axis as u8) << 1 | u8::from(upper);
+            near.clear();
+            layer.near(&bx, position, touching, &mut near);
+            for &grain in &near {
+                let centre = layer.centre(&bx, wall, grain);
+                let d: [f64; 3] = std::array::from_fn(|a| {
+                    let d = centre[a] - position[a];
+                    if a == layer.axis {
+                        d
+                    } else {
+                        riser_kernels::PeriodicBox::minimum_image(d, bx.length[a], bx.half[a])
+                    }
+                });
+                let overlap = touching - (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if overlap > MAX_IMPORT_OVERLAP * touching {
+                    return Err(invalid(
+                        "particles.from",
+                        format!(
+                            "(particle {id} overlaps grain {grain} of the {} lining by {overlap:e} m)",
+                            riser_kernels::wall::wall_name(wall)
+                        ),
+                        format!(
+                            "overlaps with the lining's grains must stay within {} of the touching distance ({:e} m)",
+                            MAX_IMPORT_OVERLAP,
+                            MAX_IMPORT_OVERLAP * touching
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The particles and the box they fill.

@@ -226,7 +226,9 @@ impl std::fmt::Display for SimError {
                 match r.rate {
                     Some(rate) => write!(
                         f,
-                        "(overlap {} of the touching distance, approach speed {:.3e} m/s) is not resolved by the time                          step: dt (omega + gamma) = {rate:.3}, above the bound {}. time.dt = {dt:e} s is too                          large for this contact: {}",
+                        "(overlap {} of the touching distance, approach speed {:.3e} m/s) is not resolved by the time \
+                         step: dt (omega + gamma) = {rate:.3}, above the bound {}. time.dt = {dt:e} s is too \
+                         large for this contact: {}",
                         percent(r.ratio),
                         r.normal_speed,
                         r.bound,
@@ -234,7 +236,9 @@ impl std::fmt::Display for SimError {
                     ),
                     None => write!(
                         f,
-                        "overlaps it by {} of the touching distance (approach speed {:.3e} m/s), more than the {} bound:                          time.dt = {dt:e} s is too coarse for this stiffness and speed, or the particle was driven                          through the wall: {}",
+                        "overlaps it by {} of the touching distance (approach speed {:.3e} m/s), more than the {} bound: \
+                         time.dt = {dt:e} s is too coarse for this stiffness and speed, or the particle was driven \
+                         through the wall: {}",
                         percent(r.ratio),
                         r.normal_speed,
                         percent(r.bound),

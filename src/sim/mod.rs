@@ -258,7 +258,7 @@ impl Simulation {
         // With walls, centres are drawn in the box less a largest radius at each wall,
         // so no particle starts against one (periodic in the inset box is stricter than
         // the walled box needs, and leaves a scene without walls' draws as they were).
-        let largest = scene.sizes.as_ref().map_or(scene.diameter, |s| s.diameters.iter().fold(0.0, |a, &d| a.max(d)));
+        let largest = scene.diameter_range().1;
         let inset = 0.5 * largest + scene.lining.map_or(0.0, |l| l.radius);
         let placement_box =
             std::array::from_fn(|a| scene.box_size[a] - if scene.walled[a] { 2.0 * inset } else { 0.0 });

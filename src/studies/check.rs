@@ -539,25 +539,19 @@ impl std::fmt::Display for Derived {
 
 /// JKR's numbers for two grains of the reference size, when that is the cohesion.
 fn jkr_numbers(scene: &Scene) -> Option<JkrNumbers> {
-    use riser_kernels::contact::{Jkr, NormalLaw, Separation};
-    let (CohesionSpec::Jkr { surface_energy, separation }, NormalLawSpec::Hertz { youngs_modulus, poisson_ratio, .. }) =
-        (scene.cohesion?, scene.normal_law)
-    else {
-        return None;
-    };
-    let law = Jkr::same_material(youngs_modulus, poisson_ratio, surface_energy, 0.0, separation);
+    use riser_kernels::contact::{NormalLaw, Separation};
+    let law = crate::analysis::formulas::undamped_jkr(scene)?;
     let (r_eff, m_eff) = (scene.diameter / 4.0, scene.particle_mass() / 2.0);
-    let loss = law.hysteresis_energy(r_eff);
     Some(JkrNumbers {
-        surface_energy,
-        separation: match separation {
+        surface_energy: 0.5 * law.work,
+        separation: match law.separation {
             Separation::NeckEnd => "neck_end",
             Separation::PullOff => "pull_off",
         },
         neck_length: -law.neck_edge(r_eff),
         let_go_force: law.let_go_jump(0.0, r_eff, m_eff),
-        hysteresis_energy: loss,
-        elastic_capture_speed: (2.0 * loss / m_eff).sqrt(),
+        hysteresis_energy: law.hysteresis_energy(r_eff),
+        elastic_capture_speed: crate::analysis::formulas::jkr_elastic_capture_speed(scene)?,
     })
 }
 
