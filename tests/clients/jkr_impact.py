@@ -11,39 +11,17 @@ minus the diameter at the end].
 import json
 import sys
 
-from oblique_impact import lammps_instance
+from oblique_impact import two_spheres
 
 
 def impact(spec, vn):
-    d, rho = spec["diameter"], spec["density"]
-    length = 8.0 * d
-    r = 0.5 * d
-    gap = spec["gap"]
-    c = 0.5 * length
-    lmp = lammps_instance()
-    for line in [
-        "units si",
-        "atom_style sphere",
-        "boundary p p p",
-        "comm_modify vel yes",
-        f"region box block 0 {length!r} 0 {length!r} 0 {length!r}",
-        "create_box 1 box",
-        f"create_atoms 1 single {c - r - 0.5 * gap!r} {c!r} {c!r}",
-        f"create_atoms 1 single {c + r + 0.5 * gap!r} {c!r} {c!r}",
-        f"set type 1 diameter {d!r}",
-        f"set type 1 density {rho!r}",
-        "velocity all set 0 0 0",
-        f"set atom 1 vx {0.5 * vn!r}",
-        f"set atom 2 vx {-0.5 * vn!r}",
-        "pair_style granular",
-        f"pair_coeff * * jkr {spec['youngs_modulus']!r} 0.0 {spec['poisson_ratio']!r} {spec['surface_energy']!r} "
+    lmp = two_spheres(
+        spec,
+        [[0.5 * vn, 0.0, 0.0], [-0.5 * vn, 0.0, 0.0]],
+        f"jkr {spec['youngs_modulus']!r} 0.0 {spec['poisson_ratio']!r} {spec['surface_energy']!r} "
         "tangential linear_nohistory 0.0 0.0 damping viscoelastic",
-        f"neighbor {0.2 * d!r} bin",
-        "fix 1 all nve/sphere",
-        f"timestep {spec['dt']!r}",
-        f"run {spec['steps']}",
-    ]:
-        lmp.command(line)
+    )
+    d = spec["diameter"]
     ids = lmp.numpy.extract_atom("id")
     x = lmp.numpy.extract_atom("x")
     v = lmp.numpy.extract_atom("v")

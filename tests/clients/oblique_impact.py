@@ -25,16 +25,17 @@ def lammps_instance():
     return lammps(cmdargs=["-log", "none", "-screen", "none"])
 
 
-def impact(spec, vn, vt, wz1, wz2):
+def two_spheres(spec, velocities, pair_coeff):
+    """A LAMMPS instance with the spec's two spheres, `gap` apart along x in a periodic
+    8 d box, at `velocities` [[vx, vy, wz] of sphere 1, of sphere 2], under `pair_style
+    granular` with `pair_coeff`, run for the spec's steps by `fix nve/sphere`."""
     d, rho = spec["diameter"], spec["density"]
     length = 8.0 * d
     r = 0.5 * d
     gap = spec["gap"]
     c = 0.5 * length
-    roll = spec.get("rolling")
-    rolling = "" if roll is None else f" rolling sds {roll[0]!r} {roll[1]!r} {roll[2]!r}"
     lmp = lammps_instance()
-    for line in [
+    lines = [
         "units si",
         "atom_style sphere",
         "boundary p p p",
@@ -45,20 +46,32 @@ def impact(spec, vn, vt, wz1, wz2):
         f"create_atoms 1 single {c + r + 0.5 * gap!r} {c!r} {c!r}",
         f"set type 1 diameter {d!r}",
         f"set type 1 density {rho!r}",
-        f"velocity all set 0 0 0",
-        f"set atom 1 vx {0.5 * vn!r} vy {0.5 * vt!r}",
-        f"set atom 2 vx {-0.5 * vn!r} vy {-0.5 * vt!r}",
-        f"set atom 1 omega 0 0 {wz1!r}",
-        f"set atom 2 omega 0 0 {wz2!r}",
+        "velocity all set 0 0 0",
+    ]
+    for atom, (vx, vy, wz) in enumerate(velocities, start=1):
+        lines += [f"set atom {atom} vx {vx!r} vy {vy!r}", f"set atom {atom} omega 0 0 {wz!r}"]
+    lines += [
         "pair_style granular",
-        f"pair_coeff * * hertz/material {spec['youngs_modulus']!r} 0.0 {spec['poisson_ratio']!r} "
-        f"tangential mindlin NULL 0.0 {spec['mu']!r} damping viscoelastic{rolling}",
+        f"pair_coeff * * {pair_coeff}",
         f"neighbor {0.2 * d!r} bin",
         "fix 1 all nve/sphere",
         f"timestep {spec['dt']!r}",
         f"run {spec['steps']}",
-    ]:
+    ]
+    for line in lines:
         lmp.command(line)
+    return lmp
+
+
+def impact(spec, vn, vt, wz1, wz2):
+    roll = spec.get("rolling")
+    rolling = "" if roll is None else f" rolling sds {roll[0]!r} {roll[1]!r} {roll[2]!r}"
+    lmp = two_spheres(
+        spec,
+        [[0.5 * vn, 0.5 * vt, wz1], [-0.5 * vn, -0.5 * vt, wz2]],
+        f"hertz/material {spec['youngs_modulus']!r} 0.0 {spec['poisson_ratio']!r} "
+        f"tangential mindlin NULL 0.0 {spec['mu']!r} damping viscoelastic{rolling}",
+    )
     ids = lmp.numpy.extract_atom("id")
     v = lmp.numpy.extract_atom("v")
     w = lmp.numpy.extract_atom("omega")
