@@ -6,7 +6,7 @@
 mod common;
 
 use common::{riser, scratch_dir};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
@@ -37,14 +37,20 @@ fn rows(run: &Path) -> String {
         .join("\n")
 }
 
+/// The committed run directory `tests/fixtures/NAME` copied into `dir/old`, and its
+/// checkpoint at `step`, checked to be of state schema `schema`.
+fn fixture_run(dir: &Path, name: &str, step: u64, schema: u32) -> (PathBuf, PathBuf) {
+    let old = dir.join("old");
+    copy_dir(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name), &old);
+    let checkpoint = old.join(format!("checkpoints/checkpoint-{step:020}.rkyv"));
+    assert_eq!(riser_checkpoints::Checkpoint::open(&checkpoint).unwrap().meta().schema_version, schema);
+    (old, checkpoint)
+}
+
 #[test]
 fn a_schema_3_run_resumes_to_the_bytes_of_a_fresh_one() {
     let dir = scratch_dir("migrate");
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/schema3_run");
-    let old = dir.join("old");
-    copy_dir(&fixture, &old);
-    let checkpoint = old.join("checkpoints/checkpoint-00000000000000020000.rkyv");
-    assert_eq!(riser_checkpoints::Checkpoint::open(&checkpoint).unwrap().meta().schema_version, 3);
+    let (old, checkpoint) = fixture_run(&dir, "schema3_run", 20_000, 3);
 
     let (ok, stdout, stderr) = riser(&["inspect", checkpoint.to_str().unwrap()]);
     assert!(ok && stdout.contains("step                 20000"), "{stdout}\n{stderr}");
@@ -69,11 +75,7 @@ fn a_schema_3_run_resumes_to_the_bytes_of_a_fresh_one() {
 #[test]
 fn a_schema_5_frictional_run_resumes_with_its_contacts_unstrained() {
     let dir = scratch_dir("migrate-5");
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/schema5_friction_run");
-    let old = dir.join("old");
-    copy_dir(&fixture, &old);
-    let checkpoint = old.join("checkpoints/checkpoint-00000000000000030000.rkyv");
-    assert_eq!(riser_checkpoints::Checkpoint::open(&checkpoint).unwrap().meta().schema_version, 5);
+    let (old, checkpoint) = fixture_run(&dir, "schema5_friction_run", 30_000, 5);
     let (_, sim) = riser::run::restore(&checkpoint, None, |_| {}).unwrap();
     let history = sim.history_as_it_stands();
     assert_eq!(history.active_count(), 9, "the saved contacts are open");
