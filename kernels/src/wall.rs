@@ -181,7 +181,8 @@ pub fn wall_state(p: &Particles, bx: &PeriodicBox, i: usize, wall: WallIndex) ->
 /// difference along the walled one (it is not periodic: in a thin box the upper plane's
 /// grains must not appear at the lower plane).
 #[inline(always)]
-fn grain_offset(bx: &PeriodicBox, walled_axis: usize, position: [f64; 3], centre: [f64; 3]) -> [f64; 3] {
+#[must_use]
+pub fn grain_offset(bx: &PeriodicBox, walled_axis: usize, position: [f64; 3], centre: [f64; 3]) -> [f64; 3] {
     std::array::from_fn(|a| {
         let d = centre[a] - position[a];
         if a == walled_axis {

@@ -354,15 +354,7 @@ fn file_particles_clear_the_lining(
             near.clear();
             layer.near(&bx, position, touching, &mut near);
             for &grain in &near {
-                let centre = layer.centre(&bx, wall, grain);
-                let d: [f64; 3] = std::array::from_fn(|a| {
-                    let d = centre[a] - position[a];
-                    if a == layer.axis {
-                        d
-                    } else {
-                        riser_kernels::PeriodicBox::minimum_image(d, bx.length[a], bx.half[a])
-                    }
-                });
+                let d = riser_kernels::wall::grain_offset(&bx, layer.axis, position, layer.centre(&bx, wall, grain));
                 let overlap = touching - (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                 if overlap > MAX_IMPORT_OVERLAP * touching {
                     return Err(invalid(
