@@ -288,12 +288,8 @@ pub(crate) fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential, O: Partner>(
     let touching = state.overlap > edge;
     // A jump law also acts on a pair about to touch (or let go) within this kick's
     // interval, and an attraction across a gap on every pair within its range.
-    let near = ContactLaw::<N, C>::JUMPS
-        && if N::ADHESIVE {
-            state.overlap > edge - half_dt * state.normal_speed.abs()
-        } else {
-            state.overlap > -half_dt * state.normal_speed.abs()
-        };
+    // (Without a neck the edge is 0, and 0 - x is -x exactly.)
+    let near = ContactLaw::<N, C>::JUMPS && state.overlap > edge - half_dt * state.normal_speed.abs();
     let attracted = C::ACROSS_GAP && state.overlap > -law.cohesion.range();
     let mut bits = 0;
     if touching || near || attracted {
