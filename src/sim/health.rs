@@ -32,6 +32,8 @@ pub enum SimError {
     Gas(GasError),
     /// A saved state that does not fit the scene.
     BadState(String),
+    /// Another rank of a distributed run stopped; its reason.
+    OnRank { rank: usize, reason: String },
 }
 
 /// Where and when a run stopped, and the step it was taking.
@@ -249,6 +251,7 @@ impl std::fmt::Display for SimError {
             Self::BadIds => write!(f, "particle ids must be 0..N, each once"),
             Self::Gas(e) => write!(f, "{e}"),
             Self::BadState(e) => write!(f, "{e}"),
+            Self::OnRank { rank, reason } => write!(f, "rank {rank} stopped: {reason}"),
         }
     }
 }

@@ -9,11 +9,13 @@
 //!    reduces). A failed check returns before the state is advanced further;
 //! 5. gather each particle's force from its pairs, kick, drift, wrap into the box.
 
+pub mod comm;
 pub mod gas;
 pub mod health;
 pub mod history;
 pub mod init;
 pub mod multirate;
+pub mod ranks;
 pub mod rng;
 
 use crate::scene::Scene;
@@ -725,6 +727,64 @@ impl Simulation {
     #[must_use]
     pub fn neighbour_list(&self) -> &NeighbourList {
         &self.neighbours
+    }
+
+    /// How far apart two listed particles can be [m]: the neighbour-list cutoff, or the
+    /// largest pair's own reach with several sizes. A rank of a distributed run holds as
+    /// ghosts every particle this near its slab.
+    pub(crate) fn pair_reach(&self) -> f64 {
+        match self.list_cutoff {
+            Cutoff::Uniform(c) => c,
+            Cutoff::PerPair { beyond_contact } => {
+                let largest = self.particles.radius.iter().fold(0.0f64, |a, &r| a.max(r));
+                (2.0 * largest + beyond_contact).max(self.cutoff)
+            }
+        }
+    }
+
+    /// Keeps only `local` (a rank's own particles and its ghosts, ids below the full
+    /// system's count) with `history` (contacts between local particles only, since a
+    /// rebuild looks each one up by its ids): the state of one rank of a distributed run.
+    /// The neighbour list is rebuilt before the next step.
+    pub(crate) fn keep_local(&mut self, mut local: Particles, history: ContactHistory) {
+        if self.friction.is_active() {
+            local.enable_spin();
+        }
+        self.particles = local;
+        self.history = history;
+        self.needs_rebuild = true;
+        self.slot_map_valid = false;
+    }
+
+    /// A rank's particle columns, for writing its ghosts' states from their owners.
+    pub(crate) fn particles_mut(&mut self) -> &mut Particles {
+        &mut self.particles
+    }
+
+    /// Rebuilds the neighbour list now (a rank of a distributed run, after migration).
+    pub(crate) fn rebuild_now(&mut self) {
+        self.rebuild();
+        self.timers.rebuilds += 1;
+    }
+
+    /// Whether the last step moved a particle beyond the rebuild trigger; cleared.
+    pub(crate) fn take_rebuild_request(&mut self) -> bool {
+        std::mem::replace(&mut self.needs_rebuild, false)
+    }
+
+    /// Puts in place a state gathered from the ranks of a distributed run (particles in
+    /// id order), so that outputs read it as they read a single process's. The
+    /// neighbour list is left empty: this simulation is never stepped.
+    pub(crate) fn show_gathered(&mut self, particles: Particles, history: ContactHistory) {
+        self.particles = particles;
+        self.history = history;
+        self.slot_map_valid = false;
+    }
+
+    /// Sets the clock and last step's events of a gathered state (every step, cheaply).
+    pub(crate) fn show_step(&mut self, clock: Clock, events: &StepEvents) {
+        self.clock = clock;
+        self.events.clone_from(events);
     }
 
     /// Heap bytes held by the state and its scratch.

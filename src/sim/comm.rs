@@ -1,0 +1,275 @@
+//! The messages between the ranks of a distributed run, as words (`u64`; floats by their
+//! bits, so nothing is rounded on the way). One exchange primitive carries every
+//! pattern the ranks need; a communicator may serve the others with its own collectives.
+//!
+//! Two communicators: [`Threads`], ranks as threads of one process (what the tests of
+//! the decomposition use, with no MPI installed), and, with the cargo feature `mpi`,
+//! `Mpi` over an MPI world (`mpirun -np N riser run SCENE`).
+
+use std::sync::{Arc, Barrier, Mutex};
+
+/// A group of ranks that exchange words. Every rank calls each method in the same
+/// order (they are collective).
+pub trait Comm {
+    /// This rank, 0..size.
+    fn rank(&self) -> usize;
+    /// The number of ranks.
+    fn size(&self) -> usize;
+    /// Sends `outgoing[r]` to rank r (one list per rank, this one's included) and
+    /// returns what each rank sent here, by rank.
+    fn exchange(&self, outgoing: Vec<Vec<u64>>) -> Vec<Vec<u64>>;
+
+    /// The bitwise OR of every rank's `word`.
+    fn or(&self, word: u64) -> u64 {
+        self.exchange(vec![vec![word]; self.size()]).iter().fold(0, |acc, w| acc | w[0])
+    }
+
+    /// Every rank's `words`, by rank, on every rank.
+    fn all_gather(&self, words: Vec<u64>) -> Vec<Vec<u64>> {
+        self.exchange(vec![words; self.size()])
+    }
+
+    /// Every rank's `words`, by rank, on rank 0 (empty elsewhere).
+    fn gather(&self, words: Vec<u64>) -> Vec<Vec<u64>> {
+        let mut outgoing = vec![Vec::new(); self.size()];
+        outgoing[0] = words;
+        let received = self.exchange(outgoing);
+        if self.rank() == 0 {
+            received
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// Rank 0's `words` on every rank (the others' argument is ignored).
+    fn broadcast(&self, words: Vec<u64>) -> Vec<u64> {
+        let outgoing = if self.rank() == 0 { vec![words; self.size()] } else { vec![Vec::new(); self.size()] };
+        self.exchange(outgoing).swap_remove(0)
+    }
+}
+
+/// Text as words (its length first), for messages such as a stop's reason or a path.
+#[must_use]
+pub fn text_words(text: &str) -> Vec<u64> {
+    let bytes = text.as_bytes();
+    let mut words = vec![bytes.len() as u64];
+    words.extend(bytes.chunks(8).map(|c| {
+        let mut b = [0u8; 8];
+        b[..c.len()].copy_from_slice(c);
+        u64::from_le_bytes(b)
+    }));
+    words
+}
+
+/// The text of [`text_words`].
+#[must_use]
+pub fn words_text(words: &[u64]) -> String {
+    let Some((&len, rest)) = words.split_first() else { return String::new() };
+    let bytes: Vec<u8> = rest.iter().flat_map(|w| w.to_le_bytes()).take(len as usize).collect();
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+/// Ranks as threads of one process: each holds one of these, made by [`Threads::group`].
+#[derive(Debug)]
+pub struct Threads {
+    rank: usize,
+    size: usize,
+    shared: Arc<Mailboxes>,
+}
+
+#[derive(Debug)]
+struct Mailboxes {
+    /// `boxes[from][to]`.
+    boxes: Mutex<Vec<Vec<Vec<u64>>>>,
+    barrier: Barrier,
+}
+
+impl Threads {
+    /// One communicator per rank, for `size` ranks.
+    #[must_use]
+    pub fn group(size: usize) -> Vec<Self> {
+        let shared =
+            Arc::new(Mailboxes { boxes: Mutex::new(vec![vec![Vec::new(); size]; size]), barrier: Barrier::new(size) });
+        (0..size).map(|rank| Self { rank, size, shared: Arc::clone(&shared) }).collect()
+    }
+}
+
+impl Comm for Threads {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+
+    fn size(&self) -> usize {
+        self.size
+    }
+
+    fn exchange(&self, outgoing: Vec<Vec<u64>>) -> Vec<Vec<u64>> {
+        assert_eq!(outgoing.len(), self.size(), "one list per rank");
+        self.shared.boxes.lock().expect("no rank panicked")[self.rank] = outgoing;
+        self.shared.barrier.wait();
+        let received = {
+            let mut boxes = self.shared.boxes.lock().expect("no rank panicked");
+            boxes.iter_mut().map(|from| std::mem::take(&mut from[self.rank])).collect()
+        };
+        // Nobody writes the next round before everyone has read this one.
+        self.shared.barrier.wait();
+        received
+    }
+}
+
+#[cfg(feature = "mpi")]
+pub use over_mpi::Mpi;
+
+#[cfg(feature = "mpi")]
+mod over_mpi {
+    use super::Comm;
+    use mpi::collective::SystemOperation;
+    use mpi::datatype::{Partition, PartitionMut};
+    use mpi::topology::SimpleCommunicator;
+    use mpi::traits::*;
+    use mpi::Count;
+
+    /// The ranks of an MPI world.
+    pub struct Mpi {
+        world: SimpleCommunicator,
+    }
+
+    impl Mpi {
+        /// The world of an initialised MPI universe.
+        #[must_use]
+        pub fn new(world: SimpleCommunicator) -> Self {
+            Self { world }
+        }
+    }
+
+    fn offsets(counts: &[Count]) -> Vec<Count> {
+        counts
+            .iter()
+            .scan(0, |acc, &c| {
+                let at = *acc;
+                *acc += c;
+                Some(at)
+            })
+            .collect()
+    }
+
+    fn split(flat: &[u64], counts: &[Count]) -> Vec<Vec<u64>> {
+        let mut at = 0;
+        counts
+            .iter()
+            .map(|&c| {
+                let part = flat[at..at + c as usize].to_vec();
+                at += c as usize;
+                part
+            })
+            .collect()
+    }
+
+    impl Comm for Mpi {
+        fn rank(&self) -> usize {
+            self.world.rank() as usize
+        }
+
+        fn size(&self) -> usize {
+            self.world.size() as usize
+        }
+
+        fn exchange(&self, outgoing: Vec<Vec<u64>>) -> Vec<Vec<u64>> {
+            let send_counts: Vec<Count> = outgoing.iter().map(|o| o.len() as Count).collect();
+            let mut receive_counts = vec![0 as Count; self.size()];
+            self.world.all_to_all_into(&send_counts[..], &mut receive_counts[..]);
+            let flat: Vec<u64> = outgoing.concat();
+            let send_offsets = offsets(&send_counts);
+            let receive_offsets = offsets(&receive_counts);
+            let mut received = vec![0u64; receive_counts.iter().map(|&c| c as usize).sum()];
+            {
+                let send = Partition::new(&flat[..], &send_counts[..], &send_offsets[..]);
+                let mut receive = PartitionMut::new(&mut received[..], &receive_counts[..], &receive_offsets[..]);
+                self.world.all_to_all_varcount_into(&send, &mut receive);
+            }
+            split(&received, &receive_counts)
+        }
+
+        fn or(&self, word: u64) -> u64 {
+            let mut all = 0u64;
+            self.world.all_reduce_into(&word, &mut all, SystemOperation::bitwise_or());
+            all
+        }
+
+        fn all_gather(&self, words: Vec<u64>) -> Vec<Vec<u64>> {
+            let count = words.len() as Count;
+            let mut counts = vec![0 as Count; self.size()];
+            self.world.all_gather_into(&count, &mut counts[..]);
+            let at = offsets(&counts);
+            let mut flat = vec![0u64; counts.iter().map(|&c| c as usize).sum()];
+            {
+                let mut receive = PartitionMut::new(&mut flat[..], &counts[..], &at[..]);
+                self.world.all_gather_varcount_into(&words[..], &mut receive);
+            }
+            split(&flat, &counts)
+        }
+
+        fn gather(&self, words: Vec<u64>) -> Vec<Vec<u64>> {
+            let root = self.world.process_at_rank(0);
+            let count = words.len() as Count;
+            if self.rank() == 0 {
+                let mut counts = vec![0 as Count; self.size()];
+                root.gather_into_root(&count, &mut counts[..]);
+                let at = offsets(&counts);
+                let mut flat = vec![0u64; counts.iter().map(|&c| c as usize).sum()];
+                {
+                    let mut receive = PartitionMut::new(&mut flat[..], &counts[..], &at[..]);
+                    root.gather_varcount_into_root(&words[..], &mut receive);
+                }
+                split(&flat, &counts)
+            } else {
+                root.gather_into(&count);
+                root.gather_varcount_into(&words[..]);
+                Vec::new()
+            }
+        }
+
+        fn broadcast(&self, words: Vec<u64>) -> Vec<u64> {
+            let root = self.world.process_at_rank(0);
+            let mut count = words.len() as u64;
+            root.broadcast_into(&mut count);
+            let mut buffer = if self.rank() == 0 { words } else { vec![0u64; count as usize] };
+            root.broadcast_into(&mut buffer[..]);
+            buffer
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each pattern delivers what was sent, from and to the right ranks.
+    #[test]
+    fn threads_deliver_by_rank() {
+        let results: Vec<_> = std::thread::scope(|s| {
+            let handles: Vec<_> = Threads::group(3)
+                .into_iter()
+                .map(|c| {
+                    s.spawn(move || {
+                        let r = c.rank() as u64;
+                        let got = c.exchange((0..3).map(|to| vec![10 * r + to]).collect());
+                        let or = c.or(1 << r);
+                        let all = c.all_gather(vec![r; r as usize]);
+                        let root = c.gather(vec![r + 100]);
+                        let text = words_text(&c.broadcast(text_words(if r == 0 { "from rank zero" } else { "" })));
+                        (got, or, all, root, text)
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        for (r, (got, or, all, root, text)) in results.into_iter().enumerate() {
+            assert_eq!(got, (0..3).map(|from| vec![10 * from + r as u64]).collect::<Vec<_>>());
+            assert_eq!(or, 0b111);
+            assert_eq!(all, vec![vec![], vec![1], vec![2, 2]]);
+            assert_eq!(root, if r == 0 { vec![vec![100], vec![101], vec![102]] } else { vec![] });
+            assert_eq!(text, "from rank zero");
+        }
+    }
+}

@@ -1,0 +1,533 @@
+//! One rank of a distributed run: domain decomposition of the periodic box into slabs
+//! along y (the tall axis of the paper's W x 4W x W box), bitwise equal to one process.
+//!
+//! Each rank owns the particles whose centre lies in its slab and holds, as ghosts,
+//! every particle within the pair reach (cutoff + skin) of the slab. It steps the same
+//! `Simulation` a single process does, over its owned particles and ghosts; after each
+//! step the owners send their ghosts' new states, so every pair with an owned particle
+//! sees the same two states, and each owned particle's force is the same sum, in
+//! partner-id order, as in one process. Ghost forces are discarded.
+//!
+//! When any rank's particle has moved more than skin/2 since the last rebuild, all
+//! ranks rebuild together: the contacts are shared, particles migrate to the slab that
+//! now holds them, and the ghosts are chosen anew. Rebuild moments never change the
+//! trajectory (the single process's own invariant, `tests/determinism.rs`), so
+//! rebuilding for another rank's particle costs time, not bits.
+//!
+//! A contact, and each event of it, is reported by the rank owning the pair's lower id
+//! (its canonical rank), so gathered histories and event lists hold each contact once.
+
+use super::comm::{text_words, words_text, Comm};
+use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
+use super::{Clock, SimError, Simulation};
+use crate::scene::Scene;
+use riser_kernels::Particles;
+
+/// The decomposed axis.
+pub const AXIS: usize = 1;
+
+/// Bits of the word the ranks OR together after every step.
+const REBUILD: u64 = 1;
+const STOPPED: u64 = 2;
+const INTERRUPTED: u64 = 4;
+const EVENTS: u64 = 8;
+
+/// Why a scene cannot run decomposed yet, naming the section, or `None` when it can.
+#[must_use]
+pub fn unsupported(scene: &Scene) -> Option<String> {
+    if scene.gas.is_some() {
+        return Some(
+            "a scene with [gas] does not run over several ranks yet (the gas fields are not decomposed): \
+             run it in one process (`riser run SCENE`, threads with --threads)"
+                .into(),
+        );
+    }
+    if scene.multirate {
+        return Some(
+            "time.multirate does not run over several ranks yet: set time.multirate = false, or run in one process"
+                .into(),
+        );
+    }
+    None
+}
+
+/// One rank's share of a distributed run.
+pub struct Rank {
+    comm: Box<dyn Comm>,
+    /// Owned particles and ghosts.
+    sim: Simulation,
+    /// Particles in the whole system (ids 0..count).
+    count: usize,
+    box_length: f64,
+    /// Ghosts are the particles within this distance of a slab [m].
+    ghost_width: f64,
+    /// By id: whether this rank owns the particle.
+    owned: Vec<bool>,
+    /// Ids this rank sends to each rank after every step, and ids it receives.
+    send_ids: Vec<Vec<u64>>,
+    receive_ids: Vec<Vec<u64>>,
+    send_slots: Vec<Vec<u32>>,
+    receive_slots: Vec<Vec<u32>>,
+    /// Contact onsets counted by this rank as canonical rank (plus, on rank 0, those
+    /// of the state the run started from).
+    collisions: u64,
+    /// On rank 0, the whole system's events of the last step, in key order.
+    events: StepEvents,
+    interrupted: bool,
+    /// Whole-system rebuilds (each one a migration).
+    pub rebuilds: u64,
+    /// Words sent to other ranks by ghost updates and by migrations, since the start.
+    pub words_sent: [u64; 2],
+}
+
+impl Rank {
+    /// This rank's share of `full`, the whole system as every rank builds it from the
+    /// scene or a checkpoint (no messages are needed to hand it out).
+    ///
+    /// # Panics
+    /// When the scene is [`unsupported`] (the caller refuses it first, with the reason).
+    #[must_use]
+    pub fn new(comm: Box<dyn Comm>, full: &Simulation) -> Self {
+        assert!(unsupported(full.scene()).is_none(), "checked by the caller");
+        let history = full.history_as_it_stands().into_owned();
+        let collisions = if comm.rank() == 0 { history.collisions } else { 0 };
+        let count = full.particles().len();
+        let size = comm.size();
+        let mut rank = Self {
+            sim: full.clone(),
+            count,
+            box_length: full.periodic_box().length[AXIS],
+            ghost_width: full.pair_reach() * (1.0 + 1e-9),
+            owned: vec![false; count],
+            send_ids: vec![Vec::new(); size],
+            receive_ids: vec![Vec::new(); size],
+            send_slots: vec![Vec::new(); size],
+            receive_slots: vec![Vec::new(); size],
+            collisions,
+            events: StepEvents::default(),
+            interrupted: false,
+            rebuilds: 0,
+            words_sent: [0; 2],
+            comm,
+        };
+        let p = full.particles();
+        let mine: Vec<u32> =
+            (0..count as u32).filter(|&k| rank.slab_of(p.y[k as usize]) == rank.comm.rank()).collect();
+        let mut owned = Particles::with_capacity(mine.len());
+        p.gather_into(&mine, &mut owned);
+        rank.settle(owned, &history);
+        rank
+    }
+
+    /// This rank's simulation (owned particles and ghosts).
+    #[must_use]
+    pub fn local(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// The communicator.
+    #[must_use]
+    pub fn comm(&self) -> &dyn Comm {
+        self.comm.as_ref()
+    }
+
+    /// Whether some rank was interrupted (SIGINT/SIGTERM) by the last step: all ranks
+    /// learn it at the same step.
+    #[must_use]
+    pub fn interrupted(&self) -> bool {
+        self.interrupted
+    }
+
+    /// Owned particles here.
+    #[must_use]
+    pub fn owned_count(&self) -> usize {
+        self.owned_slots().len()
+    }
+
+    /// The slab holding coordinate `y`.
+    fn slab_of(&self, y: f64) -> usize {
+        let size = self.comm.size();
+        ((y / self.box_length * size as f64).floor().max(0.0) as usize).min(size - 1)
+    }
+
+    /// Distance from `y` to slab `r` across the periodic axis [m].
+    fn distance_to_slab(&self, y: f64, r: usize) -> f64 {
+        if self.slab_of(y) == r {
+            return 0.0;
+        }
+        let (l, size) = (self.box_length, self.comm.size() as f64);
+        let (low, high) = (r as f64 * l / size, (r + 1) as f64 * l / size);
+        (low - y).rem_euclid(l).min((y - high).rem_euclid(l))
+    }
+
+    fn owned_slots(&self) -> Vec<u32> {
+        let ids = &self.sim.particles().id;
+        (0..ids.len() as u32).filter(|&k| self.owned[ids[k as usize] as usize]).collect()
+    }
+
+    /// One DEM step on every rank: the step, then the word every rank ORs (rebuild,
+    /// stop, interrupt, events), the events to rank 0, and the ghosts' new states (or,
+    /// at a rebuild, migration). A stop on any rank stops every rank at the same step;
+    /// rank 0 returns the first stopped rank's reason.
+    pub fn step(&mut self, interrupt: bool) -> Result<(), SimError> {
+        let result = self.sim.step();
+        let events = self.canonical_events();
+        let mut word = if interrupt { INTERRUPTED } else { 0 };
+        match &result {
+            Err(_) => word |= STOPPED,
+            Ok(()) => {
+                if self.sim.take_rebuild_request() {
+                    word |= REBUILD;
+                }
+                if !events.is_empty() {
+                    word |= EVENTS;
+                }
+            }
+        }
+        let all = self.comm.or(word);
+        self.interrupted = all & INTERRUPTED != 0;
+        if all & STOPPED != 0 {
+            let reason = match &result {
+                Err(e) => text_words(&format!("{e}")),
+                Ok(()) => Vec::new(),
+            };
+            let reasons = self.comm.gather(reason);
+            return Err(match result {
+                Err(e) => e,
+                Ok(()) => match reasons.iter().enumerate().find(|(_, w)| !w.is_empty()) {
+                    Some((rank, words)) => SimError::OnRank { rank, reason: words_text(words) },
+                    None => SimError::OnRank { rank: 0, reason: "another rank stopped; rank 0 reports why".into() },
+                },
+            });
+        }
+        self.collisions += self.sim.events().began.iter().filter(|(key, _)| self.owned[key.0 as usize]).count() as u64;
+        if all & EVENTS != 0 {
+            self.gather_events(events);
+        } else {
+            self.events.clear();
+        }
+        if all & REBUILD != 0 {
+            self.migrate();
+        } else {
+            self.update_ghosts();
+        }
+        Ok(())
+    }
+
+    /// The last step's events this rank reports, packed: began (a, b, onset step,
+    /// onset time, impact speed), then ended (the same and the duration).
+    fn canonical_events(&self) -> Vec<u64> {
+        let events = self.sim.events();
+        let mine = |a: u64| self.owned[a as usize];
+        let began: Vec<_> = events.began.iter().filter(|(key, _)| mine(key.0)).collect();
+        let ended: Vec<_> = events.ended.iter().filter(|e| mine(e.pair.0)).collect();
+        if began.is_empty() && ended.is_empty() {
+            return Vec::new();
+        }
+        let mut words = vec![began.len() as u64];
+        for (key, record) in began {
+            words.extend([key.0, key.1]);
+            push_record(&mut words, record);
+        }
+        for e in ended {
+            words.extend([e.pair.0, e.pair.1]);
+            push_record(&mut words, &e.record);
+            words.push(e.duration.to_bits());
+        }
+        words
+    }
+
+    fn gather_events(&mut self, words: Vec<u64>) {
+        let gathered = self.comm.gather(words);
+        self.events.clear();
+        for words in gathered.iter().filter(|w| !w.is_empty()) {
+            let mut r = Reader(words);
+            let began = r.word() as usize;
+            for _ in 0..began {
+                let key = (r.word(), r.word());
+                self.events.began.push((key, r.record()));
+            }
+            while !r.done() {
+                let pair = (r.word(), r.word());
+                let record = r.record();
+                self.events.ended.push(EndedContact { pair, record, duration: r.float() });
+            }
+        }
+        self.events.began.sort_unstable_by_key(|e| e.0);
+        self.events.ended.sort_unstable_by_key(|e| e.pair);
+    }
+
+    /// The owners' states of this rank's ghosts, after a step: position, velocity,
+    /// spin, and the contact force, which the pair law reads as the partner's
+    /// acceleration.
+    fn update_ghosts(&mut self) {
+        let p = self.sim.particles();
+        let spins = p.spins();
+        let outgoing: Vec<Vec<u64>> = self
+            .send_slots
+            .iter()
+            .map(|slots| {
+                let mut words = Vec::with_capacity(slots.len() * if spins { 12 } else { 9 });
+                for &k in slots {
+                    let k = k as usize;
+                    let moving = [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]];
+                    words.extend(moving.map(f64::to_bits));
+                    if spins {
+                        words.extend([p.wx[k], p.wy[k], p.wz[k]].map(f64::to_bits));
+                    }
+                }
+                words
+            })
+            .collect();
+        self.words_sent[0] += self.sent_elsewhere(&outgoing);
+        let received = self.comm.exchange(outgoing);
+        let p = self.sim.particles_mut();
+        for (slots, words) in self.receive_slots.iter().zip(&received) {
+            let mut r = Reader(words);
+            for &k in slots {
+                let k = k as usize;
+                let moving = [&mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz, &mut p.fx, &mut p.fy, &mut p.fz];
+                for column in moving {
+                    column[k] = r.float();
+                }
+                if spins {
+                    for column in [&mut p.wx, &mut p.wy, &mut p.wz] {
+                        column[k] = r.float();
+                    }
+                }
+            }
+        }
+    }
+
+    fn sent_elsewhere(&self, outgoing: &[Vec<u64>]) -> u64 {
+        let me = self.comm.rank();
+        outgoing.iter().enumerate().filter(|(r, _)| *r != me).map(|(_, w)| w.len() as u64).sum()
+    }
+
+    /// A whole-system rebuild: contacts shared, owned particles sent to the slab now
+    /// holding them, ghosts chosen anew.
+    fn migrate(&mut self) {
+        let canonical = self.canonical_history();
+        let shared = self.comm.all_gather(canonical);
+        let history = unpack_history(&shared, 0);
+        let p = self.sim.particles();
+        let mut outgoing = vec![Vec::new(); self.comm.size()];
+        for k in self.owned_slots() {
+            push_particle(&mut outgoing[self.slab_of(p.y[k as usize])], p, k as usize);
+        }
+        self.words_sent[1] += self.sent_elsewhere(&outgoing) + shared.iter().map(|w| w.len() as u64).sum::<u64>();
+        let received = self.comm.exchange(outgoing);
+        let mut owned = Particles::with_capacity(0);
+        if p.spins() {
+            owned.enable_spin();
+        }
+        for words in &received {
+            unpack_particles(words, &mut owned);
+        }
+        self.settle(owned, &history);
+        self.rebuilds += 1;
+    }
+
+    /// Takes `owned` as this rank's own, receives its ghosts, keeps the contacts of
+    /// `shared` among them and rebuilds the neighbour list.
+    fn settle(&mut self, owned: Particles, shared: &ContactHistory) {
+        let size = self.comm.size();
+        let me = self.comm.rank();
+        let mut outgoing = vec![Vec::new(); size];
+        self.send_ids.iter_mut().for_each(Vec::clear);
+        for k in 0..owned.len() {
+            for r in (0..size).filter(|&r| r != me) {
+                if self.distance_to_slab(owned.y[k], r) < self.ghost_width {
+                    push_particle(&mut outgoing[r], &owned, k);
+                    self.send_ids[r].push(owned.id[k]);
+                }
+            }
+        }
+        self.words_sent[1] += self.sent_elsewhere(&outgoing);
+        let received = self.comm.exchange(outgoing);
+        self.owned.fill(false);
+        owned.id.iter().for_each(|&id| self.owned[id as usize] = true);
+        let mut local = owned;
+        for (r, words) in received.iter().enumerate() {
+            let before = local.len();
+            unpack_particles(words, &mut local);
+            self.receive_ids[r] = local.id[before..].to_vec();
+        }
+        let mut present = vec![false; self.count];
+        local.id.iter().for_each(|&id| present[id as usize] = true);
+        let both = |a: u64, b: u64| present[a as usize] && present[b as usize];
+        let mut history = ContactHistory::restored(
+            shared.iter().filter(|(key, _)| both(key.0, key.1)).map(|(&key, &record)| (key, record)),
+            0,
+        );
+        for (&key, _) in shared.iter().filter(|(key, _)| both(key.0, key.1)) {
+            history.set_strain(key, shared.strain(key));
+        }
+        history.set_wall_contacts(
+            shared.wall_contacts().filter(|(key, _)| present[key.0 as usize]).map(|(&key, &strain)| (key, strain)),
+        );
+        self.sim.keep_local(local, history);
+        self.sim.rebuild_now();
+        let slot_of = self.sim.slots_by_id();
+        let slots = |ids: &Vec<Vec<u64>>| -> Vec<Vec<u32>> {
+            ids.iter().map(|ids| ids.iter().map(|&id| slot_of[id as usize]).collect()).collect()
+        };
+        let (send, receive) = (slots(&self.send_ids), slots(&self.receive_ids));
+        (self.send_slots, self.receive_slots) = (send, receive);
+    }
+
+    /// The contacts this rank reports (pairs by their lower id's owner, wall contacts
+    /// by their particle's), with their displacements as they stand, packed.
+    fn canonical_history(&self) -> Vec<u64> {
+        let history = self.sim.history_as_it_stands();
+        let mine = |a: u64| self.owned[a as usize];
+        let pairs: Vec<_> = history.iter().filter(|(key, _)| mine(key.0)).collect();
+        let walls: Vec<_> = history.wall_contacts().filter(|(key, _)| mine(key.0)).collect();
+        let mut words = vec![pairs.len() as u64];
+        for (&key, record) in pairs {
+            words.extend([key.0, key.1]);
+            push_record(&mut words, record);
+            push_strain(&mut words, &history.strain(key));
+        }
+        words.push(walls.len() as u64);
+        for (&(id, wall, grain), strain) in walls {
+            words.extend([id, u64::from(wall), u64::from(grain)]);
+            push_strain(&mut words, strain);
+        }
+        words
+    }
+
+    /// Sends this rank's owned particles and contacts to rank 0, which puts the whole
+    /// state (particles in id order) into `shown`, for the outputs. Collective.
+    pub fn gather(&self, shown: Option<&mut Simulation>) {
+        let mut words = vec![self.collisions];
+        words.extend(self.canonical_history());
+        let p = self.sim.particles();
+        for k in self.owned_slots() {
+            push_particle(&mut words, p, k as usize);
+        }
+        let gathered = self.comm.gather(words);
+        let Some(shown) = shown else { return };
+        let mut history_words = Vec::with_capacity(gathered.len());
+        let mut particles = Particles::with_capacity(self.count);
+        if p.spins() {
+            particles.enable_spin();
+        }
+        let mut collisions = 0;
+        for words in &gathered {
+            collisions += words[0];
+            let history_end = 1 + packed_history_len(&words[1..]);
+            history_words.push(words[1..history_end].to_vec());
+            unpack_particles(&words[history_end..], &mut particles);
+        }
+        let mut by_id = vec![0u32; particles.len()];
+        for (slot, &id) in particles.id.iter().enumerate() {
+            by_id[id as usize] = slot as u32;
+        }
+        let mut in_order = Particles::with_capacity(particles.len());
+        particles.gather_into(&by_id, &mut in_order);
+        shown.show_gathered(in_order, unpack_history(&history_words, collisions));
+        shown.show_step(self.sim.clock(), &self.events);
+    }
+
+    /// Rank 0's picture of the last step for the outputs: the clock and the whole
+    /// system's events (cheap; the particles come with [`Rank::gather`]).
+    pub fn show_step(&self, shown: &mut Simulation) {
+        shown.show_step(self.sim.clock(), &self.events);
+    }
+
+    /// The clock (the same on every rank).
+    #[must_use]
+    pub fn clock(&self) -> Clock {
+        self.sim.clock()
+    }
+}
+
+fn push_record(words: &mut Vec<u64>, record: &ContactRecord) {
+    words.extend([record.onset_step, record.onset_time.to_bits(), record.impact_speed.to_bits()]);
+}
+
+fn push_strain(words: &mut Vec<u64>, strain: &Strain) {
+    words.extend(strain.shear.iter().chain(&strain.roll).map(|c| c.to_bits()));
+}
+
+/// Every column of particle `k` (those that change, and radius, mass and id).
+fn push_particle(words: &mut Vec<u64>, p: &Particles, k: usize) {
+    words.extend([p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]].map(f64::to_bits));
+    words.extend([p.radius[k].to_bits(), p.inv_mass[k].to_bits(), p.id[k]]);
+    if p.spins() {
+        words.extend([p.wx[k], p.wy[k], p.wz[k]].map(f64::to_bits));
+    }
+}
+
+/// Appends the particles of `words` (as [`push_particle`] wrote them) to `into`.
+fn unpack_particles(words: &[u64], into: &mut Particles) {
+    let spins = into.spins();
+    let width = if spins { 15 } else { 12 };
+    for w in words.chunks_exact(width) {
+        let f = |i: usize| f64::from_bits(w[i]);
+        into.push(w[11], [f(0), f(1), f(2)], [f(3), f(4), f(5)], f(9), 1.0);
+        let k = into.len() - 1;
+        (into.fx[k], into.fy[k], into.fz[k], into.inv_mass[k]) = (f(6), f(7), f(8), f(10));
+        if spins {
+            (into.wx[k], into.wy[k], into.wz[k]) = (f(12), f(13), f(14));
+        }
+    }
+}
+
+/// The union of packed canonical histories (each contact is in one of them).
+fn unpack_history(packed: &[Vec<u64>], collisions: u64) -> ContactHistory {
+    let mut pairs = Vec::new();
+    let mut walls = Vec::new();
+    for words in packed {
+        let mut r = Reader(words);
+        let count = r.word() as usize;
+        for _ in 0..count {
+            let key = (r.word(), r.word());
+            pairs.push((key, r.record(), r.strain()));
+        }
+        for _ in 0..r.word() {
+            let key = (r.word(), r.word() as u8, r.word() as u32);
+            walls.push((key, r.strain()));
+        }
+    }
+    let mut history = ContactHistory::restored(pairs.iter().map(|&(key, record, _)| (key, record)), collisions);
+    for &(key, _, strain) in &pairs {
+        history.set_strain(key, strain);
+    }
+    history.set_wall_contacts(walls);
+    history
+}
+
+/// Words of a packed history at the start of `words`: its pair count, 11 words a pair
+/// (ids, record, strain), its wall-contact count, 9 words a wall contact.
+fn packed_history_len(words: &[u64]) -> usize {
+    let pairs = words[0] as usize;
+    let walls = words[1 + 11 * pairs] as usize;
+    2 + 11 * pairs + 9 * walls
+}
+
+/// Reads words in the order they were pushed.
+struct Reader<'a>(&'a [u64]);
+
+impl Reader<'_> {
+    fn word(&mut self) -> u64 {
+        let (&w, rest) = self.0.split_first().expect("a message as its sender packed it");
+        self.0 = rest;
+        w
+    }
+    fn float(&mut self) -> f64 {
+        f64::from_bits(self.word())
+    }
+    fn done(&self) -> bool {
+        self.0.is_empty()
+    }
+    fn record(&mut self) -> ContactRecord {
+        ContactRecord { onset_step: self.word(), onset_time: self.float(), impact_speed: self.float() }
+    }
+    fn strain(&mut self) -> Strain {
+        let mut c = [0.0; 6];
+        c.iter_mut().for_each(|c| *c = self.float());
+        Strain { shear: [c[0], c[1], c[2]], roll: [c[3], c[4], c[5]] }
+    }
+}

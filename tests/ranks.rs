@@ -1,0 +1,156 @@
+//! Domain decomposition (`riser::sim::ranks`): slabs along y with ghosts and migration
+//! give the single process's bits for any rank count, here with ranks as threads of one
+//! process (the MPI build's tests, `tests/mpi.rs`, run the same engine under mpirun).
+
+mod common;
+
+use riser::scene::CohesionSpec;
+use riser::sim::comm::Threads;
+use riser::sim::history::StepEvents;
+use riser::sim::ranks::{self, Rank};
+use riser::{Scene, Simulation};
+
+/// Cohesive, dense and hot, with a thin skin: many contacts, many rebuilds, and
+/// particles that cross the slabs' faces and the periodic seam between rebuilds.
+fn busy_scene() -> Scene {
+    let mut s = common::paper_scene();
+    s.box_size = [20.0 * s.diameter, 48.0 * s.diameter, 20.0 * s.diameter];
+    s.particle_count =
+        (0.2 * s.box_size.iter().product::<f64>() / (std::f64::consts::PI / 6.0 * s.diameter.powi(3))) as usize;
+    s.cohesion = Some(CohesionSpec::SquareForce { force: 2720e-9 });
+    s.granular_temperature = Some(0.3f64.powi(2));
+    s.skin = 0.1 * s.diameter;
+    s
+}
+
+/// Frictional, rolling grains on lined walls at y = 0 and y = L (the decomposed axis).
+fn chute_scene() -> Scene {
+    let mut s = Scene::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/rough_chute.toml"))).unwrap();
+    s.granular_temperature = Some(0.5f64.powi(2));
+    s.skin = 0.1 * s.diameter;
+    s
+}
+
+/// Everything a step changes, in id order, as bits: columns, contacts with their
+/// displacements, wall contacts, collisions, and each step's events.
+#[derive(Debug, PartialEq)]
+struct Bits {
+    columns: Vec<Vec<u64>>,
+    contacts: Vec<String>,
+    collisions: u64,
+    events: Vec<StepEvents>,
+}
+
+fn bits(sim: &Simulation, events: Vec<StepEvents>) -> Bits {
+    let p = sim.particles();
+    let columns = sim
+        .slots_by_id()
+        .iter()
+        .map(|&k| {
+            let k = k as usize;
+            let mut c = vec![p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]];
+            if p.spins() {
+                c.extend([p.wx[k], p.wy[k], p.wz[k]]);
+            }
+            c.into_iter().map(f64::to_bits).collect()
+        })
+        .collect();
+    let history = sim.history_as_it_stands();
+    let mut contacts: Vec<String> =
+        history.iter().map(|(key, record)| format!("{key:?} {record:?} {:?}", history.strain(*key))).collect();
+    contacts.extend(history.wall_contacts().map(|(key, strain)| format!("wall {key:?} {strain:?}")));
+    Bits { columns, contacts, collisions: history.collisions, events }
+}
+
+fn single(sim: &mut Simulation, steps: usize) -> Bits {
+    let mut events = Vec::new();
+    for _ in 0..steps {
+        sim.step().unwrap();
+        events.push(sim.events().clone());
+    }
+    bits(sim, events)
+}
+
+/// Steps `full` on `count` ranks and gathers the state on rank 0, which it returns
+/// with the bits and the whole-system rebuilds and migration traffic.
+fn decomposed(full: &Simulation, count: usize, steps: usize) -> (Simulation, Bits, u64, u64) {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = Threads::group(count)
+            .into_iter()
+            .map(|comm| {
+                s.spawn(move || {
+                    let mut rank = Rank::new(Box::new(comm), full);
+                    let mut shown = full.clone();
+                    let mut events = Vec::new();
+                    for _ in 0..steps {
+                        rank.step(false).unwrap();
+                        rank.show_step(&mut shown);
+                        events.push(shown.events().clone());
+                    }
+                    let is_root = rank.comm().rank() == 0;
+                    rank.gather(is_root.then_some(&mut shown));
+                    (shown, events, rank.rebuilds, rank.words_sent[1])
+                })
+            })
+            .collect();
+        let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+        let migrated: u64 = results.iter().map(|r| r.3).sum();
+        let (shown, events, rebuilds, _) = results.swap_remove(0);
+        let b = bits(&shown, events);
+        (shown, b, rebuilds, migrated)
+    })
+}
+
+#[test]
+fn cohesive_steps_are_the_single_process_bits_for_one_to_four_ranks() {
+    let scene = busy_scene();
+    assert!(ranks::unsupported(&scene).is_none());
+    let full = Simulation::new(scene).unwrap();
+    let steps = 300;
+    let reference = single(&mut full.clone(), steps);
+    assert!(reference.events.iter().map(|e| e.began.len() + e.ended.len()).sum::<usize>() > 50, "contacts happen");
+    for count in 1..=4 {
+        let (_, got, rebuilds, migrated) = decomposed(&full, count, steps);
+        assert!(rebuilds >= 3, "{count} ranks: rebuilds ({rebuilds}) migrate the particles");
+        assert!(count == 1 || migrated > 0, "{count} ranks: particles and contacts cross the slabs");
+        assert!(got == reference, "{count} ranks differ from one process");
+    }
+}
+
+#[test]
+fn frictional_rolling_grains_on_lined_walls_across_the_slabs() {
+    let full = Simulation::new(chute_scene()).unwrap();
+    let steps = 600;
+    let reference = single(&mut full.clone(), steps);
+    assert!(reference.contacts.iter().any(|c| c.starts_with("wall")), "grains touch the lining");
+    for count in [2, 3] {
+        let (_, got, _, _) = decomposed(&full, count, steps);
+        assert!(got == reference, "{count} ranks differ from one process");
+    }
+}
+
+/// A state gathered from 2 ranks continues on 3 (and on 1) to the bits of one process
+/// that never stopped: the gathered state is all a checkpoint holds.
+#[test]
+fn a_state_gathered_from_two_ranks_continues_on_three_and_on_one() {
+    let full = Simulation::new(busy_scene()).unwrap();
+    let (first, second) = (150, 150);
+    let reference = single(&mut full.clone(), first + second);
+    let (gathered, before, _, _) = decomposed(&full, 2, first);
+    for count in [3, 1] {
+        let (_, after, _, _) = decomposed(&gathered, count, second);
+        let mut events = before.events.clone();
+        events.extend(after.events.clone());
+        assert!(Bits { events, ..after } == reference, "2 ranks, then {count}");
+    }
+}
+
+#[test]
+fn scenes_the_decomposition_cannot_run_are_refused_by_name() {
+    let gas = Scene::parse(riser::DEFAULT_SCENE).unwrap();
+    assert!(ranks::unsupported(&gas).unwrap().contains("[gas]"));
+    let mut multirate = busy_scene();
+    multirate.multirate = true;
+    assert!(ranks::unsupported(&multirate).unwrap().contains("time.multirate"));
+}
+
