@@ -74,6 +74,9 @@ pub struct Rank {
     /// On rank 0, the whole system's events of the last step, in key order.
     events: StepEvents,
     interrupted: bool,
+    /// Whether the particles carry spin (friction): every message has its columns,
+    /// even from a rank that holds no particle.
+    spins: bool,
     /// Whole-system rebuilds (each one a migration).
     pub rebuilds: u64,
     /// Words sent to other ranks by ghost updates and by migrations, since the start.
@@ -106,6 +109,7 @@ impl Rank {
             collisions,
             events: StepEvents::default(),
             interrupted: false,
+            spins: full.particles().spins(),
             rebuilds: 0,
             words_sent: [0; 2],
             comm,
@@ -262,7 +266,7 @@ impl Rank {
     /// acceleration.
     fn update_ghosts(&mut self) {
         let p = self.sim.particles();
-        let spins = p.spins();
+        let spins = self.spins;
         let outgoing: Vec<Vec<u64>> = self
             .send_slots
             .iter()
@@ -318,11 +322,8 @@ impl Rank {
         self.words_sent[1] += self.sent_elsewhere(&outgoing) + shared.iter().map(|w| w.len() as u64).sum::<u64>();
         let received = self.comm.exchange(outgoing);
         let mut owned = Particles::with_capacity(0);
-        if p.spins() {
-            owned.enable_spin();
-        }
         for words in &received {
-            unpack_particles(words, &mut owned);
+            unpack_particles(words, self.spins, &mut owned);
         }
         self.settle(owned, &history);
         self.rebuilds += 1;
@@ -350,7 +351,7 @@ impl Rank {
         let mut local = owned;
         for (r, words) in received.iter().enumerate() {
             let before = local.len();
-            unpack_particles(words, &mut local);
+            unpack_particles(words, self.spins, &mut local);
             self.receive_ids[r] = local.id[before..].to_vec();
         }
         let mut present = vec![false; self.count];
@@ -410,15 +411,12 @@ impl Rank {
         let Some(shown) = shown else { return };
         let mut history_words = Vec::with_capacity(gathered.len());
         let mut particles = Particles::with_capacity(self.count);
-        if p.spins() {
-            particles.enable_spin();
-        }
         let mut collisions = 0;
         for words in &gathered {
             collisions += words[0];
             let history_end = 1 + packed_history_len(&words[1..]);
             history_words.push(words[1..history_end].to_vec());
-            unpack_particles(&words[history_end..], &mut particles);
+            unpack_particles(&words[history_end..], self.spins, &mut particles);
         }
         let mut by_id = vec![0u32; particles.len()];
         for (slot, &id) in particles.id.iter().enumerate() {
@@ -456,13 +454,13 @@ fn push_particle(words: &mut Vec<u64>, p: &Particles, k: usize) {
     words.extend([p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]].map(f64::to_bits));
     words.extend([p.radius[k].to_bits(), p.inv_mass[k].to_bits(), p.id[k]]);
     if p.spins() {
+        // (a set with particles and spin has spin columns)
         words.extend([p.wx[k], p.wy[k], p.wz[k]].map(f64::to_bits));
     }
 }
 
 /// Appends the particles of `words` (as [`push_particle`] wrote them) to `into`.
-fn unpack_particles(words: &[u64], into: &mut Particles) {
-    let spins = into.spins();
+fn unpack_particles(words: &[u64], spins: bool, into: &mut Particles) {
     let width = if spins { 15 } else { 12 };
     for w in words.chunks_exact(width) {
         let f = |i: usize| f64::from_bits(w[i]);
@@ -470,7 +468,11 @@ fn unpack_particles(words: &[u64], into: &mut Particles) {
         let k = into.len() - 1;
         (into.fx[k], into.fy[k], into.fz[k], into.inv_mass[k]) = (f(6), f(7), f(8), f(10));
         if spins {
-            (into.wx[k], into.wy[k], into.wz[k]) = (f(12), f(13), f(14));
+            // `push` adds spin only to columns that already hold some.
+            for (column, value) in [(&mut into.wx, f(12)), (&mut into.wy, f(13)), (&mut into.wz, f(14))] {
+                column.resize(k + 1, 0.0);
+                column[k] = value;
+            }
         }
     }
 }
