@@ -25,7 +25,8 @@ fn busy_scene() -> Scene {
 
 /// Frictional, rolling grains on lined walls at y = 0 and y = L (the decomposed axis).
 fn chute_scene() -> Scene {
-    let mut s = Scene::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/rough_chute.toml"))).unwrap();
+    let mut s =
+        Scene::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/rough_chute.toml"))).unwrap();
     s.granular_temperature = Some(0.5f64.powi(2));
     s.skin = 0.1 * s.diameter;
     s
@@ -153,4 +154,3 @@ fn scenes_the_decomposition_cannot_run_are_refused_by_name() {
     multirate.multirate = true;
     assert!(ranks::unsupported(&multirate).unwrap().contains("time.multirate"));
 }
-

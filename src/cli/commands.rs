@@ -148,13 +148,22 @@ fn print_summary(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Prints the summary; an interrupted run ends the command with exit status 130.
+/// Prints the summary (rank 0 only, in a distributed run); an interrupted run ends the
+/// command with exit status 130.
 fn finish(summary: &RunSummary, dir: &Path) -> Result<(), CliError> {
-    print_summary(summary, dir)?;
+    if speaks() {
+        print_summary(summary, dir)?;
+    }
     match summary.ending {
         Ending::Interrupted => Err(CliError::Interrupted),
         Ending::Finished => Ok(()),
     }
+}
+
+/// Whether this process speaks for the run: always, except the ranks other than 0 of
+/// a distributed run.
+fn speaks() -> bool {
+    riser::sim::comm::launched_rank().is_none_or(|r| r == 0)
 }
 
 pub fn run(
@@ -171,15 +180,24 @@ pub fn run(
     riser::studies::check::refuse_beyond_memory(&scene).map_err(CliError::Refused)?;
     let options = RunOptions { overwrite, ..control.options(&scene)? };
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
-    eprintln!(
-        "riser run: {} ({} particles, dt = {:e} s, to t = {} s) -> {}",
-        scene.name,
-        scene.particle_count,
-        scene.dt,
-        options.until.unwrap_or(scene.duration),
-        out.display()
-    );
-    let summary = run::start(&text, scene, &out, &options)?;
+    let ranks = riser::sim::comm::world();
+    if let Some(comm) = ranks.as_ref().filter(|c| c.rank() == 0) {
+        eprintln!("riser run: {} ranks, slabs along y", comm.size());
+    }
+    if speaks() {
+        eprintln!(
+            "riser run: {} ({} particles, dt = {:e} s, to t = {} s) -> {}",
+            scene.name,
+            scene.particle_count,
+            scene.dt,
+            options.until.unwrap_or(scene.duration),
+            out.display()
+        );
+    }
+    let summary = match ranks {
+        Some(comm) => run::start_on(comm, &text, scene, &out, &options)?,
+        None => run::start(&text, scene, &out, &options)?,
+    };
     finish(&summary, &out)
 }
 
@@ -188,7 +206,10 @@ pub fn resume(dir: &Path, scene: Option<&PathBuf>, control: &RunControl) -> Resu
     let original = Scene::load(&dir.join(run::SCENE_FILE))?;
     let scene = scene.map(|p| load(Some(p))).transpose()?;
     let options = control.options(scene.as_ref().unwrap_or(&original))?;
-    let summary = run::resume(dir, scene, &options)?;
+    let summary = match riser::sim::comm::world() {
+        Some(comm) => run::resume_on(comm, dir, scene, &options)?,
+        None => run::resume(dir, scene, &options)?,
+    };
     finish(&summary, dir)
 }
 

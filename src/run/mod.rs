@@ -21,6 +21,8 @@ pub use dir::{
 
 use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::{CheckpointPolicy, Scene};
+use crate::sim::comm::{self, Comm};
+use crate::sim::ranks::{self, Rank};
 use crate::sim::{SimError, Simulation};
 use outputs::{Checkpoints, Output, PackingNotice, Products, Progress, SeriesRows, Snapshots};
 use riser_checkpoints::{Checkpoint, CheckpointError};
@@ -92,11 +94,15 @@ pub enum RunError {
     Occupied(String),
     /// SIGINT or SIGTERM came during set-up, before anything was written.
     Interrupted,
+    /// A rank other than 0 of a distributed run stops because rank 0 could not set
+    /// the run up (rank 0 reports why).
+    SetUpFailed,
 }
 
 impl std::fmt::Display for RunError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            Self::SetUpFailed => write!(f, "rank 0 could not set the run up"),
             Self::Sim { error, last_checkpoint } => {
                 write!(f, "{error}")?;
                 match last_checkpoint {
@@ -191,6 +197,46 @@ fn interrupted() -> &'static Arc<AtomicBool> {
 /// directory that holds a run is refused (naming whose run it is) unless
 /// `options.overwrite`, which deletes that run first.
 pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -> Result<RunSummary, RunError> {
+    let (_lock, dir, mut sim, mut diagnostics, series) = set_up_start(scene_text, scene, out, options)?;
+    drive(&mut sim, &mut diagnostics, series, &dir, options, None, None)
+}
+
+/// `start` over the ranks of `comm` (`mpirun -np N riser run`): rank 0 sets the run up
+/// and writes every product; every rank builds the initial state from the scene and
+/// steps its slab (`sim::ranks`).
+pub fn start_on(
+    comm: Box<dyn Comm>,
+    scene_text: &str,
+    scene: Scene,
+    out: &Path,
+    options: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    if let Some(reason) = ranks::unsupported(&scene) {
+        return Err(RunError::Scene(reason));
+    }
+    if comm.rank() != 0 {
+        if comm.broadcast(Vec::new()).is_empty() {
+            return Err(RunError::SetUpFailed);
+        }
+        let sim = Simulation::new(scene).map_err(|error| RunError::Sim { error, last_checkpoint: None })?;
+        let end_step = end_step(&sim, options);
+        return follow(Rank::new(comm, &sim), end_step);
+    }
+    let set_up = set_up_start(scene_text, scene, out, options);
+    comm.broadcast(if set_up.is_ok() { vec![1] } else { Vec::new() });
+    let (_lock, dir, mut sim, mut diagnostics, series) = set_up?;
+    let mut rank = Rank::new(comm, &sim);
+    drive(&mut sim, &mut diagnostics, series, &dir, options, None, Some(&mut rank))
+}
+
+/// What `start` does before the first step: the directory taken and written, the
+/// initial state built and its first row.
+fn set_up_start(
+    scene_text: &str,
+    scene: Scene,
+    out: &Path,
+    options: &RunOptions,
+) -> Result<(RunLock, RunDir, Simulation, Diagnostics, TimeSeries), RunError> {
     let flag = interrupted();
     let dir = RunDir::new(out);
     let lock = dir.lock()?;
@@ -200,7 +246,7 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
         }
         dir.clear(&lock)?;
     }
-    let mut sim = Simulation::new(scene).map_err(|error| RunError::Sim { error, last_checkpoint: None })?;
+    let sim = Simulation::new(scene).map_err(|error| RunError::Sim { error, last_checkpoint: None })?;
     if flag.load(Ordering::Relaxed) {
         return Err(RunError::Interrupted);
     }
@@ -216,7 +262,47 @@ pub fn start(scene_text: &str, scene: Scene, out: &Path, options: &RunOptions) -
     if sim.scene().snapshot_interval.is_some() {
         Snapshots::write_now(&sim, &dir)?;
     }
-    drive(&mut sim, &mut diagnostics, series, &dir, options, None)
+    Ok((lock, dir, sim, diagnostics, series))
+}
+
+/// The step a run stops at: `--until`, else the scene's duration.
+fn end_step(sim: &Simulation, options: &RunOptions) -> u64 {
+    (options.until.unwrap_or(sim.scene().duration) / sim.scene().dt).round() as u64
+}
+
+/// A rank other than 0 of a distributed run: the same collective calls as rank 0's
+/// `drive`, step by step, with no products of its own.
+fn follow(mut rank: Rank, end_step: u64) -> Result<RunSummary, RunError> {
+    let flag = interrupted();
+    let start = Instant::now();
+    let first_step = rank.clock().step;
+    let _awake = riser_kernels::fork_join::Spinners::for_items(rank.owned_count());
+    while rank.clock().step < end_step {
+        rank.step(flag.load(Ordering::Relaxed)).map_err(|error| RunError::Sim { error, last_checkpoint: None })?;
+        if rank.comm().broadcast(Vec::new())[0] != 0 {
+            rank.gather(None);
+        }
+        if rank.interrupted() {
+            break;
+        }
+    }
+    rank.gather(None);
+    let sim = rank.local();
+    Ok(RunSummary {
+        ending: if rank.interrupted() { Ending::Interrupted } else { Ending::Finished },
+        steps: rank.clock().step - first_step,
+        simulated: rank.clock().time,
+        wall: start.elapsed(),
+        particle_steps_per_second: 0.0,
+        kinetic_energy: [0.0; 3],
+        momentum: [0.0; 3],
+        collisions: 0,
+        contacts: 0,
+        rebuilds: rank.rebuilds,
+        ledger_residual: None,
+        gas: sim.gas().map(|g| g.timers),
+        checkpoint: None,
+    })
 }
 
 /// A run started from `particles.from` keeps a copy of that file in its directory, at the
@@ -279,6 +365,51 @@ fn occupied(dir: &RunDir, scene: &Scene) -> String {
 /// The scene (`scene`, else `dir/scene.toml`) must have the physics of the run's own
 /// scene (`scene.original.toml`); output settings may differ and take effect.
 pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<RunSummary, RunError> {
+    let (_lock, run, checkpoint, mut sim, series, mut diagnostics) = set_up_resume(dir, scene, options)?;
+    drive(&mut sim, &mut diagnostics, series, &run, options, Some(checkpoint), None)
+}
+
+/// `resume` over the ranks of `comm`: rank 0 checks the run and picks the checkpoint,
+/// and every rank restores the whole state from it and steps its slab, so a checkpoint
+/// written under any number of ranks resumes under any other.
+pub fn resume_on(
+    comm: Box<dyn Comm>,
+    dir: &Path,
+    scene: Option<Scene>,
+    options: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    let run = RunDir::new(dir);
+    let scene = match scene {
+        Some(scene) => scene,
+        None => Scene::load(&run.scene_file()).map_err(|e| RunError::Scene(e.to_string()))?,
+    };
+    if let Some(reason) = ranks::unsupported(&scene) {
+        return Err(RunError::Scene(reason));
+    }
+    if comm.rank() != 0 {
+        let path = comm::words_text(&comm.broadcast(Vec::new()));
+        if path.is_empty() {
+            return Err(RunError::SetUpFailed);
+        }
+        let (_, sim) = restore(Path::new(&path), Some(scene), |_| {})?;
+        let end_step = end_step(&sim, options);
+        return follow(Rank::new(comm, &sim), end_step);
+    }
+    let set_up = set_up_resume(dir, Some(scene), options);
+    let path = set_up.as_ref().map_or(String::new(), |s| s.2.display().to_string());
+    comm.broadcast(comm::text_words(&path));
+    let (_lock, run, checkpoint, mut sim, series, mut diagnostics) = set_up?;
+    let mut rank = Rank::new(comm, &sim);
+    drive(&mut sim, &mut diagnostics, series, &run, options, Some(checkpoint), Some(&mut rank))
+}
+
+/// What `resume` does before the first step: the run checked and locked, the newest
+/// good checkpoint restored, the time series reopened at its row.
+fn set_up_resume(
+    dir: &Path,
+    scene: Option<Scene>,
+    options: &RunOptions,
+) -> Result<(RunLock, RunDir, PathBuf, Simulation, TimeSeries, Diagnostics), RunError> {
     let flag = interrupted();
     let run = RunDir::new(dir);
     if !run.holds_run() {
@@ -287,7 +418,7 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
             dir.display()
         )));
     }
-    let _lock = run.lock()?;
+    let lock = run.lock()?;
     let own_path = run.own_scene_file();
     let own = Scene::load(&own_path).map_err(|e| RunError::Scene(e.to_string()))?;
     let (label, scene) = match scene {
@@ -310,7 +441,7 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
         message.push_str("\n(undo the change, or give the run's scene with --scene)");
         return Err(RunError::Scene(message));
     }
-    let (checkpoint, mut sim, series_state, mut diagnostics) = restore_newest(&run, &scene, options.notify)?;
+    let (checkpoint, sim, series_state, diagnostics) = restore_newest(&run, &scene, options.notify)?;
     if flag.load(Ordering::Relaxed) {
         return Err(RunError::Interrupted);
     }
@@ -323,7 +454,7 @@ pub fn resume(dir: &Path, scene: Option<Scene>, options: &RunOptions) -> Result<
         sim.clock().time,
         checkpoint.display()
     ));
-    drive(&mut sim, &mut diagnostics, series, &run, options, Some(checkpoint))
+    Ok((lock, run, checkpoint, sim, series, diagnostics))
 }
 
 /// A restored state: the simulation, its time-series position and its diagnostics.
@@ -404,6 +535,10 @@ pub fn restore(path: &Path, scene: Option<Scene>, notify: fn(&str)) -> Result<(P
 
 /// Steps `sim` to the end time, handing every step to the outputs in order, and stops
 /// early (after a checkpoint) on SIGINT/SIGTERM.
+///
+/// With `ranks` (rank 0 of a distributed run), the ranks step the system and `sim`
+/// holds what they gather for the outputs: every step's clock and events, and the
+/// particles and contacts whenever an output that reads them is due.
 fn drive(
     sim: &mut Simulation,
     diagnostics: &mut Diagnostics,
@@ -411,11 +546,11 @@ fn drive(
     dir: &RunDir,
     options: &RunOptions,
     mut last_checkpoint: Option<PathBuf>,
+    mut ranks: Option<&mut Rank>,
 ) -> Result<RunSummary, RunError> {
     let flag = interrupted();
     let _awake = riser_kernels::fork_join::Spinners::for_items(sim.particles().len());
-    let dt = sim.scene().dt;
-    let end_step = (options.until.unwrap_or(sim.scene().duration) / dt).round() as u64;
+    let end_step = end_step(sim, options);
     let first_step = sim.clock().step;
     let mut outputs: Vec<Box<dyn Output>> = vec![Box::new(PackingNotice::default()), Box::new(SeriesRows::new(sim))];
     if let Some(snapshots) = Snapshots::new(sim) {
@@ -433,22 +568,42 @@ fn drive(
         notify: options.notify,
     };
     while sim.clock().step < end_step {
-        if let Err(error) = sim.step() {
+        let stepped = match ranks.as_deref_mut() {
+            Some(rank) => {
+                let stepped = rank.step(flag.load(Ordering::Relaxed));
+                rank.show_step(sim);
+                stepped
+            }
+            None => sim.step(),
+        };
+        if let Err(error) = stepped {
             // The state is not written: the newest checkpoint on disk is the last good one.
             outputs.iter_mut().for_each(|o| o.abandon());
             let _ = at.series.flush();
             return Err(RunError::Sim { error, last_checkpoint: at.last_checkpoint.take() });
         }
         at.diagnostics.observe(sim.events());
-        for output in &mut outputs {
-            if output.due(sim, &at) {
+        let due: Vec<bool> = outputs.iter().map(|o| o.due(sim, &at)).collect();
+        if let Some(rank) = ranks.as_deref() {
+            let gather = outputs.iter().zip(&due).any(|(o, &due)| due && o.reads_state());
+            rank.comm().broadcast(vec![u64::from(gather)]);
+            if gather {
+                rank.gather(Some(sim));
+            }
+        }
+        for (output, due) in outputs.iter_mut().zip(due) {
+            if due {
                 output.write(sim, &mut at)?;
             }
         }
-        if flag.load(Ordering::Relaxed) {
+        // With ranks, every rank stops at the step where any rank was interrupted.
+        if ranks.as_deref().map_or(flag.load(Ordering::Relaxed), Rank::interrupted) {
             ending = Ending::Interrupted;
             break;
         }
+    }
+    if let Some(rank) = ranks.as_deref() {
+        rank.gather(Some(sim));
     }
     let wall = start.elapsed();
     for output in &mut outputs {
@@ -466,7 +621,7 @@ fn drive(
         momentum: sim.momentum(),
         collisions: sim.history().collisions,
         contacts: sim.history().active_count(),
-        rebuilds: sim.timers().rebuilds,
+        rebuilds: ranks.as_deref().map_or(sim.timers().rebuilds, |r| r.rebuilds),
         ledger_residual: sim.gas().map(|g| g.worst_residual),
         gas: sim.gas().map(|g| g.timers),
         checkpoint: last_checkpoint,

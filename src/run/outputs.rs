@@ -42,6 +42,11 @@ pub trait Output {
     }
     /// The run has failed: let go without writing.
     fn abandon(&mut self) {}
+    /// Whether writing reads the particles and contacts (a distributed run gathers
+    /// them onto rank 0 first), not only the clock.
+    fn reads_state(&self) -> bool {
+        true
+    }
 }
 
 fn io(path: PathBuf) -> impl FnOnce(std::io::Error) -> RunError {
@@ -241,6 +246,9 @@ impl Progress {
 }
 
 impl Output for Progress {
+    fn reads_state(&self) -> bool {
+        false
+    }
     fn due(&self, _sim: &Simulation, _at: &Products) -> bool {
         self.shown && self.last_draw.elapsed() > Duration::from_millis(200)
     }

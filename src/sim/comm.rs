@@ -118,7 +118,27 @@ impl Comm for Threads {
 }
 
 #[cfg(feature = "mpi")]
-pub use over_mpi::Mpi;
+pub use over_mpi::{initialize, Mpi};
+
+/// This process's rank as the MPI launcher gives it (0 when not launched by one): read
+/// from the environment, so it is known before MPI starts and without the feature.
+#[must_use]
+pub fn launched_rank() -> Option<usize> {
+    ["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok())
+        .and_then(|r| r.parse().ok())
+}
+
+/// The ranks of the MPI world, when this build has MPI and `initialize` started it.
+#[must_use]
+pub fn world() -> Option<Box<dyn Comm>> {
+    #[cfg(feature = "mpi")]
+    if mpi::environment::is_initialized() {
+        return Some(Box::new(Mpi::new(mpi::topology::SimpleCommunicator::world())));
+    }
+    None
+}
 
 #[cfg(feature = "mpi")]
 mod over_mpi {
@@ -128,6 +148,15 @@ mod over_mpi {
     use mpi::topology::SimpleCommunicator;
     use mpi::traits::*;
     use mpi::Count;
+
+    /// Starts MPI when an MPI launcher started this process (`mpirun`), for calls
+    /// from one thread at a time (the run's driver thread, not `main`'s); keep the
+    /// universe until the end (dropping it finalises MPI).
+    #[must_use]
+    pub fn initialize() -> Option<mpi::environment::Universe> {
+        super::launched_rank()?;
+        mpi::initialize_with_threading(mpi::Threading::Serialized).map(|(universe, _)| universe)
+    }
 
     /// The ranks of an MPI world.
     pub struct Mpi {

@@ -33,7 +33,10 @@ pub enum SimError {
     /// A saved state that does not fit the scene.
     BadState(String),
     /// Another rank of a distributed run stopped; its reason.
-    OnRank { rank: usize, reason: String },
+    OnRank {
+        rank: usize,
+        reason: String,
+    },
 }
 
 /// Where and when a run stopped, and the step it was taking.

@@ -115,8 +115,7 @@ impl Rank {
             comm,
         };
         let p = full.particles();
-        let mine: Vec<u32> =
-            (0..count as u32).filter(|&k| rank.slab_of(p.y[k as usize]) == rank.comm.rank()).collect();
+        let mine: Vec<u32> = (0..count as u32).filter(|&k| rank.slab_of(p.y[k as usize]) == rank.comm.rank()).collect();
         let mut owned = Particles::with_capacity(mine.len());
         p.gather_into(&mine, &mut owned);
         rank.settle(owned, &history);
@@ -290,7 +289,8 @@ impl Rank {
             let mut r = Reader(words);
             for &k in slots {
                 let k = k as usize;
-                let moving = [&mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz, &mut p.fx, &mut p.fy, &mut p.fz];
+                let moving =
+                    [&mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz, &mut p.fx, &mut p.fy, &mut p.fz];
                 for column in moving {
                     column[k] = r.float();
                 }
