@@ -1,0 +1,110 @@
+//! `mpirun -np N riser run` and `resume` (a build with `--features mpi`): the products
+//! and checkpoints of 2 and 3 ranks are the single process's bytes, and a checkpoint
+//! written under one rank count resumes under another to the same bytes. `.ci/run`
+//! installs OpenMPI and runs these; without `mpirun.openmpi` or `mpirun` they fail,
+//! naming what to install.
+#![cfg(feature = "mpi")]
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+fn mpirun() -> &'static str {
+    for name in ["mpirun.openmpi", "mpirun"] {
+        if Command::new(name).arg("--version").output().is_ok_and(|o| o.status.success()) {
+            return name;
+        }
+    }
+    panic!("no mpirun: install OpenMPI (apt-get install openmpi-bin libopenmpi-dev) to run the MPI tests");
+}
+
+/// `riser ARGS` on `ranks` ranks (one thread each), or in one process for 0.
+fn riser_on(ranks: usize, args: &[&str]) {
+    let bin = env!("CARGO_BIN_EXE_riser");
+    let mut command = if ranks == 0 {
+        Command::new(bin)
+    } else {
+        let mut c = Command::new(mpirun());
+        c.args(["--allow-run-as-root", "--oversubscribe", "-np", &ranks.to_string(), bin]);
+        c
+    };
+    let out = command.arg("--threads").arg("1").args(args).output().expect("riser starts");
+    assert!(out.status.success(), "{ranks} ranks, {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn products(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<_> = ["timeseries.csv", "impacts.csv", "fluctuations.csv"]
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+        .collect();
+    let mut checkpoints: Vec<_> =
+        std::fs::read_dir(dir.join("checkpoints")).unwrap().map(|e| e.unwrap().path()).collect();
+    checkpoints.sort();
+    files.extend(
+        checkpoints.iter().map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(p).unwrap())),
+    );
+    files
+}
+
+/// A DEM scene from `scenes/`, shortened: `cooling_w30` (cohesive) or `rough_chute`
+/// (friction, rolling resistance, lined walls along the decomposed axis).
+fn scene(dir: &Path, name: &str) -> String {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(format!("{name}.toml")), &path).unwrap();
+    path.display().to_string()
+}
+
+fn runs_match(name: &str, until: &str) {
+    let dir = common::scratch_dir(&format!("mpi-{name}"));
+    let scene = scene(&dir, name);
+    let out = |n: usize| dir.join(format!("ranks{n}")).display().to_string();
+    riser_on(0, &["run", &scene, "--out", &out(0), "--until", until]);
+    let reference = products(Path::new(&out(0)));
+    for ranks in [2, 3] {
+        riser_on(ranks, &["run", &scene, "--out", &out(ranks), "--until", until]);
+        assert!(products(Path::new(&out(ranks))) == reference, "{name}: {ranks} ranks differ from one process");
+    }
+}
+
+#[test]
+fn cohesive_dem_run_is_the_single_process_bytes_on_two_and_three_ranks() {
+    runs_match("cooling_w30", "0.003");
+}
+
+#[test]
+fn frictional_run_on_lined_walls_is_the_single_process_bytes_on_two_and_three_ranks() {
+    runs_match("rough_chute", "0.0005");
+}
+
+/// Stopped at half time under 2 ranks, resumed under 1; under 1, resumed under 3: the
+/// same bytes as a run that never stopped.
+#[test]
+fn checkpoints_resume_across_rank_counts() {
+    let dir = common::scratch_dir("mpi-resume");
+    let scene = scene(&dir, "cooling_w30");
+    let at = |name: &str| dir.join(name).display().to_string();
+    riser_on(0, &["run", &scene, "--out", &at("straight"), "--until", "0.003"]);
+    let reference = products(Path::new(&at("straight")));
+    for (before, after, name) in [(2, 0, "two_then_one"), (0, 3, "one_then_three")] {
+        riser_on(before, &["run", &scene, "--out", &at(name), "--until", "0.0015"]);
+        riser_on(after, &["resume", &at(name), "--until", "0.003"]);
+        let got: Vec<_> = products(Path::new(&at(name))).into_iter().filter(|(f, _)| !f.contains("15000")).collect();
+        assert!(got == reference, "{name}");
+    }
+}
+
+#[test]
+fn a_gas_scene_is_refused_on_several_ranks_with_the_reason() {
+    let dir = common::scratch_dir("mpi-gas");
+    let out = Command::new(mpirun())
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2", env!("CARGO_BIN_EXE_riser"), "run"])
+        .arg("--out")
+        .arg(dir.join("gas"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("[gas]") && stderr.contains("one process"), "{stderr}");
+    assert!(!dir.join("gas").join("timeseries.csv").exists(), "a refused scene writes nothing");
+}
