@@ -146,10 +146,40 @@ fn a_state_gathered_from_two_ranks_continues_on_three_and_on_one() {
     }
 }
 
+/// The built-in CFD-DEM scene: particles, gas fields, held accelerations and the
+/// momentum ledger are the single process's bits on 2 and 3 ranks.
+#[test]
+fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
+    let mut scene = Scene::parse(riser::DEFAULT_SCENE).unwrap();
+    scene.granular_temperature = Some(0.05f64.powi(2));
+    // (The built-in scene steps multi-rate, which the ranks do not do yet.)
+    scene.multirate = false;
+    assert!(ranks::unsupported(&scene).is_none());
+    let full = Simulation::new(scene).unwrap();
+    let steps = 30;
+    let gas_bits = |sim: &Simulation| {
+        let gas = sim.gas().unwrap();
+        let fields = gas.state.vel.iter().flatten().chain(&gas.state.pressure).map(|v| v.to_bits());
+        let ledger = [gas.ledger.residual(), gas.worst_residual].map(f64::to_bits);
+        let p = sim.particles();
+        let slots = sim.slots_by_id();
+        let held: Vec<u64> = slots
+            .iter()
+            .flat_map(|&k| [p.ax[k as usize], p.ay[k as usize], p.az[k as usize]].map(f64::to_bits))
+            .collect();
+        (fields.collect::<Vec<_>>(), ledger, held)
+    };
+    let mut one = full.clone();
+    let reference = single(&mut one, steps);
+    for count in [2, 3] {
+        let (shown, got, _, _) = decomposed(&full, count, steps);
+        assert!(got == reference, "{count} ranks: particles differ from one process");
+        assert!(gas_bits(&shown) == gas_bits(&one), "{count} ranks: gas differs from one process");
+    }
+}
+
 #[test]
 fn scenes_the_decomposition_cannot_run_are_refused_by_name() {
-    let gas = Scene::parse(riser::DEFAULT_SCENE).unwrap();
-    assert!(ranks::unsupported(&gas).unwrap().contains("[gas]"));
     let mut multirate = busy_scene();
     multirate.multirate = true;
     assert!(ranks::unsupported(&multirate).unwrap().contains("time.multirate"));

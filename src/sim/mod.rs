@@ -412,62 +412,47 @@ impl Simulation {
     /// sub-steps of `time.dt` with the last shortened so the clocks agree; the momentum
     /// ledger of the step is left in `gas.ledger`.
     fn fluid_step(&mut self) -> Result<(), SimError> {
-        let mut gas = self.gas.take().expect("fluid_step runs with gas");
-        let dt_fluid = gas.spec.dt;
-        let before = self.total_momentum(&gas);
         let mut slots = std::mem::take(&mut self.slot_scratch);
         slots.clear();
         slots.extend_from_slice(&self.slots_by_id());
-        let result = gas.advance(&mut self.particles, &slots, dt_fluid);
-        self.slot_scratch = slots;
-        if let Err(e) = result {
-            self.gas = Some(gas);
-            return Err(SimError::Gas(e));
-        }
-        // Sub-steps: whole DEM steps, the last shortened (never to less than 1e-9 of one).
-        let dt = self.scene.dt;
-        let substeps = ((dt_fluid / dt) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
-        let gravity = self.scene.gravity.unwrap_or([0.0; 3]);
-        let particle_mass: f64 = self.particles.inv_mass.iter().map(|w| 1.0 / w).sum();
-        let weight = gas.weight(gravity);
-        let g = gas.state.mean_gradient;
-        let box_volume = self.bx.volume();
+        let mut gas = self.gas.take().expect("fluid_step runs with gas");
+        let plan = FluidPlan::advance(&mut gas, &self.scene, &mut self.particles, &slots);
         self.gas = Some(gas);
-        self.begin_interval(dt_fluid, dt);
-        for k in 0..substeps {
-            let h = if k + 1 == substeps { dt_fluid - (substeps - 1) as f64 * dt } else { dt };
-            self.dem_step_in_interval(h)?;
+        self.slot_scratch = slots;
+        let plan = plan?;
+        self.begin_interval(plan.dt_fluid, self.scene.dt);
+        for k in 0..plan.substeps {
+            self.dem_step_in_interval(plan.substep(k, self.scene.dt))?;
         }
-        self.end_interval(dt)?;
-        let p = self.particles.momentum_in_order(&self.slots_by_id());
+        self.end_interval(self.scene.dt)?;
+        let slots = self.slots_by_id().into_owned();
         let gas = self.gas.as_mut().expect("restored above");
-        let q = gas.momentum_kept();
-        let after = [p[0] + q[0], p[1] + q[1], p[2] + q[2]];
-        let external = [0, 1, 2]
-            .map(|a| (weight[a] + particle_mass * gravity[a] + if a == 1 { g * box_volume } else { 0.0 }) * dt_fluid);
-        // The round-off scale counts the impulse too: from rest the step's momenta are
-        // the impulse's own size, and the momentum before the step is zero.
-        let scale = before.1 + external.iter().map(|j| j.abs()).sum::<f64>();
-        gas.ledger = crate::sim::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - before.0[a]), external, scale };
-        gas.worst_residual = gas.worst_residual.max(gas.ledger.residual());
+        plan.close_ledger(gas, &self.particles, &slots, self.bx.volume());
         Ok(())
     }
 
-    /// Gas + particle momentum and the sum of magnitudes of both (the round-off scale).
-    fn total_momentum(&self, gas: &GasPhase) -> ([f64; 3], f64) {
-        let slots = self.slots_by_id();
-        let p = self.particles.momentum_in_order(&slots);
-        let q = gas.momentum();
-        let scale = slots
-            .iter()
-            .map(|&k| {
-                let k = k as usize;
-                let pp = &self.particles;
-                (pp.vx[k].abs() + pp.vy[k].abs() + pp.vz[k].abs()) / pp.inv_mass[k]
-            })
-            .sum::<f64>()
-            + q.iter().map(|v| v.abs()).sum::<f64>();
-        ([p[0] + q[0], p[1] + q[1], p[2] + q[2]], scale)
+    /// A fluid step's gas advance on `whole` (the whole system, particles in id order),
+    /// as each rank of a distributed run does it alike: the plan of its sub-steps.
+    pub(crate) fn advance_gas_on(&mut self, whole: &mut Particles, slots: &[u32]) -> Result<FluidPlan, SimError> {
+        let gas = self.gas.as_mut().expect("a scene with gas");
+        FluidPlan::advance(gas, &self.scene, whole, slots)
+    }
+
+    /// A fluid step's momentum ledger from `whole` after its sub-steps.
+    pub(crate) fn close_ledger_on(&mut self, plan: &FluidPlan, whole: &Particles, slots: &[u32]) {
+        let volume = self.bx.volume();
+        plan.close_ledger(self.gas.as_mut().expect("a scene with gas"), whole, slots, volume);
+    }
+
+    /// One DEM step of `dt` (a sub-step of a fluid step, or a whole step without gas),
+    /// adding its contact events to the step's (a rank of a distributed run).
+    pub(crate) fn dem_substep(&mut self, dt: f64) -> Result<(), SimError> {
+        self.dem_step_in_interval(dt)
+    }
+
+    /// Forgets the last step's events (a rank of a distributed run, at a step's start).
+    pub(crate) fn clear_events(&mut self) {
+        self.events.clear();
     }
 
     /// One DEM step of `dt` inside a multi-rate interval: an error leaves the full
@@ -750,6 +735,10 @@ impl Simulation {
         if self.friction.is_active() {
             local.enable_spin();
         }
+        if self.gas.is_some() {
+            let n = local.len();
+            [&mut local.ax, &mut local.ay, &mut local.az].into_iter().for_each(|c| c.resize(n, 0.0));
+        }
         self.particles = local;
         self.history = history;
         self.needs_rebuild = true;
@@ -773,10 +762,12 @@ impl Simulation {
     }
 
     /// Puts in place a state gathered from the ranks of a distributed run (particles in
-    /// id order), so that outputs read it as they read a single process's. The
+    /// id order, and the gas every rank holds alike), so that outputs read it as they
+    /// read a single process's. The
     /// neighbour list is left empty: this simulation is never stepped.
-    pub(crate) fn show_gathered(&mut self, particles: Particles, history: ContactHistory) {
+    pub(crate) fn show_gathered(&mut self, particles: Particles, history: ContactHistory, gas: Option<&GasPhase>) {
         self.particles = particles;
+        self.gas = gas.cloned();
         self.history = history;
         self.slot_map_valid = false;
     }
@@ -797,5 +788,82 @@ impl Simulation {
             + self.history.heap_bytes()
             + riser_kernels::heap_bytes(&self.slot_of_id)
             + riser_kernels::heap_bytes(&self.permute_scratch)
+    }
+}
+
+/// A fluid step between its gas advance and its momentum ledger: its length, its DEM
+/// sub-steps, and what the ledger compares against.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FluidPlan {
+    dt_fluid: f64,
+    pub(crate) substeps: u64,
+    /// Gas + particle momentum before the step, and its round-off scale.
+    before: ([f64; 3], f64),
+    particle_mass: f64,
+    gravity: [f64; 3],
+    weight: [f64; 3],
+    mean_gradient: f64,
+}
+
+impl FluidPlan {
+    /// Deposit, gas advance and held forces on `p` (`slots` in id order), and the plan:
+    /// whole DEM steps, the last shortened (never to less than 1e-9 of one).
+    fn advance(gas: &mut GasPhase, scene: &Scene, p: &mut Particles, slots: &[u32]) -> Result<Self, SimError> {
+        let dt_fluid = gas.spec.dt;
+        let before = Self::total_momentum(gas, p, slots);
+        gas.advance(p, slots, dt_fluid).map_err(SimError::Gas)?;
+        let substeps = ((dt_fluid / scene.dt) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
+        let gravity = scene.gravity.unwrap_or([0.0; 3]);
+        Ok(Self {
+            dt_fluid,
+            substeps,
+            before,
+            // In id order, so the sum does not depend on storage order.
+            particle_mass: slots.iter().map(|&k| 1.0 / p.inv_mass[k as usize]).sum(),
+            gravity,
+            weight: gas.weight(gravity),
+            mean_gradient: gas.state.mean_gradient,
+        })
+    }
+
+    /// Sub-step `k`'s length of DEM steps of `dt`.
+    pub(crate) fn substep(&self, k: u64, dt: f64) -> f64 {
+        if k + 1 == self.substeps {
+            self.dt_fluid - (self.substeps - 1) as f64 * dt
+        } else {
+            dt
+        }
+    }
+
+    /// Gas + particle momentum and the sum of magnitudes of both (the round-off scale).
+    fn total_momentum(gas: &GasPhase, p: &Particles, slots: &[u32]) -> ([f64; 3], f64) {
+        let m = p.momentum_in_order(slots);
+        let q = gas.momentum();
+        let scale = slots
+            .iter()
+            .map(|&k| {
+                let k = k as usize;
+                (p.vx[k].abs() + p.vy[k].abs() + p.vz[k].abs()) / p.inv_mass[k]
+            })
+            .sum::<f64>()
+            + q.iter().map(|v| v.abs()).sum::<f64>();
+        ([m[0] + q[0], m[1] + q[1], m[2] + q[2]], scale)
+    }
+
+    /// The step's momentum ledger into `gas.ledger`, from `p` after the sub-steps.
+    fn close_ledger(&self, gas: &mut GasPhase, p: &Particles, slots: &[u32], box_volume: f64) {
+        let m = p.momentum_in_order(slots);
+        let q = gas.momentum_kept();
+        let after = [m[0] + q[0], m[1] + q[1], m[2] + q[2]];
+        let (g, dt) = (self.mean_gradient, self.dt_fluid);
+        let external = [0, 1, 2].map(|a| {
+            (self.weight[a] + self.particle_mass * self.gravity[a] + if a == 1 { g * box_volume } else { 0.0 }) * dt
+        });
+        // The round-off scale counts the impulse too: from rest the step's momenta are
+        // the impulse's own size, and the momentum before the step is zero.
+        let scale = self.before.1 + external.iter().map(|j| j.abs()).sum::<f64>();
+        gas.ledger =
+            crate::sim::gas::Ledger { change: [0, 1, 2].map(|a| after[a] - self.before.0[a]), external, scale };
+        gas.worst_residual = gas.worst_residual.max(gas.ledger.residual());
     }
 }

@@ -16,6 +16,12 @@
 //!
 //! A contact, and each event of it, is reported by the rank owning the pair's lower id
 //! (its canonical rank), so gathered histories and event lists hold each contact once.
+//!
+//! The gas is not decomposed yet: with `[gas]`, every rank holds the whole system's
+//! particles at each fluid step's start (all-gathered after the previous one) and takes
+//! the same gas step from them, then keeps its own particles' held accelerations. The
+//! DEM sub-steps are decomposed; the gas step is not, so it costs each rank what it
+//! costs one process.
 
 use super::comm::{text_words, words_text, Comm};
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
@@ -32,23 +38,12 @@ const STOPPED: u64 = 2;
 const INTERRUPTED: u64 = 4;
 const EVENTS: u64 = 8;
 
-/// Why a scene cannot run decomposed yet, naming the section, or `None` when it can.
+/// Why a scene cannot run decomposed yet, naming the setting, or `None` when it can.
 #[must_use]
 pub fn unsupported(scene: &Scene) -> Option<String> {
-    if scene.gas.is_some() {
-        return Some(
-            "a scene with [gas] does not run over several ranks yet (the gas fields are not decomposed): \
-             run it in one process (`riser run SCENE`, threads with --threads)"
-                .into(),
-        );
-    }
-    if scene.multirate {
-        return Some(
-            "time.multirate does not run over several ranks yet: set time.multirate = false, or run in one process"
-                .into(),
-        );
-    }
-    None
+    scene.multirate.then(|| {
+        "time.multirate does not run over several ranks yet: set time.multirate = false, or run in one process".into()
+    })
 }
 
 /// One rank's share of a distributed run.
@@ -74,9 +69,12 @@ pub struct Rank {
     /// On rank 0, the whole system's events of the last step, in key order.
     events: StepEvents,
     interrupted: bool,
-    /// Whether the particles carry spin (friction): every message has its columns,
-    /// even from a rank that holds no particle.
-    spins: bool,
+    /// The optional columns every particle message carries (even from a rank that
+    /// holds no particle).
+    layout: Layout,
+    /// With gas, the whole system in id order as every rank holds it for the gas step
+    /// (all-gathered after each fluid step), and its slots (0..count).
+    whole: Option<(Particles, Vec<u32>)>,
     /// Whole-system rebuilds (each one a migration).
     pub rebuilds: u64,
     /// Words sent to other ranks by ghost updates and by migrations, since the start.
@@ -109,7 +107,12 @@ impl Rank {
             collisions,
             events: StepEvents::default(),
             interrupted: false,
-            spins: full.particles().spins(),
+            layout: Layout { spins: full.particles().spins(), held: full.gas().is_some() },
+            whole: full.gas().is_some().then(|| {
+                let mut whole = Particles::with_capacity(count);
+                full.particles().gather_into(&full.slots_by_id(), &mut whole);
+                (whole, (0..count as u32).collect())
+            }),
             rebuilds: 0,
             words_sent: [0; 2],
             comm,
@@ -168,13 +171,75 @@ impl Rank {
         (0..ids.len() as u32).filter(|&k| self.owned[ids[k as usize] as usize]).collect()
     }
 
-    /// One DEM step on every rank: the step, then the word every rank ORs (rebuild,
-    /// stop, interrupt, events), the events to rank 0, and the ghosts' new states (or,
-    /// at a rebuild, migration). A stop on any rank stops every rank at the same step;
-    /// rank 0 returns the first stopped rank's reason.
+    /// One step on every rank, as `Simulation::step`: a DEM step, or with gas a fluid
+    /// step and its DEM sub-steps. A stop on any rank stops every rank at the same
+    /// step; rank 0 returns the first stopped rank's reason.
     pub fn step(&mut self, interrupt: bool) -> Result<(), SimError> {
-        let result = self.sim.step();
-        let events = self.canonical_events();
+        self.sim.clear_events();
+        self.events.clear();
+        let dt = self.sim.scene().dt;
+        if self.whole.is_none() {
+            return self.dem_step(dt, interrupt);
+        }
+        self.fluid_step(interrupt)
+    }
+
+    /// A fluid step: every rank advances the whole gas alike from the whole system
+    /// (the gas is not decomposed yet), takes its particles' held accelerations, steps
+    /// the DEM sub-steps over its slab, and shares its particles again for the ledger
+    /// and the next deposit.
+    fn fluid_step(&mut self, interrupt: bool) -> Result<(), SimError> {
+        let (mut whole, slots) = self.whole.take().expect("a scene with gas");
+        let plan = self.sim.advance_gas_on(&mut whole, &slots);
+        let plan = match plan {
+            Ok(plan) => plan,
+            Err(e) => {
+                // Every rank computed the same gas step, so every rank stops here.
+                self.whole = Some((whole, slots));
+                return Err(e);
+            }
+        };
+        let local = self.sim.particles_mut();
+        for k in 0..local.len() {
+            let id = local.id[k] as usize;
+            (local.ax[k], local.ay[k], local.az[k]) = (whole.ax[id], whole.ay[id], whole.az[id]);
+        }
+        let dt = self.sim.scene().dt;
+        let mut stepped = Ok(());
+        for k in 0..plan.substeps {
+            stepped = self.dem_step(plan.substep(k, dt), interrupt);
+            if stepped.is_err() {
+                break;
+            }
+        }
+        if stepped.is_ok() {
+            let p = self.sim.particles();
+            let mut words = Vec::new();
+            for k in self.owned_slots() {
+                push_particle(&mut words, p, k as usize, self.layout);
+            }
+            let mut gathered = Particles::with_capacity(self.count);
+            for words in self.comm.all_gather(words) {
+                unpack_particles(&words, self.layout, &mut gathered);
+            }
+            let mut by_id = vec![0u32; self.count];
+            for (slot, &id) in gathered.id.iter().enumerate() {
+                by_id[id as usize] = slot as u32;
+            }
+            gathered.gather_into(&by_id, &mut whole);
+            self.sim.close_ledger_on(&plan, &whole, &slots);
+        }
+        self.whole = Some((whole, slots));
+        stepped
+    }
+
+    /// One DEM step of `dt` on every rank: the step, then the word every rank ORs
+    /// (rebuild, stop, interrupt, events), the events to rank 0, and the ghosts' new
+    /// states (or, at a rebuild, migration).
+    fn dem_step(&mut self, dt: f64, interrupt: bool) -> Result<(), SimError> {
+        let (began, ended) = (self.sim.events().began.len(), self.sim.events().ended.len());
+        let result = self.sim.dem_substep(dt);
+        let events = self.canonical_events(began, ended);
         let mut word = if interrupt { INTERRUPTED } else { 0 };
         match &result {
             Err(_) => word |= STOPPED,
@@ -203,11 +268,10 @@ impl Rank {
                 },
             });
         }
-        self.collisions += self.sim.events().began.iter().filter(|(key, _)| self.owned[key.0 as usize]).count() as u64;
+        let new_onsets = &self.sim.events().began[began..];
+        self.collisions += new_onsets.iter().filter(|(key, _)| self.owned[key.0 as usize]).count() as u64;
         if all & EVENTS != 0 {
             self.gather_events(events);
-        } else {
-            self.events.clear();
         }
         if all & REBUILD != 0 {
             self.migrate();
@@ -219,11 +283,11 @@ impl Rank {
 
     /// The last step's events this rank reports, packed: began (a, b, onset step,
     /// onset time, impact speed), then ended (the same and the duration).
-    fn canonical_events(&self) -> Vec<u64> {
+    fn canonical_events(&self, began: usize, ended: usize) -> Vec<u64> {
         let events = self.sim.events();
         let mine = |a: u64| self.owned[a as usize];
-        let began: Vec<_> = events.began.iter().filter(|(key, _)| mine(key.0)).collect();
-        let ended: Vec<_> = events.ended.iter().filter(|e| mine(e.pair.0)).collect();
+        let began: Vec<_> = events.began[began..].iter().filter(|(key, _)| mine(key.0)).collect();
+        let ended: Vec<_> = events.ended[ended..].iter().filter(|e| mine(e.pair.0)).collect();
         if began.is_empty() && ended.is_empty() {
             return Vec::new();
         }
@@ -240,9 +304,11 @@ impl Rank {
         words
     }
 
+    /// Appends a DEM step's events from every rank, in key order, to the step's on
+    /// rank 0.
     fn gather_events(&mut self, words: Vec<u64>) {
         let gathered = self.comm.gather(words);
-        self.events.clear();
+        let (began, ended) = (self.events.began.len(), self.events.ended.len());
         for words in gathered.iter().filter(|w| !w.is_empty()) {
             let mut r = Reader(words);
             let began = r.word() as usize;
@@ -256,8 +322,8 @@ impl Rank {
                 self.events.ended.push(EndedContact { pair, record, duration: r.float() });
             }
         }
-        self.events.began.sort_unstable_by_key(|e| e.0);
-        self.events.ended.sort_unstable_by_key(|e| e.pair);
+        self.events.began[began..].sort_unstable_by_key(|e| e.0);
+        self.events.ended[ended..].sort_unstable_by_key(|e| e.pair);
     }
 
     /// The owners' states of this rank's ghosts, after a step: position, velocity,
@@ -265,7 +331,7 @@ impl Rank {
     /// acceleration.
     fn update_ghosts(&mut self) {
         let p = self.sim.particles();
-        let spins = self.spins;
+        let spins = self.layout.spins;
         let outgoing: Vec<Vec<u64>> = self
             .send_slots
             .iter()
@@ -317,13 +383,13 @@ impl Rank {
         let p = self.sim.particles();
         let mut outgoing = vec![Vec::new(); self.comm.size()];
         for k in self.owned_slots() {
-            push_particle(&mut outgoing[self.slab_of(p.y[k as usize])], p, k as usize);
+            push_particle(&mut outgoing[self.slab_of(p.y[k as usize])], p, k as usize, self.layout);
         }
         self.words_sent[1] += self.sent_elsewhere(&outgoing) + shared.iter().map(|w| w.len() as u64).sum::<u64>();
         let received = self.comm.exchange(outgoing);
         let mut owned = Particles::with_capacity(0);
         for words in &received {
-            unpack_particles(words, self.spins, &mut owned);
+            unpack_particles(words, self.layout, &mut owned);
         }
         self.settle(owned, &history);
         self.rebuilds += 1;
@@ -339,7 +405,7 @@ impl Rank {
         for k in 0..owned.len() {
             for r in (0..size).filter(|&r| r != me) {
                 if self.distance_to_slab(owned.y[k], r) < self.ghost_width {
-                    push_particle(&mut outgoing[r], &owned, k);
+                    push_particle(&mut outgoing[r], &owned, k, self.layout);
                     self.send_ids[r].push(owned.id[k]);
                 }
             }
@@ -351,7 +417,7 @@ impl Rank {
         let mut local = owned;
         for (r, words) in received.iter().enumerate() {
             let before = local.len();
-            unpack_particles(words, self.spins, &mut local);
+            unpack_particles(words, self.layout, &mut local);
             self.receive_ids[r] = local.id[before..].to_vec();
         }
         let mut present = vec![false; self.count];
@@ -405,7 +471,7 @@ impl Rank {
         words.extend(self.canonical_history());
         let p = self.sim.particles();
         for k in self.owned_slots() {
-            push_particle(&mut words, p, k as usize);
+            push_particle(&mut words, p, k as usize, self.layout);
         }
         let gathered = self.comm.gather(words);
         let Some(shown) = shown else { return };
@@ -416,7 +482,7 @@ impl Rank {
             collisions += words[0];
             let history_end = 1 + packed_history_len(&words[1..]);
             history_words.push(words[1..history_end].to_vec());
-            unpack_particles(&words[history_end..], self.spins, &mut particles);
+            unpack_particles(&words[history_end..], self.layout, &mut particles);
         }
         let mut by_id = vec![0u32; particles.len()];
         for (slot, &id) in particles.id.iter().enumerate() {
@@ -424,7 +490,7 @@ impl Rank {
         }
         let mut in_order = Particles::with_capacity(particles.len());
         particles.gather_into(&by_id, &mut in_order);
-        shown.show_gathered(in_order, unpack_history(&history_words, collisions));
+        shown.show_gathered(in_order, unpack_history(&history_words, collisions), self.sim.gas());
         shown.show_step(self.sim.clock(), &self.events);
     }
 
@@ -449,19 +515,33 @@ fn push_strain(words: &mut Vec<u64>, strain: &Strain) {
     words.extend(strain.shear.iter().chain(&strain.roll).map(|c| c.to_bits()));
 }
 
-/// Every column of particle `k` (those that change, and radius, mass and id).
-fn push_particle(words: &mut Vec<u64>, p: &Particles, k: usize) {
+/// The optional columns of a particle message: spin (friction), the held gas
+/// acceleration (gas).
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    spins: bool,
+    held: bool,
+}
+
+/// Every column of particle `k` (those that change, and radius, mass and id), and the
+/// optional ones of `layout` (zero where `p` has none yet: a held acceleration before the
+/// first fluid step).
+fn push_particle(words: &mut Vec<u64>, p: &Particles, k: usize, layout: Layout) {
     words.extend([p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]].map(f64::to_bits));
     words.extend([p.radius[k].to_bits(), p.inv_mass[k].to_bits(), p.id[k]]);
-    if p.spins() {
-        // (a set with particles and spin has spin columns)
-        words.extend([p.wx[k], p.wy[k], p.wz[k]].map(f64::to_bits));
+    let optional = |column: &Vec<f64>| column.get(k).copied().unwrap_or(0.0).to_bits();
+    if layout.spins {
+        words.extend([&p.wx, &p.wy, &p.wz].map(optional));
+    }
+    if layout.held {
+        words.extend([&p.ax, &p.ay, &p.az].map(optional));
     }
 }
 
 /// Appends the particles of `words` (as [`push_particle`] wrote them) to `into`.
-fn unpack_particles(words: &[u64], spins: bool, into: &mut Particles) {
-    let width = if spins { 15 } else { 12 };
+fn unpack_particles(words: &[u64], layout: Layout, into: &mut Particles) {
+    let width = 12 + 3 * usize::from(layout.spins) + 3 * usize::from(layout.held);
+    let spins = layout.spins;
     for w in words.chunks_exact(width) {
         let f = |i: usize| f64::from_bits(w[i]);
         into.push(w[11], [f(0), f(1), f(2)], [f(3), f(4), f(5)], f(9), 1.0);
@@ -472,6 +552,13 @@ fn unpack_particles(words: &[u64], spins: bool, into: &mut Particles) {
             for (column, value) in [(&mut into.wx, f(12)), (&mut into.wy, f(13)), (&mut into.wz, f(14))] {
                 column.resize(k + 1, 0.0);
                 column[k] = value;
+            }
+        }
+        if layout.held {
+            let at = if spins { 15 } else { 12 };
+            for (a, column) in [&mut into.ax, &mut into.ay, &mut into.az].into_iter().enumerate() {
+                column.resize(k + 1, 0.0);
+                column[k] = f(at + a);
             }
         }
     }
