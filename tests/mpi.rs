@@ -2,7 +2,7 @@
 //! and checkpoints of 2 and 3 ranks are the single process's bytes, and a checkpoint
 //! written under one rank count resumes under another to the same bytes. `.ci/run`
 //! installs OpenMPI and runs these; without `mpirun.openmpi` or `mpirun` they fail,
-//! naming what to install.
+//! naming what to install. The built-in scene is CFD-DEM with multi-rate stepping.
 #![cfg(feature = "mpi")]
 
 mod common;
@@ -94,17 +94,50 @@ fn checkpoints_resume_across_rank_counts() {
     }
 }
 
+/// The built-in CFD-DEM scene with multi-rate off (the ranks do not step multi-rate
+/// yet): the gas step and its ledger, and so every product, are the single process's.
 #[test]
-fn a_gas_scene_is_refused_on_several_ranks_with_the_reason() {
-    let dir = common::scratch_dir("mpi-gas");
+fn coupled_run_is_the_single_process_bytes_on_two_ranks() {
+    let dir = common::scratch_dir("mpi-coupled");
+    let text = riser::DEFAULT_SCENE.replace("[time]", "[time]\nmultirate = false");
+    assert_ne!(text, riser::DEFAULT_SCENE);
+    let scene = dir.join("coupled.toml");
+    std::fs::write(&scene, text).unwrap();
+    let scene = scene.display().to_string();
+    let out = |n: usize| dir.join(format!("ranks{n}")).display().to_string();
+    riser_on(0, &["run", &scene, "--out", &out(0), "--until", "0.001"]);
+    riser_on(2, &["run", &scene, "--out", &out(2), "--until", "0.001"]);
+    assert!(products(Path::new(&out(2))) == products(Path::new(&out(0))), "2 ranks differ from one process");
+}
+
+/// `riser bench` under mpirun reports the ranks and their communication share.
+#[test]
+fn bench_reports_the_ranks_and_their_communication() {
+    let dir = common::scratch_dir("mpi-bench");
+    let scene = scene(&dir, "cooling_w30");
+    let out = Command::new(mpirun())
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2", env!("CARGO_BIN_EXE_riser"), "--threads", "1"])
+        .args(["bench", &scene, "--steps", "200", "--warmup", "20"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("ranks                2 (slabs along y"), "{stdout}");
+    assert!(stdout.contains("communication") && stdout.contains("B/step"), "{stdout}");
+    assert_eq!(stdout.matches("particle-steps/s").count(), 1, "rank 0 speaks for both: {stdout}");
+}
+
+#[test]
+fn a_multirate_scene_is_refused_on_several_ranks_with_the_reason() {
+    let dir = common::scratch_dir("mpi-multirate");
     let out = Command::new(mpirun())
         .args(["--allow-run-as-root", "--oversubscribe", "-np", "2", env!("CARGO_BIN_EXE_riser"), "run"])
         .arg("--out")
-        .arg(dir.join("gas"))
+        .arg(dir.join("default"))
         .output()
         .unwrap();
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("[gas]") && stderr.contains("one process"), "{stderr}");
-    assert!(!dir.join("gas").join("timeseries.csv").exists(), "a refused scene writes nothing");
+    assert!(stderr.contains("time.multirate") && stderr.contains("one process"), "{stderr}");
+    assert!(!dir.join("default").join("timeseries.csv").exists(), "a refused scene writes nothing");
 }

@@ -636,18 +636,33 @@ pub fn bench(
             (Simulation::new(scene)?, None)
         }
     };
-    let report = riser::studies::bench::bench(&mut sim, warmup, steps)?;
+    let (report, time) = match riser::sim::comm::world() {
+        Some(comm) => {
+            if let Some(reason) = riser::sim::ranks::unsupported(sim.scene()) {
+                return Err(CliError::Refused(reason));
+            }
+            let mut rank = riser::sim::ranks::Rank::new(comm, &sim);
+            let report = riser::studies::bench::bench_ranks(&mut rank, warmup, steps)?;
+            if !speaks() {
+                return Ok(());
+            }
+            (report, rank.clock().time)
+        }
+        None => {
+            let report = riser::studies::bench::bench(&mut sim, warmup, steps)?;
+            (report, sim.clock().time)
+        }
+    };
     if json {
         let mut value = report.json();
         value["scene"] = serde_json::json!(sim.scene().name);
         value["from"] = serde_json::json!(from);
-        value["time_s"] = serde_json::json!(sim.clock().time);
+        value["time_s"] = serde_json::json!(time);
         return print_json(&value);
     }
     say!("scene                {}", sim.scene().name);
     if let Some(checkpoint) = from {
-        let t = sim.clock().time;
-        say!("from                 {} (t = {:.4} s at the timed steps' end)", checkpoint.display(), t);
+        say!("from                 {} (t = {:.4} s at the timed steps' end)", checkpoint.display(), time);
     }
     say!("{report}");
     Ok(())

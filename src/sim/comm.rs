@@ -302,3 +302,66 @@ mod tests {
         }
     }
 }
+
+/// A communicator that counts the wall time spent in its calls (waiting for the other
+/// ranks included) and the words it sends to other ranks: what `riser bench` reports as
+/// the communication share.
+pub struct Timed {
+    inner: Box<dyn Comm>,
+    time: std::cell::Cell<std::time::Duration>,
+    words: std::cell::Cell<u64>,
+}
+
+impl Timed {
+    #[must_use]
+    pub fn new(inner: Box<dyn Comm>) -> Self {
+        Self { inner, time: std::cell::Cell::default(), words: std::cell::Cell::default() }
+    }
+
+    /// Time in calls and words sent elsewhere since the last reset.
+    #[must_use]
+    pub fn spent(&self) -> (std::time::Duration, u64) {
+        (self.time.get(), self.words.get())
+    }
+
+    pub fn reset(&self) {
+        self.time.set(std::time::Duration::ZERO);
+        self.words.set(0);
+    }
+
+    fn timed<T>(&self, words: u64, call: impl FnOnce(&dyn Comm) -> T) -> T {
+        let start = std::time::Instant::now();
+        let result = call(self.inner.as_ref());
+        self.time.set(self.time.get() + start.elapsed());
+        self.words.set(self.words.get() + words);
+        result
+    }
+}
+
+impl Comm for Timed {
+    fn rank(&self) -> usize {
+        self.inner.rank()
+    }
+    fn size(&self) -> usize {
+        self.inner.size()
+    }
+    fn exchange(&self, outgoing: Vec<Vec<u64>>) -> Vec<Vec<u64>> {
+        let me = self.rank();
+        let words = outgoing.iter().enumerate().filter(|(r, _)| *r != me).map(|(_, w)| w.len() as u64).sum();
+        self.timed(words, |c| c.exchange(outgoing))
+    }
+    fn or(&self, word: u64) -> u64 {
+        self.timed(self.size() as u64 - 1, |c| c.or(word))
+    }
+    fn all_gather(&self, words: Vec<u64>) -> Vec<Vec<u64>> {
+        self.timed(words.len() as u64 * (self.size() as u64 - 1), |c| c.all_gather(words))
+    }
+    fn gather(&self, words: Vec<u64>) -> Vec<Vec<u64>> {
+        let sent = if self.rank() == 0 { 0 } else { words.len() as u64 };
+        self.timed(sent, |c| c.gather(words))
+    }
+    fn broadcast(&self, words: Vec<u64>) -> Vec<u64> {
+        let sent = if self.rank() == 0 { words.len() as u64 * (self.size() as u64 - 1) } else { 0 };
+        self.timed(sent, |c| c.broadcast(words))
+    }
+}

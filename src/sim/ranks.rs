@@ -23,7 +23,7 @@
 //! DEM sub-steps are decomposed; the gas step is not, so it costs each rank what it
 //! costs one process.
 
-use super::comm::{text_words, words_text, Comm};
+use super::comm::{text_words, words_text, Comm, Timed};
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
 use super::{Clock, SimError, Simulation};
 use crate::scene::Scene;
@@ -48,7 +48,7 @@ pub fn unsupported(scene: &Scene) -> Option<String> {
 
 /// One rank's share of a distributed run.
 pub struct Rank {
-    comm: Box<dyn Comm>,
+    comm: Timed,
     /// Owned particles and ghosts.
     sim: Simulation,
     /// Particles in the whole system (ids 0..count).
@@ -115,7 +115,7 @@ impl Rank {
             }),
             rebuilds: 0,
             words_sent: [0; 2],
-            comm,
+            comm: Timed::new(comm),
         };
         let p = full.particles();
         let mine: Vec<u32> = (0..count as u32).filter(|&k| rank.slab_of(p.y[k as usize]) == rank.comm.rank()).collect();
@@ -134,7 +134,22 @@ impl Rank {
     /// The communicator.
     #[must_use]
     pub fn comm(&self) -> &dyn Comm {
-        self.comm.as_ref()
+        &self.comm
+    }
+
+    /// Wall time in communication (waits for other ranks included) and words sent to
+    /// other ranks since the last [`Rank::reset_counters`].
+    #[must_use]
+    pub fn communication(&self) -> (std::time::Duration, u64) {
+        self.comm.spent()
+    }
+
+    /// Zeroes the communication counters and the local stage timers (benchmarks).
+    pub fn reset_counters(&mut self) {
+        self.comm.reset();
+        self.sim.reset_timers();
+        self.words_sent = [0; 2];
+        self.rebuilds = 0;
     }
 
     /// Whether some rank was interrupted (SIGINT/SIGTERM) by the last step: all ranks
@@ -142,6 +157,12 @@ impl Rank {
     #[must_use]
     pub fn interrupted(&self) -> bool {
         self.interrupted
+    }
+
+    /// Particles in the whole system.
+    #[must_use]
+    pub fn particle_count(&self) -> usize {
+        self.count
     }
 
     /// Owned particles here.

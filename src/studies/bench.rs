@@ -1,6 +1,7 @@
 //! `riser bench`: particle-steps per second and where a step's time goes.
 
 use crate::sim::gas::GasTimers;
+use crate::sim::ranks::Rank;
 use crate::sim::{SimError, Simulation, StageTimers};
 use std::time::{Duration, Instant};
 
@@ -20,6 +21,68 @@ pub struct BenchReport {
     pub multirate: Option<crate::sim::multirate::MultirateStats>,
     /// The fluid steps' stages and the gas cell count, with gas.
     pub gas: Option<(GasTimers, usize)>,
+    /// A distributed run's ranks, as rank 0 saw them (its stage timers are its slab's).
+    pub ranks: Option<RanksReport>,
+}
+
+/// What the ranks of a distributed benchmark spent on communication, as rank 0 saw it.
+#[derive(Clone, Copy, Debug)]
+pub struct RanksReport {
+    pub ranks: usize,
+    /// Particles rank 0 owns, and holds with its ghosts.
+    pub owned: usize,
+    pub local: usize,
+    /// Wall time in communication calls (waits for slower ranks included).
+    pub communication: Duration,
+    /// Words (8 bytes) rank 0 sent to other ranks: ghost updates, migrations, all.
+    pub ghost_words: u64,
+    pub migration_words: u64,
+    pub words: u64,
+    /// Whole-system rebuilds (migrations).
+    pub rebuilds: u64,
+}
+
+/// `bench` on the ranks of a distributed run (every rank calls it; rank 0's report
+/// speaks for the run): particle-steps per second of the whole system.
+pub fn bench_ranks(rank: &mut Rank, warmup: u64, steps: u64) -> Result<BenchReport, SimError> {
+    for _ in 0..warmup {
+        rank.step(false)?;
+    }
+    let _awake = riser_kernels::fork_join::Spinners::for_items(rank.local().particles().len());
+    rank.reset_counters();
+    let first = rank.clock().step;
+    let start = Instant::now();
+    for _ in 0..steps {
+        rank.step(false)?;
+    }
+    let wall = start.elapsed();
+    let steps = rank.clock().step - first;
+    let sim = rank.local();
+    let particles = rank.particle_count();
+    let (communication, words) = rank.communication();
+    Ok(BenchReport {
+        particles,
+        steps,
+        threads: rayon::current_num_threads(),
+        wall,
+        timers: sim.timers(),
+        particle_steps_per_second: steps as f64 * particles as f64 / wall.as_secs_f64().max(1e-12),
+        candidate_pairs: sim.neighbour_pairs(),
+        contacts: sim.history().active_count(),
+        heap_bytes: sim.heap_bytes(),
+        multirate: sim.multirate_stats(),
+        gas: sim.gas().map(|g| (g.timers, g.grid.len())),
+        ranks: Some(RanksReport {
+            ranks: rank.comm().size(),
+            owned: rank.owned_count(),
+            local: sim.particles().len(),
+            communication,
+            ghost_words: rank.words_sent[0],
+            migration_words: rank.words_sent[1],
+            words,
+            rebuilds: rank.rebuilds,
+        }),
+    })
 }
 
 /// Runs `warmup` steps untimed, then `steps` timed steps.
@@ -49,6 +112,7 @@ pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchRepor
         heap_bytes: sim.heap_bytes(),
         multirate: sim.multirate_stats(),
         gas: sim.gas().map(|g| (g.timers, g.grid.len())),
+        ranks: None,
     })
 }
 
@@ -58,6 +122,25 @@ impl std::fmt::Display for BenchReport {
         let share = |d: Duration| 100.0 * d.as_secs_f64() / total;
         let per_step = |d: Duration| 1e6 * d.as_secs_f64() / self.steps as f64;
         writeln!(f, "particles            {}", self.particles)?;
+        if let Some(r) = self.ranks {
+            let per_step = |w: u64| 8.0 * w as f64 / self.steps.max(1) as f64;
+            writeln!(
+                f,
+                "ranks                {} (slabs along y; rank 0 owns {} and holds {} with its ghosts; its stage \
+                 timers below)",
+                r.ranks, r.owned, r.local
+            )?;
+            writeln!(
+                f,
+                "communication        {:.1}% of the wall time on rank 0 (waits included); it sent {:.0} B/step: \
+                 ghosts {:.0}, migrations {:.0} ({} rebuilds)",
+                100.0 * r.communication.as_secs_f64() / total,
+                per_step(r.words),
+                per_step(r.ghost_words),
+                per_step(r.migration_words),
+                r.rebuilds
+            )?;
+        }
         writeln!(f, "threads              {}", self.threads)?;
         writeln!(f, "steps                {} in {:.3} s", self.steps, total)?;
         writeln!(f, "particle-steps/s     {:.4e}", self.particle_steps_per_second)?;
@@ -181,6 +264,16 @@ impl BenchReport {
             "heap_bytes_per_particle": self.heap_bytes as f64 / self.particles.max(1) as f64,
             "multirate": multirate,
             "gas": gas,
+            "ranks": self.ranks.map(|r| json!({
+                "ranks": r.ranks,
+                "owned_on_rank_0": r.owned,
+                "local_on_rank_0": r.local,
+                "communication_s": r.communication.as_secs_f64(),
+                "bytes_sent_per_step": 8.0 * r.words as f64 / self.steps.max(1) as f64,
+                "ghost_bytes_per_step": 8.0 * r.ghost_words as f64 / self.steps.max(1) as f64,
+                "migration_bytes_per_step": 8.0 * r.migration_words as f64 / self.steps.max(1) as f64,
+                "rebuilds": r.rebuilds,
+            })),
         })
     }
 }
