@@ -2,7 +2,7 @@
 //! and checkpoints of 2 and 3 ranks are the single process's bytes, and a checkpoint
 //! written under one rank count resumes under another to the same bytes. `.ci/run`
 //! installs OpenMPI and runs these; without `mpirun.openmpi` or `mpirun` they fail,
-//! naming what to install. The built-in scene is CFD-DEM with multi-rate stepping.
+//! naming what to install.
 #![cfg(feature = "mpi")]
 
 mod common;
@@ -94,20 +94,22 @@ fn checkpoints_resume_across_rank_counts() {
     }
 }
 
-/// The built-in CFD-DEM scene with multi-rate off (the ranks do not step multi-rate
-/// yet): the gas step and its ledger, and so every product, are the single process's.
+/// The built-in CFD-DEM scene as it is (multi-rate stepping on) and with multi-rate
+/// off: the gas step and its ledger, and so every product, are the single process's.
 #[test]
-fn coupled_run_is_the_single_process_bytes_on_two_ranks() {
+fn coupled_runs_are_the_single_process_bytes_on_two_ranks() {
     let dir = common::scratch_dir("mpi-coupled");
-    let text = riser::DEFAULT_SCENE.replace("[time]", "[time]\nmultirate = false");
-    assert_ne!(text, riser::DEFAULT_SCENE);
-    let scene = dir.join("coupled.toml");
-    std::fs::write(&scene, text).unwrap();
-    let scene = scene.display().to_string();
-    let out = |n: usize| dir.join(format!("ranks{n}")).display().to_string();
-    riser_on(0, &["run", &scene, "--out", &out(0), "--until", "0.001"]);
-    riser_on(2, &["run", &scene, "--out", &out(2), "--until", "0.001"]);
-    assert!(products(Path::new(&out(2))) == products(Path::new(&out(0))), "2 ranks differ from one process");
+    let off = riser::DEFAULT_SCENE.replace("[time]", "[time]\nmultirate = false");
+    assert_ne!(off, riser::DEFAULT_SCENE);
+    for (name, text) in [("multirate", riser::DEFAULT_SCENE.to_string()), ("plain", off)] {
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let scene = scene.display().to_string();
+        let out = |n: usize| dir.join(format!("{name}{n}")).display().to_string();
+        riser_on(0, &["run", &scene, "--out", &out(0), "--until", "0.001"]);
+        riser_on(2, &["run", &scene, "--out", &out(2), "--until", "0.001"]);
+        assert!(products(Path::new(&out(2))) == products(Path::new(&out(0))), "{name}: 2 ranks differ");
+    }
 }
 
 /// `riser bench` under mpirun reports the ranks and their communication share.
@@ -125,19 +127,4 @@ fn bench_reports_the_ranks_and_their_communication() {
     assert!(stdout.contains("ranks                2 (slabs along y"), "{stdout}");
     assert!(stdout.contains("communication") && stdout.contains("B/step"), "{stdout}");
     assert_eq!(stdout.matches("particle-steps/s").count(), 1, "rank 0 speaks for both: {stdout}");
-}
-
-#[test]
-fn a_multirate_scene_is_refused_on_several_ranks_with_the_reason() {
-    let dir = common::scratch_dir("mpi-multirate");
-    let out = Command::new(mpirun())
-        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2", env!("CARGO_BIN_EXE_riser"), "run"])
-        .arg("--out")
-        .arg(dir.join("default"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("time.multirate") && stderr.contains("one process"), "{stderr}");
-    assert!(!dir.join("default").join("timeseries.csv").exists(), "a refused scene writes nothing");
 }

@@ -105,7 +105,6 @@ fn decomposed(full: &Simulation, count: usize, steps: usize) -> (Simulation, Bit
 #[test]
 fn cohesive_steps_are_the_single_process_bits_for_one_to_four_ranks() {
     let scene = busy_scene();
-    assert!(ranks::unsupported(&scene).is_none());
     let full = Simulation::new(scene).unwrap();
     let steps = 300;
     let reference = single(&mut full.clone(), steps);
@@ -154,7 +153,6 @@ fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
     scene.granular_temperature = Some(0.05f64.powi(2));
     // (The built-in scene steps multi-rate, which the ranks do not do yet.)
     scene.multirate = false;
-    assert!(ranks::unsupported(&scene).is_none());
     let full = Simulation::new(scene).unwrap();
     let steps = 30;
     let gas_bits = |sim: &Simulation| {
@@ -178,9 +176,71 @@ fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
     }
 }
 
+/// Multi-rate stepping (the built-in scene's, on by default with gas, and without gas):
+/// the whole system's bounds, classification, wake-ups and free flight give one
+/// process's bits on 2 and 3 ranks.
 #[test]
-fn scenes_the_decomposition_cannot_run_are_refused_by_name() {
-    let mut multirate = busy_scene();
-    multirate.multirate = true;
-    assert!(ranks::unsupported(&multirate).unwrap().contains("time.multirate"));
+fn multirate_steps_are_the_single_process_bits_for_two_and_three_ranks() {
+    let mut dem = busy_scene();
+    dem.multirate = true;
+    dem.granular_temperature = Some(0.05f64.powi(2));
+    dem.particle_count /= 10;
+    let mut coupled = Scene::parse(riser::DEFAULT_SCENE).unwrap();
+    coupled.granular_temperature = Some(0.05f64.powi(2));
+    assert!(coupled.multirate);
+    for (name, scene, steps) in [("dem", dem, 6), ("coupled", coupled, 30)] {
+        let full = Simulation::new(scene).unwrap();
+        let mut one = full.clone();
+        let reference = single(&mut one, steps);
+        let stats = one.multirate_stats().unwrap();
+        assert!(stats.active_fraction() > 0.0 && stats.active_fraction() < 1.0, "{name}: {stats:?}");
+        for count in [2, 3] {
+            let (shown, got, _, _) = decomposed(&full, count, steps);
+            assert!(got == reference, "{name}: {count} ranks differ from one process");
+            let fraction = |s: &Simulation| s.active_fraction().map(f64::to_bits);
+            assert_eq!(fraction(&shown), fraction(&one), "{name}: {count} ranks report another active fraction");
+        }
+    }
+}
+
+/// A heavy grain hits a light one across the slabs' face: the light one leaves faster
+/// than the speed bound (1.25 times the fastest grain), so every free grain is woken
+/// mid-interval; fast grains and a thin skin rebuild the list inside intervals too.
+#[test]
+fn wake_ups_and_rebuilds_inside_multirate_intervals_keep_the_bits() {
+    let mut scene = busy_scene();
+    scene.multirate = true;
+    scene.cohesion = None;
+    // Wide enough that the list covers an interval's margin at 0.6 m/s.
+    scene.skin = 0.6 * scene.diameter;
+    let (d, l) = (scene.diameter, scene.box_size);
+    let r = 0.5 * d;
+    let mass = scene.mass_of(d);
+    let mut particles = riser_kernels::Particles::with_capacity(64);
+    let y0 = 0.5 * l[1] - 2.0 * d;
+    particles.push(0, [0.5 * l[0], y0, 0.5 * l[2]], [0.0, 0.5, 0.0], 2.0 * r, 8.0 * mass);
+    particles.push(1, [0.5 * l[0], y0 + 3.0 * r + 0.1 * d, 0.5 * l[2]], [0.0; 3], r, mass);
+    // Slow grains on a lattice away from the pair: free in most intervals.
+    let mut id = 2;
+    for i in 0..4 {
+        for j in 0..6 {
+            for k in 0..2 {
+                let at = [(2.0 + 4.0 * i as f64) * d, (2.0 + 8.0 * j as f64) * d, (2.0 + 12.0 * k as f64) * d];
+                let v = [0.01 * (i as f64 - 1.5), 0.01 * (j as f64 - 2.5), 0.01 * (k as f64 - 0.5)];
+                particles.push(id, at, v, r, mass);
+                id += 1;
+            }
+        }
+    }
+    scene.particle_count = particles.len();
+    let full = Simulation::from_particles(scene, particles).unwrap();
+    let steps = 12;
+    let mut one = full.clone();
+    let reference = single(&mut one, steps);
+    let stats = one.multirate_stats().unwrap();
+    assert!(stats.woken > 0, "the light grain outruns the bound: {stats:?}");
+    for count in [2, 3] {
+        let (_, got, _, _) = decomposed(&full, count, steps);
+        assert!(got == reference, "{count} ranks differ from one process");
+    }
 }

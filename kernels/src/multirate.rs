@@ -106,6 +106,14 @@ pub fn bounds(
     interval: f64,
     dt: f64,
 ) -> Bounds {
+    bounds_from_maxima(bound_maxima(p, list, bx, gravity), bx, interval, dt)
+}
+
+/// The squares of the largest speed, acceleration and displacement since the list's
+/// last rebuild, over `p`: what [`bounds`] is made of. Maxima are exact in any order,
+/// so the ranks of a distributed run combine theirs into the whole system's.
+#[must_use]
+pub fn bound_maxima(p: &Particles, list: &NeighbourList, bx: &PeriodicBox, gravity: [f64; 3]) -> [f64; 3] {
     let held = p.ax.len() == p.len();
     let empty: &[f64] = &[];
     let whole = Columns {
@@ -139,6 +147,12 @@ pub fn bounds(
         },
         &|a, b| (a.0.max(b.0), a.1.max(b.1), a.2.max(b.2)),
     );
+    [v2, a2, d2]
+}
+
+/// [`Bounds`] from [`bound_maxima`].
+#[must_use]
+pub fn bounds_from_maxima([v2, a2, d2]: [f64; 3], bx: &PeriodicBox, interval: f64, dt: f64) -> Bounds {
     let (fastest, strongest) = (v2.sqrt(), a2.sqrt());
     let (speed_bound, margin) = margin(fastest, strongest, interval, dt);
     // The reference positions are f32: their rounding (half an ulp per coordinate) is

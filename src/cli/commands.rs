@@ -638,9 +638,6 @@ pub fn bench(
     };
     let (report, time) = match riser::sim::comm::world() {
         Some(comm) => {
-            if let Some(reason) = riser::sim::ranks::unsupported(sim.scene()) {
-                return Err(CliError::Refused(reason));
-            }
             let mut rank = riser::sim::ranks::Rank::new(comm, &sim);
             let report = riser::studies::bench::bench_ranks(&mut rank, warmup, steps)?;
             if !speaks() {

@@ -22,7 +22,7 @@ pub use dir::{
 use crate::analysis::diagnostics::Diagnostics;
 use crate::scene::{CheckpointPolicy, Scene};
 use crate::sim::comm::{self, Comm};
-use crate::sim::ranks::{self, Rank};
+use crate::sim::ranks::Rank;
 use crate::sim::{SimError, Simulation};
 use outputs::{Checkpoints, Output, PackingNotice, Products, Progress, SeriesRows, Snapshots};
 use riser_checkpoints::{Checkpoint, CheckpointError};
@@ -211,9 +211,6 @@ pub fn start_on(
     out: &Path,
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
-    if let Some(reason) = ranks::unsupported(&scene) {
-        return Err(RunError::Scene(reason));
-    }
     if comm.rank() != 0 {
         if comm.broadcast(Vec::new()).is_empty() {
             return Err(RunError::SetUpFailed);
@@ -383,9 +380,6 @@ pub fn resume_on(
         Some(scene) => scene,
         None => Scene::load(&run.scene_file()).map_err(|e| RunError::Scene(e.to_string()))?,
     };
-    if let Some(reason) = ranks::unsupported(&scene) {
-        return Err(RunError::Scene(reason));
-    }
     if comm.rank() != 0 {
         let path = comm::words_text(&comm.broadcast(Vec::new()));
         if path.is_empty() {

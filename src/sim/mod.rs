@@ -826,6 +826,11 @@ impl FluidPlan {
         })
     }
 
+    /// The fluid step's length [s].
+    pub(crate) fn dt_fluid(&self) -> f64 {
+        self.dt_fluid
+    }
+
     /// Sub-step `k`'s length of DEM steps of `dt`.
     pub(crate) fn substep(&self, k: u64, dt: f64) -> f64 {
         if k + 1 == self.substeps {

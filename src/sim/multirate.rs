@@ -6,8 +6,8 @@
 use super::{SimError, Simulation};
 use riser_kernels::integrate::{drift, drift_bounded, Drift};
 use riser_kernels::multirate::{
-    advance_free, bounds, classify, gather_active, interval_lists, list_covers, scatter_active, slot_lists, Bounds,
-    FlightClock, Renumbering,
+    advance_free, bound_maxima, bounds_from_maxima, classify, gather_active, interval_lists, list_covers,
+    scatter_active, slot_lists, Bounds, FlightClock, Renumbering,
 };
 use riser_kernels::neighbours::NeighbourList;
 use riser_kernels::Particles;
@@ -86,6 +86,11 @@ pub(super) struct Multirate {
     renumbering: Renumbering,
     /// Fraction of the particles classified as sub-stepped at the last interval's start.
     last_active_fraction: f64,
+    /// A rank of a distributed run: a drift whose particle outruns the speed bound
+    /// leaves the free ones asleep until the ranks agree ([`Simulation::wake_free`]).
+    defer_wake: bool,
+    /// Between an interval's start and its end.
+    in_interval: bool,
     pub(super) stats: MultirateStats,
 }
 
@@ -107,26 +112,51 @@ impl Simulation {
     /// particle from the present state (rebuilding the list first when it cannot cover
     /// the interval's margin).
     pub(super) fn begin_interval(&mut self, interval: f64, dt: f64) {
-        let Some(mut m) = self.multirate.take() else { return };
+        if self.multirate.is_none() {
+            return;
+        }
         let start = Instant::now();
         if self.needs_rebuild {
             self.rebuild();
             self.timers.rebuilds += 1;
         }
         let mut rebuilt = start.elapsed();
-        let gravity = self.scene.gravity.unwrap_or([0.0; 3]);
-        let reach = self.cutoff - self.scene.skin;
-        let mut b = bounds(&self.particles, &self.neighbours, &self.bx, gravity, interval, dt);
-        if !list_covers(&b, self.cutoff, reach) {
+        let mut b = self.interval_bounds(self.interval_maxima(), interval, dt);
+        if !self.interval_list_covers(&b) {
             let again = Instant::now();
             self.rebuild();
             self.timers.rebuilds += 1;
             rebuilt += again.elapsed();
-            b = bounds(&self.particles, &self.neighbours, &self.bx, gravity, interval, dt);
+            b = self.interval_bounds(self.interval_maxima(), interval, dt);
         }
+        self.start_interval(b, start, rebuilt);
+    }
+
+    /// The squares of the largest speed, acceleration and displacement since the last
+    /// rebuild (`riser_kernels::multirate::bound_maxima`).
+    pub(super) fn interval_maxima(&self) -> [f64; 3] {
+        let gravity = self.scene.gravity.unwrap_or([0.0; 3]);
+        bound_maxima(&self.particles, &self.neighbours, &self.bx, gravity)
+    }
+
+    /// An interval's bounds from (the whole system's) maxima.
+    pub(super) fn interval_bounds(&self, maxima: [f64; 3], interval: f64, dt: f64) -> Bounds {
+        bounds_from_maxima(maxima, &self.bx, interval, dt)
+    }
+
+    /// Whether the neighbour list covers an interval of bounds `b`.
+    pub(super) fn interval_list_covers(&self, b: &Bounds) -> bool {
+        list_covers(b, self.cutoff, self.cutoff - self.scene.skin)
+    }
+
+    /// Classifies the particles for an interval of bounds `b` (the list covering it or
+    /// not) and enters the compact system; `start` and `rebuilt` time the stage.
+    pub(super) fn start_interval(&mut self, b: Bounds, start: Instant, rebuilt: std::time::Duration) {
+        let Some(mut m) = self.multirate.take() else { return };
         m.bounds = b;
         m.flight = FlightClock::default();
-        m.all_active = !list_covers(&b, self.cutoff, reach);
+        m.all_active = !self.interval_list_covers(&b);
+        m.in_interval = true;
         let n = self.particles.len();
         if m.all_active {
             m.stats.uncovered += 1;
@@ -144,7 +174,8 @@ impl Simulation {
                 &mut m.free,
             );
             interval_lists(&self.neighbours, &m.is_active, &mut m.pairs, &mut m.touched);
-            m.active_by_id.resize(n, false);
+            // By id: a rank of a distributed run holds some ids of 0..N only.
+            m.active_by_id.resize(self.slot_of_id.len().max(n), false);
             for (slot, &id) in self.particles.id.iter().enumerate() {
                 m.active_by_id[id as usize] = m.is_active[slot];
             }
@@ -157,6 +188,108 @@ impl Simulation {
         self.enter_compact();
         self.timers.rebuild += rebuilt;
         self.timers.free_flight += start.elapsed() - rebuilt;
+    }
+
+    /// Whether the ranks wake the free particles themselves (after agreeing that an
+    /// owned particle outran the speed bound), instead of each drift doing it.
+    pub(crate) fn defer_wake(&mut self) {
+        if let Some(m) = self.multirate.as_mut() {
+            m.defer_wake = true;
+        }
+    }
+
+    /// Whether any sub-stepped particle `owns` accepts outruns the interval's speed
+    /// bound after the last step: the drift's own test (`drift_bounded`), over a rank's
+    /// owned particles only.
+    pub(crate) fn outran_speed_bound(&self, owns: impl Fn(u64) -> bool) -> bool {
+        let Some(m) = self.multirate.as_ref().filter(|m| !m.all_active) else { return false };
+        let bound = m.bounds.speed_bound;
+        if !(bound < f64::INFINITY) {
+            return false;
+        }
+        let bound_sq = bound * bound;
+        let p = &self.particles;
+        (0..p.len()).any(|k| {
+            let v2 = p.vx[k] * p.vx[k] + p.vy[k] * p.vy[k] + p.vz[k] * p.vz[k];
+            owns(p.id[k]) && !(v2 <= bound_sq)
+        })
+    }
+
+    /// Wakes the free particles (brought to this step in closed form): what a drift
+    /// does when a sub-stepped particle outruns the speed bound, for ranks that agreed
+    /// to. A rebuild it makes due is left in the rebuild request.
+    pub(crate) fn wake_free(&mut self, dt: f64) -> Result<(), SimError> {
+        if !self.multirate.as_ref().is_some_and(|m| !m.all_active) {
+            return Ok(());
+        }
+        self.leave_compact();
+        let trigger = 0.5 * self.scene.skin;
+        let (gravity, held) = (self.scene.gravity, self.gas.is_some());
+        let g = gravity.unwrap_or([0.0; 3]);
+        let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
+        let m = self.multirate.as_mut().expect("multi-rate is on");
+        let woken = dispatch!(gravity.is_some(), held, advance_free, p, &m.free, list, bx, m.flight, g, trigger);
+        m.all_active = true;
+        m.stats.woken += 1;
+        m.stats.active += m.free.len() as u64;
+        self.needs_rebuild |= woken.beyond_trigger;
+        if woken.non_finite {
+            return Err(self.non_finite(dt));
+        }
+        Ok(())
+    }
+
+    /// The slot of full-system slot `slot` in the columns as they stand: itself, or
+    /// its place among the sub-stepped particles while they run compact; `None` for a
+    /// particle in free flight then.
+    pub(crate) fn slot_as_stepped(&self, slot: u32) -> Option<u32> {
+        match self.multirate.as_ref().filter(|m| m.compact) {
+            Some(m) => m.active.binary_search(&slot).ok().map(|k| k as u32),
+            None => Some(slot),
+        }
+    }
+
+    /// The sub-stepped particles among those `owns` accepts, at the interval's start
+    /// (all of them when every particle is sub-stepped).
+    pub(crate) fn sub_stepped_count(&self, owns: impl Fn(u64) -> bool) -> u64 {
+        let Some(m) = self.multirate.as_ref() else { return 0 };
+        let ids = if m.compact { &m.other.id } else { &self.particles.id };
+        ids.iter().filter(|&&id| owns(id) && (m.all_active || m.active_by_id[id as usize])).count() as u64
+    }
+
+    /// Sets the fraction `active_fraction` reports (a gathered view of a distributed
+    /// run, from the ranks' counts).
+    pub(crate) fn show_active_fraction(&mut self, fraction: f64) {
+        if let Some(m) = self.multirate.as_mut() {
+            m.last_active_fraction = fraction;
+        }
+    }
+
+    /// Whether particle `id` is sub-stepped in the current interval.
+    pub(crate) fn sub_stepped(&self, id: u64) -> bool {
+        self.multirate.as_ref().is_some_and(|m| m.active_by_id.get(id as usize).copied().unwrap_or(true))
+    }
+
+    /// Marks particle `id` sub-stepped or free in the current interval (a particle
+    /// arriving at a rank of a distributed run, with its owner's flag).
+    pub(crate) fn set_sub_stepped(&mut self, id: u64, active: bool) {
+        let n = self.slot_of_id.len();
+        if let Some(m) = self.multirate.as_mut() {
+            m.active_by_id.resize(n, false);
+            m.active_by_id[id as usize] = active;
+        }
+    }
+
+    /// Leaves the compact system (a rank's migration reads and writes the full one).
+    pub(crate) fn full_system(&mut self) {
+        self.leave_compact();
+    }
+
+    /// Enters the compact system again after a rank's migration.
+    pub(crate) fn compact_system(&mut self) {
+        if self.multirate.as_ref().is_some_and(|m| m.in_interval) {
+            self.enter_compact();
+        }
     }
 
     /// Swaps the interval's sub-stepped particles in as a dense system of their own
@@ -215,7 +348,7 @@ impl Simulation {
         let (step, beyond_speed_bound) =
             dispatch!(gravity.is_some(), held, drift_bounded, p, list, bx, dt, g, trigger, bound);
         m.flight.tick(dt);
-        if !beyond_speed_bound {
+        if !beyond_speed_bound || m.defer_wake {
             return step;
         }
         self.leave_compact();
@@ -232,6 +365,9 @@ impl Simulation {
     pub(super) fn end_interval(&mut self, dt: f64) -> Result<(), SimError> {
         let start = Instant::now();
         self.leave_compact();
+        if let Some(m) = self.multirate.as_mut() {
+            m.in_interval = false;
+        }
         let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active) else { return Ok(()) };
         let trigger = 0.5 * self.scene.skin;
         let gravity = self.scene.gravity;

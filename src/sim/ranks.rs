@@ -17,6 +17,12 @@
 //! A contact, and each event of it, is reported by the rank owning the pair's lower id
 //! (its canonical rank), so gathered histories and event lists hold each contact once.
 //!
+//! Multi-rate stepping: the interval's bounds are the maxima over every rank, a
+//! particle is classified by its owner as in one process, and when an owned particle
+//! outruns the speed bound every rank wakes its free particles at the same step.
+//! During an interval the owners send the sub-stepped ghosts' states from the compact
+//! system, and free flight needs no message until the interval's end.
+//!
 //! The gas is not decomposed yet: with `[gas]`, every rank holds the whole system's
 //! particles at each fluid step's start (all-gathered after the previous one) and takes
 //! the same gas step from them, then keeps its own particles' held accelerations. The
@@ -26,7 +32,6 @@
 use super::comm::{text_words, words_text, Comm, Timed};
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
 use super::{Clock, SimError, Simulation};
-use crate::scene::Scene;
 use riser_kernels::Particles;
 
 /// The decomposed axis.
@@ -37,14 +42,7 @@ const REBUILD: u64 = 1;
 const STOPPED: u64 = 2;
 const INTERRUPTED: u64 = 4;
 const EVENTS: u64 = 8;
-
-/// Why a scene cannot run decomposed yet, naming the setting, or `None` when it can.
-#[must_use]
-pub fn unsupported(scene: &Scene) -> Option<String> {
-    scene.multirate.then(|| {
-        "time.multirate does not run over several ranks yet: set time.multirate = false, or run in one process".into()
-    })
-}
+const WAKE: u64 = 16;
 
 /// One rank's share of a distributed run.
 pub struct Rank {
@@ -63,12 +61,18 @@ pub struct Rank {
     receive_ids: Vec<Vec<u64>>,
     send_slots: Vec<Vec<u32>>,
     receive_slots: Vec<Vec<u32>>,
+    /// The same slots in the columns as they stand (the sub-stepped particles' compact
+    /// system during a multi-rate interval); `None` for a particle in free flight.
+    send_stepped: Vec<Vec<Option<u32>>>,
+    receive_stepped: Vec<Vec<Option<u32>>>,
     /// Contact onsets counted by this rank as canonical rank (plus, on rank 0, those
     /// of the state the run started from).
     collisions: u64,
     /// On rank 0, the whole system's events of the last step, in key order.
     events: StepEvents,
     interrupted: bool,
+    /// On rank 0, the fraction of particles sub-stepped in the last multi-rate interval.
+    active_fraction: f64,
     /// The optional columns every particle message carries (even from a rank that
     /// holds no particle).
     layout: Layout,
@@ -84,12 +88,8 @@ pub struct Rank {
 impl Rank {
     /// This rank's share of `full`, the whole system as every rank builds it from the
     /// scene or a checkpoint (no messages are needed to hand it out).
-    ///
-    /// # Panics
-    /// When the scene is [`unsupported`] (the caller refuses it first, with the reason).
     #[must_use]
     pub fn new(comm: Box<dyn Comm>, full: &Simulation) -> Self {
-        assert!(unsupported(full.scene()).is_none(), "checked by the caller");
         let history = full.history_as_it_stands().into_owned();
         let collisions = if comm.rank() == 0 { history.collisions } else { 0 };
         let count = full.particles().len();
@@ -104,10 +104,17 @@ impl Rank {
             receive_ids: vec![Vec::new(); size],
             send_slots: vec![Vec::new(); size],
             receive_slots: vec![Vec::new(); size],
+            send_stepped: vec![Vec::new(); size],
+            receive_stepped: vec![Vec::new(); size],
             collisions,
             events: StepEvents::default(),
             interrupted: false,
-            layout: Layout { spins: full.particles().spins(), held: full.gas().is_some() },
+            active_fraction: 0.0,
+            layout: Layout {
+                spins: full.particles().spins(),
+                held: full.gas().is_some(),
+                multirate: full.scene().multirate,
+            },
             whole: full.gas().is_some().then(|| {
                 let mut whole = Particles::with_capacity(count);
                 full.particles().gather_into(&full.slots_by_id(), &mut whole);
@@ -121,6 +128,7 @@ impl Rank {
         let mine: Vec<u32> = (0..count as u32).filter(|&k| rank.slab_of(p.y[k as usize]) == rank.comm.rank()).collect();
         let mut owned = Particles::with_capacity(mine.len());
         p.gather_into(&mine, &mut owned);
+        rank.sim.defer_wake();
         rank.settle(owned, &history);
         rank
     }
@@ -198,11 +206,100 @@ impl Rank {
     pub fn step(&mut self, interrupt: bool) -> Result<(), SimError> {
         self.sim.clear_events();
         self.events.clear();
+        self.interrupted = false;
         let dt = self.sim.scene().dt;
-        if self.whole.is_none() {
+        if self.whole.is_some() {
+            return self.fluid_step(interrupt);
+        }
+        if !self.layout.multirate {
             return self.dem_step(dt, interrupt);
         }
-        self.fluid_step(interrupt)
+        let steps = super::multirate::INTERVAL_STEPS;
+        self.begin_interval(steps as f64 * dt, dt);
+        for _ in 0..steps {
+            self.dem_step(dt, interrupt)?;
+        }
+        self.end_interval(dt, interrupt)
+    }
+
+    /// A multi-rate interval's start on every rank: the whole system's bounds (the
+    /// maxima over every rank), a whole-system rebuild when the list cannot cover them,
+    /// and each rank's classification of its particles. An owned particle's partners
+    /// are all here, so it is classified as in one process; a ghost near an owned
+    /// particle is sub-stepped by its owner too, so the owners' updates reach it.
+    fn begin_interval(&mut self, interval: f64, dt: f64) {
+        let start = std::time::Instant::now();
+        let mut b = self.global_bounds(interval, dt);
+        if !self.sim.interval_list_covers(&b) {
+            self.migrate();
+            b = self.global_bounds(interval, dt);
+        }
+        self.sim.start_interval(b, start, std::time::Duration::ZERO);
+        self.refresh_stepped();
+        // What one process reports: sub-stepped over all particles, for rank 0's view.
+        let owned = self.sim.sub_stepped_count(|id| self.owned[id as usize]);
+        let counts = self.comm.gather(vec![owned]);
+        let total: u64 = counts.iter().map(|c| c[0]).sum();
+        self.active_fraction = total as f64 / self.count.max(1) as f64;
+    }
+
+    fn global_bounds(&self, interval: f64, dt: f64) -> riser_kernels::multirate::Bounds {
+        let local = self.sim.interval_maxima();
+        let all = self.comm.all_gather(local.map(f64::to_bits).to_vec());
+        let maxima = all.iter().fold([0.0f64; 3], |m, w| std::array::from_fn(|a| m[a].max(f64::from_bits(w[a]))));
+        self.sim.interval_bounds(maxima, interval, dt)
+    }
+
+    /// A multi-rate interval's end on every rank: the free particles fly to it in
+    /// closed form, then the ranks agree on a rebuild as after a step.
+    fn end_interval(&mut self, dt: f64, interrupt: bool) -> Result<(), SimError> {
+        let result = self.sim.end_interval(dt);
+        let mut word = if interrupt { INTERRUPTED } else { 0 };
+        if result.is_err() {
+            word |= STOPPED;
+        } else if self.sim.take_rebuild_request() {
+            word |= REBUILD;
+        }
+        let all = self.agree(word, result)?;
+        if all & REBUILD != 0 {
+            self.migrate();
+        } else {
+            self.refresh_stepped();
+            self.update_ghosts();
+        }
+        Ok(())
+    }
+
+    /// ORs `word` over the ranks; when any rank stopped, every rank returns the error
+    /// (rank 0 the first stopped rank's reason).
+    fn agree(&mut self, word: u64, result: Result<(), SimError>) -> Result<u64, SimError> {
+        let all = self.comm.or(word);
+        self.interrupted |= all & INTERRUPTED != 0;
+        if all & STOPPED == 0 {
+            return Ok(all);
+        }
+        let reason = match &result {
+            Err(e) => text_words(&format!("{e}")),
+            Ok(()) => Vec::new(),
+        };
+        let reasons = self.comm.gather(reason);
+        Err(match result {
+            Err(e) => e,
+            Ok(()) => match reasons.iter().enumerate().find(|(_, w)| !w.is_empty()) {
+                Some((rank, words)) => SimError::OnRank { rank, reason: words_text(words) },
+                None => SimError::OnRank { rank: 0, reason: "another rank stopped; rank 0 reports why".into() },
+            },
+        })
+    }
+
+    /// The send and receive slots in the columns as they stand.
+    fn refresh_stepped(&mut self) {
+        let sim = &self.sim;
+        let map = |lists: &Vec<Vec<u32>>| -> Vec<Vec<Option<u32>>> {
+            lists.iter().map(|slots| slots.iter().map(|&s| sim.slot_as_stepped(s)).collect()).collect()
+        };
+        let (send, receive) = (map(&self.send_slots), map(&self.receive_slots));
+        (self.send_stepped, self.receive_stepped) = (send, receive);
     }
 
     /// A fluid step: every rank advances the whole gas alike from the whole system
@@ -226,6 +323,9 @@ impl Rank {
             (local.ax[k], local.ay[k], local.az[k]) = (whole.ax[id], whole.ay[id], whole.az[id]);
         }
         let dt = self.sim.scene().dt;
+        if self.layout.multirate {
+            self.begin_interval(plan.dt_fluid(), dt);
+        }
         let mut stepped = Ok(());
         for k in 0..plan.substeps {
             stepped = self.dem_step(plan.substep(k, dt), interrupt);
@@ -233,11 +333,14 @@ impl Rank {
                 break;
             }
         }
+        if stepped.is_ok() && self.layout.multirate {
+            stepped = self.end_interval(dt, interrupt);
+        }
         if stepped.is_ok() {
             let p = self.sim.particles();
             let mut words = Vec::new();
             for k in self.owned_slots() {
-                push_particle(&mut words, p, k as usize, self.layout);
+                push_particle(&mut words, p, k as usize, self.layout, self.sim.sub_stepped(p.id[k as usize]));
             }
             let mut gathered = Particles::with_capacity(self.count);
             for words in self.comm.all_gather(words) {
@@ -271,28 +374,27 @@ impl Rank {
                 if !events.is_empty() {
                     word |= EVENTS;
                 }
+                if self.sim.outran_speed_bound(|id| self.owned[id as usize]) {
+                    word |= WAKE;
+                }
             }
         }
-        let all = self.comm.or(word);
-        self.interrupted = all & INTERRUPTED != 0;
-        if all & STOPPED != 0 {
-            let reason = match &result {
-                Err(e) => text_words(&format!("{e}")),
-                Ok(()) => Vec::new(),
-            };
-            let reasons = self.comm.gather(reason);
-            return Err(match result {
-                Err(e) => e,
-                Ok(()) => match reasons.iter().enumerate().find(|(_, w)| !w.is_empty()) {
-                    Some((rank, words)) => SimError::OnRank { rank, reason: words_text(words) },
-                    None => SimError::OnRank { rank: 0, reason: "another rank stopped; rank 0 reports why".into() },
-                },
-            });
-        }
+        let mut all = self.agree(word, result)?;
         let new_onsets = &self.sim.events().began[began..];
         self.collisions += new_onsets.iter().filter(|(key, _)| self.owned[key.0 as usize]).count() as u64;
         if all & EVENTS != 0 {
             self.gather_events(events);
+        }
+        if all & WAKE != 0 {
+            // An owned particle somewhere outran the speed bound: every rank wakes its
+            // free particles at this step, as one process wakes all of them.
+            let woken = self.sim.wake_free(dt);
+            let mut again = if woken.is_err() { STOPPED } else { 0 };
+            if woken.is_ok() && self.sim.take_rebuild_request() {
+                again |= REBUILD;
+            }
+            all |= self.agree(again, woken)?;
+            self.refresh_stepped();
         }
         if all & REBUILD != 0 {
             self.migrate();
@@ -352,18 +454,22 @@ impl Rank {
     /// acceleration.
     fn update_ghosts(&mut self) {
         let p = self.sim.particles();
-        let spins = self.layout.spins;
+        let (spins, flagged) = (self.layout.spins, self.layout.multirate);
         let outgoing: Vec<Vec<u64>> = self
-            .send_slots
+            .send_stepped
             .iter()
             .map(|slots| {
-                let mut words = Vec::with_capacity(slots.len() * if spins { 12 } else { 9 });
-                for &k in slots {
-                    let k = k as usize;
-                    let moving = [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]];
-                    words.extend(moving.map(f64::to_bits));
+                let mut words = Vec::with_capacity(slots.len() * (9 + 3 * usize::from(spins) + usize::from(flagged)));
+                for &slot in slots {
+                    // In free flight, the owner has no state of this step: flag 0, zeros.
+                    if flagged {
+                        words.push(u64::from(slot.is_some()));
+                    }
+                    let k = slot.map_or(usize::MAX, |k| k as usize);
+                    let at = |c: &Vec<f64>| c.get(k).copied().unwrap_or(0.0).to_bits();
+                    words.extend([&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz].map(at));
                     if spins {
-                        words.extend([p.wx[k], p.wy[k], p.wz[k]].map(f64::to_bits));
+                        words.extend([&p.wx, &p.wy, &p.wz].map(at));
                     }
                 }
                 words
@@ -372,19 +478,21 @@ impl Rank {
         self.words_sent[0] += self.sent_elsewhere(&outgoing);
         let received = self.comm.exchange(outgoing);
         let p = self.sim.particles_mut();
-        for (slots, words) in self.receive_slots.iter().zip(&received) {
+        for (slots, words) in self.receive_stepped.iter().zip(&received) {
             let mut r = Reader(words);
-            for &k in slots {
-                let k = k as usize;
-                let moving =
+            for &slot in slots {
+                let sent = !flagged || r.word() == 1;
+                let mut moving =
                     [&mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz, &mut p.fx, &mut p.fy, &mut p.fz];
-                for column in moving {
-                    column[k] = r.float();
-                }
-                if spins {
-                    for column in [&mut p.wx, &mut p.wy, &mut p.wz] {
-                        column[k] = r.float();
-                    }
+                let mut spin = [&mut p.wx, &mut p.wy, &mut p.wz];
+                let columns = moving.iter_mut().chain(spin.iter_mut().filter(|_| spins));
+                // A ghost only one side sub-steps is near no owned particle here (else its
+                // owner would sub-step it too), so it may keep its own state.
+                match slot.filter(|_| sent) {
+                    Some(k) => columns.for_each(|c| c[k as usize] = r.float()),
+                    None => columns.for_each(|_| {
+                        r.word();
+                    }),
                 }
             }
         }
@@ -398,19 +506,28 @@ impl Rank {
     /// A whole-system rebuild: contacts shared, owned particles sent to the slab now
     /// holding them, ghosts chosen anew.
     fn migrate(&mut self) {
+        self.sim.full_system();
         let canonical = self.canonical_history();
         let shared = self.comm.all_gather(canonical);
         let history = unpack_history(&shared, 0);
         let p = self.sim.particles();
         let mut outgoing = vec![Vec::new(); self.comm.size()];
         for k in self.owned_slots() {
-            push_particle(&mut outgoing[self.slab_of(p.y[k as usize])], p, k as usize, self.layout);
+            push_particle(
+                &mut outgoing[self.slab_of(p.y[k as usize])],
+                p,
+                k as usize,
+                self.layout,
+                self.sim.sub_stepped(p.id[k as usize]),
+            );
         }
         self.words_sent[1] += self.sent_elsewhere(&outgoing) + shared.iter().map(|w| w.len() as u64).sum::<u64>();
         let received = self.comm.exchange(outgoing);
         let mut owned = Particles::with_capacity(0);
         for words in &received {
-            unpack_particles(words, self.layout, &mut owned);
+            for (id, active) in unpack_particles(words, self.layout, &mut owned) {
+                self.sim.set_sub_stepped(id, active);
+            }
         }
         self.settle(owned, &history);
         self.rebuilds += 1;
@@ -426,7 +543,7 @@ impl Rank {
         for k in 0..owned.len() {
             for r in (0..size).filter(|&r| r != me) {
                 if self.distance_to_slab(owned.y[k], r) < self.ghost_width {
-                    push_particle(&mut outgoing[r], &owned, k, self.layout);
+                    push_particle(&mut outgoing[r], &owned, k, self.layout, self.sim.sub_stepped(owned.id[k]));
                     self.send_ids[r].push(owned.id[k]);
                 }
             }
@@ -438,7 +555,9 @@ impl Rank {
         let mut local = owned;
         for (r, words) in received.iter().enumerate() {
             let before = local.len();
-            unpack_particles(words, self.layout, &mut local);
+            for (id, active) in unpack_particles(words, self.layout, &mut local) {
+                self.sim.set_sub_stepped(id, active);
+            }
             self.receive_ids[r] = local.id[before..].to_vec();
         }
         let mut present = vec![false; self.count];
@@ -462,6 +581,9 @@ impl Rank {
         };
         let (send, receive) = (slots(&self.send_ids), slots(&self.receive_ids));
         (self.send_slots, self.receive_slots) = (send, receive);
+        // Inside a multi-rate interval, back to the sub-stepped particles' system.
+        self.sim.compact_system();
+        self.refresh_stepped();
     }
 
     /// The contacts this rank reports (pairs by their lower id's owner, wall contacts
@@ -492,7 +614,7 @@ impl Rank {
         words.extend(self.canonical_history());
         let p = self.sim.particles();
         for k in self.owned_slots() {
-            push_particle(&mut words, p, k as usize, self.layout);
+            push_particle(&mut words, p, k as usize, self.layout, self.sim.sub_stepped(p.id[k as usize]));
         }
         let gathered = self.comm.gather(words);
         let Some(shown) = shown else { return };
@@ -519,6 +641,9 @@ impl Rank {
     /// system's events (cheap; the particles come with [`Rank::gather`]).
     pub fn show_step(&self, shown: &mut Simulation) {
         shown.show_step(self.sim.clock(), &self.events);
+        if self.layout.multirate {
+            shown.show_active_fraction(self.active_fraction);
+        }
     }
 
     /// The clock (the same on every rank).
@@ -537,17 +662,19 @@ fn push_strain(words: &mut Vec<u64>, strain: &Strain) {
 }
 
 /// The optional columns of a particle message: spin (friction), the held gas
-/// acceleration (gas).
+/// acceleration (gas), the multi-rate flag.
 #[derive(Clone, Copy, Debug)]
 struct Layout {
     spins: bool,
     held: bool,
+    /// Multi-rate stepping: the particle's sub-stepped flag of the current interval.
+    multirate: bool,
 }
 
 /// Every column of particle `k` (those that change, and radius, mass and id), and the
 /// optional ones of `layout` (zero where `p` has none yet: a held acceleration before the
 /// first fluid step).
-fn push_particle(words: &mut Vec<u64>, p: &Particles, k: usize, layout: Layout) {
+fn push_particle(words: &mut Vec<u64>, p: &Particles, k: usize, layout: Layout, sub_stepped: bool) {
     words.extend([p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]].map(f64::to_bits));
     words.extend([p.radius[k].to_bits(), p.inv_mass[k].to_bits(), p.id[k]]);
     let optional = |column: &Vec<f64>| column.get(k).copied().unwrap_or(0.0).to_bits();
@@ -557,12 +684,17 @@ fn push_particle(words: &mut Vec<u64>, p: &Particles, k: usize, layout: Layout) 
     if layout.held {
         words.extend([&p.ax, &p.ay, &p.az].map(optional));
     }
+    if layout.multirate {
+        words.push(u64::from(sub_stepped));
+    }
 }
 
-/// Appends the particles of `words` (as [`push_particle`] wrote them) to `into`.
-fn unpack_particles(words: &[u64], layout: Layout, into: &mut Particles) {
-    let width = 12 + 3 * usize::from(layout.spins) + 3 * usize::from(layout.held);
+/// Appends the particles of `words` (as [`push_particle`] wrote them) to `into`;
+/// returns each one's id and multi-rate flag (none without multi-rate).
+fn unpack_particles(words: &[u64], layout: Layout, into: &mut Particles) -> Vec<(u64, bool)> {
+    let width = 12 + 3 * usize::from(layout.spins) + 3 * usize::from(layout.held) + usize::from(layout.multirate);
     let spins = layout.spins;
+    let mut flags = Vec::new();
     for w in words.chunks_exact(width) {
         let f = |i: usize| f64::from_bits(w[i]);
         into.push(w[11], [f(0), f(1), f(2)], [f(3), f(4), f(5)], f(9), 1.0);
@@ -582,7 +714,11 @@ fn unpack_particles(words: &[u64], layout: Layout, into: &mut Particles) {
                 column[k] = f(at + a);
             }
         }
+        if layout.multirate {
+            flags.push((w[11], w[width - 1] == 1));
+        }
     }
+    flags
 }
 
 /// The union of packed canonical histories (each contact is in one of them).
