@@ -43,6 +43,8 @@ const STOPPED: u64 = 2;
 const INTERRUPTED: u64 = 4;
 const EVENTS: u64 = 8;
 const WAKE: u64 = 16;
+/// Some rank has sub-stepped ghosts to update (always, without multi-rate).
+const GHOSTS: u64 = 32;
 
 /// One rank's share of a distributed run.
 pub struct Rank {
@@ -377,6 +379,9 @@ impl Rank {
                 if self.sim.outran_speed_bound(|id| self.owned[id as usize]) {
                     word |= WAKE;
                 }
+                if self.send_stepped.iter().flatten().any(Option::is_some) {
+                    word |= GHOSTS;
+                }
             }
         }
         let mut all = self.agree(word, result)?;
@@ -395,10 +400,12 @@ impl Rank {
             }
             all |= self.agree(again, woken)?;
             self.refresh_stepped();
+            // Every particle is sub-stepped now: every ghost is updated.
+            all |= GHOSTS;
         }
         if all & REBUILD != 0 {
             self.migrate();
-        } else {
+        } else if all & GHOSTS != 0 {
             self.update_ghosts();
         }
         Ok(())
@@ -454,22 +461,24 @@ impl Rank {
     /// acceleration.
     fn update_ghosts(&mut self) {
         let p = self.sim.particles();
-        let (spins, flagged) = (self.layout.spins, self.layout.multirate);
+        let (spins, sparse) = (self.layout.spins, self.layout.multirate);
         let outgoing: Vec<Vec<u64>> = self
             .send_stepped
             .iter()
             .map(|slots| {
-                let mut words = Vec::with_capacity(slots.len() * (9 + 3 * usize::from(spins) + usize::from(flagged)));
-                for &slot in slots {
-                    // In free flight, the owner has no state of this step: flag 0, zeros.
-                    if flagged {
-                        words.push(u64::from(slot.is_some()));
+                let mut words = Vec::with_capacity(slots.len() * (9 + 3 * usize::from(spins) + usize::from(sparse)));
+                for (index, &slot) in slots.iter().enumerate() {
+                    // With multi-rate, only the sub-stepped ones, each after its index in
+                    // the list: in free flight the owner has no state of this step.
+                    let Some(k) = slot else { continue };
+                    if sparse {
+                        words.push(index as u64);
                     }
-                    let k = slot.map_or(usize::MAX, |k| k as usize);
-                    let at = |c: &Vec<f64>| c.get(k).copied().unwrap_or(0.0).to_bits();
-                    words.extend([&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz].map(at));
+                    let k = k as usize;
+                    let moving = [p.x[k], p.y[k], p.z[k], p.vx[k], p.vy[k], p.vz[k], p.fx[k], p.fy[k], p.fz[k]];
+                    words.extend(moving.map(f64::to_bits));
                     if spins {
-                        words.extend([&p.wx, &p.wy, &p.wz].map(at));
+                        words.extend([p.wx[k], p.wy[k], p.wz[k]].map(f64::to_bits));
                     }
                 }
                 words
@@ -480,15 +489,17 @@ impl Rank {
         let p = self.sim.particles_mut();
         for (slots, words) in self.receive_stepped.iter().zip(&received) {
             let mut r = Reader(words);
-            for &slot in slots {
-                let sent = !flagged || r.word() == 1;
+            let mut next = 0;
+            while !r.done() {
+                let index = if sparse { r.word() as usize } else { next };
+                next += 1;
                 let mut moving =
                     [&mut p.x, &mut p.y, &mut p.z, &mut p.vx, &mut p.vy, &mut p.vz, &mut p.fx, &mut p.fy, &mut p.fz];
                 let mut spin = [&mut p.wx, &mut p.wy, &mut p.wz];
                 let columns = moving.iter_mut().chain(spin.iter_mut().filter(|_| spins));
-                // A ghost only one side sub-steps is near no owned particle here (else its
-                // owner would sub-step it too), so it may keep its own state.
-                match slot.filter(|_| sent) {
+                // A ghost only its owner sub-steps is near no owned particle here (else
+                // this rank would sub-step it too), so it may keep its free flight.
+                match slots[index] {
                     Some(k) => columns.for_each(|c| c[k as usize] = r.float()),
                     None => columns.for_each(|_| {
                         r.word();
