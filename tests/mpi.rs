@@ -128,3 +128,43 @@ fn bench_reports_the_ranks_and_their_communication() {
     assert!(stdout.contains("communication") && stdout.contains("B/step"), "{stdout}");
     assert_eq!(stdout.matches("particle-steps/s").count(), 1, "rank 0 speaks for both: {stdout}");
 }
+
+/// SIGINT to mpirun stops every rank at the same step after a checkpoint; resumed in one
+/// process, the run ends with the bytes of a run never stopped.
+#[test]
+fn sigint_to_mpirun_keeps_a_checkpoint_that_resumes_to_the_same_bytes() {
+    let dir = common::scratch_dir("mpi-sigint");
+    let scene = scene(&dir, "cooling_w30");
+    let at = |name: &str| dir.join(name).display().to_string();
+    let until = "0.06";
+    riser_on(0, &["run", &scene, "--out", &at("straight"), "--until", until]);
+    let child = Command::new(mpirun())
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2", env!("CARGO_BIN_EXE_riser"), "--threads", "1"])
+        .args(["run", &scene, "--out", &at("stopped"), "--until", until])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let series = dir.join("stopped").join("timeseries.csv");
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&series).map_or(0, |s| s.lines().count()) < 5 {
+        assert!(start.elapsed().as_secs() < 120, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let interrupted = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(interrupted.success());
+    let out = child.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("interrupted: resume with"), "{said}");
+    let kept: Vec<_> = std::fs::read_dir(dir.join("stopped").join("checkpoints")).unwrap().collect();
+    assert_eq!(kept.len(), 1, "one checkpoint at the stop");
+    riser_on(0, &["resume", &at("stopped"), "--until", until]);
+    let last = |run: &str| {
+        let files = products(&dir.join(run));
+        files
+            .into_iter()
+            .filter(|(f, _)| !f.starts_with("checkpoint-") || f.ends_with("00600000.rkyv"))
+            .collect::<Vec<_>>()
+    };
+    assert!(last("stopped") == last("straight"), "the resumed run differs from the straight one");
+}
