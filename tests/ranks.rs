@@ -7,7 +7,7 @@ mod common;
 use riser::scene::CohesionSpec;
 use riser::sim::comm::Threads;
 use riser::sim::history::StepEvents;
-use riser::sim::ranks::{self, Rank};
+use riser::sim::ranks::Rank;
 use riser::{Scene, Simulation};
 
 /// Cohesive, dense and hot, with a thin skin: many contacts, many rebuilds, and
