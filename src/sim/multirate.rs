@@ -222,16 +222,7 @@ impl Simulation {
         if !self.multirate.as_ref().is_some_and(|m| !m.all_active) {
             return Ok(());
         }
-        self.leave_compact();
-        let trigger = 0.5 * self.scene.skin;
-        let (gravity, held) = (self.scene.gravity, self.gas.is_some());
-        let g = gravity.unwrap_or([0.0; 3]);
-        let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
-        let m = self.multirate.as_mut().expect("multi-rate is on");
-        let woken = dispatch!(gravity.is_some(), held, advance_free, p, &m.free, list, bx, m.flight, g, trigger);
-        m.all_active = true;
-        m.stats.woken += 1;
-        m.stats.active += m.free.len() as u64;
+        let woken = self.wake();
         self.needs_rebuild |= woken.beyond_trigger;
         if woken.non_finite {
             return Err(self.non_finite(dt));
@@ -351,14 +342,23 @@ impl Simulation {
         if !beyond_speed_bound || m.defer_wake {
             return step;
         }
+        Drift::merge(step, self.wake())
+    }
+
+    /// Wakes the free particles: brought to this step in closed form, and every
+    /// particle sub-stepped for the rest of the interval.
+    fn wake(&mut self) -> Drift {
         self.leave_compact();
+        let trigger = 0.5 * self.scene.skin;
+        let (gravity, held) = (self.scene.gravity, self.gas.is_some());
+        let g = gravity.unwrap_or([0.0; 3]);
         let (p, list, bx) = (&mut self.particles, &self.neighbours, &self.bx);
         let m = self.multirate.as_mut().expect("multi-rate is on");
         let woken = dispatch!(gravity.is_some(), held, advance_free, p, &m.free, list, bx, m.flight, g, trigger);
         m.all_active = true;
         m.stats.woken += 1;
         m.stats.active += m.free.len() as u64;
-        Drift::merge(step, woken)
+        woken
     }
 
     /// Ends the interval: the free particles fly to its end in closed form.
