@@ -244,3 +244,42 @@ fn wake_ups_and_rebuilds_inside_multirate_intervals_keep_the_bits() {
         assert!(got == reference, "{count} ranks differ from one process");
     }
 }
+
+/// The other cohesion laws and several sizes: JKR (a neck held into negative overlap),
+/// van der Waals across a gap, and a log-normal CFD-DEM bed with multi-rate stepping,
+/// each on 2 and 3 ranks, give one process's bits.
+#[test]
+fn jkr_van_der_waals_and_several_sizes_keep_the_bits() {
+    let dense = |text: String| {
+        let mut s = Scene::parse(&text).unwrap();
+        s.box_size = [16.0 * s.diameter, 36.0 * s.diameter, 16.0 * s.diameter];
+        s.particle_count =
+            (0.15 * s.box_size.iter().product::<f64>() / (std::f64::consts::PI / 6.0 * s.diameter.powi(3))) as usize;
+        s.granular_temperature = Some(0.1f64.powi(2));
+        s.skin = 0.2 * s.diameter;
+        s
+    };
+    let read = |name: &str| {
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)).unwrap()
+    };
+    let mut sized = Scene::parse(&riser::DEFAULT_SCENE.replace(
+        "solid_fraction = 0.01\n",
+        "solid_fraction = 0.01\n\n[particles.sizes]\nmedian = \"1 d\"\nsigma = 0.25\nmin = \"0.6 d\"\nmax = \"1.8 d\"\n",
+    ))
+    .unwrap();
+    sized.granular_temperature = Some(0.05f64.powi(2));
+    assert!(sized.sizes.is_some() && sized.multirate);
+    for (name, scene, steps) in [
+        ("jkr", dense(read("bench_w60_jkr.toml")), 400),
+        ("van der waals", dense(read("bench_w60_vdw.toml")), 400),
+        ("log-normal sizes", sized, 20),
+    ] {
+        let full = Simulation::new(scene).unwrap();
+        let reference = single(&mut full.clone(), steps);
+        assert!(reference.collisions > 10, "{name}: contacts happen ({})", reference.collisions);
+        for count in [2, 3] {
+            let (_, got, _, _) = decomposed(&full, count, steps);
+            assert!(got == reference, "{name}: {count} ranks differ from one process");
+        }
+    }
+}
