@@ -444,19 +444,14 @@ impl Simulation {
         plan.close_ledger(self.gas.as_mut().expect("a scene with gas"), whole, slots, volume);
     }
 
-    /// One DEM step of `dt` (a sub-step of a fluid step, or a whole step without gas),
-    /// adding its contact events to the step's (a rank of a distributed run).
-    pub(crate) fn dem_substep(&mut self, dt: f64) -> Result<(), SimError> {
-        self.dem_step_in_interval(dt)
-    }
-
     /// Forgets the last step's events (a rank of a distributed run, at a step's start).
     pub(crate) fn clear_events(&mut self) {
         self.events.clear();
     }
 
     /// One DEM step of `dt` inside a multi-rate interval: an error leaves the full
-    /// system in place (the compact one written back).
+    /// system in place (the compact one written back). Also a rank's DEM step, which
+    /// adds its contact events to the step's.
     fn dem_step_in_interval(&mut self, dt: f64) -> Result<(), SimError> {
         let step = self.dem_step(dt);
         if step.is_err() {
@@ -763,8 +758,8 @@ impl Simulation {
 
     /// Puts in place a state gathered from the ranks of a distributed run (particles in
     /// id order, and the gas every rank holds alike), so that outputs read it as they
-    /// read a single process's. The
-    /// neighbour list is left empty: this simulation is never stepped.
+    /// read a single process's. The neighbour list is left empty: this simulation is
+    /// never stepped.
     pub(crate) fn show_gathered(&mut self, particles: Particles, history: ContactHistory, gas: Option<&GasPhase>) {
         self.particles = particles;
         self.gas = gas.cloned();

@@ -271,22 +271,13 @@ impl Simulation {
         }
     }
 
-    /// Leaves the compact system (a rank's migration reads and writes the full one).
-    pub(crate) fn full_system(&mut self) {
-        self.leave_compact();
-    }
-
-    /// Enters the compact system again after a rank's migration.
-    pub(crate) fn compact_system(&mut self) {
-        if self.multirate.as_ref().is_some_and(|m| m.in_interval) {
-            self.enter_compact();
-        }
-    }
-
     /// Swaps the interval's sub-stepped particles in as a dense system of their own
-    /// (`riser_kernels::multirate::gather_active`), when some particles fly free.
+    /// (`riser_kernels::multirate::gather_active`), when some particles fly free in a
+    /// running interval.
     pub(super) fn enter_compact(&mut self) {
-        let Some(m) = self.multirate.as_mut().filter(|m| !m.all_active && !m.compact) else { return };
+        let Some(m) = self.multirate.as_mut().filter(|m| m.in_interval && !m.all_active && !m.compact) else {
+            return;
+        };
         gather_active(
             &self.particles,
             &self.neighbours,

@@ -67,6 +67,8 @@ pub struct Rank {
     /// system during a multi-rate interval); `None` for a particle in free flight.
     send_stepped: Vec<Vec<Option<u32>>>,
     receive_stepped: Vec<Vec<Option<u32>>>,
+    /// Whether `send_stepped` holds any sub-stepped ghost.
+    sends_ghosts: bool,
     /// Contact onsets counted by this rank as canonical rank (plus, on rank 0, those
     /// of the state the run started from).
     collisions: u64,
@@ -108,6 +110,7 @@ impl Rank {
             receive_slots: vec![Vec::new(); size],
             send_stepped: vec![Vec::new(); size],
             receive_stepped: vec![Vec::new(); size],
+            sends_ghosts: false,
             collisions,
             events: StepEvents::default(),
             interrupted: false,
@@ -301,6 +304,7 @@ impl Rank {
             lists.iter().map(|slots| slots.iter().map(|&s| sim.slot_as_stepped(s)).collect()).collect()
         };
         let (send, receive) = (map(&self.send_slots), map(&self.receive_slots));
+        self.sends_ghosts = send.iter().flatten().any(Option::is_some);
         (self.send_stepped, self.receive_stepped) = (send, receive);
     }
 
@@ -339,20 +343,9 @@ impl Rank {
             stepped = self.end_interval(dt, interrupt);
         }
         if stepped.is_ok() {
-            let p = self.sim.particles();
             let mut words = Vec::new();
-            for k in self.owned_slots() {
-                push_particle(&mut words, p, k as usize, self.layout, self.sim.sub_stepped(p.id[k as usize]));
-            }
-            let mut gathered = Particles::with_capacity(self.count);
-            for words in self.comm.all_gather(words) {
-                unpack_particles(&words, self.layout, &mut gathered);
-            }
-            let mut by_id = vec![0u32; self.count];
-            for (slot, &id) in gathered.id.iter().enumerate() {
-                by_id[id as usize] = slot as u32;
-            }
-            gathered.gather_into(&by_id, &mut whole);
+            self.pack_owned(&mut words);
+            whole = self.in_id_order(self.comm.all_gather(words).iter().map(Vec::as_slice));
             self.sim.close_ledger_on(&plan, &whole, &slots);
         }
         self.whole = Some((whole, slots));
@@ -360,11 +353,11 @@ impl Rank {
     }
 
     /// One DEM step of `dt` on every rank: the step, then the word every rank ORs
-    /// (rebuild, stop, interrupt, events), the events to rank 0, and the ghosts' new
-    /// states (or, at a rebuild, migration).
+    /// (rebuild, stop, interrupt, events, wake-up, ghosts to update), the events to
+    /// rank 0, a wake-up, and the ghosts' new states (or, at a rebuild, migration).
     fn dem_step(&mut self, dt: f64, interrupt: bool) -> Result<(), SimError> {
         let (began, ended) = (self.sim.events().began.len(), self.sim.events().ended.len());
-        let result = self.sim.dem_substep(dt);
+        let result = self.sim.dem_step_in_interval(dt);
         let events = self.canonical_events(began, ended);
         let mut word = if interrupt { INTERRUPTED } else { 0 };
         match &result {
@@ -379,7 +372,7 @@ impl Rank {
                 if self.sim.outran_speed_bound(|id| self.owned[id as usize]) {
                     word |= WAKE;
                 }
-                if self.send_stepped.iter().flatten().any(Option::is_some) {
+                if self.sends_ghosts {
                     word |= GHOSTS;
                 }
             }
@@ -517,20 +510,14 @@ impl Rank {
     /// A whole-system rebuild: contacts shared, owned particles sent to the slab now
     /// holding them, ghosts chosen anew.
     fn migrate(&mut self) {
-        self.sim.full_system();
+        self.sim.leave_compact();
         let canonical = self.canonical_history();
         let shared = self.comm.all_gather(canonical);
         let history = unpack_history(&shared, 0);
         let p = self.sim.particles();
         let mut outgoing = vec![Vec::new(); self.comm.size()];
         for k in self.owned_slots() {
-            push_particle(
-                &mut outgoing[self.slab_of(p.y[k as usize])],
-                p,
-                k as usize,
-                self.layout,
-                self.sim.sub_stepped(p.id[k as usize]),
-            );
+            self.pack(&mut outgoing[self.slab_of(p.y[k as usize])], p, k as usize);
         }
         self.words_sent[1] += self.sent_elsewhere(&outgoing) + shared.iter().map(|w| w.len() as u64).sum::<u64>();
         let received = self.comm.exchange(outgoing);
@@ -554,7 +541,7 @@ impl Rank {
         for k in 0..owned.len() {
             for r in (0..size).filter(|&r| r != me) {
                 if self.distance_to_slab(owned.y[k], r) < self.ghost_width {
-                    push_particle(&mut outgoing[r], &owned, k, self.layout, self.sim.sub_stepped(owned.id[k]));
+                    self.pack(&mut outgoing[r], &owned, k);
                     self.send_ids[r].push(owned.id[k]);
                 }
             }
@@ -593,7 +580,7 @@ impl Rank {
         let (send, receive) = (slots(&self.send_ids), slots(&self.receive_ids));
         (self.send_slots, self.receive_slots) = (send, receive);
         // Inside a multi-rate interval, back to the sub-stepped particles' system.
-        self.sim.compact_system();
+        self.sim.enter_compact();
         self.refresh_stepped();
     }
 
@@ -623,28 +610,14 @@ impl Rank {
     pub fn gather(&self, shown: Option<&mut Simulation>) {
         let mut words = vec![self.collisions];
         words.extend(self.canonical_history());
-        let p = self.sim.particles();
-        for k in self.owned_slots() {
-            push_particle(&mut words, p, k as usize, self.layout, self.sim.sub_stepped(p.id[k as usize]));
-        }
+        self.pack_owned(&mut words);
         let gathered = self.comm.gather(words);
         let Some(shown) = shown else { return };
-        let mut history_words = Vec::with_capacity(gathered.len());
-        let mut particles = Particles::with_capacity(self.count);
-        let mut collisions = 0;
-        for words in &gathered {
-            collisions += words[0];
-            let history_end = 1 + packed_history_len(&words[1..]);
-            history_words.push(words[1..history_end].to_vec());
-            unpack_particles(&words[history_end..], self.layout, &mut particles);
-        }
-        let mut by_id = vec![0u32; particles.len()];
-        for (slot, &id) in particles.id.iter().enumerate() {
-            by_id[id as usize] = slot as u32;
-        }
-        let mut in_order = Particles::with_capacity(particles.len());
-        particles.gather_into(&by_id, &mut in_order);
-        shown.show_gathered(in_order, unpack_history(&history_words, collisions), self.sim.gas());
+        let collisions = gathered.iter().map(|words| words[0]).sum();
+        let history_end = |words: &[u64]| 1 + packed_history_len(&words[1..]);
+        let histories: Vec<Vec<u64>> = gathered.iter().map(|w| w[1..history_end(w)].to_vec()).collect();
+        let particles = self.in_id_order(gathered.iter().map(|w| &w[history_end(w)..]));
+        shown.show_gathered(particles, unpack_history(&histories, collisions), self.sim.gas());
         shown.show_step(self.sim.clock(), &self.events);
     }
 
@@ -655,6 +628,34 @@ impl Rank {
         if self.layout.multirate {
             shown.show_active_fraction(self.active_fraction);
         }
+    }
+
+    /// Particle `k` of `p` into `words`, with its multi-rate flag.
+    fn pack(&self, words: &mut Vec<u64>, p: &Particles, k: usize) {
+        push_particle(words, p, k, self.layout, self.sim.sub_stepped(p.id[k]));
+    }
+
+    /// This rank's owned particles into `words`.
+    fn pack_owned(&self, words: &mut Vec<u64>) {
+        let p = self.sim.particles();
+        for k in self.owned_slots() {
+            self.pack(words, p, k as usize);
+        }
+    }
+
+    /// The whole system in id order, from every rank's packed owned particles.
+    fn in_id_order<'a>(&self, messages: impl Iterator<Item = &'a [u64]>) -> Particles {
+        let mut gathered = Particles::with_capacity(self.count);
+        for words in messages {
+            unpack_particles(words, self.layout, &mut gathered);
+        }
+        let mut by_id = vec![0u32; gathered.len()];
+        for (slot, &id) in gathered.id.iter().enumerate() {
+            by_id[id as usize] = slot as u32;
+        }
+        let mut in_order = Particles::with_capacity(gathered.len());
+        gathered.gather_into(&by_id, &mut in_order);
+        in_order
     }
 
     /// The clock (the same on every rank).

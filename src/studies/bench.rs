@@ -45,33 +45,10 @@ pub struct RanksReport {
 /// `bench` on the ranks of a distributed run (every rank calls it; rank 0's report
 /// speaks for the run): particle-steps per second of the whole system.
 pub fn bench_ranks(rank: &mut Rank, warmup: u64, steps: u64) -> Result<BenchReport, SimError> {
-    for _ in 0..warmup {
-        rank.step(false)?;
-    }
-    let _awake = riser_kernels::fork_join::Spinners::for_items(rank.local().particles().len());
-    rank.reset_counters();
-    let first = rank.clock().step;
-    let start = Instant::now();
-    for _ in 0..steps {
-        rank.step(false)?;
-    }
-    let wall = start.elapsed();
-    let steps = rank.clock().step - first;
-    let sim = rank.local();
-    let particles = rank.particle_count();
+    let (steps, wall) = timed(rank, warmup, steps, Rank::local, Rank::reset_counters, |r| r.step(false))?;
     let (communication, words) = rank.communication();
+    let sim = rank.local();
     Ok(BenchReport {
-        particles,
-        steps,
-        threads: rayon::current_num_threads(),
-        wall,
-        timers: sim.timers(),
-        particle_steps_per_second: steps as f64 * particles as f64 / wall.as_secs_f64().max(1e-12),
-        candidate_pairs: sim.neighbour_pairs(),
-        contacts: sim.history().active_count(),
-        heap_bytes: sim.heap_bytes(),
-        multirate: sim.multirate_stats(),
-        gas: sim.gas().map(|g| (g.timers, g.grid.len())),
         ranks: Some(RanksReport {
             ranks: rank.comm().size(),
             owned: rank.owned_count(),
@@ -82,38 +59,58 @@ pub fn bench_ranks(rank: &mut Rank, warmup: u64, steps: u64) -> Result<BenchRepo
             words,
             rebuilds: rank.rebuilds,
         }),
+        ..BenchReport::of(sim, rank.particle_count(), steps, wall)
     })
 }
 
 /// Runs `warmup` steps untimed, then `steps` timed steps.
 pub fn bench(sim: &mut Simulation, warmup: u64, steps: u64) -> Result<BenchReport, SimError> {
+    let (steps, wall) = timed(sim, warmup, steps, |s| s, Simulation::reset_timers, Simulation::step)?;
+    Ok(BenchReport::of(sim, sim.particles().len(), steps, wall))
+}
+
+/// `warmup` untimed steps of `runner`, its counters reset, then `steps` timed ones:
+/// the DEM steps taken (with gas a step is a whole fluid step) and the wall time.
+fn timed<R>(
+    runner: &mut R,
+    warmup: u64,
+    steps: u64,
+    sim: impl Fn(&R) -> &Simulation,
+    reset: impl Fn(&mut R),
+    mut step: impl FnMut(&mut R) -> Result<(), SimError>,
+) -> Result<(u64, Duration), SimError> {
     for _ in 0..warmup {
-        sim.step()?;
+        step(runner)?;
     }
-    let _awake = riser_kernels::fork_join::Spinners::for_items(sim.particles().len());
-    sim.reset_timers();
-    let first = sim.clock().step;
+    let _awake = riser_kernels::fork_join::Spinners::for_items(sim(runner).particles().len());
+    reset(runner);
+    let first = sim(runner).clock().step;
     let start = Instant::now();
     for _ in 0..steps {
-        sim.step()?;
+        step(runner)?;
     }
-    let wall = start.elapsed();
-    // With gas a step call is a whole fluid step; count DEM steps.
-    let steps = sim.clock().step - first;
-    Ok(BenchReport {
-        particles: sim.particles().len(),
-        steps,
-        threads: rayon::current_num_threads(),
-        wall,
-        timers: sim.timers(),
-        particle_steps_per_second: steps as f64 * sim.particles().len() as f64 / wall.as_secs_f64().max(1e-12),
-        candidate_pairs: sim.neighbour_pairs(),
-        contacts: sim.history().active_count(),
-        heap_bytes: sim.heap_bytes(),
-        multirate: sim.multirate_stats(),
-        gas: sim.gas().map(|g| (g.timers, g.grid.len())),
-        ranks: None,
-    })
+    Ok((sim(runner).clock().step - first, start.elapsed()))
+}
+
+impl BenchReport {
+    /// The report of `steps` DEM steps of `particles` in `wall`, with `sim`'s stage
+    /// timers and counts.
+    fn of(sim: &Simulation, particles: usize, steps: u64, wall: Duration) -> Self {
+        Self {
+            particles,
+            steps,
+            threads: rayon::current_num_threads(),
+            wall,
+            timers: sim.timers(),
+            particle_steps_per_second: steps as f64 * particles as f64 / wall.as_secs_f64().max(1e-12),
+            candidate_pairs: sim.neighbour_pairs(),
+            contacts: sim.history().active_count(),
+            heap_bytes: sim.heap_bytes(),
+            multirate: sim.multirate_stats(),
+            gas: sim.gas().map(|g| (g.timers, g.grid.len())),
+            ranks: None,
+        }
+    }
 }
 
 impl std::fmt::Display for BenchReport {
