@@ -570,6 +570,19 @@ impl Coupling {
         scratch: &CouplingScratch,
         packing: &Packing,
     ) {
+        self.hold_gas_forces_of(fields, p, scratch, packing, None);
+    }
+
+    /// [`Coupling::hold_gas_forces`] on the particles of `slots` only, when given (a
+    /// process of a distributed run holds its own); the others' accelerations are left.
+    pub fn hold_gas_forces_of(
+        &self,
+        fields: &HeldFields<'_>,
+        p: &mut Particles,
+        scratch: &CouplingScratch,
+        packing: &Packing,
+        slots: Option<&[u32]>,
+    ) {
         let grid = &self.grid;
         let n = p.len();
         for c in [&mut p.ax, &mut p.ay, &mut p.az] {
@@ -579,6 +592,30 @@ impl Coupling {
         let floored = packing.floored_cells > 0;
         let Particles { x, y, z, vx, vy, vz, radius, inv_mass, ax, ay, az, .. } = p;
         let (x, y, z, vx, vy, vz, radius, inv_mass) = (&*x, &*y, &*z, &*vx, &*vy, &*vz, &*radius, &*inv_mass);
+        let held = |k: usize| -> [f64; 3] {
+            let w = weights(grid, self.scheme, [x[k], y[k], z[k]]);
+            let ug = interpolate_vector(&w, |c| cell_velocity(grid, fields.velocity, c));
+            let vp = std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3);
+            // The unfloored path is kept separate so its bits do not change.
+            let (grad, lift) = if floored {
+                let share = &scratch.pressure_share;
+                let grad = interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c).map(|x| share[c] * x));
+                (grad, vp * g * interpolate(&w, |c| share[c]))
+            } else {
+                (interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c)), vp * g)
+            };
+            let f = scratch.coefficient[k];
+            let v = [vx[k], vy[k], vz[k]];
+            let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
+            force.map(|f| f * inv_mass[k])
+        };
+        if let Some(slots) = slots {
+            for &k in slots {
+                let k = k as usize;
+                [ax[k], ay[k], az[k]] = held(k);
+            }
+            return;
+        }
         // Per particle and independent, so in parallel over storage slots (the bits do
         // not depend on the split).
         split_reduce(
@@ -586,25 +623,7 @@ impl Coupling {
             Grain::Pair,
             &|offset, CellColumns([part_ax, part_ay, part_az]): CellColumns<'_, 3>| {
                 for i in 0..part_ax.len() {
-                    let k = offset + i;
-                    let w = weights(grid, self.scheme, [x[k], y[k], z[k]]);
-                    let ug = interpolate_vector(&w, |c| cell_velocity(grid, fields.velocity, c));
-                    let vp = std::f64::consts::PI / 6.0 * (2.0 * radius[k]).powi(3);
-                    // The unfloored path is kept separate so its bits do not change.
-                    let (grad, lift) = if floored {
-                        let share = &scratch.pressure_share;
-                        let grad =
-                            interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c).map(|x| share[c] * x));
-                        (grad, vp * g * interpolate(&w, |c| share[c]))
-                    } else {
-                        (interpolate_vector(&w, |c| cell_gradient(grid, fields.pressure, c)), vp * g)
-                    };
-                    let f = scratch.coefficient[k];
-                    let v = [vx[k], vy[k], vz[k]];
-                    let force = [0, 1, 2].map(|a| f * (ug[a] - v[a]) - vp * grad[a] + if a == 1 { lift } else { 0.0 });
-                    part_ax[i] = force[0] * inv_mass[k];
-                    part_ay[i] = force[1] * inv_mass[k];
-                    part_az[i] = force[2] * inv_mass[k];
+                    [part_ax[i], part_ay[i], part_az[i]] = held(offset + i);
                 }
             },
             &|(), ()| (),

@@ -18,6 +18,7 @@
 use crate::scene::{GasSpec, Scene};
 use riser_kernels::coupling::{Coupling, CouplingScratch, Packing};
 use riser_kernels::drag::GasProperties;
+use riser_kernels::gas::blocks::{Alone, Spread};
 use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, FlowTimers, GasParameters, GasState, CHECK_INTERVAL};
 use riser_kernels::gas::poisson::{PeriodicGrid, SolveError};
 use riser_kernels::Particles;
@@ -265,6 +266,20 @@ impl GasPhase {
     /// lists slots in id order (deposition sums run in id order, so they do not depend
     /// on storage order).
     pub fn advance(&mut self, p: &mut Particles, slots: &[u32], dt: f64) -> Result<(), GasError> {
+        self.advance_spread(p, slots, dt, &mut Alone, None)
+    }
+
+    /// [`GasPhase::advance`] with the gas advance spread over processes
+    /// ([`Flow::step_spread`]): `p` is the whole system on each, which deposits it
+    /// whole, and each holds the gas forces of the particles `held` (all when `None`).
+    pub fn advance_spread(
+        &mut self,
+        p: &mut Particles,
+        slots: &[u32],
+        dt: f64,
+        spread: &mut dyn Spread,
+        held: Option<&[u32]>,
+    ) -> Result<(), GasError> {
         let coupling = &self.coupling;
         let start = Instant::now();
         self.packing = coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
@@ -275,7 +290,7 @@ impl GasPhase {
         let check = self.fluid_steps % CHECK_INTERVAL == 0;
         let report = self
             .flow
-            .step(&mut self.state, &self.exchange, &self.params, dt, check)
+            .step_spread(&mut self.state, &self.exchange, &self.params, dt, check, spread)
             .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
         let stepped = Instant::now();
         self.momentum_now = report.momentum;
@@ -294,7 +309,7 @@ impl GasPhase {
         }
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
-        coupling.hold_gas_forces(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing);
+        coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing, held);
         let t = &mut self.timers;
         t.deposit += deposited - start;
         t.flow += report.timers;

@@ -23,6 +23,7 @@ use crate::sim::gas::GasPhase;
 use crate::sim::history::{pair_key, ContactHistory, ContactRecord, PairKey, StepEvents, Strain, WallKey};
 use crate::sim::rng::Rng;
 pub use riser_kernels::contact::{Friction, Law};
+use riser_kernels::gas::blocks::{Alone, Spread};
 use riser_kernels::gas::flow::GasState;
 use riser_kernels::integrate::contact_kick;
 use riser_kernels::neighbours::{Cutoff, IN_CONTACT};
@@ -416,7 +417,7 @@ impl Simulation {
         slots.clear();
         slots.extend_from_slice(&self.slots_by_id());
         let mut gas = self.gas.take().expect("fluid_step runs with gas");
-        let plan = FluidPlan::advance(&mut gas, &self.scene, &mut self.particles, &slots);
+        let plan = FluidPlan::advance(&mut gas, &self.scene, &mut self.particles, &slots, &mut Alone, None);
         self.gas = Some(gas);
         self.slot_scratch = slots;
         let plan = plan?;
@@ -433,9 +434,17 @@ impl Simulation {
 
     /// A fluid step's gas advance on `whole` (the whole system, particles in id order),
     /// as each rank of a distributed run does it alike: the plan of its sub-steps.
-    pub(crate) fn advance_gas_on(&mut self, whole: &mut Particles, slots: &[u32]) -> Result<FluidPlan, SimError> {
+    /// The gas advance is spread over the ranks by `spread`, and each holds the gas
+    /// forces of the particles `held` of `whole`.
+    pub(crate) fn advance_gas_on(
+        &mut self,
+        whole: &mut Particles,
+        slots: &[u32],
+        spread: &mut dyn Spread,
+        held: &[u32],
+    ) -> Result<FluidPlan, SimError> {
         let gas = self.gas.as_mut().expect("a scene with gas");
-        FluidPlan::advance(gas, &self.scene, whole, slots)
+        FluidPlan::advance(gas, &self.scene, whole, slots, spread, Some(held))
     }
 
     /// A fluid step's momentum ledger from `whole` after its sub-steps.
@@ -803,10 +812,17 @@ pub(crate) struct FluidPlan {
 impl FluidPlan {
     /// Deposit, gas advance and held forces on `p` (`slots` in id order), and the plan:
     /// whole DEM steps, the last shortened (never to less than 1e-9 of one).
-    fn advance(gas: &mut GasPhase, scene: &Scene, p: &mut Particles, slots: &[u32]) -> Result<Self, SimError> {
+    fn advance(
+        gas: &mut GasPhase,
+        scene: &Scene,
+        p: &mut Particles,
+        slots: &[u32],
+        spread: &mut dyn Spread,
+        held: Option<&[u32]>,
+    ) -> Result<Self, SimError> {
         let dt_fluid = gas.spec.dt;
         let before = Self::total_momentum(gas, p, slots);
-        gas.advance(p, slots, dt_fluid).map_err(SimError::Gas)?;
+        gas.advance_spread(p, slots, dt_fluid, spread, held).map_err(SimError::Gas)?;
         let substeps = ((dt_fluid / scene.dt) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
         let gravity = scene.gravity.unwrap_or([0.0; 3]);
         Ok(Self {

@@ -30,6 +30,8 @@
 //! costs one process.
 
 use super::comm::{text_words, words_text, Comm, Timed};
+use riser_kernels::gas::blocks::{Complex, Spread};
+use std::ops::Range;
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
 use super::{Clock, SimError, Simulation};
 use riser_kernels::Particles;
@@ -308,13 +310,16 @@ impl Rank {
         (self.send_stepped, self.receive_stepped) = (send, receive);
     }
 
-    /// A fluid step: every rank advances the whole gas alike from the whole system
-    /// (the gas is not decomposed yet), takes its particles' held accelerations, steps
-    /// the DEM sub-steps over its slab, and shares its particles again for the ledger
-    /// and the next deposit.
+    /// A fluid step: every rank deposits the whole system, the ranks share the gas
+    /// advance out by z-planes ([`GasSpread`]), each holds the gas forces of its own
+    /// particles and ghosts, steps the DEM sub-steps over its slab, and shares its
+    /// particles again for the ledger and the next deposit.
     fn fluid_step(&mut self, interrupt: bool) -> Result<(), SimError> {
         let (mut whole, slots) = self.whole.take().expect("a scene with gas");
-        let plan = self.sim.advance_gas_on(&mut whole, &slots);
+        // `whole` is in id order: a particle's slot there is its id.
+        let held: Vec<u32> = self.sim.particles().id.iter().map(|&id| id as u32).collect();
+        let mut spread = GasSpread { comm: &self.comm };
+        let plan = self.sim.advance_gas_on(&mut whole, &slots, &mut spread, &held);
         let plan = match plan {
             Ok(plan) => plan,
             Err(e) => {
@@ -787,5 +792,78 @@ impl Reader<'_> {
         let mut c = [0.0; 6];
         c.iter_mut().for_each(|c| *c = self.float());
         Strain { shear: [c[0], c[1], c[2]], roll: [c[3], c[4], c[5]] }
+    }
+}
+
+/// The gas step's passes over the ranks ([`Spread`]): each rank's part of a pass goes
+/// to every rank in one all-gather, so every rank holds the whole gas after each pass.
+struct GasSpread<'a> {
+    comm: &'a dyn Comm,
+}
+
+impl GasSpread<'_> {
+    /// Shares `fields` of items `width` words each, as `words` and `put` read and write
+    /// one item.
+    fn share_items<T>(
+        &self,
+        fields: &mut [&mut [T]],
+        unit: usize,
+        parts: &[Range<usize>],
+        width: usize,
+        words: impl Fn(&T, &mut Vec<u64>),
+        put: impl Fn(&[u64]) -> T,
+    ) {
+        let rank = self.comm.rank();
+        let cut = |r: usize, len: usize| (parts[r].start * unit).min(len)..(parts[r].end * unit).min(len);
+        let mut mine = Vec::new();
+        for field in fields.iter() {
+            for item in &field[cut(rank, field.len())] {
+                words(item, &mut mine);
+            }
+        }
+        for (r, theirs) in self.comm.all_gather(mine).iter().enumerate() {
+            if r == rank {
+                continue;
+            }
+            let mut items = theirs.chunks_exact(width);
+            for field in fields.iter_mut() {
+                let range = cut(r, field.len());
+                for (item, w) in field[range].iter_mut().zip(&mut items) {
+                    *item = put(w);
+                }
+            }
+        }
+    }
+}
+
+impl Spread for GasSpread<'_> {
+    fn rank(&self) -> usize {
+        self.comm.rank()
+    }
+
+    fn size(&self) -> usize {
+        self.comm.size()
+    }
+
+    fn share(&mut self, fields: &mut [&mut [f64]], unit: usize, parts: &[Range<usize>]) {
+        self.share_items(fields, unit, parts, 1, |x, w| w.push(x.to_bits()), |w| f64::from_bits(w[0]));
+    }
+
+    fn share_complex(&mut self, fields: &mut [&mut [Complex<f64>]], unit: usize, parts: &[Range<usize>]) {
+        self.share_items(
+            fields,
+            unit,
+            parts,
+            2,
+            |x, w| w.extend([x.re.to_bits(), x.im.to_bits()]),
+            |w| Complex::new(f64::from_bits(w[0]), f64::from_bits(w[1])),
+        );
+    }
+
+    fn max(&mut self, values: &mut [f64]) {
+        let all = self.comm.all_gather(values.iter().map(|x| x.to_bits()).collect());
+        for (a, value) in values.iter_mut().enumerate() {
+            *value = all.iter().map(|w| f64::from_bits(w[a])).fold(f64::NEG_INFINITY, f64::max);
+        }
     }
 }

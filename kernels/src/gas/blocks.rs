@@ -8,6 +8,7 @@
 //! driver's [`crate::fork_join::Spinners`].
 
 use super::grid::PeriodicGrid;
+pub use rustfft::num_complex::Complex;
 
 /// The partition of a grid's z-planes into blocks of `planes` planes (the last may be
 /// shorter).
@@ -59,6 +60,78 @@ impl Blocks {
     pub fn rows(&self) -> usize {
         self.planes * self.plane_rows
     }
+}
+
+/// How a fluid step's passes are shared out over processes: each computes its part
+/// of every pass (whole blocks, so each cell gets the same bits whoever computes it) and
+/// then hands it to the others. [`Alone`] is one process, which computes everything.
+pub trait Spread {
+    /// This process, `0..size`.
+    fn rank(&self) -> usize;
+    /// The number of processes.
+    fn size(&self) -> usize;
+    /// After a pass: gives every process, in each of `fields`, the values process r
+    /// computed, units `parts[r]` of `unit` values each (the last unit may be cut
+    /// short by the field's end).
+    fn share(&mut self, fields: &mut [&mut [f64]], unit: usize, parts: &[std::ops::Range<usize>]);
+    /// [`Spread::share`] for complex fields (the pressure solve's spectra).
+    fn share_complex(&mut self, fields: &mut [&mut [Complex<f64>]], unit: usize, parts: &[std::ops::Range<usize>]);
+    /// The largest of each value over the processes (exact in any order).
+    fn max(&mut self, values: &mut [f64]);
+}
+
+/// One process: every pass is whole here, nothing to share.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Alone;
+
+impl Spread for Alone {
+    fn rank(&self) -> usize {
+        0
+    }
+    fn size(&self) -> usize {
+        1
+    }
+    fn share(&mut self, _: &mut [&mut [f64]], _: usize, _: &[std::ops::Range<usize>]) {}
+    fn share_complex(&mut self, _: &mut [&mut [Complex<f64>]], _: usize, _: &[std::ops::Range<usize>]) {}
+    fn max(&mut self, _: &mut [f64]) {}
+}
+
+/// `count` units cut into `size` contiguous parts, the first ones shorter by at most 1.
+#[must_use]
+pub fn parts(count: usize, size: usize) -> Vec<std::ops::Range<usize>> {
+    (0..size).map(|r| r * count / size..(r + 1) * count / size).collect()
+}
+
+/// [`for_blocks`] over blocks `range` only: output `i`'s chunks start at block
+/// `range.start`, and `leaf` is told the blocks' own indices.
+///
+/// # Panics
+/// If `scratch` has fewer than `range.len()` entries (and `range` is not empty).
+pub fn for_block_range<T, S, R, const N: usize>(
+    range: std::ops::Range<usize>,
+    sizes: [usize; N],
+    outputs: [&mut [T]; N],
+    scratch: &mut [S],
+    leaf: &(impl Fn(usize, [&mut [T]; N], &mut S) -> R + Sync),
+    combine: &(impl Fn(R, R) -> R + Sync),
+) -> Option<R>
+where
+    T: Send,
+    S: Send,
+    R: Send,
+{
+    if range.is_empty() {
+        return None;
+    }
+    let mut i = 0;
+    let outputs = outputs.map(|o| {
+        let (from, to) = (range.start * sizes[i], range.end * sizes[i]);
+        i += 1;
+        let len = o.len();
+        &mut o[from.min(len)..to.min(len)]
+    });
+    let first = range.start;
+    Some(for_blocks(range.len(), sizes, outputs, scratch, &|block, chunks, s| leaf(first + block, chunks, s), combine))
 }
 
 /// Runs `leaf(block, chunks, scratch)` for blocks `0..count` and folds the results with

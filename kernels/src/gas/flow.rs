@@ -38,7 +38,7 @@
 
 use std::time::{Duration, Instant};
 
-use super::blocks::{for_blocks, pairwise_sum, pairwise_sum_of, Blocks};
+use super::blocks::{for_block_range, pairwise_sum, pairwise_sum_of, parts, Alone, Blocks, Spread};
 use super::grid::{wrap, PeriodicGrid};
 use super::poisson::{PoissonSolver, SolveError, SolveReport};
 
@@ -671,6 +671,9 @@ pub struct Flow {
     last: Option<Projection>,
     /// The CPU has AVX2, so the predictor runs its AVX2 build (the same bits).
     avx2: bool,
+    /// The blocks each process computes (all of them, alone) and their z-planes.
+    block_parts: Vec<std::ops::Range<usize>>,
+    plane_parts: Vec<std::ops::Range<usize>>,
 }
 
 impl Flow {
@@ -709,6 +712,8 @@ impl Flow {
             rhs_norm: 0.0,
             last: None,
             avx2: Self::cpu_has_avx2(),
+            block_parts: vec![0..blocks.count],
+            plane_parts: vec![0..grid.nz],
         })
     }
 
@@ -752,6 +757,34 @@ impl Flow {
         dt: f64,
         check: bool,
     ) -> Result<FlowReport, SolveError> {
+        self.step_spread(state, ex, gas, dt, check, &mut Alone)
+    }
+
+    /// [`Flow::step`] spread over processes ([`Spread`]): each computes whole blocks of
+    /// z-planes of every pass and of the pressure solve, and shares them, so every
+    /// process ends with the whole new state, bitwise the state one process computes.
+    /// `ex` must be whole on every process. Only the split projection on a grid of even
+    /// ny is spread; otherwise every process takes the whole step itself.
+    ///
+    /// # Panics
+    /// If a field's length differs from the grid's cell count.
+    pub fn step_spread(
+        &mut self,
+        state: &mut GasState,
+        ex: &Exchange,
+        gas: &GasParameters,
+        dt: f64,
+        check: bool,
+        spread: &mut dyn Spread,
+    ) -> Result<FlowReport, SolveError> {
+        let mut alone = Alone;
+        let spread: &mut dyn Spread =
+            if gas.projection == Projection::Split && self.grid.ny % 2 == 0 { spread } else { &mut alone };
+        if self.block_parts.len() != spread.size() {
+            let (planes, nz) = (self.blocks.planes, self.grid.nz);
+            self.block_parts = parts(self.blocks.count, spread.size());
+            self.plane_parts = self.block_parts.iter().map(|r| (r.start * planes).min(nz)..(r.end * planes).min(nz)).collect();
+        }
         let n = self.cells();
         for (name, len) in [
             ("state.vel[0]", state.vel[0].len()),
@@ -769,12 +802,12 @@ impl Flow {
         }
         let mut timers = FlowTimers::default();
         let start = Instant::now();
-        self.predictor(state, ex, gas, dt);
+        self.predictor(state, ex, gas, dt, spread);
         let predicted = Instant::now();
         timers.predictor = predicted - start;
         let (pressure, flux, momentum) = match gas.projection {
             Projection::Split => {
-                let (pressure, momentum) = self.split_projection(state, ex, gas, dt, &mut timers)?;
+                let (pressure, momentum) = self.split_projection(state, ex, gas, dt, &mut timers, spread)?;
                 (pressure, None, Some(momentum))
             }
             Projection::Exact => {
@@ -785,7 +818,7 @@ impl Flow {
         let checked = Instant::now();
         let mut pressure = pressure;
         let health = if check {
-            let (continuity, fastest, superficial, residual) = self.diagnostics(state, ex, dt);
+            let (continuity, fastest, superficial, residual) = self.diagnostics(state, ex, dt, spread);
             if gas.projection == Projection::Split {
                 // The split solve is direct: its residual is the continuity residual
                 // (both norms carry the factor Δt).
@@ -807,13 +840,14 @@ impl Flow {
     }
 
     /// ∇·u^n, then u* on every face (and for the exact projection C_f, ε_f C_f).
-    fn predictor(&mut self, state: &GasState, ex: &Exchange, gas: &GasParameters, dt: f64) {
+    fn predictor(&mut self, state: &GasState, ex: &Exchange, gas: &GasParameters, dt: f64, spread: &mut dyn Spread) {
         let g = self.grid;
         let (b, avx2) = (self.blocks, self.avx2);
         let vel = [&state.vel[0][..], &state.vel[1][..], &state.vel[2][..]];
         let inv_h = 1.0 / g.dx;
-        for_blocks(
-            b.count,
+        let own = self.block_parts[spread.rank()].clone();
+        for_block_range(
+            own.clone(),
             [b.cells()],
             [self.divergence.as_mut_slice()],
             &mut self.scratch,
@@ -834,6 +868,7 @@ impl Flow {
             },
             &|(), ()| (),
         );
+        spread.share(&mut [&mut self.divergence], b.cells(), &self.block_parts);
         let inputs = Inputs {
             g,
             vel: &state.vel,
@@ -850,25 +885,26 @@ impl Flow {
             mean_gradient: state.mean_gradient,
         };
         let [s0, s1, s2] = &mut self.star;
-        for_blocks(
-            b.count,
+        for_block_range(
+            own,
             [b.cells(); 3],
             [s0.as_mut_slice(), s1.as_mut_slice(), s2.as_mut_slice()],
             &mut self.scratch,
             &|block, star, scratch| inputs.predictor_block_widest(avx2, block * b.planes, star, scratch),
             &|(), ()| (),
         );
+        spread.share(&mut [s0, s1, s2], b.cells(), &self.block_parts);
     }
 
     /// ∇·(ε^n u*) + (ε^n - ε^{n-1})/Δt into `rhs`; returns (⟨ε v*⟩, Σ rhs, Σ rhs²).
-    fn right_hand_side(&mut self, state: &GasState, ex: &Exchange, dt: f64) -> (f64, f64, f64) {
+    fn right_hand_side(&mut self, state: &GasState, ex: &Exchange, dt: f64, spread: &mut dyn Spread) -> (f64, f64, f64) {
         let g = self.grid;
         let b = self.blocks;
         let star = [&self.star[0][..], &self.star[1][..], &self.star[2][..]];
         let inv_dt = 1.0 / dt;
         let [top, sum, squares] = &mut self.row_sums;
-        for_blocks(
-            b.count,
+        for_block_range(
+            self.block_parts[spread.rank()].clone(),
             [b.cells(), b.rows(), b.rows(), b.rows()],
             [self.rhs.as_mut_slice(), top.as_mut_slice(), sum.as_mut_slice(), squares.as_mut_slice()],
             &mut self.scratch,
@@ -893,6 +929,7 @@ impl Flow {
             },
             &|(), ()| (),
         );
+        spread.share(&mut [top, sum, squares], b.rows(), &self.block_parts);
         let n = g.len() as f64;
         (pairwise_sum(top) / n, pairwise_sum(sum), pairwise_sum(squares))
     }
@@ -906,21 +943,25 @@ impl Flow {
         gas: &GasParameters,
         dt: f64,
         timers: &mut FlowTimers,
+        spread: &mut dyn Spread,
     ) -> Result<(SolveReport, [f64; 3]), SolveError> {
         let start = Instant::now();
         let g = self.grid;
         let n = g.len() as f64;
-        let (predicted_flux, sum, squares) = self.right_hand_side(state, ex, dt);
+        let (predicted_flux, sum, squares) = self.right_hand_side(state, ex, dt, spread);
         // A non-finite input anywhere reaches the right-hand side (or the flux): stop here,
         // before the state changes, as the exact projection's input check does.
         if !(sum.is_finite() && squares.is_finite() && predicted_flux.is_finite()) {
+            // Every process stops here (the sums are shared); each names the first bad cell.
+            spread.share(&mut [&mut self.rhs], self.blocks.cells(), &self.block_parts);
             let (index, &value) =
                 self.rhs.iter().enumerate().find(|(_, x)| !x.is_finite()).unwrap_or((0, &predicted_flux));
             return Err(SolveError::NonFinite { field: "rhs", index, cell: g.cell(index), value });
         }
         // (Δt/ρ) ∇²φ = rhs: the FFT drops the mean of rhs (round-off when deposition
         // conserves volume).
-        self.solver.solve_constant(dt / gas.density, &self.rhs, &mut self.phi);
+        self.solver.solve_constant_spread(dt / gas.density, &self.rhs, &mut self.phi, spread, &self.plane_parts);
+        spread.share(&mut [&mut self.phi], self.blocks.cells(), &self.block_parts);
         let rhs_mean = sum / n;
         let rhs_norm = (squares - n * rhs_mean * rhs_mean).max(0.0).sqrt();
         let solved = Instant::now();
@@ -939,8 +980,8 @@ impl Flow {
         let [mu, mv, mw] = &mut self.row_sums;
         let c = b.cells();
         let r = b.rows();
-        for_blocks(
-            b.count,
+        for_block_range(
+            self.block_parts[spread.rank()].clone(),
             [c, c, c, c, c, r, r, r],
             [
                 u.as_mut_slice(),
@@ -992,6 +1033,8 @@ impl Flow {
             },
             &|(), ()| (),
         );
+        spread.share(&mut [u, v, w, &mut state.pressure, &mut self.pressure_before], c, &self.block_parts);
+        spread.share(&mut [mu, mv, mw], r, &self.block_parts);
         timers.correction = solved.elapsed();
         self.rhs_norm = rhs_norm;
         let scale = gas.density * g.dx.powi(3);
@@ -1033,7 +1076,7 @@ impl Flow {
                 self.op[a][c] = eps_f * self.coeff[a][c];
             }
         }
-        self.right_hand_side(state, ex, dt);
+        self.right_hand_side(state, ex, dt, &mut Alone);
         self.phi.fill(0.0);
         let [ox, oy, oz] = &self.op;
         let pressure = self.solver.solve(ox, oy, oz, &self.rhs, &mut self.phi, gas.tolerance, gas.max_iterations)?;
@@ -1092,14 +1135,14 @@ impl Flow {
 
     /// Continuity residual max |·|Δt, fastest |u|, ⟨ε v⟩ and ‖∇·(εu) + ∂ε/∂t‖₂ Δt after the
     /// step; hands ε^n on as the state's fraction.
-    fn diagnostics(&mut self, state: &mut GasState, ex: &Exchange, dt: f64) -> (f64, f64, f64, f64) {
+    fn diagnostics(&mut self, state: &mut GasState, ex: &Exchange, dt: f64, spread: &mut dyn Spread) -> (f64, f64, f64, f64) {
         let g = self.grid;
         let b = self.blocks;
         let vel = [&state.vel[0][..], &state.vel[1][..], &state.vel[2][..]];
         let inv_dt = 1.0 / dt;
         let [top, squares, _] = &mut self.row_sums;
-        let (continuity, fastest) = for_blocks(
-            b.count,
+        let (continuity, fastest) = for_block_range(
+            self.block_parts[spread.rank()].clone(),
             [b.cells(), b.rows(), b.rows()],
             [state.eps.as_mut_slice(), top.as_mut_slice(), squares.as_mut_slice()],
             &mut self.scratch,
@@ -1133,7 +1176,14 @@ impl Flow {
                 (worst, fastest)
             },
             &|a: (f64, f64), c: (f64, f64)| (a.0.max(c.0), a.1.max(c.1)),
-        );
+        )
+        .unwrap_or((0.0, 0.0));
+        let mut worst = [continuity, fastest];
+        spread.max(&mut worst);
+        let [continuity, fastest] = worst;
+        spread.share(&mut [top, squares], b.rows(), &self.block_parts);
+        // ε^n is whole on every process: the planes other processes handed on are the same.
+        state.eps.copy_from_slice(&ex.eps);
         let n = g.len() as f64;
         (continuity, fastest, pairwise_sum(top) / n, pairwise_sum(squares).sqrt())
     }

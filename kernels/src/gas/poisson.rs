@@ -40,7 +40,7 @@ use std::sync::Arc;
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 
-use super::blocks::for_blocks;
+use super::blocks::{for_blocks, parts, Alone, Spread};
 
 type C64 = Complex<f64>;
 
@@ -552,12 +552,24 @@ impl PoissonSolver {
     /// 4. blocks of k: transpose to `spec_b` [k][kx][j], inverse y transforms;
     /// 5. pairs of x lines: gather from `spec_b`, rebuild, inverse x transform, unpack.
     fn inverse_laplacian(&mut self, factor: f64) {
-        self.inverse_laplacian_of(factor, None, None);
+        let nz = self.grid.nz;
+        self.inverse_laplacian_of(factor, None, None, &mut Alone, &[0..nz]);
     }
 
     /// As [`PoissonSolver::inverse_laplacian`], reading `src` and writing `dst` instead of
-    /// z where given (no copies on the direct solve).
-    fn inverse_laplacian_of(&mut self, factor: f64, src: Option<&[f64]>, dst: Option<&mut [f64]>) {
+    /// z where given (no copies on the direct solve). Spread over processes, process r
+    /// transforms the z-planes `planes[r]` (its lines along x and y) and an even share of
+    /// the y index (its lines along z), and the two transposes between them go through
+    /// `spread`; `dst` is then valid on this process's planes only. Every line is
+    /// transformed the same way whoever does it, so the bits do not depend on the split.
+    fn inverse_laplacian_of(
+        &mut self,
+        factor: f64,
+        src: Option<&[f64]>,
+        dst: Option<&mut [f64]>,
+        spread: &mut dyn Spread,
+        planes: &[std::ops::Range<usize>],
+    ) {
         let PeriodicGrid { nx, ny, nz, .. } = self.grid;
         let nh = nx / 2 + 1;
         let lines = ny * nz;
@@ -567,124 +579,152 @@ impl PoissonSolver {
             let need = plan.get_inplace_scratch_len();
             plan.process_with_scratch(buf, &mut scratch.fft[..need]);
         };
-        let blocks = fft_block;
+        let own = planes[spread.rank()].clone();
+        assert!(spread.size() == 1 || ny % 2 == 0, "a spread transform pairs x lines within planes: ny even");
+        // The x-line pairs of this process's planes (all of them alone, ny odd or not).
+        let own_pairs = if spread.size() == 1 { 0..pairs } else { own.start * ny / 2..own.end * ny / 2 };
+        let rows = parts(ny, spread.size());
+        let own_rows = rows[spread.rank()].clone();
+        // `items` in blocks, offset to the first of `range`.
+        let blocks = |range: &std::ops::Range<usize>| {
+            let (count, per) = fft_block(range.len());
+            (count, per, range.start)
+        };
 
         // 1. Pack x lines 2p and 2p+1 as one complex line, transform, separate:
         //    A_k = (Z_k + conj Z_{−k})/2, B_k = −i (Z_k − conj Z_{−k})/2.
-        let (count, per) = blocks(pairs);
+        let (count, per, first_pair) = blocks(&own_pairs);
         let z_in: &[f64] = src.unwrap_or(z);
-        for_blocks(
-            count,
-            [2 * per * nh],
-            [spec_a.as_mut_slice()],
-            fft_scratch,
-            &|block, [spectrum], scratch| {
-                let first = block * per;
-                let mut packed = std::mem::take(&mut scratch.pack);
-                let used = (pairs - first).min(per) * nx;
-                for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
-                    let p = first + q;
-                    let a = &z_in[2 * p * nx..(2 * p + 1) * nx];
-                    if 2 * p + 1 < lines {
-                        let b = &z_in[(2 * p + 1) * nx..(2 * p + 2) * nx];
-                        for ((w, &a), &b) in line.iter_mut().zip(a).zip(b) {
-                            *w = C64::new(a, b);
-                        }
-                    } else {
-                        for (w, &a) in line.iter_mut().zip(a) {
-                            *w = C64::new(a, 0.0);
-                        }
-                    }
-                }
-                run(&fft[0][FORWARD], &mut packed[..used], scratch);
-                for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
-                    let second = 2 * (first + q) + 1 < lines;
-                    for m in 0..nh {
-                        let zk = line[m];
-                        let zc = line[(nx - m) % nx].conj();
-                        spectrum[2 * q * nh + m] = (zk + zc) * 0.5;
-                        if second {
-                            spectrum[(2 * q + 1) * nh + m] = (zk - zc) * C64::new(0.0, -0.5);
+        let spectrum_end = (2 * own_pairs.end * nh).min(spec_a.len());
+        if !own_pairs.is_empty() {
+            for_blocks(
+                count,
+                [2 * per * nh],
+                [&mut spec_a[2 * first_pair * nh..spectrum_end]],
+                fft_scratch,
+                &|block, [spectrum], scratch| {
+                    let first = first_pair + block * per;
+                    let mut packed = std::mem::take(&mut scratch.pack);
+                    let used = (own_pairs.end - first).min(per) * nx;
+                    for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
+                        let p = first + q;
+                        let a = &z_in[2 * p * nx..(2 * p + 1) * nx];
+                        if 2 * p + 1 < lines {
+                            let b = &z_in[(2 * p + 1) * nx..(2 * p + 2) * nx];
+                            for ((w, &a), &b) in line.iter_mut().zip(a).zip(b) {
+                                *w = C64::new(a, b);
+                            }
+                        } else {
+                            for (w, &a) in line.iter_mut().zip(a) {
+                                *w = C64::new(a, 0.0);
+                            }
                         }
                     }
-                }
-                scratch.pack = packed;
-            },
-            &|(), ()| (),
-        );
+                    run(&fft[0][FORWARD], &mut packed[..used], scratch);
+                    for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
+                        let second = 2 * (first + q) + 1 < lines;
+                        for m in 0..nh {
+                            let zk = line[m];
+                            let zc = line[(nx - m) % nx].conj();
+                            spectrum[2 * q * nh + m] = (zk + zc) * 0.5;
+                            if second {
+                                spectrum[(2 * q + 1) * nh + m] = (zk - zc) * C64::new(0.0, -0.5);
+                            }
+                        }
+                    }
+                    scratch.pack = packed;
+                },
+                &|(), ()| (),
+            );
+        }
         // 2. → [k][kx][j], y lines.
-        let (count, per) = blocks(nz);
+        let plane = ny * nh;
+        let (count, per, k0) = blocks(&own);
         let a_in: &[C64] = spec_a;
-        for_blocks(
-            count,
-            [per * ny * nh],
-            [spec_b.as_mut_slice()],
-            fft_scratch,
-            &|block, [out], scratch| {
-                for (q, plane) in out.chunks_exact_mut(ny * nh).enumerate() {
-                    let base = (block * per + q) * ny * nh;
-                    transpose(a_in, base, nh, plane, 0, ny, ny, nh);
-                }
-                run(&fft[1][FORWARD], out, scratch);
-            },
-            &|(), ()| (),
-        );
+        if !own.is_empty() {
+            for_blocks(
+                count,
+                [per * plane],
+                [&mut spec_b[k0 * plane..own.end * plane]],
+                fft_scratch,
+                &|block, [out], scratch| {
+                    for (q, plane_out) in out.chunks_exact_mut(plane).enumerate() {
+                        let base = (k0 + block * per + q) * plane;
+                        transpose(a_in, base, nh, plane_out, 0, ny, ny, nh);
+                    }
+                    run(&fft[1][FORWARD], out, scratch);
+                },
+                &|(), ()| (),
+            );
+        }
+        spread.share_complex(&mut [spec_b.as_mut_slice()], plane, planes);
         // 3. → [j][kx][k], z lines: forward, 1/λ (times factor), inverse.
-        let (count, per) = blocks(ny);
+        let column = nh * nz;
+        let (count, per, j_first) = blocks(&own_rows);
         let b_in: &[C64] = spec_b;
         let eigen: &[f64] = inv_eigen;
-        for_blocks(
-            count,
-            [per * nh * nz],
-            [spec_a.as_mut_slice()],
-            fft_scratch,
-            &|block, [out], scratch| {
-                let (j0, rows) = (block * per, out.len() / (nh * nz));
-                for m in 0..nh {
-                    transpose(b_in, m * ny + j0, nh * ny, out, m * nz, nh * nz, nz, rows);
-                }
-                run(&fft[2][FORWARD], out, scratch);
-                for (a, &e) in out.iter_mut().zip(&eigen[j0 * nh * nz..]) {
-                    *a *= e * factor;
-                }
-                run(&fft[2][INVERSE], out, scratch);
-            },
-            &|(), ()| (),
-        );
+        if !own_rows.is_empty() {
+            for_blocks(
+                count,
+                [per * column],
+                [&mut spec_a[j_first * column..own_rows.end * column]],
+                fft_scratch,
+                &|block, [out], scratch| {
+                    let (j0, rows) = (j_first + block * per, out.len() / column);
+                    for m in 0..nh {
+                        transpose(b_in, m * ny + j0, nh * ny, out, m * nz, nh * nz, nz, rows);
+                    }
+                    run(&fft[2][FORWARD], out, scratch);
+                    for (a, &e) in out.iter_mut().zip(&eigen[j0 * column..]) {
+                        *a *= e * factor;
+                    }
+                    run(&fft[2][INVERSE], out, scratch);
+                },
+                &|(), ()| (),
+            );
+        }
+        spread.share_complex(&mut [spec_a.as_mut_slice()], column, &rows);
         // 4. → [k][kx][j], inverse y lines.
-        let (count, per) = blocks(nz);
+        let (count, per, k0) = blocks(&own);
         let a_in: &[C64] = spec_a;
-        for_blocks(
-            count,
-            [per * nh * ny],
-            [spec_b.as_mut_slice()],
-            fft_scratch,
-            &|block, [out], scratch| {
-                let (k0, planes) = (block * per, out.len() / (nh * ny));
-                for m in 0..nh {
-                    transpose(a_in, m * nz + k0, nh * nz, out, m * ny, nh * ny, ny, planes);
-                }
-                run(&fft[1][INVERSE], out, scratch);
-            },
-            &|(), ()| (),
-        );
+        if !own.is_empty() {
+            for_blocks(
+                count,
+                [per * plane],
+                [&mut spec_b[k0 * plane..own.end * plane]],
+                fft_scratch,
+                &|block, [out], scratch| {
+                    let (k, planes) = (k0 + block * per, out.len() / plane);
+                    for m in 0..nh {
+                        transpose(a_in, m * nz + k, nh * nz, out, m * ny, nh * ny, ny, planes);
+                    }
+                    run(&fft[1][INVERSE], out, scratch);
+                },
+                &|(), ()| (),
+            );
+        }
         // 5. Rebuild Z = A + iB on the full x spectrum (A_{−k} = conj A_k; the k = 0 and
         //    Nyquist modes of a real line are real), invert, and split real and imaginary.
-        let (count, per) = blocks(pairs);
+        let (count, per, first_pair) = blocks(&own_pairs);
         let b_in: &[C64] = spec_b;
         // The half spectrum of x line l = k ny + j, from the [k][kx][j] layout: value m at
         // start + m ny.
         let start = |l: usize| (l / ny) * nh * ny + l % ny;
+        let z_out = dst.unwrap_or(z.as_mut_slice());
+        let field_end = (2 * own_pairs.end * nx).min(z_out.len());
+        if own_pairs.is_empty() {
+            return;
+        }
         for_blocks(
             count,
             [2 * per * nx],
-            [dst.unwrap_or(z.as_mut_slice())],
+            [&mut z_out[2 * first_pair * nx..field_end]],
             fft_scratch,
             &|block, [z_out], scratch| {
                 let mut packed = std::mem::take(&mut scratch.pack);
-                let used = (pairs - block * per).min(per) * nx;
+                let used = (own_pairs.end - first_pair - block * per).min(per) * nx;
                 for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
-                    let p = block * per + q;
+                    let p = first_pair + block * per + q;
                     let second = 2 * p + 1 < lines;
                     let (first_line, second_line) = (start(2 * p), if second { start(2 * p + 1) } else { 0 });
                     let a_at = |m: usize| b_in[first_line + m * ny];
@@ -735,7 +775,28 @@ impl PoissonSolver {
             rhs.len(),
             phi.len()
         );
-        self.inverse_laplacian_of(1.0 / (coefficient * n as f64), Some(rhs), Some(phi));
+        let nz = self.grid.nz;
+        self.inverse_laplacian_of(1.0 / (coefficient * n as f64), Some(rhs), Some(phi), &mut Alone, &[0..nz]);
+    }
+
+    /// [`PoissonSolver::solve_constant`] spread over processes: process r reads `rhs` and
+    /// writes `phi` on its z-planes `planes[r]` only (ny must be even when there are
+    /// several), with the same bits as one process's solve there.
+    ///
+    /// # Panics
+    /// If a slice's length differs from the grid's, or several processes share a grid of
+    /// odd ny.
+    pub fn solve_constant_spread(
+        &mut self,
+        coefficient: f64,
+        rhs: &[f64],
+        phi: &mut [f64],
+        spread: &mut dyn Spread,
+        planes: &[std::ops::Range<usize>],
+    ) {
+        let n = self.grid.len();
+        assert!(rhs.len() == n && phi.len() == n, "solve_constant_spread: slices of {} and {}, grid of {n}", rhs.len(), phi.len());
+        self.inverse_laplacian_of(1.0 / (coefficient * n as f64), Some(rhs), Some(phi), spread, planes);
     }
 }
 
