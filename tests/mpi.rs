@@ -78,19 +78,29 @@ fn frictional_run_on_lined_walls_is_the_single_process_bytes_on_two_and_three_ra
 }
 
 /// Stopped at half time under 2 ranks, resumed under 1; under 1, resumed under 3: the
-/// same bytes as a run that never stopped.
+/// same bytes as a run that never stopped, without gas and with it.
 #[test]
 fn checkpoints_resume_across_rank_counts() {
     let dir = common::scratch_dir("mpi-resume");
-    let scene = scene(&dir, "cooling_w30");
-    let at = |name: &str| dir.join(name).display().to_string();
-    riser_on(0, &["run", &scene, "--out", &at("straight"), "--until", "0.003"]);
-    let reference = products(Path::new(&at("straight")));
-    for (before, after, name) in [(2, 0, "two_then_one"), (0, 3, "one_then_three")] {
-        riser_on(before, &["run", &scene, "--out", &at(name), "--until", "0.0015"]);
-        riser_on(after, &["resume", &at(name), "--until", "0.003"]);
-        let got: Vec<_> = products(Path::new(&at(name))).into_iter().filter(|(f, _)| !f.contains("15000")).collect();
-        assert!(got == reference, "{name}");
+    let coupled = dir.join("coupled.toml");
+    std::fs::write(&coupled, riser::DEFAULT_SCENE).unwrap();
+    // The DEM scene, and the built-in CFD-DEM one, whose ranks each hold their planes of
+    // the gas: the checkpoint between holds the whole gas, gathered.
+    let cases = [
+        (scene(&dir, "cooling_w30"), "0.0015", "0.003", "15000"),
+        (coupled.display().to_string(), "0.0005", "0.001", "5000"),
+    ];
+    for (scene, middle, end, middle_step) in cases {
+        let at = |name: &str| dir.join(format!("{middle}-{name}")).display().to_string();
+        riser_on(0, &["run", &scene, "--out", &at("straight"), "--until", end]);
+        let reference = products(Path::new(&at("straight")));
+        for (before, after, name) in [(2, 0, "two_then_one"), (0, 3, "one_then_three")] {
+            riser_on(before, &["run", &scene, "--out", &at(name), "--until", middle]);
+            riser_on(after, &["resume", &at(name), "--until", end]);
+            let got: Vec<_> =
+                products(Path::new(&at(name))).into_iter().filter(|(f, _)| !f.contains(middle_step)).collect();
+            assert!(got == reference, "{scene}: {name}");
+        }
     }
 }
 

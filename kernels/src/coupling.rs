@@ -200,6 +200,15 @@ pub struct CouplingScratch {
     occupied: Vec<u32>,
 }
 
+impl CouplingScratch {
+    /// Particle-in-cell, after a deposit: the slots of the particles in cells `cells`,
+    /// in cell order (and id order within a cell).
+    #[must_use]
+    pub fn slots_in_cells(&self, cells: std::ops::Range<usize>) -> &[u32] {
+        &self.entry_slot[self.cell_start[cells.start] as usize..self.cell_start[cells.end] as usize]
+    }
+}
+
 /// The cell-grouped entries of one fluid step, read by the per-cell sums.
 #[derive(Clone, Copy)]
 struct Entries<'a> {
@@ -354,6 +363,33 @@ impl Coupling {
         exchange: &mut Exchange,
         scratch: &mut CouplingScratch,
     ) -> Packing {
+        self.deposit_cells(vel, p, slots, dt, exchange, scratch, None)
+    }
+
+    /// [`Coupling::deposit`] into the cells `only`, when given (a process of a
+    /// spread gas step deposits its own planes): the other cells, and the drag
+    /// coefficients of particles outside them, are left as they were, and the packing
+    /// is these cells'. `vel` is read at these cells and the planes just below them.
+    /// Particle-in-cell only: the trilinear scheme's coefficients read the gas fraction
+    /// around each particle.
+    ///
+    /// # Panics
+    /// With `cells` given and the trilinear scheme.
+    #[allow(clippy::too_many_arguments)]
+    pub fn deposit_cells(
+        &self,
+        vel: &[Vec<f64>; 3],
+        p: &Particles,
+        slots: &[u32],
+        dt: f64,
+        exchange: &mut Exchange,
+        scratch: &mut CouplingScratch,
+        only: Option<std::ops::Range<usize>>,
+    ) -> Packing {
+        assert!(
+            only.is_none() || self.scheme == Scheme::ParticleInCell,
+            "a deposit into some cells is particle-in-cell's"
+        );
         let grid = &self.grid;
         let volume = grid.dx.powi(3);
         self.group_by_cell(p, slots, scratch);
@@ -378,11 +414,21 @@ impl Coupling {
             Scheme::ParticleInCell => {
                 let [mx, my, mz] = &mut exchange.drag_velocity;
                 entry_coefficient.resize(entry_slot.len(), 0.0);
+                let range = only.unwrap_or(0..solid.len());
+                let r = || range.clone();
+                let entry_range = cell_start[range.start] as usize..cell_start[range.end] as usize;
                 let whole = CellsAndEntries {
-                    first: 0,
+                    first: range.start,
                     cell_start: entries.cell_start,
-                    cells: [&mut solid[..], &mut exchange.eps[..], &mut exchange.drag[..], mx, my, mz],
-                    coefficient: &mut entry_coefficient[..],
+                    cells: [
+                        &mut solid[r()],
+                        &mut exchange.eps[r()],
+                        &mut exchange.drag[r()],
+                        &mut mx[r()],
+                        &mut my[r()],
+                        &mut mz[r()],
+                    ],
+                    coefficient: &mut entry_coefficient[entry_range],
                 };
                 // The cells occupied last time back to the empty values (no solid, ε = 1
                 // and no drag, as their sums give; every other cell holds them already),

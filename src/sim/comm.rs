@@ -19,6 +19,27 @@ pub trait Comm {
     /// returns what each rank sent here, by rank.
     fn exchange(&self, outgoing: Vec<Vec<u64>>) -> Vec<Vec<u64>>;
 
+    /// [`Comm::exchange`] where both sides know the lengths: the next `send_counts[r]`
+    /// words of `send` go to rank r, and rank r's words fill the next
+    /// `receive_counts[r]` of `receive` (no lists built, no lengths sent; for the gas's
+    /// large halo and transpose messages).
+    fn exchange_known(&self, send: &[u64], send_counts: &[usize], receive: &mut [u64], receive_counts: &[usize]) {
+        let mut at = 0;
+        let outgoing = send_counts
+            .iter()
+            .map(|&n| {
+                at += n;
+                send[at - n..at].to_vec()
+            })
+            .collect();
+        let mut at = 0;
+        for (words, &n) in self.exchange(outgoing).iter().zip(receive_counts) {
+            assert_eq!(words.len(), n, "exchange_known: the lengths both sides expect");
+            receive[at..at + n].copy_from_slice(words);
+            at += n;
+        }
+    }
+
     /// The bitwise OR of every rank's `word`.
     fn or(&self, word: u64) -> u64 {
         self.exchange(vec![vec![word]; self.size()]).iter().fold(0, |acc, w| acc | w[0])
@@ -219,6 +240,15 @@ mod over_mpi {
             split(&received, &receive_counts)
         }
 
+        fn exchange_known(&self, send: &[u64], send_counts: &[usize], receive: &mut [u64], receive_counts: &[usize]) {
+            let send_counts: Vec<Count> = send_counts.iter().map(|&n| n as Count).collect();
+            let receive_counts: Vec<Count> = receive_counts.iter().map(|&n| n as Count).collect();
+            let (send_offsets, receive_offsets) = (offsets(&send_counts), offsets(&receive_counts));
+            let send = Partition::new(send, &send_counts[..], &send_offsets[..]);
+            let mut receive = PartitionMut::new(receive, &receive_counts[..], &receive_offsets[..]);
+            self.world.all_to_all_varcount_into(&send, &mut receive);
+        }
+
         fn or(&self, word: u64) -> u64 {
             let mut all = 0u64;
             self.world.all_reduce_into(&word, &mut all, SystemOperation::bitwise_or());
@@ -349,6 +379,11 @@ impl Comm for Timed {
         let me = self.rank();
         let words = outgoing.iter().enumerate().filter(|(r, _)| *r != me).map(|(_, w)| w.len() as u64).sum();
         self.timed(words, |c| c.exchange(outgoing))
+    }
+    fn exchange_known(&self, send: &[u64], send_counts: &[usize], receive: &mut [u64], receive_counts: &[usize]) {
+        let me = self.rank();
+        let words = send_counts.iter().enumerate().filter(|(r, _)| *r != me).map(|(_, &n)| n as u64).sum();
+        self.timed(words, |c| c.exchange_known(send, send_counts, receive, receive_counts));
     }
     fn or(&self, word: u64) -> u64 {
         self.timed(self.size() as u64 - 1, |c| c.or(word))

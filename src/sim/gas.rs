@@ -16,12 +16,14 @@
 //! difference is O(Δt_f/τ_p) ≈ 3e-4 here).
 
 use crate::scene::{GasSpec, Scene};
+use riser_kernels::coupling::Scheme;
 use riser_kernels::coupling::{Coupling, CouplingScratch, Packing};
 use riser_kernels::drag::GasProperties;
-use riser_kernels::gas::blocks::{Alone, Spread};
+use riser_kernels::gas::blocks::{pairwise_sum, Alone, Spread};
 use riser_kernels::gas::flow::{Exchange, Flow, FlowReport, FlowTimers, GasParameters, GasState, CHECK_INTERVAL};
 use riser_kernels::gas::poisson::{PeriodicGrid, SolveError};
 use riser_kernels::Particles;
+use std::ops::Range;
 use std::time::{Duration, Instant};
 
 /// Why a fluid step failed.
@@ -176,6 +178,11 @@ pub struct GasPhase {
     /// step's end is the next one's start (a serial pass over every face saved). Cleared
     /// by whatever changes the fields outside a fluid step.
     momentum_now: Option<[f64; 3]>,
+    /// The gas mass of the state as it stands, when known (as `momentum_now`).
+    mass_now: Option<f64>,
+    /// Scratch of a spread step: ε's row sums and the held forces of every particle.
+    mass_rows: Vec<f64>,
+    held_values: Vec<f64>,
 }
 
 impl Clone for GasPhase {
@@ -196,6 +203,9 @@ impl Clone for GasPhase {
             fluid_steps: self.fluid_steps,
             timers: self.timers,
             momentum_now: self.momentum_now,
+            mass_now: self.mass_now,
+            mass_rows: Vec::new(),
+            held_values: Vec::new(),
         }
     }
 }
@@ -246,6 +256,9 @@ impl GasPhase {
             fluid_steps: 0,
             timers: GasTimers::default(),
             momentum_now: None,
+            mass_now: None,
+            mass_rows: Vec::new(),
+            held_values: Vec::new(),
         })
     }
 
@@ -259,6 +272,7 @@ impl GasPhase {
         let _ = self.coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
         self.state.eps.copy_from_slice(&self.exchange.eps);
         self.momentum_now = None;
+        self.mass_now = None;
     }
 
     /// Steps 1-3 of a fluid step: deposit, advance the gas by `dt`, and set each
@@ -269,9 +283,13 @@ impl GasPhase {
         self.advance_spread(p, slots, dt, &mut Alone, None)
     }
 
-    /// [`GasPhase::advance`] with the gas advance spread over processes
-    /// ([`Flow::step_spread`]): `p` is the whole system on each, which deposits it
-    /// whole, and each holds the gas forces of the particles `held` (all when `None`).
+    /// [`GasPhase::advance`] spread over processes, each with the whole system `p`
+    /// (the same on all): where [`GasPhase::spread_planes`] allows, each deposits into,
+    /// advances and holds the gas forces of the particles in its own z-planes, swapping
+    /// halo planes between the passes, and the held accelerations are then shared, so
+    /// every process ends with all of them; the fields are then valid on its planes and
+    /// their halo only. Otherwise each takes the whole step and holds the gas forces of
+    /// the particles `held` (all when `None`). The same bits as one process either way.
     pub fn advance_spread(
         &mut self,
         p: &mut Particles,
@@ -280,9 +298,24 @@ impl GasPhase {
         spread: &mut dyn Spread,
         held: Option<&[u32]>,
     ) -> Result<(), GasError> {
-        let coupling = &self.coupling;
+        let planes = self.spread_planes(spread.size());
+        let mut alone = Alone;
+        let spread: &mut dyn Spread = if planes.is_some() { spread } else { &mut alone };
+        let plane_cells = self.grid.nx * self.grid.ny;
+        let own_cells = planes.as_ref().map(|planes| {
+            let own = &planes[spread.rank()];
+            own.start * plane_cells..own.end * plane_cells
+        });
         let start = Instant::now();
-        self.packing = coupling.deposit(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch);
+        let coupling = self.coupling;
+        self.packing =
+            coupling.deposit_cells(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch, own_cells);
+        if planes.is_some() {
+            self.packing = self.packing_over(spread);
+            let ex = &mut self.exchange;
+            let [mx, my, mz] = &mut ex.drag_velocity;
+            self.flow.swap_halos(&mut [&mut ex.eps, &mut ex.drag, mx, my, mz], spread);
+        }
         let deposited = Instant::now();
         let (tolerance, max_iterations) = (self.params.tolerance, self.params.max_iterations);
         // The health check every CHECK_INTERVAL fluid steps from the phase's start (a
@@ -294,6 +327,7 @@ impl GasPhase {
             .map_err(|error| GasError::Solver { error, tolerance, max_iterations })?;
         let stepped = Instant::now();
         self.momentum_now = report.momentum;
+        self.mass_now = Some(self.mass_over(spread, planes.as_deref()));
         self.last = Some(report);
         self.fluid_steps += 1;
         if let Some(health) = report.check {
@@ -309,7 +343,12 @@ impl GasPhase {
         }
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
-        coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing, held);
+        match planes {
+            Some(planes) => self.hold_over(p, &planes, spread),
+            None => {
+                coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing, held)
+            }
+        }
         let t = &mut self.timers;
         t.deposit += deposited - start;
         t.flow += report.timers;
@@ -318,6 +357,90 @@ impl GasPhase {
         t.pressure_iterations += report.pressure.iterations as u64;
         t.flux_iterations += report.flux.map_or(0, |f| f.iterations as u64);
         Ok(())
+    }
+
+    /// The z-planes each of `size` processes owns in a spread fluid step, when this
+    /// phase's steps spread over that many (several processes, particle-in-cell, and
+    /// [`Flow::spreads`]); `None` when each takes the whole step.
+    #[must_use]
+    pub fn spread_planes(&self, size: usize) -> Option<Vec<Range<usize>>> {
+        let spreads =
+            size > 1 && self.coupling.scheme == Scheme::ParticleInCell && self.flow.spreads(self.params.projection);
+        spreads.then(|| self.flow.plane_parts(size))
+    }
+
+    /// The processes' packings as one: the floored cells summed, the densest cell the
+    /// first of the lowest gas fraction (processes in plane order, as one process's
+    /// cell order).
+    fn packing_over(&self, spread: &mut dyn Spread) -> Packing {
+        let (rank, size) = (spread.rank(), spread.size());
+        let mut all = vec![0.0; 3 * size];
+        let mine = self.packing;
+        let [i, j, k] = mine.densest_cell;
+        all[3 * rank..3 * rank + 3].copy_from_slice(&[
+            mine.floored_cells as f64,
+            mine.densest_gas_fraction,
+            self.grid.index(i, j, k) as f64,
+        ]);
+        spread.share(&mut [&mut all], 3, &(0..size).map(|r| r..r + 1).collect::<Vec<_>>());
+        let mut packing = Packing { floored_cells: 0, densest_cell: [0; 3], densest_gas_fraction: f64::INFINITY };
+        for theirs in all.chunks_exact(3) {
+            packing.floored_cells += theirs[0] as usize;
+            if theirs[1] < packing.densest_gas_fraction {
+                packing.densest_gas_fraction = theirs[1];
+                packing.densest_cell = self.grid.cell(theirs[2] as usize);
+            }
+        }
+        packing
+    }
+
+    /// Gas mass [kg]: row sums of ε in index order folded by the fixed tree, each process
+    /// summing the rows of its `planes` (all, alone) and sharing them.
+    fn mass_over(&mut self, spread: &mut dyn Spread, planes: Option<&[Range<usize>]>) -> f64 {
+        let g = self.grid;
+        self.mass_rows.resize(g.ny * g.nz, 0.0);
+        let own = planes.map_or(0..g.nz, |p| p[spread.rank()].clone());
+        for row in own.start * g.ny..own.end * g.ny {
+            self.mass_rows[row] = self.state.eps[row * g.nx..(row + 1) * g.nx].iter().sum();
+        }
+        if let Some(planes) = planes {
+            spread.share(&mut [&mut self.mass_rows], g.ny, planes);
+        }
+        pairwise_sum(&self.mass_rows) * g.dx.powi(3) * self.spec.density
+    }
+
+    /// The held gas forces of a spread step: each process those of the particles in its
+    /// own planes, then shared, so every process holds all of them.
+    fn hold_over(&mut self, p: &mut Particles, planes: &[Range<usize>], spread: &mut dyn Spread) {
+        let plane_cells = self.grid.nx * self.grid.ny;
+        // The particles of each process's planes, in cell order (the deposit's grouping:
+        // the held forces then read the fields in order): process r's are `parts[r]`.
+        let mut parts = Vec::with_capacity(planes.len());
+        let mut at = 0;
+        for own in planes {
+            let n = self.scratch.slots_in_cells(own.start * plane_cells..own.end * plane_cells).len();
+            parts.push(at..at + n);
+            at += n;
+        }
+        let order = self.scratch.slots_in_cells(0..self.grid.len());
+        let own = &order[parts[spread.rank()].clone()];
+        self.coupling.hold_gas_forces_of(
+            &self.flow.held_fields(&self.state),
+            p,
+            &self.scratch,
+            &self.packing,
+            Some(own),
+        );
+        self.held_values.resize(3 * p.len(), 0.0);
+        for (i, &k) in order.iter().enumerate().take(parts[spread.rank()].end).skip(parts[spread.rank()].start) {
+            let k = k as usize;
+            self.held_values[3 * i..3 * i + 3].copy_from_slice(&[p.ax[k], p.ay[k], p.az[k]]);
+        }
+        spread.share(&mut [&mut self.held_values], 3, &parts);
+        for (i, &k) in order.iter().enumerate() {
+            let k = k as usize;
+            [p.ax[k], p.ay[k], p.az[k]] = [0, 1, 2].map(|a| self.held_values[3 * i + a]);
+        }
     }
 
     /// Pressure-solve iterations of the last fluid step (both solves of the exact
@@ -343,13 +466,19 @@ impl GasPhase {
     /// The fields, for changing them outside a fluid step (tests of the health checks).
     pub fn state_mut(&mut self) -> &mut GasState {
         self.momentum_now = None;
+        self.mass_now = None;
         &mut self.state
     }
 
-    /// Gas mass [kg] and its weight's impulse rate [N] under `gravity`.
+    /// Gas mass [kg] and its weight's impulse rate [N] under `gravity`: the mass of the
+    /// last fluid step (rows of ε folded by the fixed tree), or of the state as it stands.
     #[must_use]
     pub fn weight(&self, gravity: [f64; 3]) -> [f64; 3] {
-        let mass = self.state.eps.iter().sum::<f64>() * self.grid.dx.powi(3) * self.spec.density;
+        let mass = self.mass_now.unwrap_or_else(|| {
+            let g = self.grid;
+            let rows: Vec<f64> = self.state.eps.chunks_exact(g.nx).map(|row| row.iter().sum()).collect();
+            pairwise_sum(&rows) * g.dx.powi(3) * self.spec.density
+        });
         gravity.map(|g| mass * g)
     }
 }

@@ -154,6 +154,12 @@ impl Simulation {
         self.gas.as_ref()
     }
 
+    /// The gas phase, to change (a distributed run's rank 0 fills in the other ranks'
+    /// planes of its gathered picture).
+    pub(crate) fn gas_mut(&mut self) -> Option<&mut GasPhase> {
+        self.gas.as_mut()
+    }
+
     /// Active contacts and the collision count.
     #[must_use]
     pub fn history(&self) -> &ContactHistory {

@@ -23,18 +23,23 @@
 //! During an interval the owners send the sub-stepped ghosts' states from the compact
 //! system, and free flight needs no message until the interval's end.
 //!
-//! The gas is not decomposed yet: with `[gas]`, every rank holds the whole system's
-//! particles at each fluid step's start (all-gathered after the previous one) and takes
-//! the same gas step from them, then keeps its own particles' held accelerations. The
-//! DEM sub-steps are decomposed; the gas step is not, so it costs each rank what it
-//! costs one process.
+//! The gas is cut differently, into slabs of z-planes (whole blocks of the gas step's
+//! own z-plane blocks): with `[gas]`, every rank holds the whole system's particles at
+//! each fluid step's start (all-gathered after the previous one), deposits those in its
+//! planes, takes its planes of every pass and of the pressure FFT (its z lines on a share
+//! of the y rows, with two transposes), swaps halo planes with its neighbours between
+//! the passes, and holds the gas forces of the particles in its planes; the held
+//! accelerations are then shared. Each rank's gas fields are valid on its planes and
+//! their halo; rank 0 gathers them for the outputs. Where the gas step cannot be spread
+//! (the exact projection, trilinear coupling, odd ny) every rank takes it whole.
 
 use super::comm::{text_words, words_text, Comm, Timed};
-use riser_kernels::gas::blocks::{Complex, Spread};
-use std::ops::Range;
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
 use super::{Clock, SimError, Simulation};
+use riser_kernels::gas::blocks::{Complex, Spread};
+use riser_kernels::gas::flow::GasState;
 use riser_kernels::Particles;
+use std::ops::Range;
 
 /// The decomposed axis.
 pub const AXIS: usize = 1;
@@ -310,14 +315,18 @@ impl Rank {
         (self.send_stepped, self.receive_stepped) = (send, receive);
     }
 
-    /// A fluid step: every rank deposits the whole system, the ranks share the gas
-    /// advance out by z-planes ([`GasSpread`]), each holds the gas forces of its own
-    /// particles and ghosts, steps the DEM sub-steps over its slab, and shares its
-    /// particles again for the ledger and the next deposit.
+    /// A fluid step: every rank holds the whole system, and the ranks share the gas step
+    /// out by z-planes ([`GasPhase::advance_spread`] over [`GasSpread`]: the halo planes
+    /// and the pressure solve's transposes between them), or where it cannot be spread
+    /// each takes it whole and holds the gas forces of its own particles and ghosts. Each
+    /// then steps the DEM sub-steps over its slab and shares its particles again for the
+    /// ledger and the next deposit.
     fn fluid_step(&mut self, interrupt: bool) -> Result<(), SimError> {
         let (mut whole, slots) = self.whole.take().expect("a scene with gas");
         // `whole` is in id order: a particle's slot there is its id.
-        let held: Vec<u32> = self.sim.particles().id.iter().map(|&id| id as u32).collect();
+        // In id order, so the held forces stream the whole system's columns.
+        let mut held: Vec<u32> = self.sim.particles().id.iter().map(|&id| id as u32).collect();
+        held.sort_unstable();
         let mut spread = GasSpread { comm: &self.comm };
         let plan = self.sim.advance_gas_on(&mut whole, &slots, &mut spread, &held);
         let plan = match plan {
@@ -614,15 +623,44 @@ impl Rank {
     /// state (particles in id order) into `shown`, for the outputs. Collective.
     pub fn gather(&self, shown: Option<&mut Simulation>) {
         let mut words = vec![self.collisions];
+        // A spread gas is this rank's on its own planes only: they go too.
+        let planes = self.sim.gas().and_then(|g| g.spread_planes(self.comm.size()));
+        let field_cells = |r: usize| {
+            let (g, planes) = (self.sim.gas().expect("planes with gas"), planes.as_ref().expect("spread"));
+            planes[r].start * g.grid.nx * g.grid.ny..planes[r].end * g.grid.nx * g.grid.ny
+        };
+        let mut gas_words = Vec::new();
+        if let (Some(gas), Some(_)) = (self.sim.gas(), &planes) {
+            for field in gas_fields(&gas.state) {
+                gas_words.extend(field[field_cells(self.comm.rank())].iter().map(|x| x.to_bits()));
+            }
+        }
+        words.push(gas_words.len() as u64);
+        words.extend(gas_words);
         words.extend(self.canonical_history());
         self.pack_owned(&mut words);
         let gathered = self.comm.gather(words);
         let Some(shown) = shown else { return };
         let collisions = gathered.iter().map(|words| words[0]).sum();
-        let history_end = |words: &[u64]| 1 + packed_history_len(&words[1..]);
-        let histories: Vec<Vec<u64>> = gathered.iter().map(|w| w[1..history_end(w)].to_vec()).collect();
+        let body = |words: &[u64]| 2 + words[1] as usize;
+        let history_end = |words: &[u64]| body(words) + packed_history_len(&words[body(words)..]);
+        let histories: Vec<Vec<u64>> = gathered.iter().map(|w| w[body(w)..history_end(w)].to_vec()).collect();
         let particles = self.in_id_order(gathered.iter().map(|w| &w[history_end(w)..]));
         shown.show_gathered(particles, unpack_history(&histories, collisions), self.sim.gas());
+        if planes.is_some() {
+            let state = &mut shown.gas_mut().expect("gas was shown").state;
+            for (r, words) in gathered.iter().enumerate() {
+                let mut values = words[2..body(words)].iter().map(|&w| f64::from_bits(w));
+                let cells = field_cells(r);
+                let [u, v, w] = &mut state.vel;
+                for field in [u, v, w, &mut state.pressure, &mut state.eps] {
+                    // (the order of `gas_fields`)
+                    for x in &mut field[cells.clone()] {
+                        *x = values.next().expect("a rank's planes of each field");
+                    }
+                }
+            }
+        }
         shown.show_step(self.sim.clock(), &self.events);
     }
 
@@ -795,41 +833,44 @@ impl Reader<'_> {
     }
 }
 
-/// The gas step's passes over the ranks ([`Spread`]): each rank's part of a pass goes
-/// to every rank in one all-gather, so every rank holds the whole gas after each pass.
+/// The gas step's exchanges between the ranks ([`Spread`]), as words.
 struct GasSpread<'a> {
     comm: &'a dyn Comm,
 }
 
 impl GasSpread<'_> {
-    /// Shares `fields` of items `width` words each, as `words` and `put` read and write
-    /// one item.
-    fn share_items<T>(
+    /// [`Spread::swap`] of items of `width` words, written by `put` and read by `take`:
+    /// one flat message each way, packed from and unpacked into the runs directly.
+    fn swap_items<T>(
         &self,
         fields: &mut [&mut [T]],
-        unit: usize,
-        parts: &[Range<usize>],
+        send: &[Vec<Range<usize>>],
+        receive: &[Vec<Range<usize>>],
         width: usize,
-        words: impl Fn(&T, &mut Vec<u64>),
-        put: impl Fn(&[u64]) -> T,
+        put: impl Fn(&T, &mut Vec<u64>),
+        take: impl Fn(&[u64]) -> T,
     ) {
-        let rank = self.comm.rank();
-        let cut = |r: usize, len: usize| (parts[r].start * unit).min(len)..(parts[r].end * unit).min(len);
-        let mut mine = Vec::new();
-        for field in fields.iter() {
-            for item in &field[cut(rank, field.len())] {
-                words(item, &mut mine);
+        let count =
+            |runs: &Vec<Range<usize>>| fields.len() * width * runs.iter().map(ExactSizeIterator::len).sum::<usize>();
+        let send_counts: Vec<usize> = send.iter().map(count).collect();
+        let receive_counts: Vec<usize> = receive.iter().map(count).collect();
+        let mut outgoing = Vec::with_capacity(send_counts.iter().sum());
+        for runs in send {
+            for field in fields.iter() {
+                for run in runs {
+                    field[run.clone()].iter().for_each(|x| put(x, &mut outgoing));
+                }
             }
         }
-        for (r, theirs) in self.comm.all_gather(mine).iter().enumerate() {
-            if r == rank {
-                continue;
-            }
-            let mut items = theirs.chunks_exact(width);
+        let mut incoming = vec![0u64; receive_counts.iter().sum()];
+        self.comm.exchange_known(&outgoing, &send_counts, &mut incoming, &receive_counts);
+        let mut words = incoming.chunks_exact(width);
+        for runs in receive {
             for field in fields.iter_mut() {
-                let range = cut(r, field.len());
-                for (item, w) in field[range].iter_mut().zip(&mut items) {
-                    *item = put(w);
+                for run in runs {
+                    for (x, w) in field[run.clone()].iter_mut().zip(&mut words) {
+                        *x = take(w);
+                    }
                 }
             }
         }
@@ -846,18 +887,31 @@ impl Spread for GasSpread<'_> {
     }
 
     fn share(&mut self, fields: &mut [&mut [f64]], unit: usize, parts: &[Range<usize>]) {
-        self.share_items(fields, unit, parts, 1, |x, w| w.push(x.to_bits()), |w| f64::from_bits(w[0]));
+        let rank = self.comm.rank();
+        let cut = |r: usize, len: usize| (parts[r].start * unit).min(len)..(parts[r].end * unit).min(len);
+        let mut mine = Vec::new();
+        for field in fields.iter() {
+            mine.extend(field[cut(rank, field.len())].iter().map(|x| x.to_bits()));
+        }
+        for (r, theirs) in self.comm.all_gather(mine).iter().enumerate().filter(|&(r, _)| r != rank) {
+            let mut words = theirs.iter();
+            for field in fields.iter_mut() {
+                let range = cut(r, field.len());
+                for x in &mut field[range] {
+                    *x = f64::from_bits(*words.next().expect("a rank's part of each field"));
+                }
+            }
+        }
     }
 
-    fn share_complex(&mut self, fields: &mut [&mut [Complex<f64>]], unit: usize, parts: &[Range<usize>]) {
-        self.share_items(
-            fields,
-            unit,
-            parts,
-            2,
-            |x, w| w.extend([x.re.to_bits(), x.im.to_bits()]),
-            |w| Complex::new(f64::from_bits(w[0]), f64::from_bits(w[1])),
-        );
+    fn swap(&mut self, fields: &mut [&mut [f64]], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
+        self.swap_items(fields, send, receive, 1, |x, w| w.push(x.to_bits()), |w| f64::from_bits(w[0]));
+    }
+
+    fn swap_complex(&mut self, field: &mut [Complex<f64>], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
+        let put = |x: &Complex<f64>, w: &mut Vec<u64>| w.extend([x.re.to_bits(), x.im.to_bits()]);
+        let take = |w: &[u64]| Complex::new(f64::from_bits(w[0]), f64::from_bits(w[1]));
+        self.swap_items(&mut [field], send, receive, 2, put, take);
     }
 
     fn max(&mut self, values: &mut [f64]) {
@@ -866,4 +920,9 @@ impl Spread for GasSpread<'_> {
             *value = all.iter().map(|w| f64::from_bits(w[a])).fold(f64::NEG_INFINITY, f64::max);
         }
     }
+}
+
+/// The gas fields a rank's planes carry to rank 0 for the outputs, in order.
+fn gas_fields(g: &GasState) -> [&Vec<f64>; 5] {
+    [&g.vel[0], &g.vel[1], &g.vel[2], &g.pressure, &g.eps]
 }

@@ -62,25 +62,42 @@ impl Blocks {
     }
 }
 
-/// How a fluid step's passes are shared out over processes: each computes its part
-/// of every pass (whole blocks, so each cell gets the same bits whoever computes it) and
-/// then hands it to the others. [`Alone`] is one process, which computes everything.
+/// Runs of indices of a field, sent to or received from each process in turn.
+pub type Runs = Vec<Vec<std::ops::Range<usize>>>;
+
+/// How a fluid step's passes are shared out over processes: each computes its part of
+/// every pass (whole blocks of z-planes, so each cell gets the same bits whoever computes
+/// it) and exchanges with the others what they read of it. [`Alone`] is one process,
+/// which computes everything and exchanges nothing.
 pub trait Spread {
     /// This process, `0..size`.
     fn rank(&self) -> usize;
     /// The number of processes.
     fn size(&self) -> usize;
-    /// After a pass: gives every process, in each of `fields`, the values process r
-    /// computed, units `parts[r]` of `unit` values each (the last unit may be cut
-    /// short by the field's end).
+    /// Gives every process, in each of `fields`, the values process r computed: units
+    /// `parts[r]` of `unit` values each (the last unit may be cut short by the field's
+    /// end). For small things: per-row partial sums, a few numbers per process.
     fn share(&mut self, fields: &mut [&mut [f64]], unit: usize, parts: &[std::ops::Range<usize>]);
-    /// [`Spread::share`] for complex fields (the pressure solve's spectra).
-    fn share_complex(&mut self, fields: &mut [&mut [Complex<f64>]], unit: usize, parts: &[std::ops::Range<usize>]);
+    /// Sends the runs `send[r]` of each of `fields` (in order) to process r, and fills
+    /// the runs `receive[r]` from what process r sent here: halo planes, transposes.
+    fn swap(
+        &mut self,
+        fields: &mut [&mut [f64]],
+        send: &[Vec<std::ops::Range<usize>>],
+        receive: &[Vec<std::ops::Range<usize>>],
+    );
+    /// [`Spread::swap`] for a complex field (the pressure solve's spectra).
+    fn swap_complex(
+        &mut self,
+        field: &mut [Complex<f64>],
+        send: &[Vec<std::ops::Range<usize>>],
+        receive: &[Vec<std::ops::Range<usize>>],
+    );
     /// The largest of each value over the processes (exact in any order).
     fn max(&mut self, values: &mut [f64]);
 }
 
-/// One process: every pass is whole here, nothing to share.
+/// One process: every pass is whole here, nothing to exchange.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Alone;
 
@@ -92,8 +109,62 @@ impl Spread for Alone {
         1
     }
     fn share(&mut self, _: &mut [&mut [f64]], _: usize, _: &[std::ops::Range<usize>]) {}
-    fn share_complex(&mut self, _: &mut [&mut [Complex<f64>]], _: usize, _: &[std::ops::Range<usize>]) {}
+    fn swap(&mut self, _: &mut [&mut [f64]], _: &[Vec<std::ops::Range<usize>>], _: &[Vec<std::ops::Range<usize>>]) {}
+    fn swap_complex(
+        &mut self,
+        _: &mut [Complex<f64>],
+        _: &[Vec<std::ops::Range<usize>>],
+        _: &[Vec<std::ops::Range<usize>>],
+    ) {
+    }
     fn max(&mut self, _: &mut [f64]) {}
+}
+
+/// The halo of process `rank` that owns z-planes `planes[rank]` of planes of
+/// `plane_cells` cells: the `width` planes below and above its own (periodic), as
+/// (what it sends to each process, what it receives from each), in the order both
+/// sides list them. A process with no planes reads nothing.
+#[must_use]
+pub fn halo_runs(
+    planes: &[std::ops::Range<usize>],
+    rank: usize,
+    nz: usize,
+    plane_cells: usize,
+    width: usize,
+) -> (Runs, Runs) {
+    let size = planes.len();
+    let owner = |k: usize| planes.iter().position(|p| p.contains(&k)).expect("the parts cover the planes");
+    // The planes process r reads from others, in order.
+    let halo = |r: usize| -> Vec<usize> {
+        let own = &planes[r];
+        if own.is_empty() {
+            return Vec::new();
+        }
+        let mut list = Vec::new();
+        for d in 1..=width.min(nz) {
+            for k in [(own.start + nz * width - d) % nz, (own.end - 1 + d) % nz] {
+                if !own.contains(&k) && !list.contains(&k) {
+                    list.push(k);
+                }
+            }
+        }
+        list
+    };
+    let plane = |k: usize| k * plane_cells..(k + 1) * plane_cells;
+    let mut send = vec![Vec::new(); size];
+    let mut receive = vec![Vec::new(); size];
+    for r in 0..size {
+        for k in halo(r) {
+            let s = owner(k);
+            if r == rank {
+                receive[s].push(plane(k));
+            }
+            if s == rank {
+                send[r].push(plane(k));
+            }
+        }
+    }
+    (send, receive)
 }
 
 /// `count` units cut into `size` contiguous parts, the first ones shorter by at most 1.

@@ -38,7 +38,7 @@
 
 use std::time::{Duration, Instant};
 
-use super::blocks::{for_block_range, pairwise_sum, pairwise_sum_of, parts, Alone, Blocks, Spread};
+use super::blocks::{for_block_range, halo_runs, pairwise_sum, pairwise_sum_of, parts, Alone, Blocks, Runs, Spread};
 use super::grid::{wrap, PeriodicGrid};
 use super::poisson::{PoissonSolver, SolveError, SolveReport};
 
@@ -225,6 +225,12 @@ pub struct HeldFields<'a> {
     /// Mean gradient G [Pa/m].
     pub mean_gradient: f64,
 }
+
+/// The z-planes a process reads of the gas velocity on each side of its own: the
+/// predictor's convection reaches two planes up and down.
+const HALO: usize = 2;
+/// ... and of every other field: one (face means, differences and cell velocities).
+const NEAR_HALO: usize = 1;
 
 /// Ghosted row copies (`nx + 3` values, value at i in slot i + 1) of a block's scratch.
 const EPS: usize = 0; // ε^{n-1} on row (j, k)
@@ -674,6 +680,11 @@ pub struct Flow {
     /// The blocks each process computes (all of them, alone) and their z-planes.
     block_parts: Vec<std::ops::Range<usize>>,
     plane_parts: Vec<std::ops::Range<usize>>,
+    /// This process's halos of [`NEAR_HALO`] and [`HALO`] planes: the planes it sends to
+    /// and receives from each process; and the (rank, size) they were made for.
+    near: (Runs, Runs),
+    halo: (Runs, Runs),
+    spread_of: (usize, usize),
 }
 
 impl Flow {
@@ -714,6 +725,9 @@ impl Flow {
             avx2: Self::cpu_has_avx2(),
             block_parts: vec![0..blocks.count],
             plane_parts: vec![0..grid.nz],
+            near: (vec![Vec::new()], vec![Vec::new()]),
+            halo: (vec![Vec::new()], vec![Vec::new()]),
+            spread_of: (0, 1),
         })
     }
 
@@ -728,6 +742,41 @@ impl Flow {
     #[must_use]
     pub fn cells(&self) -> usize {
         self.rhs.len()
+    }
+
+    /// Whether [`Flow::step_spread`] spreads a step of `projection` over processes
+    /// (else each takes the whole step): the split projection on a grid of even ny.
+    #[must_use]
+    pub fn spreads(&self, projection: Projection) -> bool {
+        projection == Projection::Split && self.grid.ny % 2 == 0
+    }
+
+    /// The z-planes each of `size` processes computes (whole blocks).
+    #[must_use]
+    pub fn plane_parts(&self, size: usize) -> Vec<std::ops::Range<usize>> {
+        let (planes, nz) = (self.blocks.planes, self.grid.nz);
+        parts(self.blocks.count, size).iter().map(|r| (r.start * planes).min(nz)..(r.end * planes).min(nz)).collect()
+    }
+
+    /// Sets the parts and this process's halo for `spread`.
+    fn spread_over(&mut self, spread: &dyn Spread) {
+        let key = (spread.rank(), spread.size());
+        if self.spread_of != key || self.block_parts.len() != key.1 {
+            self.block_parts = parts(self.blocks.count, key.1);
+            self.plane_parts = self.plane_parts(key.1);
+            let g = self.grid;
+            self.near = halo_runs(&self.plane_parts, key.0, g.nz, g.nx * g.ny, NEAR_HALO);
+            self.halo = halo_runs(&self.plane_parts, key.0, g.nz, g.nx * g.ny, HALO);
+            self.spread_of = key;
+        }
+    }
+
+    /// Gives each process the [`NEAR_HALO`] planes around its own of each cell field in
+    /// `fields` (not the velocity) from their owners: what a pass reads of its
+    /// neighbours' planes.
+    pub fn swap_halos(&mut self, fields: &mut [&mut [f64]], spread: &mut dyn Spread) {
+        self.spread_over(spread);
+        spread.swap(fields, &self.near.0, &self.near.1);
     }
 
     /// The fields the particles must feel after the last step (see [`HeldFields`]): for
@@ -761,10 +810,13 @@ impl Flow {
     }
 
     /// [`Flow::step`] spread over processes ([`Spread`]): each computes whole blocks of
-    /// z-planes of every pass and of the pressure solve, and shares them, so every
-    /// process ends with the whole new state, bitwise the state one process computes.
-    /// `ex` must be whole on every process. Only the split projection on a grid of even
-    /// ny is spread; otherwise every process takes the whole step itself.
+    /// z-planes ([`Flow::plane_parts`]) of every pass and of the pressure solve, and
+    /// swaps halo planes with the others between the passes, so each ends with the new
+    /// state on its planes and their halo ([`HALO`] planes of velocity, [`NEAR_HALO`] of
+    /// the rest), bitwise what one process computes there.
+    /// `state` and `ex` must hold the same (their planes and halo, or whole). The sums
+    /// and the health check are whole on every process. Only where [`Flow::spreads`] is
+    /// the step spread; otherwise each process takes the whole step, from whole inputs.
     ///
     /// # Panics
     /// If a field's length differs from the grid's cell count.
@@ -778,13 +830,8 @@ impl Flow {
         spread: &mut dyn Spread,
     ) -> Result<FlowReport, SolveError> {
         let mut alone = Alone;
-        let spread: &mut dyn Spread =
-            if gas.projection == Projection::Split && self.grid.ny % 2 == 0 { spread } else { &mut alone };
-        if self.block_parts.len() != spread.size() {
-            let (planes, nz) = (self.blocks.planes, self.grid.nz);
-            self.block_parts = parts(self.blocks.count, spread.size());
-            self.plane_parts = self.block_parts.iter().map(|r| (r.start * planes).min(nz)..(r.end * planes).min(nz)).collect();
-        }
+        let spread: &mut dyn Spread = if self.spreads(gas.projection) { spread } else { &mut alone };
+        self.spread_over(spread);
         let n = self.cells();
         for (name, len) in [
             ("state.vel[0]", state.vel[0].len()),
@@ -868,7 +915,7 @@ impl Flow {
             },
             &|(), ()| (),
         );
-        spread.share(&mut [&mut self.divergence], b.cells(), &self.block_parts);
+        spread.swap(&mut [&mut self.divergence], &self.near.0, &self.near.1);
         let inputs = Inputs {
             g,
             vel: &state.vel,
@@ -893,11 +940,17 @@ impl Flow {
             &|block, star, scratch| inputs.predictor_block_widest(avx2, block * b.planes, star, scratch),
             &|(), ()| (),
         );
-        spread.share(&mut [s0, s1, s2], b.cells(), &self.block_parts);
+        spread.swap(&mut [s0, s1, s2], &self.near.0, &self.near.1);
     }
 
     /// ∇·(ε^n u*) + (ε^n - ε^{n-1})/Δt into `rhs`; returns (⟨ε v*⟩, Σ rhs, Σ rhs²).
-    fn right_hand_side(&mut self, state: &GasState, ex: &Exchange, dt: f64, spread: &mut dyn Spread) -> (f64, f64, f64) {
+    fn right_hand_side(
+        &mut self,
+        state: &GasState,
+        ex: &Exchange,
+        dt: f64,
+        spread: &mut dyn Spread,
+    ) -> (f64, f64, f64) {
         let g = self.grid;
         let b = self.blocks;
         let star = [&self.star[0][..], &self.star[1][..], &self.star[2][..]];
@@ -961,7 +1014,7 @@ impl Flow {
         // (Δt/ρ) ∇²φ = rhs: the FFT drops the mean of rhs (round-off when deposition
         // conserves volume).
         self.solver.solve_constant_spread(dt / gas.density, &self.rhs, &mut self.phi, spread, &self.plane_parts);
-        spread.share(&mut [&mut self.phi], self.blocks.cells(), &self.block_parts);
+        spread.swap(&mut [&mut self.phi], &self.near.0, &self.near.1);
         let rhs_mean = sum / n;
         let rhs_norm = (squares - n * rhs_mean * rhs_mean).max(0.0).sqrt();
         let solved = Instant::now();
@@ -1033,7 +1086,8 @@ impl Flow {
             },
             &|(), ()| (),
         );
-        spread.share(&mut [u, v, w, &mut state.pressure, &mut self.pressure_before], c, &self.block_parts);
+        spread.swap(&mut [u, v, w], &self.halo.0, &self.halo.1);
+        spread.swap(&mut [&mut state.pressure, &mut self.pressure_before], &self.near.0, &self.near.1);
         spread.share(&mut [mu, mv, mw], r, &self.block_parts);
         timers.correction = solved.elapsed();
         self.rhs_norm = rhs_norm;
@@ -1135,7 +1189,13 @@ impl Flow {
 
     /// Continuity residual max |·|Δt, fastest |u|, ⟨ε v⟩ and ‖∇·(εu) + ∂ε/∂t‖₂ Δt after the
     /// step; hands ε^n on as the state's fraction.
-    fn diagnostics(&mut self, state: &mut GasState, ex: &Exchange, dt: f64, spread: &mut dyn Spread) -> (f64, f64, f64, f64) {
+    fn diagnostics(
+        &mut self,
+        state: &mut GasState,
+        ex: &Exchange,
+        dt: f64,
+        spread: &mut dyn Spread,
+    ) -> (f64, f64, f64, f64) {
         let g = self.grid;
         let b = self.blocks;
         let vel = [&state.vel[0][..], &state.vel[1][..], &state.vel[2][..]];
@@ -1182,7 +1242,7 @@ impl Flow {
         spread.max(&mut worst);
         let [continuity, fastest] = worst;
         spread.share(&mut [top, squares], b.rows(), &self.block_parts);
-        // ε^n is whole on every process: the planes other processes handed on are the same.
+        // ε^n as the exchange holds it: this process's planes and their halo.
         state.eps.copy_from_slice(&ex.eps);
         let n = g.len() as f64;
         (continuity, fastest, pairwise_sum(top) / n, pairwise_sum(squares).sqrt())
@@ -1565,6 +1625,147 @@ mod tests {
         let mut state = GasState::uniform(&grid, 0.97, velocity, 0.0);
         state.eps.copy_from_slice(&ex.eps);
         (ex, state, Flow::with_block_planes(grid, planes).unwrap())
+    }
+
+    /// Processes as threads for the spread tests: every call posts this process's
+    /// values to the others through shared mailboxes.
+    struct ThreadSpread {
+        rank: usize,
+        size: usize,
+        shared: std::sync::Arc<(std::sync::Mutex<Vec<Vec<Vec<f64>>>>, std::sync::Barrier)>,
+    }
+
+    impl ThreadSpread {
+        fn group(size: usize) -> Vec<Self> {
+            let boxes = std::sync::Mutex::new(vec![vec![Vec::new(); size]; size]);
+            let shared = std::sync::Arc::new((boxes, std::sync::Barrier::new(size)));
+            (0..size).map(|rank| Self { rank, size, shared: shared.clone() }).collect()
+        }
+
+        /// Sends `outgoing[r]` to process r; returns what each sent here.
+        fn post(&self, outgoing: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+            let (boxes, barrier) = &*self.shared;
+            boxes.lock().unwrap()[self.rank] = outgoing;
+            barrier.wait();
+            let received = boxes.lock().unwrap().iter().map(|from| from[self.rank].clone()).collect();
+            barrier.wait();
+            received
+        }
+    }
+
+    impl Spread for ThreadSpread {
+        fn rank(&self) -> usize {
+            self.rank
+        }
+        fn size(&self) -> usize {
+            self.size
+        }
+        fn share(&mut self, fields: &mut [&mut [f64]], unit: usize, parts: &[std::ops::Range<usize>]) {
+            let runs: Vec<Vec<_>> = (0..self.size).map(|r| vec![parts[r].start * unit..parts[r].end * unit]).collect();
+            let len = fields[0].len();
+            let clip = |v: &Vec<std::ops::Range<usize>>| v.iter().map(|r| r.start.min(len)..r.end.min(len)).collect();
+            let send: Vec<Vec<_>> =
+                (0..self.size).map(|r| if r == self.rank { Vec::new() } else { clip(&runs[self.rank]) }).collect();
+            let receive: Vec<Vec<_>> =
+                (0..self.size).map(|r| if r == self.rank { Vec::new() } else { clip(&runs[r]) }).collect();
+            self.swap(fields, &send, &receive);
+        }
+        fn swap(
+            &mut self,
+            fields: &mut [&mut [f64]],
+            send: &[Vec<std::ops::Range<usize>>],
+            receive: &[Vec<std::ops::Range<usize>>],
+        ) {
+            let outgoing = send
+                .iter()
+                .map(|runs| fields.iter().flat_map(|f| runs.iter().flat_map(|run| f[run.clone()].to_vec())).collect())
+                .collect();
+            for (r, theirs) in self.post(outgoing).into_iter().enumerate() {
+                let mut values = theirs.into_iter();
+                for f in fields.iter_mut() {
+                    for run in &receive[r] {
+                        for x in &mut f[run.clone()] {
+                            *x = values.next().unwrap();
+                        }
+                    }
+                }
+                assert!(values.next().is_none(), "process {r} sent more than was asked");
+            }
+        }
+        fn swap_complex(
+            &mut self,
+            field: &mut [super::super::blocks::Complex<f64>],
+            send: &[Vec<std::ops::Range<usize>>],
+            receive: &[Vec<std::ops::Range<usize>>],
+        ) {
+            let mut re: Vec<f64> = field.iter().map(|c| c.re).collect();
+            let mut im: Vec<f64> = field.iter().map(|c| c.im).collect();
+            self.swap(&mut [&mut re, &mut im], send, receive);
+            for (c, (re, im)) in field.iter_mut().zip(re.into_iter().zip(im)) {
+                *c = super::super::blocks::Complex::new(re, im);
+            }
+        }
+        fn max(&mut self, values: &mut [f64]) {
+            let all = self.post(vec![values.to_vec(); self.size]);
+            for (a, v) in values.iter_mut().enumerate() {
+                *v = all.iter().map(|w| w[a]).fold(f64::NEG_INFINITY, f64::max);
+            }
+        }
+    }
+
+    /// The gas step spread over 2-7 processes (more than the grid has blocks, too) gives
+    /// each process one process's bits on its own planes, and the mean gradient, summed
+    /// momentum and health check whole; on a grid of odd ny, and with the exact
+    /// projection, every process takes the whole step. Leave out a halo swap or a
+    /// transpose and it does not.
+    #[test]
+    fn a_spread_step_gives_every_process_the_bits_of_one() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (nx, ny, nz) in [(7, 10, 9), (6, 9, 8)] {
+            let grid = PeriodicGrid::new(nx, ny, nz, 1.38e-4).unwrap();
+            for projection in Projection::ALL {
+                let gas = upflow(projection);
+                // The bits of planes `planes` of the fields, and of the whole-valued results.
+                let run = |spread: &mut dyn Spread, planes: std::ops::Range<usize>| {
+                    let (mut ex, mut state, mut flow) = clustered_start(grid, [0.03, 0.43 / 0.97, -0.02], 2);
+                    let mut b = Vec::new();
+                    for step in 1..=5 {
+                        clusters(&grid, step, -0.1, &mut ex);
+                        let r = flow.step_spread(&mut state, &ex, &gas, 1e-5, step % 2 == 1, spread).unwrap();
+                        b.extend(r.momentum.into_iter().flatten().map(f64::to_bits));
+                        if let Some(c) = r.check {
+                            b.extend([c.superficial_velocity, c.fastest, c.cfl, c.continuity_error].map(f64::to_bits));
+                        }
+                        b.push(r.pressure.relative_residual.to_bits());
+                    }
+                    let cells = planes.start * nx * ny..planes.end * nx * ny;
+                    for f in state.vel.iter().chain([&state.pressure, &state.eps]) {
+                        b.extend(bits(&f[cells.clone()]));
+                    }
+                    b.push(state.mean_gradient.to_bits());
+                    b
+                };
+                let flow = Flow::with_block_planes(grid, 2).unwrap();
+                for size in [2, 3, 7] {
+                    let planes = if flow.spreads(projection) { flow.plane_parts(size) } else { vec![0..nz; size] };
+                    let got: Vec<Vec<u64>> = std::thread::scope(|scope| {
+                        let handles: Vec<_> = ThreadSpread::group(size)
+                            .into_iter()
+                            .zip(planes.clone())
+                            .map(|(mut spread, own)| scope.spawn(move || run(&mut spread, own)))
+                            .collect();
+                        handles.into_iter().map(|h| h.join().unwrap()).collect()
+                    });
+                    for (rank, got) in got.iter().enumerate() {
+                        let one = run(&mut Alone, planes[rank].clone());
+                        assert!(
+                            *got == one,
+                            "{nx}x{ny}x{nz} {projection:?}: process {rank} of {size} differs from one process"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// The predictor's AVX2 build gives the baseline's bits (trivially so on a CPU

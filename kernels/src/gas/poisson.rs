@@ -40,7 +40,7 @@ use std::sync::Arc;
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 
-use super::blocks::{for_blocks, parts, Alone, Spread};
+use super::blocks::{for_blocks, parts, Alone, Runs, Spread};
 
 type C64 = Complex<f64>;
 
@@ -203,6 +203,49 @@ pub struct PoissonSolver {
     q: Vec<f64>,
     /// S = c_cell^{−1/2} for [`Preconditioner::ScaledFft`] (empty otherwise).
     scale: Vec<f64>,
+    /// A spread solve's two transposes ([`Transposes`]), for the parts they were made for.
+    transposes: Option<Transposes>,
+}
+
+/// What one process of a spread solve sends and receives in its two transposes: the
+/// y-transformed planes to the processes that own their y rows, and the z lines back to
+/// the processes that own their planes.
+struct Transposes {
+    rank: usize,
+    planes: Vec<std::ops::Range<usize>>,
+    to_rows: (Runs, Runs),
+    to_planes: (Runs, Runs),
+}
+
+impl Transposes {
+    fn new(grid: &PeriodicGrid, rank: usize, planes: &[std::ops::Range<usize>]) -> Self {
+        let PeriodicGrid { nx, ny, nz, .. } = *grid;
+        let nh = nx / 2 + 1;
+        let rows = parts(ny, planes.len());
+        let size = planes.len();
+        let mut to_rows = (vec![Vec::new(); size], vec![Vec::new(); size]);
+        let mut to_planes = (vec![Vec::new(); size], vec![Vec::new(); size]);
+        // [k][kx][j]: plane k's y lines of wavenumber m, the rows of process r.
+        let y_run = |k: usize, m: usize, r: usize| (k * nh + m) * ny + rows[r].start..(k * nh + m) * ny + rows[r].end;
+        // [j][kx][k]: row j's z lines of wavenumber m, the planes of process r.
+        let z_run =
+            |j: usize, m: usize, r: usize| (j * nh + m) * nz + planes[r].start..(j * nh + m) * nz + planes[r].end;
+        for other in (0..size).filter(|&r| r != rank) {
+            for m_k in planes[rank].clone().flat_map(|k| (0..nh).map(move |m| (k, m))) {
+                to_rows.0[other].push(y_run(m_k.0, m_k.1, other));
+            }
+            for m_k in planes[other].clone().flat_map(|k| (0..nh).map(move |m| (k, m))) {
+                to_rows.1[other].push(y_run(m_k.0, m_k.1, rank));
+            }
+            for j_m in rows[rank].clone().flat_map(|j| (0..nh).map(move |m| (j, m))) {
+                to_planes.0[other].push(z_run(j_m.0, j_m.1, other));
+            }
+            for j_m in rows[other].clone().flat_map(|j| (0..nh).map(move |m| (j, m))) {
+                to_planes.1[other].push(z_run(j_m.0, j_m.1, rank));
+            }
+        }
+        Self { rank, planes: planes.to_vec(), to_rows, to_planes }
+    }
 }
 
 impl fmt::Debug for PoissonSolver {
@@ -279,6 +322,7 @@ impl PoissonSolver {
             p: vec![0.0; n],
             q: vec![0.0; n],
             scale: Vec::new(),
+            transposes: None,
         };
         // Touch every page now (a transform of zeros, whose output the compiler cannot see
         // through), so the first solve does not pay the page faults of fresh allocations.
@@ -574,7 +618,10 @@ impl PoissonSolver {
         let nh = nx / 2 + 1;
         let lines = ny * nz;
         let pairs = lines.div_ceil(2);
-        let Self { fft, fft_scratch, inv_eigen, spec_a, spec_b, z, .. } = self;
+        if spread.size() > 1 && self.transposes.as_ref().is_none_or(|t| t.rank != spread.rank() || t.planes != planes) {
+            self.transposes = Some(Transposes::new(&self.grid, spread.rank(), planes));
+        }
+        let Self { fft, fft_scratch, inv_eigen, spec_a, spec_b, z, transposes, .. } = self;
         let run = |plan: &Arc<dyn Fft<f64>>, buf: &mut [C64], scratch: &mut FftScratch| {
             let need = plan.get_inplace_scratch_len();
             plan.process_with_scratch(buf, &mut scratch.fft[..need]);
@@ -657,7 +704,9 @@ impl PoissonSolver {
                 &|(), ()| (),
             );
         }
-        spread.share_complex(&mut [spec_b.as_mut_slice()], plane, planes);
+        if let Some(t) = transposes.as_ref().filter(|_| spread.size() > 1) {
+            spread.swap_complex(spec_b, &t.to_rows.0, &t.to_rows.1);
+        }
         // 3. → [j][kx][k], z lines: forward, 1/λ (times factor), inverse.
         let column = nh * nz;
         let (count, per, j_first) = blocks(&own_rows);
@@ -683,7 +732,9 @@ impl PoissonSolver {
                 &|(), ()| (),
             );
         }
-        spread.share_complex(&mut [spec_a.as_mut_slice()], column, &rows);
+        if let Some(t) = transposes.as_ref().filter(|_| spread.size() > 1) {
+            spread.swap_complex(spec_a, &t.to_planes.0, &t.to_planes.1);
+        }
         // 4. → [k][kx][j], inverse y lines.
         let (count, per, k0) = blocks(&own);
         let a_in: &[C64] = spec_a;
@@ -795,7 +846,12 @@ impl PoissonSolver {
         planes: &[std::ops::Range<usize>],
     ) {
         let n = self.grid.len();
-        assert!(rhs.len() == n && phi.len() == n, "solve_constant_spread: slices of {} and {}, grid of {n}", rhs.len(), phi.len());
+        assert!(
+            rhs.len() == n && phi.len() == n,
+            "solve_constant_spread: slices of {} and {}, grid of {n}",
+            rhs.len(),
+            phi.len()
+        );
         self.inverse_laplacian_of(1.0 / (coefficient * n as f64), Some(rhs), Some(phi), spread, planes);
     }
 }
