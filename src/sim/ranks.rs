@@ -37,7 +37,9 @@ use super::comm::{text_words, words_text, Comm, Timed};
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
 use super::{Clock, SimError, Simulation};
 use riser_kernels::gas::blocks::{Complex, Spread};
+use riser_kernels::coupling::{weights, Scheme};
 use riser_kernels::gas::flow::GasState;
+use riser_kernels::gas::grid::PeriodicGrid;
 use riser_kernels::Particles;
 use std::ops::Range;
 
@@ -87,7 +89,8 @@ pub struct Rank {
     /// The optional columns every particle message carries (even from a rank that
     /// holds no particle).
     layout: Layout,
-    /// With gas, the whole system in id order as every rank holds it for the gas step
+    /// With gas, the whole system as every rank holds it for the gas step, in gas-cell
+    /// order ([`in_cell_order`]), and its slots in id order
     /// (all-gathered after each fluid step), and its slots (0..count).
     whole: Option<(Particles, Vec<u32>)>,
     /// Whole-system rebuilds (each one a migration).
@@ -127,11 +130,7 @@ impl Rank {
                 held: full.gas().is_some(),
                 multirate: full.scene().multirate,
             },
-            whole: full.gas().is_some().then(|| {
-                let mut whole = Particles::with_capacity(count);
-                full.particles().gather_into(&full.slots_by_id(), &mut whole);
-                (whole, (0..count as u32).collect())
-            }),
+            whole: full.gas().map(|gas| in_cell_order(full.particles(), &gas.grid)),
             rebuilds: 0,
             words_sent: [0; 2],
             comm: Timed::new(comm),
@@ -323,9 +322,8 @@ impl Rank {
     /// ledger and the next deposit.
     fn fluid_step(&mut self, interrupt: bool) -> Result<(), SimError> {
         let (mut whole, slots) = self.whole.take().expect("a scene with gas");
-        // `whole` is in id order: a particle's slot there is its id.
-        // In id order, so the held forces stream the whole system's columns.
-        let mut held: Vec<u32> = self.sim.particles().id.iter().map(|&id| id as u32).collect();
+        // In storage order, so the held forces stream the whole system's columns.
+        let mut held: Vec<u32> = self.sim.particles().id.iter().map(|&id| slots[id as usize]).collect();
         held.sort_unstable();
         let mut spread = GasSpread { comm: &self.comm };
         let plan = self.sim.advance_gas_on(&mut whole, &slots, &mut spread, &held);
@@ -339,8 +337,8 @@ impl Rank {
         };
         let local = self.sim.particles_mut();
         for k in 0..local.len() {
-            let id = local.id[k] as usize;
-            (local.ax[k], local.ay[k], local.az[k]) = (whole.ax[id], whole.ay[id], whole.az[id]);
+            let slot = slots[local.id[k] as usize] as usize;
+            (local.ax[k], local.ay[k], local.az[k]) = (whole.ax[slot], whole.ay[slot], whole.az[slot]);
         }
         let dt = self.sim.scene().dt;
         if self.layout.multirate {
@@ -359,10 +357,16 @@ impl Rank {
         if stepped.is_ok() {
             let mut words = Vec::new();
             self.pack_owned(&mut words);
-            whole = self.in_id_order(self.comm.all_gather(words).iter().map(Vec::as_slice));
+            let mut gathered = Particles::with_capacity(self.count);
+            for words in self.comm.all_gather(words) {
+                unpack_particles(&words, self.layout, &mut gathered);
+            }
+            let (whole, slots) = in_cell_order(&gathered, &self.sim.gas().expect("a scene with gas").grid);
             self.sim.close_ledger_on(&plan, &whole, &slots);
+            self.whole = Some((whole, slots));
+        } else {
+            self.whole = Some((whole, slots));
         }
-        self.whole = Some((whole, slots));
         stepped
     }
 
@@ -925,4 +929,32 @@ impl Spread for GasSpread<'_> {
 /// The gas fields a rank's planes carry to rank 0 for the outputs, in order.
 fn gas_fields(g: &GasState) -> [&Vec<f64>; 5] {
     [&g.vel[0], &g.vel[1], &g.vel[2], &g.pressure, &g.eps]
+}
+
+/// The whole system `p` stored in the order of its particle-in-cell gas cells (then
+/// as given), and its slots in id order. The gas step's sums run in id order, so the
+/// storage order changes no bits; in cell order the deposit and the held forces read
+/// the particle columns and the gas fields in order, not at random as in id order.
+fn in_cell_order(p: &Particles, grid: &PeriodicGrid) -> (Particles, Vec<u32>) {
+    let cell: Vec<usize> =
+        (0..p.len()).map(|k| weights(grid, Scheme::ParticleInCell, [p.x[k], p.y[k], p.z[k]]).cells[0]).collect();
+    let mut start = vec![0usize; grid.len() + 1];
+    for &c in &cell {
+        start[c + 1] += 1;
+    }
+    for c in 0..grid.len() {
+        start[c + 1] += start[c];
+    }
+    let mut order = vec![0u32; p.len()];
+    for (k, &c) in cell.iter().enumerate() {
+        order[start[c]] = k as u32;
+        start[c] += 1;
+    }
+    let mut sorted = Particles::with_capacity(p.len());
+    p.gather_into(&order, &mut sorted);
+    let mut slots = vec![0u32; p.len()];
+    for (slot, &id) in sorted.id.iter().enumerate() {
+        slots[id as usize] = slot as u32;
+    }
+    (sorted, slots)
 }
