@@ -176,6 +176,40 @@ fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
     }
 }
 
+/// Gas cells of one diameter, so that the cells holding two grains are floored at
+/// random close packing: on 2 and 3 ranks the held forces (through the pressure shares
+/// of the floored cells) and the merged packing report are one process's bits.
+#[test]
+fn floored_cells_on_some_ranks_keep_the_bits() {
+    let mut scene = Scene::parse(riser::DEFAULT_SCENE).unwrap();
+    scene.granular_temperature = Some(0.05f64.powi(2));
+    scene.multirate = false;
+    let gas = scene.gas.as_mut().unwrap();
+    gas.cell_size = scene.diameter;
+    gas.dt = 2.0e-6;
+    // Few enough grains that a few cells hold two and some ranks' planes none.
+    scene.particle_count /= 3;
+    let full = Simulation::new(scene).unwrap();
+    let steps = 40;
+    let mut one = full.clone();
+    let reference = single(&mut one, steps);
+    let packing = one.gas().unwrap().packing;
+    assert!(packing.floored_cells > 0, "the scene floors cells: {packing:?}");
+    let held = |sim: &Simulation| {
+        let (p, slots) = (sim.particles(), sim.slots_by_id());
+        slots
+            .iter()
+            .flat_map(|&k| [p.ax[k as usize], p.ay[k as usize], p.az[k as usize]].map(f64::to_bits))
+            .collect::<Vec<_>>()
+    };
+    for count in [2, 3] {
+        let (shown, got, _, _) = decomposed(&full, count, steps);
+        assert!(got == reference, "{count} ranks: particles differ from one process");
+        assert!(held(&shown) == held(&one), "{count} ranks: held forces differ");
+        assert_eq!(shown.gas().unwrap().packing, packing, "{count} ranks: packing");
+    }
+}
+
 /// Multi-rate stepping (the built-in scene's, on by default with gas, and without gas):
 /// the whole system's bounds, classification, wake-ups and free flight give one
 /// process's bits on 2 and 3 ranks.

@@ -308,8 +308,12 @@ impl GasPhase {
         });
         let start = Instant::now();
         let coupling = self.coupling;
-        self.packing =
+        // This process's cells' packing: its held forces take the floored path where its
+        // own cells are floored (with the pressure shares it computed); the other path
+        // gives the same bits where no cell is (a share of exactly 1).
+        let own_packing =
             coupling.deposit_cells(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch, own_cells);
+        self.packing = own_packing;
         if planes.is_some() {
             self.packing = self.packing_over(spread);
             let ex = &mut self.exchange;
@@ -344,7 +348,7 @@ impl GasPhase {
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
         match planes {
-            Some(planes) => self.hold_over(p, &planes, spread),
+            Some(planes) => self.hold_over(p, &planes, spread, &own_packing),
             None => {
                 coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing, held)
             }
@@ -411,7 +415,13 @@ impl GasPhase {
 
     /// The held gas forces of a spread step: each process those of the particles in its
     /// own planes, then shared, so every process holds all of them.
-    fn hold_over(&mut self, p: &mut Particles, planes: &[Range<usize>], spread: &mut dyn Spread) {
+    fn hold_over(
+        &mut self,
+        p: &mut Particles,
+        planes: &[Range<usize>],
+        spread: &mut dyn Spread,
+        own_packing: &Packing,
+    ) {
         let plane_cells = self.grid.nx * self.grid.ny;
         // The particles of each process's planes, in cell order (the deposit's grouping:
         // the held forces then read the fields in order): process r's are `parts[r]`.
@@ -424,13 +434,7 @@ impl GasPhase {
         }
         let order = self.scratch.slots_in_cells(0..self.grid.len());
         let own = &order[parts[spread.rank()].clone()];
-        self.coupling.hold_gas_forces_of(
-            &self.flow.held_fields(&self.state),
-            p,
-            &self.scratch,
-            &self.packing,
-            Some(own),
-        );
+        self.coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, own_packing, Some(own));
         self.held_values.resize(3 * p.len(), 0.0);
         for (i, &k) in order.iter().enumerate().take(parts[spread.rank()].end).skip(parts[spread.rank()].start) {
             let k = k as usize;

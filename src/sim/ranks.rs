@@ -36,8 +36,8 @@
 use super::comm::{text_words, words_text, Comm, Timed};
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
 use super::{Clock, SimError, Simulation};
-use riser_kernels::gas::blocks::{Complex, Spread};
 use riser_kernels::coupling::{weights, Scheme};
+use riser_kernels::gas::blocks::{Complex, Spread};
 use riser_kernels::gas::flow::GasState;
 use riser_kernels::gas::grid::PeriodicGrid;
 use riser_kernels::Particles;
