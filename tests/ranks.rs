@@ -145,7 +145,8 @@ fn a_state_gathered_from_two_ranks_continues_on_three_and_on_one() {
     }
 }
 
-/// The built-in CFD-DEM scene: particles, gas fields, held accelerations and the
+/// The built-in CFD-DEM scene, with its gas step spread over the ranks and (trilinear
+/// coupling) taken whole by each: particles, gas fields, held accelerations and the
 /// momentum ledger are the single process's bits on 2 and 3 ranks.
 #[test]
 fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
@@ -167,12 +168,18 @@ fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
             .collect();
         (fields.collect::<Vec<_>>(), ledger, held)
     };
-    let mut one = full.clone();
-    let reference = single(&mut one, steps);
-    for count in [2, 3] {
-        let (shown, got, _, _) = decomposed(&full, count, steps);
-        assert!(got == reference, "{count} ranks: particles differ from one process");
-        assert!(gas_bits(&shown) == gas_bits(&one), "{count} ranks: gas differs from one process");
+    // Particle-in-cell, whose gas step the ranks spread by z-planes, and the trilinear
+    // scheme, whose gas step every rank takes whole.
+    let mut trilinear = full.scene().clone();
+    trilinear.gas.as_mut().unwrap().coupling = riser_kernels::coupling::Scheme::LinearHat;
+    for full in [full.clone(), Simulation::new(trilinear).unwrap()] {
+        let mut one = full.clone();
+        let reference = single(&mut one, steps);
+        for count in [2, 3] {
+            let (shown, got, _, _) = decomposed(&full, count, steps);
+            assert!(got == reference, "{count} ranks: particles differ from one process");
+            assert!(gas_bits(&shown) == gas_bits(&one), "{count} ranks: gas differs from one process");
+        }
     }
 }
 

@@ -374,7 +374,7 @@ impl Coupling {
     /// around each particle.
     ///
     /// # Panics
-    /// With `cells` given and the trilinear scheme.
+    /// With `only` given and the trilinear scheme.
     #[allow(clippy::too_many_arguments)]
     pub fn deposit_cells(
         &self,

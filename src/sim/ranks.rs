@@ -322,8 +322,14 @@ impl Rank {
     /// ledger and the next deposit.
     fn fluid_step(&mut self, interrupt: bool) -> Result<(), SimError> {
         let (mut whole, slots) = self.whole.take().expect("a scene with gas");
-        // In storage order, so the held forces stream the whole system's columns.
-        let mut held: Vec<u32> = self.sim.particles().id.iter().map(|&id| slots[id as usize]).collect();
+        // Where the gas step is not spread, this rank holds the gas forces of its own
+        // particles and ghosts, in storage order so they stream the whole system's columns.
+        let spread_out = self.sim.gas().is_some_and(|g| g.spread_planes(self.comm.size()).is_some());
+        let mut held: Vec<u32> = if spread_out {
+            Vec::new()
+        } else {
+            self.sim.particles().id.iter().map(|&id| slots[id as usize]).collect()
+        };
         held.sort_unstable();
         let mut spread = GasSpread { comm: &self.comm };
         let plan = self.sim.advance_gas_on(&mut whole, &slots, &mut spread, &held);
