@@ -230,19 +230,15 @@ impl Transposes {
         // [j][kx][k]: row j's z lines of wavenumber m, the planes of process r.
         let z_run =
             |j: usize, m: usize, r: usize| (j * nh + m) * nz + planes[r].start..(j * nh + m) * nz + planes[r].end;
+        // The runs of lines `outer` (planes or rows) × every wavenumber, by `run`.
+        let runs = |outer: std::ops::Range<usize>, run: &dyn Fn(usize, usize) -> std::ops::Range<usize>| {
+            outer.flat_map(|a| (0..nh).map(move |m| (a, m))).map(|(a, m)| run(a, m)).collect::<Vec<_>>()
+        };
         for other in (0..size).filter(|&r| r != rank) {
-            for m_k in planes[rank].clone().flat_map(|k| (0..nh).map(move |m| (k, m))) {
-                to_rows.0[other].push(y_run(m_k.0, m_k.1, other));
-            }
-            for m_k in planes[other].clone().flat_map(|k| (0..nh).map(move |m| (k, m))) {
-                to_rows.1[other].push(y_run(m_k.0, m_k.1, rank));
-            }
-            for j_m in rows[rank].clone().flat_map(|j| (0..nh).map(move |m| (j, m))) {
-                to_planes.0[other].push(z_run(j_m.0, j_m.1, other));
-            }
-            for j_m in rows[other].clone().flat_map(|j| (0..nh).map(move |m| (j, m))) {
-                to_planes.1[other].push(z_run(j_m.0, j_m.1, rank));
-            }
+            to_rows.0[other] = runs(planes[rank].clone(), &|k, m| y_run(k, m, other));
+            to_rows.1[other] = runs(planes[other].clone(), &|k, m| y_run(k, m, rank));
+            to_planes.0[other] = runs(rows[rank].clone(), &|j, m| z_run(j, m, other));
+            to_planes.1[other] = runs(rows[other].clone(), &|j, m| z_run(j, m, rank));
         }
         Self { rank, planes: planes.to_vec(), to_rows, to_planes }
     }
@@ -632,183 +628,124 @@ impl PoissonSolver {
         let own_pairs = if spread.size() == 1 { 0..pairs } else { own.start * ny / 2..own.end * ny / 2 };
         let rows = parts(ny, spread.size());
         let own_rows = rows[spread.rank()].clone();
-        // `items` in blocks, offset to the first of `range`.
-        let blocks = |range: &std::ops::Range<usize>| {
-            let (count, per) = fft_block(range.len());
-            (count, per, range.start)
-        };
 
         // 1. Pack x lines 2p and 2p+1 as one complex line, transform, separate:
         //    A_k = (Z_k + conj Z_{−k})/2, B_k = −i (Z_k − conj Z_{−k})/2.
-        let (count, per, first_pair) = blocks(&own_pairs);
         let z_in: &[f64] = src.unwrap_or(z);
-        let spectrum_end = (2 * own_pairs.end * nh).min(spec_a.len());
-        if !own_pairs.is_empty() {
-            for_blocks(
-                count,
-                [2 * per * nh],
-                [&mut spec_a[2 * first_pair * nh..spectrum_end]],
-                fft_scratch,
-                &|block, [spectrum], scratch| {
-                    let first = first_pair + block * per;
-                    let mut packed = std::mem::take(&mut scratch.pack);
-                    let used = (own_pairs.end - first).min(per) * nx;
-                    for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
-                        let p = first + q;
-                        let a = &z_in[2 * p * nx..(2 * p + 1) * nx];
-                        if 2 * p + 1 < lines {
-                            let b = &z_in[(2 * p + 1) * nx..(2 * p + 2) * nx];
-                            for ((w, &a), &b) in line.iter_mut().zip(a).zip(b) {
-                                *w = C64::new(a, b);
-                            }
-                        } else {
-                            for (w, &a) in line.iter_mut().zip(a) {
-                                *w = C64::new(a, 0.0);
-                            }
-                        }
+        for_lines(own_pairs.clone(), 2 * nh, spec_a, fft_scratch, &|first, spectrum, scratch| {
+            let mut packed = std::mem::take(&mut scratch.pack);
+            let used = spectrum.len().div_ceil(2 * nh) * nx;
+            for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
+                let p = first + q;
+                let a = &z_in[2 * p * nx..(2 * p + 1) * nx];
+                if 2 * p + 1 < lines {
+                    let b = &z_in[(2 * p + 1) * nx..(2 * p + 2) * nx];
+                    for ((w, &a), &b) in line.iter_mut().zip(a).zip(b) {
+                        *w = C64::new(a, b);
                     }
-                    run(&fft[0][FORWARD], &mut packed[..used], scratch);
-                    for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
-                        let second = 2 * (first + q) + 1 < lines;
-                        for m in 0..nh {
-                            let zk = line[m];
-                            let zc = line[(nx - m) % nx].conj();
-                            spectrum[2 * q * nh + m] = (zk + zc) * 0.5;
-                            if second {
-                                spectrum[(2 * q + 1) * nh + m] = (zk - zc) * C64::new(0.0, -0.5);
-                            }
-                        }
+                } else {
+                    for (w, &a) in line.iter_mut().zip(a) {
+                        *w = C64::new(a, 0.0);
                     }
-                    scratch.pack = packed;
-                },
-                &|(), ()| (),
-            );
-        }
+                }
+            }
+            run(&fft[0][FORWARD], &mut packed[..used], scratch);
+            for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
+                let second = 2 * (first + q) + 1 < lines;
+                for m in 0..nh {
+                    let zk = line[m];
+                    let zc = line[(nx - m) % nx].conj();
+                    spectrum[2 * q * nh + m] = (zk + zc) * 0.5;
+                    if second {
+                        spectrum[(2 * q + 1) * nh + m] = (zk - zc) * C64::new(0.0, -0.5);
+                    }
+                }
+            }
+            scratch.pack = packed;
+        });
         // 2. → [k][kx][j], y lines.
         let plane = ny * nh;
-        let (count, per, k0) = blocks(&own);
         let a_in: &[C64] = spec_a;
-        if !own.is_empty() {
-            for_blocks(
-                count,
-                [per * plane],
-                [&mut spec_b[k0 * plane..own.end * plane]],
-                fft_scratch,
-                &|block, [out], scratch| {
-                    for (q, plane_out) in out.chunks_exact_mut(plane).enumerate() {
-                        let base = (k0 + block * per + q) * plane;
-                        transpose(a_in, base, nh, plane_out, 0, ny, ny, nh);
-                    }
-                    run(&fft[1][FORWARD], out, scratch);
-                },
-                &|(), ()| (),
-            );
-        }
+        for_lines(own.clone(), plane, spec_b, fft_scratch, &|k0, out, scratch| {
+            for (q, plane_out) in out.chunks_exact_mut(plane).enumerate() {
+                let base = (k0 + q) * plane;
+                transpose(a_in, base, nh, plane_out, 0, ny, ny, nh);
+            }
+            run(&fft[1][FORWARD], out, scratch);
+        });
         if let Some(t) = transposes.as_ref().filter(|_| spread.size() > 1) {
             spread.swap_complex(spec_b, &t.to_rows.0, &t.to_rows.1);
         }
         // 3. → [j][kx][k], z lines: forward, 1/λ (times factor), inverse.
         let column = nh * nz;
-        let (count, per, j_first) = blocks(&own_rows);
         let b_in: &[C64] = spec_b;
         let eigen: &[f64] = inv_eigen;
-        if !own_rows.is_empty() {
-            for_blocks(
-                count,
-                [per * column],
-                [&mut spec_a[j_first * column..own_rows.end * column]],
-                fft_scratch,
-                &|block, [out], scratch| {
-                    let (j0, rows) = (j_first + block * per, out.len() / column);
-                    for m in 0..nh {
-                        transpose(b_in, m * ny + j0, nh * ny, out, m * nz, nh * nz, nz, rows);
-                    }
-                    run(&fft[2][FORWARD], out, scratch);
-                    for (a, &e) in out.iter_mut().zip(&eigen[j0 * column..]) {
-                        *a *= e * factor;
-                    }
-                    run(&fft[2][INVERSE], out, scratch);
-                },
-                &|(), ()| (),
-            );
-        }
+        for_lines(own_rows, column, spec_a, fft_scratch, &|j0, out, scratch| {
+            let rows = out.len() / column;
+            for m in 0..nh {
+                transpose(b_in, m * ny + j0, nh * ny, out, m * nz, nh * nz, nz, rows);
+            }
+            run(&fft[2][FORWARD], out, scratch);
+            for (a, &e) in out.iter_mut().zip(&eigen[j0 * column..]) {
+                *a *= e * factor;
+            }
+            run(&fft[2][INVERSE], out, scratch);
+        });
         if let Some(t) = transposes.as_ref().filter(|_| spread.size() > 1) {
             spread.swap_complex(spec_a, &t.to_planes.0, &t.to_planes.1);
         }
         // 4. → [k][kx][j], inverse y lines.
-        let (count, per, k0) = blocks(&own);
         let a_in: &[C64] = spec_a;
-        if !own.is_empty() {
-            for_blocks(
-                count,
-                [per * plane],
-                [&mut spec_b[k0 * plane..own.end * plane]],
-                fft_scratch,
-                &|block, [out], scratch| {
-                    let (k, planes) = (k0 + block * per, out.len() / plane);
-                    for m in 0..nh {
-                        transpose(a_in, m * nz + k, nh * nz, out, m * ny, nh * ny, ny, planes);
-                    }
-                    run(&fft[1][INVERSE], out, scratch);
-                },
-                &|(), ()| (),
-            );
-        }
+        for_lines(own, plane, spec_b, fft_scratch, &|k, out, scratch| {
+            let planes = out.len() / plane;
+            for m in 0..nh {
+                transpose(a_in, m * nz + k, nh * nz, out, m * ny, nh * ny, ny, planes);
+            }
+            run(&fft[1][INVERSE], out, scratch);
+        });
         // 5. Rebuild Z = A + iB on the full x spectrum (A_{−k} = conj A_k; the k = 0 and
         //    Nyquist modes of a real line are real), invert, and split real and imaginary.
-        let (count, per, first_pair) = blocks(&own_pairs);
         let b_in: &[C64] = spec_b;
         // The half spectrum of x line l = k ny + j, from the [k][kx][j] layout: value m at
         // start + m ny.
         let start = |l: usize| (l / ny) * nh * ny + l % ny;
         let z_out = dst.unwrap_or(z.as_mut_slice());
-        let field_end = (2 * own_pairs.end * nx).min(z_out.len());
-        if own_pairs.is_empty() {
-            return;
-        }
-        for_blocks(
-            count,
-            [2 * per * nx],
-            [&mut z_out[2 * first_pair * nx..field_end]],
-            fft_scratch,
-            &|block, [z_out], scratch| {
-                let mut packed = std::mem::take(&mut scratch.pack);
-                let used = (own_pairs.end - first_pair - block * per).min(per) * nx;
-                for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
-                    let p = first_pair + block * per + q;
-                    let second = 2 * p + 1 < lines;
-                    let (first_line, second_line) = (start(2 * p), if second { start(2 * p + 1) } else { 0 });
-                    let a_at = |m: usize| b_in[first_line + m * ny];
-                    let b_at = |m: usize| if second { b_in[second_line + m * ny] } else { C64::default() };
-                    for (m, w) in line.iter_mut().enumerate() {
-                        let (am, bm) = if m < nh {
-                            let (a, b) = (a_at(m), b_at(m));
-                            if m == 0 || 2 * m == nx {
-                                (C64::new(a.re, 0.0), C64::new(b.re, 0.0))
-                            } else {
-                                (a, b)
-                            }
+        for_lines(own_pairs, 2 * nx, z_out, fft_scratch, &|first, z_out, scratch| {
+            let mut packed = std::mem::take(&mut scratch.pack);
+            let used = z_out.len().div_ceil(2 * nx) * nx;
+            for (q, line) in packed[..used].chunks_exact_mut(nx).enumerate() {
+                let p = first + q;
+                let second = 2 * p + 1 < lines;
+                let (first_line, second_line) = (start(2 * p), if second { start(2 * p + 1) } else { 0 });
+                let a_at = |m: usize| b_in[first_line + m * ny];
+                let b_at = |m: usize| if second { b_in[second_line + m * ny] } else { C64::default() };
+                for (m, w) in line.iter_mut().enumerate() {
+                    let (am, bm) = if m < nh {
+                        let (a, b) = (a_at(m), b_at(m));
+                        if m == 0 || 2 * m == nx {
+                            (C64::new(a.re, 0.0), C64::new(b.re, 0.0))
                         } else {
-                            (a_at(nx - m).conj(), b_at(nx - m).conj())
-                        };
-                        *w = am + C64::new(-bm.im, bm.re);
-                    }
-                }
-                run(&fft[0][INVERSE], &mut packed[..used], scratch);
-                for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
-                    for (z, w) in z_out[2 * q * nx..(2 * q + 1) * nx].iter_mut().zip(line) {
-                        *z = w.re;
-                    }
-                    if let Some(second) = z_out.get_mut((2 * q + 1) * nx..(2 * q + 2) * nx) {
-                        for (z, w) in second.iter_mut().zip(line) {
-                            *z = w.im;
+                            (a, b)
                         }
+                    } else {
+                        (a_at(nx - m).conj(), b_at(nx - m).conj())
+                    };
+                    *w = am + C64::new(-bm.im, bm.re);
+                }
+            }
+            run(&fft[0][INVERSE], &mut packed[..used], scratch);
+            for (q, line) in packed[..used].chunks_exact(nx).enumerate() {
+                for (z, w) in z_out[2 * q * nx..(2 * q + 1) * nx].iter_mut().zip(line) {
+                    *z = w.re;
+                }
+                if let Some(second) = z_out.get_mut((2 * q + 1) * nx..(2 * q + 2) * nx) {
+                    for (z, w) in second.iter_mut().zip(line) {
+                        *z = w.im;
                     }
                 }
-                scratch.pack = packed;
-            },
-            &|(), ()| (),
-        );
+            }
+            scratch.pack = packed;
+        });
     }
 
     /// Solves the constant-coefficient problem `coefficient`·L₀ φ = rhs − mean(rhs) with one
@@ -854,6 +791,33 @@ impl PoissonSolver {
         );
         self.inverse_laplacian_of(1.0 / (coefficient * n as f64), Some(rhs), Some(phi), spread, planes);
     }
+}
+
+/// Runs `leaf(first, chunk, scratch)` over the items `range` of `buf` (`unit` values
+/// each, the last item possibly cut short by `buf`'s end), in the FFT stages' blocks of
+/// lines, in parallel: `first` is the chunk's first item. Every line is transformed
+/// alike whichever block holds it.
+fn for_lines<T: Send>(
+    range: std::ops::Range<usize>,
+    unit: usize,
+    buf: &mut [T],
+    scratch: &mut [FftScratch],
+    leaf: &(impl Fn(usize, &mut [T], &mut FftScratch) + Sync),
+) {
+    if range.is_empty() {
+        return;
+    }
+    let (count, per) = fft_block(range.len());
+    let end = (range.end * unit).min(buf.len());
+    let first = range.start;
+    for_blocks(
+        count,
+        [per * unit],
+        [&mut buf[first * unit..end]],
+        scratch,
+        &|block, [chunk], s| leaf(first + block * per, chunk, s),
+        &|(), ()| (),
+    );
 }
 
 /// dst[dst_base + c·dst_stride + r] = src[src_base + r·src_stride + c] for r < rows, c < cols,
