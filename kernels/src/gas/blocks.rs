@@ -49,6 +49,21 @@ impl Blocks {
         Self { planes, count: grid.nz.div_ceil(planes), plane_cells: grid.nx * grid.ny, plane_rows: grid.ny }
     }
 
+    /// The blocks for a step spread over `size` processes, each computing whole blocks
+    /// ([`parts`] of them): of blocks of at most `self.planes` planes, those whose
+    /// busiest process has the fewest planes, and of those the largest. Whole blocks of
+    /// 4 planes split nz = 30 into 16 and 14 planes, and the process with 16 sets the
+    /// pace; blocks of 3 split it 15 and 15. The bits do not depend on the blocks.
+    #[must_use]
+    pub fn for_processes(self, grid: &PeriodicGrid, size: usize) -> Self {
+        let busiest = |planes: usize| {
+            let count = grid.nz.div_ceil(planes);
+            parts(count, size).iter().map(|r| (r.end * planes).min(grid.nz) - (r.start * planes).min(grid.nz)).max()
+        };
+        let planes = (1..=self.planes).rev().min_by_key(|&p| busiest(p)).unwrap_or(self.planes);
+        Self::with_planes(grid, planes)
+    }
+
     /// Cells per block (the chunk length of a cell field).
     #[must_use]
     pub fn cells(&self) -> usize {
@@ -347,6 +362,39 @@ mod tests {
         }
         let w60 = PeriodicGrid::new(30, 120, 30, 1.0).unwrap();
         assert_eq!(Blocks::new(&w60).count, 8);
+    }
+
+    /// Spread over processes, the busiest one has as few planes as whole blocks allow,
+    /// in blocks as large as that allows: nz = 30 over 2 processes in blocks of 3
+    /// (15 planes each, where the default blocks of 4 give 16 and 14).
+    #[test]
+    fn blocks_for_processes_balance_the_planes() {
+        let w60 = PeriodicGrid::new(30, 120, 30, 1.0).unwrap();
+        let default = Blocks::new(&w60);
+        assert_eq!(default.for_processes(&w60, 1), default);
+        assert_eq!(default.for_processes(&w60, 2).planes, 3);
+        assert_eq!(default.for_processes(&w60, 3).planes, 2);
+        for (nz, planes) in [(30, 4), (9, 2), (17, 8), (1, 1), (64, 8)] {
+            let grid = PeriodicGrid::new(4, 4, nz, 1.0).unwrap();
+            let given = Blocks::with_planes(&grid, planes);
+            for size in 1..=9 {
+                let b = given.for_processes(&grid, size);
+                let busiest = |b: Blocks| {
+                    let p = parts(b.count, size);
+                    p.iter().map(|r| (r.end * b.planes).min(nz) - (r.start * b.planes).min(nz)).max().unwrap()
+                };
+                assert!(b.planes <= planes);
+                // No block size up to the given one does better, and none larger does as well.
+                for p in 1..=planes {
+                    let other = Blocks::with_planes(&grid, p);
+                    assert!(busiest(b) <= busiest(other), "nz {nz}, {size} processes: {p} beats {}", b.planes);
+                    if p > b.planes {
+                        assert!(busiest(other) > busiest(b), "nz {nz}, {size} processes: {p} as good as {}", b.planes);
+                    }
+                }
+                assert!(busiest(b) >= nz.div_ceil(size));
+            }
+        }
     }
 
     #[test]

@@ -677,6 +677,9 @@ pub struct Flow {
     last: Option<Projection>,
     /// The CPU has AVX2, so the predictor runs its AVX2 build (the same bits).
     avx2: bool,
+    /// The blocks of one process; `blocks` are those of the current spread
+    /// ([`Blocks::for_processes`]).
+    alone: Blocks,
     /// The blocks each process computes (all of them, alone) and their z-planes.
     block_parts: Vec<std::ops::Range<usize>>,
     plane_parts: Vec<std::ops::Range<usize>>,
@@ -709,6 +712,7 @@ impl Flow {
             solver: PoissonSolver::new(grid)?,
             scratch: (0..blocks.count).map(|_| Scratch::new(&grid)).collect(),
             blocks,
+            alone: blocks,
             grid,
             star: [col(), col(), col()],
             coeff: Default::default(),
@@ -751,20 +755,26 @@ impl Flow {
         projection == Projection::Split && self.grid.ny % 2 == 0
     }
 
-    /// The z-planes each of `size` processes computes (whole blocks).
+    /// The z-planes each of `size` processes computes (whole blocks of
+    /// [`Blocks::for_processes`]).
     #[must_use]
     pub fn plane_parts(&self, size: usize) -> Vec<std::ops::Range<usize>> {
-        let (planes, nz) = (self.blocks.planes, self.grid.nz);
-        parts(self.blocks.count, size).iter().map(|r| (r.start * planes).min(nz)..(r.end * planes).min(nz)).collect()
+        let blocks = self.alone.for_processes(&self.grid, size);
+        let (planes, nz) = (blocks.planes, self.grid.nz);
+        parts(blocks.count, size).iter().map(|r| (r.start * planes).min(nz)..(r.end * planes).min(nz)).collect()
     }
 
-    /// Sets the parts and this process's halo for `spread`.
+    /// Sets the blocks, the parts and this process's halo for `spread`.
     fn spread_over(&mut self, spread: &dyn Spread) {
         let key = (spread.rank(), spread.size());
         if self.spread_of != key || self.block_parts.len() != key.1 {
+            let g = self.grid;
+            self.blocks = self.alone.for_processes(&g, key.1);
+            if self.scratch.len() < self.blocks.count {
+                self.scratch.resize_with(self.blocks.count, || Scratch::new(&g));
+            }
             self.block_parts = parts(self.blocks.count, key.1);
             self.plane_parts = self.plane_parts(key.1);
-            let g = self.grid;
             self.near = halo_runs(&self.plane_parts, key.0, g.nz, g.nx * g.ny, NEAR_HALO);
             self.halo = halo_runs(&self.plane_parts, key.0, g.nz, g.nx * g.ny, HALO);
             self.spread_of = key;
