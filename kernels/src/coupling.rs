@@ -470,6 +470,13 @@ impl Coupling {
                             let c = slot_cells[entry_slot[e] as usize] as usize;
                             let i = c - first;
                             let range = cell_start[c] as usize..cell_start[c + 1] as usize;
+                            // A slot listed twice (and so another left out) leaves a stale
+                            // entry, whose cell may lie behind: stop, rather than loop back.
+                            assert!(
+                                range.contains(&e),
+                                "deposit: entry {e} is not in its slot's cell {c} ({range:?}): the slot list is not \
+                                 a permutation of the particles' slots"
+                            );
                             e = range.end;
                             let (sum, gas_fraction, cell_eps) = cell_gas_fraction(&entries, c, radius, volume);
                             solid[i] = sum;
@@ -752,6 +759,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A slot list that is not a permutation (one slot twice, another left out) stops the
+    /// particle-in-cell deposit with a message, where a stale entry could send its pass
+    /// over the cells back for ever.
+    #[test]
+    fn a_slot_list_with_a_slot_twice_stops_the_deposit() {
+        let grid = PeriodicGrid { nx: 4, ny: 4, nz: 4, dx: 1e-3 };
+        let coupling = Coupling {
+            grid,
+            scheme: Scheme::ParticleInCell,
+            drag: DragLaw::Hkl,
+            gas: crate::drag::GasProperties { density: 0.97, viscosity: 1.8335e-5 },
+        };
+        let vel: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; grid.len()]);
+        let mut p = Particles::with_capacity(3);
+        // Id 1 in the first cell, 0 in a middle one, 2 in the last. With slot 0 twice and
+        // slot 1 left out, the first cell's range is empty and its entry is left from the
+        // deposit before, naming slot 1 and so that cell: the pass would stay there.
+        for (id, at) in [[1.5e-3; 3], [0.5e-3; 3], [3.5e-3; 3]].iter().enumerate() {
+            p.push(id as u64, *at, [0.0; 3], 3.45e-5, 4.3e-10);
+        }
+        let (done, result) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let (mut ex, mut scratch) = (Exchange::empty(grid.len()), CouplingScratch::default());
+            coupling.deposit(&vel, &p, &[0, 1, 2], 1e-5, &mut ex, &mut scratch);
+            let twice = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                coupling.deposit(&vel, &p, &[0, 0, 2], 1e-5, &mut ex, &mut scratch);
+            }));
+            let message = twice.err().and_then(|e| e.downcast_ref::<String>().cloned());
+            done.send(message).unwrap();
+        });
+        let message = result.recv_timeout(std::time::Duration::from_secs(20)).expect("the deposit stops, not loops");
+        assert!(message.as_ref().is_some_and(|m| m.contains("not a permutation")), "a clear stop: {message:?}");
     }
 
     /// The old serial deposit in id order, the reference the grouped sums must equal: ε
