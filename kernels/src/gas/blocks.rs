@@ -56,12 +56,21 @@ impl Blocks {
     /// pace; blocks of 3 split it 15 and 15. The bits do not depend on the blocks.
     #[must_use]
     pub fn for_processes(self, grid: &PeriodicGrid, size: usize) -> Self {
-        let busiest = |planes: usize| {
-            let count = grid.nz.div_ceil(planes);
-            parts(count, size).iter().map(|r| (r.end * planes).min(grid.nz) - (r.start * planes).min(grid.nz)).max()
-        };
+        let busiest = |planes: usize| Self::with_planes(grid, planes).busiest(grid.nz, size);
         let planes = (1..=self.planes).rev().min_by_key(|&p| busiest(p)).unwrap_or(self.planes);
         Self::with_planes(grid, planes)
+    }
+
+    /// The z-planes (of `nz`) each of `size` processes computes: whole blocks, [`parts`]
+    /// of them.
+    #[must_use]
+    pub fn plane_parts(&self, nz: usize, size: usize) -> Vec<std::ops::Range<usize>> {
+        parts(self.count, size).iter().map(|r| (r.start * self.planes).min(nz)..(r.end * self.planes).min(nz)).collect()
+    }
+
+    /// The most planes any of `size` processes computes.
+    fn busiest(&self, nz: usize, size: usize) -> usize {
+        self.plane_parts(nz, size).iter().map(ExactSizeIterator::len).max().unwrap_or(0)
     }
 
     /// Cells per block (the chunk length of a cell field).
@@ -379,10 +388,9 @@ mod tests {
             let given = Blocks::with_planes(&grid, planes);
             for size in 1..=9 {
                 let b = given.for_processes(&grid, size);
-                let busiest = |b: Blocks| {
-                    let p = parts(b.count, size);
-                    p.iter().map(|r| (r.end * b.planes).min(nz) - (r.start * b.planes).min(nz)).max().unwrap()
-                };
+                let busiest = |b: Blocks| b.busiest(nz, size);
+                let covered: usize = b.plane_parts(nz, size).iter().map(ExactSizeIterator::len).sum();
+                assert_eq!(covered, nz);
                 assert!(b.planes <= planes);
                 // No block size up to the given one does better, and none larger does as well.
                 for p in 1..=planes {

@@ -759,9 +759,7 @@ impl Flow {
     /// [`Blocks::for_processes`]).
     #[must_use]
     pub fn plane_parts(&self, size: usize) -> Vec<std::ops::Range<usize>> {
-        let blocks = self.alone.for_processes(&self.grid, size);
-        let (planes, nz) = (blocks.planes, self.grid.nz);
-        parts(blocks.count, size).iter().map(|r| (r.start * planes).min(nz)..(r.end * planes).min(nz)).collect()
+        self.alone.for_processes(&self.grid, size).plane_parts(self.grid.nz, size)
     }
 
     /// Sets the blocks, the parts and this process's halo for `spread`.
