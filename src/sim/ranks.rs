@@ -23,8 +23,8 @@
 //! During an interval the owners send the sub-stepped ghosts' states from the compact
 //! system, and free flight needs no message until the interval's end.
 //!
-//! The gas is cut differently, into slabs of z-planes (whole blocks of the gas step's
-//! own z-plane blocks): with `[gas]`, every rank holds the whole system's particles at
+//! The gas is cut differently, into slabs of z-planes (whole blocks of z-planes, sized
+//! so the ranks' slabs are as even as blocks allow: `Blocks::for_processes`): with `[gas]`, every rank holds the whole system's particles at
 //! each fluid step's start (all-gathered after the previous one), deposits those in its
 //! planes, takes its planes of every pass and of the pressure FFT (its z lines on a share
 //! of the y rows, with two transposes), swaps halo planes with its neighbours between
