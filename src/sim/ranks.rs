@@ -24,9 +24,10 @@
 //! system, and free flight needs no message until the interval's end.
 //!
 //! The gas is cut differently, into slabs of z-planes (whole blocks of z-planes, sized
-//! so the ranks' slabs are as even as blocks allow: `Blocks::for_processes`): with `[gas]`, every rank holds the whole system's particles at
-//! each fluid step's start (all-gathered after the previous one), deposits those in its
-//! planes, takes its planes of every pass and of the pressure FFT (its z lines on a share
+//! so the ranks' slabs are as even as blocks allow: `Blocks::for_processes`): with
+//! `[gas]`, every rank holds the whole system's particles at each fluid step's start
+//! (all-gathered after the previous one), deposits those in its planes, takes its
+//! planes of every pass and of the pressure FFT (its z lines on a share
 //! of the y rows, with two transposes), swaps halo planes with its neighbours between
 //! the passes, and holds the gas forces of the particles in its planes; the held
 //! accelerations are then shared. Each rank's gas fields are valid on its planes and

@@ -772,7 +772,7 @@ impl Flow {
                 self.scratch.resize_with(self.blocks.count, || Scratch::new(&g));
             }
             self.block_parts = parts(self.blocks.count, key.1);
-            self.plane_parts = self.plane_parts(key.1);
+            self.plane_parts = self.blocks.plane_parts(g.nz, key.1);
             self.near = halo_runs(&self.plane_parts, key.0, g.nz, g.nx * g.ny, NEAR_HALO);
             self.halo = halo_runs(&self.plane_parts, key.0, g.nz, g.nx * g.ny, HALO);
             self.spread_of = key;
