@@ -713,6 +713,9 @@ impl Split for SlotWeights<'_> {
 mod tests {
     use super::*;
 
+    /// The paper's gas (air at the riser's conditions).
+    const GAS: GasProperties = GasProperties { density: 0.97, viscosity: 1.8335e-5 };
+
     #[test]
     fn weights_sum_to_one_and_wrap() {
         let grid = PeriodicGrid { nx: 4, ny: 5, nz: 3, dx: 0.1 };
@@ -771,7 +774,7 @@ mod tests {
             grid,
             scheme: Scheme::ParticleInCell,
             drag: DragLaw::Hkl,
-            gas: crate::drag::GasProperties { density: 0.97, viscosity: 1.8335e-5 },
+            gas: GAS,
         };
         let vel: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; grid.len()]);
         let mut p = Particles::with_capacity(3);
@@ -884,7 +887,7 @@ mod tests {
                 grid,
                 scheme: if hat { Scheme::LinearHat } else { Scheme::ParticleInCell },
                 drag: [DragLaw::Hkl, DragLaw::WenYu, DragLaw::Stokes][law],
-                gas: crate::drag::GasProperties { density: 0.97, viscosity: 1.8335e-5 },
+                gas: GAS,
             };
             let vel: [Vec<f64>; 3] = std::array::from_fn(|a| (0..grid.len()).map(|c| 0.1 * a as f64 + 1e-3 * c as f64).collect());
             let (mut ex, mut scratch) = (Exchange::empty(grid.len()), CouplingScratch::default());
