@@ -405,9 +405,11 @@ pub fn export(path: &Path, to: &Path, scene: Option<&PathBuf>) -> Result<(), Cli
 }
 
 pub fn snapshot(request: riser::figures::snapshot::SnapshotRequest) -> Result<(), CliError> {
-    let done = riser::figures::snapshot::snapshot_checkpoint(&request)?;
-    say!("checkpoint           {} (step {}, t = {:.6} s)", done.checkpoint.display(), done.step, done.time);
-    say!("particles            {} ({} agglomerates)", done.particles, done.agglomerates);
+    let done = riser::figures::snapshot::snapshot_checkpoints(&request)?;
+    for drawn in &done.panels {
+        say!("checkpoint           {} (step {}, t = {:.6} s)", drawn.checkpoint.display(), drawn.step, drawn.time);
+        say!("particles            {} ({} agglomerates)", drawn.particles, drawn.agglomerates);
+    }
     say!("snapshot             {}", done.image.display());
     Ok(())
 }

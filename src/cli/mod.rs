@@ -76,23 +76,26 @@ pub enum Command {
         scene: Option<PathBuf>,
     },
     /// Draw a 20 d slab of a checkpoint's particles (x-y plane, y up) as a PNG, coloured
-    /// by vertical velocity or by agglomerate, with an enlarged inset.
+    /// by vertical velocity or by agglomerate, with an enlarged inset; several runs side
+    /// by side at one scale (the paper's Fig. 3d).
     Snapshot {
-        /// A checkpoint file, or a run directory (its newest valid checkpoint).
-        path: PathBuf,
+        /// A checkpoint file, or a run directory (its newest valid checkpoint); several
+        /// are drawn side by side in one image (give --out).
+        #[arg(required = true, num_args = 1..)]
+        paths: Vec<PathBuf>,
         /// `velocity` (v_y) or `agglomerate` (bonded clusters, singlets grey).
         #[arg(long, default_value = "velocity")]
         colour: riser::figures::snapshot::SnapshotColour,
         /// Slab thickness in particle diameters.
         #[arg(long, default_value_t = riser::figures::snapshot::DEFAULT_THICKNESS_D)]
         thickness_d: f64,
-        /// Image to write, .png (or .svg) [default: <run dir>/snapshot-<step>.png].
+        /// Image to write, .png (or .svg) [default, one run: <run dir>/snapshot-<step>.png].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Contact age beyond which a contact is a bond [s].
         #[arg(long, default_value_t = riser::analysis::T_C_CRIT)]
         bond_time: f64,
-        /// The run's scene, when PATH has no scene.toml beside it.
+        /// The run's scene, when a single PATH has no scene.toml beside it.
         #[arg(long)]
         scene: Option<PathBuf>,
     },
@@ -275,9 +278,9 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         }
         Command::Resume { dir, scene, control } => commands::resume(&dir, scene.as_ref(), &control),
         Command::Inspect { path, json } => commands::inspect(&path, json),
-        Command::Snapshot { path, colour, thickness_d, out, bond_time, scene } => {
+        Command::Snapshot { paths, colour, thickness_d, out, bond_time, scene } => {
             commands::snapshot(riser::figures::snapshot::SnapshotRequest {
-                path,
+                paths,
                 scene,
                 colour,
                 thickness_d,

@@ -84,6 +84,8 @@ struct Disc {
     x: f64,
     y: f64,
     radius: f64,
+    /// Vertical velocity [m/s], for recolouring on another range.
+    vy: f64,
     colour: RGBColor,
     label: u32,
 }
@@ -107,6 +109,15 @@ fn cool_warm(s: f64) -> RGBColor {
 }
 
 const SINGLET_GREY: RGBColor = RGBColor(190, 190, 190);
+
+/// The colour of vertical velocity `vy` on the range ±`limit` [m/s]; grey when unknown.
+fn velocity_colour(vy: f64, limit: f64) -> RGBColor {
+    if vy.is_finite() {
+        cool_warm(vy / limit)
+    } else {
+        SINGLET_GREY
+    }
+}
 
 /// A colour for agglomerate `label` ≥ 1: hues a golden angle apart, so neighbouring
 /// labels differ strongly.
@@ -175,6 +186,8 @@ struct Picture {
     discs: Vec<Disc>,
     inset_centre: [f64; 2],
     inset_side: f64,
+    /// Whether the main plot marks the inset's square (not in a row, which has no insets).
+    marks_inset: bool,
     /// Colour-bar half range [m/s] (velocity colours).
     limit: f64,
     agglomerates: usize,
@@ -273,6 +286,9 @@ impl Picture {
         frame_mesh!(chart, "x/d [-]", "y/d [-] (up)");
         let frame = BLACK.stroke_width(1);
         chart.draw_series(std::iter::once(Rectangle::new([(0.0, 0.0), (lx, ly)], frame)))?;
+        if !self.marks_inset {
+            return Ok(());
+        }
         // The inset's square and its periodic images, each clipped to the box.
         let half = self.inset_side / 2.0;
         let [cx, cy] = self.inset_centre;
@@ -320,65 +336,77 @@ impl Picture {
     }
 
     fn draw_legend<DB: DrawingBackend>(&self, panel: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let (key, notes) = panel.split_vertically(LEGEND - 60);
+        draw_key(&key, self.colour, self.limit)?;
         let n = self.discs.len();
-        let left = i32::try_from(Y_LABELS + MARGIN).unwrap_or(0);
-        match self.colour {
-            SnapshotColour::Velocity => {
-                let (bar, notes) = panel.split_vertically(LEGEND - 60);
-                let lim = self.limit;
-                let mut chart = ChartBuilder::on(&bar)
-                    .margin(MARGIN)
-                    .margin_top(40)
-                    .x_label_area_size(X_LABELS)
-                    .y_label_area_size(Y_LABELS)
-                    .build_cartesian_2d(-lim..lim, 0.0..1.0)?;
-                let steps = 200;
-                chart.draw_series((0..steps).map(|k| {
-                    let a = -lim + 2.0 * lim * k as f64 / steps as f64;
-                    let b = -lim + 2.0 * lim * (k + 1) as f64 / steps as f64;
-                    Rectangle::new([(a, 0.0), (b, 1.0)], cool_warm(0.5 * (a + b) / lim).filled())
-                }))?;
-                chart
-                    .configure_mesh()
-                    .disable_mesh()
-                    .y_labels(0)
-                    .x_labels(5)
-                    .x_desc("vertical velocity v_y [m/s]")
-                    .x_label_formatter(&|v| tick_on(*v, 2.0 * lim))
-                    .axis_desc_style(font(18.0))
-                    .label_style(font(15.0))
-                    .draw()?;
-                bar.draw(&Text::new("colour: v_y (red up, blue down)", (left, 8), font(18.0)))?;
-                let text = format!(
-                    "{n} particles in the slab; colours saturate beyond ±{} m/s (99th percentile of |v_y|)",
-                    significant(lim, 3)
-                );
-                notes.draw(&Text::new(text, (left, 10), font(16.0)))?;
-            }
+        let text = match self.colour {
+            SnapshotColour::Velocity => format!(
+                "{n} particles in the slab; colours saturate beyond ±{} m/s (99th percentile of |v_y|)",
+                significant(self.limit, 3)
+            ),
             SnapshotColour::Agglomerate => {
-                let swatch = |y: i32, colour: RGBColor, text: String| -> Result<(), DrawFail> {
-                    panel.draw(&Circle::new((left + 8, y + 9), 8, colour.filled()))?;
-                    panel.draw(&Circle::new((left + 8, y + 9), 8, BLACK.mix(0.6).stroke_width(1)))?;
-                    panel.draw(&Text::new(text, (left + 26, y), font(17.0)))?;
-                    Ok(())
-                };
-                panel.draw(&Text::new("colour: agglomerate", (left, 8), font(18.0)))?;
-                swatch(42, SINGLET_GREY, "singlet (no bond)".to_string())?;
-                let colours = (1..=5).map(agglomerate_colour);
-                for (k, c) in colours.enumerate() {
-                    panel.draw(&Circle::new((left + 8 + 20 * k as i32, 81), 8, c.filled()))?;
-                }
-                panel.draw(&Text::new("one colour per agglomerate", (left + 106, 72), font(17.0)))?;
                 let fraction = if n == 0 { 0.0 } else { self.members as f64 / n as f64 };
-                let text = format!(
-                    "slab: {n} particles, {} in {} agglomerates (A = {:.3})",
-                    self.members, self.agglomerates, fraction
-                );
-                panel.draw(&Text::new(text, (left, 112), font(16.0)))?;
+                format!("slab: {n} particles, {} in {} agglomerates (A = {fraction:.3})", self.members, self.agglomerates)
             }
-        }
+        };
+        notes.draw(&Text::new(text, (KEY_LEFT, 10), font(16.0)))?;
         Ok(())
     }
+}
+
+/// Left edge of the colour key's texts [px], in line with the plots' frames.
+const KEY_LEFT: i32 = (Y_LABELS + MARGIN) as i32;
+
+/// The colour key: a v_y bar over ±`limit` [m/s], or the agglomerate swatches.
+fn draw_key<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    colour: SnapshotColour,
+    limit: f64,
+) -> Result<(), DrawFail> {
+    let left = KEY_LEFT;
+    match colour {
+        SnapshotColour::Velocity => {
+            let lim = limit;
+            let mut chart = ChartBuilder::on(panel)
+                .margin(MARGIN)
+                .margin_top(40)
+                .x_label_area_size(X_LABELS)
+                .y_label_area_size(Y_LABELS)
+                .build_cartesian_2d(-lim..lim, 0.0..1.0)?;
+            let steps = 200;
+            chart.draw_series((0..steps).map(|k| {
+                let a = -lim + 2.0 * lim * k as f64 / steps as f64;
+                let b = -lim + 2.0 * lim * (k + 1) as f64 / steps as f64;
+                Rectangle::new([(a, 0.0), (b, 1.0)], cool_warm(0.5 * (a + b) / lim).filled())
+            }))?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .y_labels(0)
+                .x_labels(5)
+                .x_desc("vertical velocity v_y [m/s]")
+                .x_label_formatter(&|v| tick_on(*v, 2.0 * lim))
+                .axis_desc_style(font(18.0))
+                .label_style(font(15.0))
+                .draw()?;
+            panel.draw(&Text::new("colour: v_y (red up, blue down)", (left, 8), font(18.0)))?;
+        }
+        SnapshotColour::Agglomerate => {
+            panel.draw(&Text::new("colour: agglomerate", (left, 8), font(18.0)))?;
+            let disc = |x: i32, y: i32, c: RGBColor| -> Result<(), DrawFail> {
+                panel.draw(&Circle::new((x, y), 8, c.filled()))?;
+                panel.draw(&Circle::new((x, y), 8, BLACK.mix(0.6).stroke_width(1)))?;
+                Ok(())
+            };
+            disc(left + 8, 51, SINGLET_GREY)?;
+            panel.draw(&Text::new("singlet (no bond)", (left + 26, 42), font(17.0)))?;
+            for k in 0..5 {
+                disc(left + 8 + 20 * k, 90, agglomerate_colour(k as u32 + 1))?;
+            }
+            panel.draw(&Text::new("one colour per agglomerate", (left + 106, 81), font(17.0)))?;
+        }
+    }
+    Ok(())
 }
 
 impl Figure for Picture {
@@ -419,14 +447,18 @@ pub fn draw_snapshot(
     options: &SnapshotOptions,
     out: &Path,
 ) -> Result<(), FigureError> {
-    let picture = picture(particles, labels, scene, options)?;
+    write_image(out, &picture(particles, labels, scene, options)?)
+}
+
+/// Writes `figure` to `out`, creating its folder: SVG when `out` ends in `.svg`, else PNG.
+fn write_image(out: &Path, figure: &impl Figure) -> Result<(), FigureError> {
     if let Some(dir) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|error| FigureError::Io { path: dir.to_path_buf(), error })?;
     }
     if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
-        write_svg(out, &picture)
+        write_svg(out, figure)
     } else {
-        write_png(out, &picture)
+        write_png(out, figure)
     }
 }
 
@@ -511,8 +543,7 @@ fn picture(
         .map(|&(_, _, k)| {
             let label = label_of(k);
             let colour = match options.colour {
-                SnapshotColour::Velocity if p.vy[k].is_finite() => cool_warm(p.vy[k] / limit),
-                SnapshotColour::Velocity => SINGLET_GREY,
+                SnapshotColour::Velocity => velocity_colour(p.vy[k], limit),
                 SnapshotColour::Agglomerate if label > 0 => agglomerate_colour(label),
                 SnapshotColour::Agglomerate => SINGLET_GREY,
             };
@@ -521,6 +552,7 @@ fn picture(
                 x: p.x[k].rem_euclid(lx) / d,
                 y: p.y[k].rem_euclid(ly) / d,
                 radius: if r.is_finite() && r > 0.0 { r / d } else { 0.5 },
+                vy: p.vy[k],
                 colour,
                 label,
             }
@@ -555,11 +587,150 @@ fn picture(
         discs,
         inset_centre,
         inset_side,
+        marks_inset: true,
         limit,
         agglomerates: clusters.len(),
         members,
         scale: MAIN_PLOT / box_xy[0].max(box_xy[1]),
     })
+}
+
+/// One run's slab in a row of slabs (`draw_snapshot_row`).
+#[derive(Clone, Copy, Debug)]
+pub struct RowPanel<'a> {
+    pub particles: &'a Particles,
+    /// Agglomerate labels by id, as for `draw_snapshot`; empty: none.
+    pub labels: &'a [u32],
+    pub scene: &'a Scene,
+    /// Simulated time [s], when known.
+    pub time: Option<f64>,
+}
+
+/// Slabs of several runs side by side, bottom-aligned at one scale (pixels per d) and
+/// under one colour key, so the box widths compare as in the paper's Fig. 3d.
+struct Row {
+    pictures: Vec<Picture>,
+    /// One caption of three short lines per picture.
+    captions: Vec<[String; 3]>,
+    colour: SnapshotColour,
+    limit: f64,
+    thickness_d: f64,
+}
+
+/// The captions above each slab of a row [px].
+const ROW_CAPTION: u32 = 78;
+/// The key under a row [px].
+const ROW_KEY: u32 = LEGEND - 60 + 40;
+/// The key's width [px], as the single picture's legend.
+const KEY_WIDTH: u32 = INSET_PLOT + Y_LABELS + 2 * MARGIN;
+
+impl Row {
+    fn tallest(&self) -> u32 {
+        self.pictures.iter().map(|p| p.main_plot().1).max().unwrap_or(0)
+    }
+
+    fn plots_height(&self) -> u32 {
+        ROW_CAPTION + self.tallest() + X_LABELS + 2 * MARGIN
+    }
+}
+
+impl Figure for Row {
+    fn size(&self) -> (u32, u32) {
+        let width = self.pictures.iter().map(Picture::left_width).sum::<u32>();
+        (width.max(KEY_WIDTH + 2 * MARGIN), TITLE + self.plots_height() + ROW_KEY)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
+        let (title, body) = root.split_vertically(TITLE);
+        let text = format!(
+            "riser — {} d slabs through the middle of each box, at one scale",
+            significant(self.thickness_d, 3)
+        );
+        title.draw(&Text::new(text, (20, 14), font(21.0)))?;
+        let (mut plots, key) = body.split_vertically(self.plots_height());
+        let tallest = self.tallest();
+        for (picture, caption) in self.pictures.iter().zip(&self.captions) {
+            let (panel, rest) = plots.split_horizontally(picture.left_width());
+            plots = rest;
+            let (_, below) = panel.split_vertically(tallest - picture.main_plot().1);
+            let (head, plot) = below.split_vertically(ROW_CAPTION);
+            for (k, line) in caption.iter().enumerate() {
+                head.draw(&Text::new(line.clone(), (KEY_LEFT, 4 + 24 * k as i32), font(17.0)))?;
+            }
+            picture.draw_main(&plot)?;
+        }
+        let (key, notes) = key.split_vertically(LEGEND - 60);
+        draw_key(&key.split_horizontally(KEY_WIDTH).0, self.colour, self.limit)?;
+        let text = match self.colour {
+            SnapshotColour::Velocity => format!(
+                "colours saturate beyond ±{} m/s (the largest of the slabs' 99th percentiles of |v_y|)",
+                significant(self.limit, 3)
+            ),
+            SnapshotColour::Agglomerate => "A: the slab's fraction of particles in agglomerates".to_string(),
+        };
+        notes.draw(&Text::new(text, (KEY_LEFT, 10), font(16.0)))?;
+        Ok(())
+    }
+}
+
+/// Draws the `thickness_d` thick slabs of `panels` side by side into `out` (PNG, or SVG
+/// when `out` ends in `.svg`): each box at the same pixels per d, bottom-aligned, under
+/// one colour key (velocity colours on the largest of the panels' ranges).
+///
+/// # Errors
+/// No panels, or any panel's error from `draw_snapshot`'s checks, or a drawing or
+/// writing error.
+pub fn draw_snapshot_row(
+    panels: &[RowPanel<'_>],
+    colour: SnapshotColour,
+    thickness_d: f64,
+    out: &Path,
+) -> Result<(), FigureError> {
+    write_image(out, &row(panels, colour, thickness_d)?)
+}
+
+fn row(panels: &[RowPanel<'_>], colour: SnapshotColour, thickness_d: f64) -> Result<Row, FigureError> {
+    if panels.is_empty() {
+        return Err(invalid("a row of snapshots needs at least one run".to_string()));
+    }
+    let mut pictures = Vec::with_capacity(panels.len());
+    let mut captions = Vec::with_capacity(panels.len());
+    for panel in panels {
+        let mut options = SnapshotOptions::for_scene(panel.scene);
+        options.colour = colour;
+        options.thickness = thickness_d * panel.scene.diameter;
+        options.time = panel.time;
+        let picture = picture(panel.particles, panel.labels, panel.scene, &options)?;
+        let sig = |v: f64| significant(v, 3);
+        let name = if panel.scene.name.is_empty() { "riser".to_string() } else { panel.scene.name.clone() };
+        let mut size = format!("W = {} d", sig(picture.box_xy[0]));
+        if let Some(t) = panel.time {
+            size.push_str(&format!(", t = {} s", sig(t)));
+        }
+        let n = picture.discs.len();
+        let counts = match colour {
+            SnapshotColour::Agglomerate => {
+                format!("A = {:.3} ({n} in slab)", if n == 0 { 0.0 } else { picture.members as f64 / n as f64 })
+            }
+            SnapshotColour::Velocity => format!("{n} in slab"),
+        };
+        pictures.push(picture);
+        captions.push([name, size, counts]);
+    }
+    // One scale for all: the largest box edge of the row gets the single picture's size.
+    let largest = pictures.iter().map(|p| p.box_xy[0].max(p.box_xy[1])).fold(0.0, f64::max);
+    let limit = pictures.iter().map(|p| p.limit).fold(0.0, f64::max);
+    for picture in &mut pictures {
+        picture.scale = MAIN_PLOT / largest;
+        picture.marks_inset = false;
+        picture.limit = limit;
+        if colour == SnapshotColour::Velocity {
+            for disc in &mut picture.discs {
+                disc.colour = velocity_colour(disc.vy, limit);
+            }
+        }
+    }
+    Ok(Row { pictures, captions, colour, limit, thickness_d })
 }
 
 // ---------------------------------------------------------------------------------------
@@ -569,14 +740,15 @@ fn picture(
 /// What `riser snapshot` was asked for.
 #[derive(Clone, Debug)]
 pub struct SnapshotRequest {
-    /// A checkpoint file, or a run directory (its newest valid checkpoint).
-    pub path: PathBuf,
-    /// The run's scene; None: `scene.toml` of the run directory.
+    /// Checkpoint files or run directories (each its newest valid checkpoint); several
+    /// are drawn side by side in one image.
+    pub paths: Vec<PathBuf>,
+    /// The run's scene (one path only); None: `scene.toml` of each run directory.
     pub scene: Option<PathBuf>,
     pub colour: SnapshotColour,
     /// Slab thickness in particle diameters.
     pub thickness_d: f64,
-    /// The image; None: `snapshot-<step>.png` in the run directory.
+    /// The image; None (one path only): `snapshot-<step>.png` in the run directory.
     pub out: Option<PathBuf>,
     /// Contact age beyond which a contact is a bond [s] (t_c,crit).
     pub bond_time: f64,
@@ -586,6 +758,13 @@ pub struct SnapshotRequest {
 #[derive(Clone, Debug)]
 pub struct SnapshotDone {
     pub image: PathBuf,
+    /// The checkpoints drawn, in the order of the request's paths.
+    pub panels: Vec<DrawnCheckpoint>,
+}
+
+/// One checkpoint of a snapshot.
+#[derive(Clone, Debug)]
+pub struct DrawnCheckpoint {
     pub checkpoint: PathBuf,
     pub step: u64,
     pub time: f64,
@@ -615,30 +794,25 @@ fn open_checkpoint(path: &Path) -> Result<(Checkpoint, Option<RunDir>), FigureEr
     }
 }
 
-/// `riser snapshot`: draws the newest valid checkpoint of a run (or a given checkpoint)
-/// with agglomerates found from the archived contacts older than `bond_time`.
-///
-/// # Errors
-/// No checkpoint or scene can be read, the scene is not the checkpoint's (physics hash),
-/// invalid arguments, or a drawing error.
-pub fn snapshot_checkpoint(request: &SnapshotRequest) -> Result<SnapshotDone, FigureError> {
-    let t = request.thickness_d;
-    if !(t.is_finite() && t > 0.0) {
-        return Err(invalid(format!("--thickness-d {t} is invalid: give a slab thickness > 0 in diameters")));
-    }
-    let bond_time = request.bond_time;
-    if !(bond_time.is_finite() && bond_time >= 0.0) {
-        return Err(invalid(format!("--bond-time {bond_time} is invalid: give a contact age >= 0 s")));
-    }
-    let (checkpoint, run_dir) = open_checkpoint(&request.path)?;
-    let scene_path = match (&request.scene, &run_dir) {
-        (Some(p), _) => p.clone(),
+/// A checkpoint's particles with their agglomerate labels, ready to draw.
+struct Loaded {
+    particles: Particles,
+    labels: Vec<u32>,
+    scene: Scene,
+    drawn: DrawnCheckpoint,
+    /// Where the single picture goes by default.
+    default_image: PathBuf,
+}
+
+/// Reads the checkpoint `path` names with its scene (`scene`, or the run directory's),
+/// and labels its agglomerates from the archived contacts older than `bond_time`.
+fn load(path: &Path, scene: Option<&Path>, bond_time: f64) -> Result<Loaded, FigureError> {
+    let (checkpoint, run_dir) = open_checkpoint(path)?;
+    let scene_path = match (scene, &run_dir) {
+        (Some(p), _) => p.to_path_buf(),
         (None, Some(dir)) => dir.scene_file(),
         (None, None) => {
-            return Err(invalid(format!(
-                "no {SCENE_FILE} beside {}: pass --scene with the run's scene",
-                request.path.display()
-            )))
+            return Err(invalid(format!("no {SCENE_FILE} beside {}: pass --scene with the run's scene", path.display())))
         }
     };
     let scene = Scene::load(&scene_path).map_err(|e| invalid(format!("{}: {e}", scene_path.display())))?;
@@ -671,30 +845,74 @@ pub fn snapshot_checkpoint(request: &SnapshotRequest) -> Result<SnapshotDone, Fi
     }
     let labels = crate::analysis::agglomerate_labels(n, bonds.into_iter());
     let agglomerates = labels.iter().copied().max().unwrap_or(0) as usize;
-    let mut options = SnapshotOptions::for_scene(&scene);
-    options.colour = request.colour;
-    options.thickness = t * scene.diameter;
-    options.time = Some(time);
-    let image = match &request.out {
-        Some(p) => p.clone(),
-        None => {
-            let dir = run_dir
-                .as_ref()
-                .map(|d| d.root().to_path_buf())
-                .or_else(|| checkpoint.path().parent().map(Path::to_path_buf))
-                .unwrap_or_default();
-            dir.join(format!("snapshot-{}.png", meta.step))
-        }
-    };
-    draw_snapshot(&particles, &labels, &scene, &options, &image)?;
-    Ok(SnapshotDone {
-        image,
-        checkpoint: checkpoint.path().to_path_buf(),
-        step: meta.step,
-        time,
-        particles: n,
-        agglomerates,
+    let folder = run_dir
+        .as_ref()
+        .map(|d| d.root().to_path_buf())
+        .or_else(|| checkpoint.path().parent().map(Path::to_path_buf))
+        .unwrap_or_default();
+    Ok(Loaded {
+        particles,
+        labels,
+        scene,
+        drawn: DrawnCheckpoint { checkpoint: checkpoint.path().to_path_buf(), step: meta.step, time, particles: n, agglomerates },
+        default_image: folder.join(format!("snapshot-{}.png", meta.step)),
     })
+}
+
+/// `riser snapshot`: draws the newest valid checkpoint of a run (or a given checkpoint),
+/// or several side by side, with agglomerates found from the archived contacts older
+/// than `bond_time`.
+///
+/// # Errors
+/// No checkpoint or scene can be read, a scene is not its checkpoint's (physics hash),
+/// invalid arguments (several paths without `out` or with `scene`), or a drawing error.
+pub fn snapshot_checkpoints(request: &SnapshotRequest) -> Result<SnapshotDone, FigureError> {
+    let t = request.thickness_d;
+    if !(t.is_finite() && t > 0.0) {
+        return Err(invalid(format!("--thickness-d {t} is invalid: give a slab thickness > 0 in diameters")));
+    }
+    let bond_time = request.bond_time;
+    if !(bond_time.is_finite() && bond_time >= 0.0) {
+        return Err(invalid(format!("--bond-time {bond_time} is invalid: give a contact age >= 0 s")));
+    }
+    let several = request.paths.len() > 1;
+    match (request.paths.len(), &request.out, &request.scene) {
+        (0, _, _) => return Err(invalid("give a checkpoint or run directory to draw".to_string())),
+        (_, None, _) if several => {
+            return Err(invalid(format!(
+                "{} runs go into one image: give it with --out (.png or .svg)",
+                request.paths.len()
+            )))
+        }
+        (_, _, Some(scene)) if several => {
+            return Err(invalid(format!(
+                "--scene {} names one run's scene, but {} runs were given: each needs its {SCENE_FILE} beside it",
+                scene.display(),
+                request.paths.len()
+            )))
+        }
+        _ => {}
+    }
+    let loaded = request
+        .paths
+        .iter()
+        .map(|path| load(path, request.scene.as_deref(), bond_time))
+        .collect::<Result<Vec<_>, _>>()?;
+    let image = request.out.clone().unwrap_or_else(|| loaded[0].default_image.clone());
+    if let [one] = loaded.as_slice() {
+        let mut options = SnapshotOptions::for_scene(&one.scene);
+        options.colour = request.colour;
+        options.thickness = t * one.scene.diameter;
+        options.time = Some(one.drawn.time);
+        draw_snapshot(&one.particles, &one.labels, &one.scene, &options, &image)?;
+    } else {
+        let panels: Vec<RowPanel<'_>> = loaded
+            .iter()
+            .map(|l| RowPanel { particles: &l.particles, labels: &l.labels, scene: &l.scene, time: Some(l.drawn.time) })
+            .collect();
+        draw_snapshot_row(&panels, request.colour, t, &image)?;
+    }
+    Ok(SnapshotDone { image, panels: loaded.into_iter().map(|l| l.drawn).collect() })
 }
 
 #[cfg(test)]
@@ -717,9 +935,46 @@ mod tests {
         assert_ne!(agglomerate_colour(1), agglomerate_colour(2));
     }
 
+    /// A scene of the paper's material in a box `w` d wide (W x 4W x W), with `n`
+    /// particles spread through it, moving up at `vy` m/s.
+    fn box_of(w: f64, n: usize, vy: f64) -> (Scene, Particles) {
+        let mut scene = Scene::parse(crate::COOLING_SCENE).expect("the built-in scene is valid");
+        let d = scene.diameter;
+        scene.box_size = [w * d, 4.0 * w * d, w * d];
+        scene.name = format!("w{w}");
+        let mut particles = Particles::with_capacity(n);
+        for k in 0..n {
+            let f = (k as f64 + 0.5) / n as f64;
+            let p = [scene.box_size[0] * f, scene.box_size[1] * (0.37 * k as f64).fract(), scene.box_size[2] / 2.0];
+            particles.push(k as u64, p, [0.0, vy * f, 0.0], d / 2.0, scene.particle_mass());
+        }
+        (scene, particles)
+    }
+
+    #[test]
+    fn a_row_draws_every_box_at_one_scale_and_one_colour_range() {
+        let (narrow, slow) = box_of(30.0, 200, 0.1);
+        let (wide, fast) = box_of(90.0, 400, 0.5);
+        let panel = |scene, particles| RowPanel { particles, labels: &[], scene, time: Some(3.0) };
+        let row = row(&[panel(&narrow, &slow), panel(&wide, &fast)], SnapshotColour::Velocity, 20.0).unwrap();
+        let [(w0, h0), (w1, h1)] = [row.pictures[0].main_plot(), row.pictures[1].main_plot()];
+        // Three times the width in d, three times the pixels, within a pixel of rounding.
+        assert!(w1.abs_diff(3 * w0) <= 2 && h1.abs_diff(3 * h0) <= 2, "{w0}x{h0} against {w1}x{h1}");
+        assert_eq!(h1, MAIN_PLOT as u32, "the largest box keeps the single picture's size");
+        // One colour range, the wider of the two, and the slow box's discs recoloured on it.
+        assert!(row.limit > 0.45 && row.pictures.iter().all(|p| p.limit == row.limit));
+        let fastest_slow = row.pictures[0].discs.iter().max_by(|a, b| a.vy.total_cmp(&b.vy)).unwrap();
+        assert_eq!(fastest_slow.colour, cool_warm(fastest_slow.vy / row.limit));
+        assert_ne!(fastest_slow.colour, cool_warm(1.0), "0.1 m/s does not saturate a 0.5 m/s range");
+        assert_eq!(row.captions[1][1], "W = 90 d, t = 3 s");
+        let (width, _) = row.size();
+        assert_eq!(width, row.pictures[0].left_width() + row.pictures[1].left_width());
+        assert!(matches!(super::row(&[], SnapshotColour::Velocity, 20.0), Err(FigureError::Invalid(_))));
+    }
+
     #[test]
     fn the_busiest_spot_is_among_the_agglomerates() {
-        let disc = |x: f64, y: f64, label: u32| Disc { x, y, radius: 0.5, colour: SINGLET_GREY, label };
+        let disc = |x: f64, y: f64, label: u32| Disc { x, y, radius: 0.5, vy: 0.0, colour: SINGLET_GREY, label };
         let mut discs: Vec<Disc> = (0..20).map(|k| disc(1.0 + k as f64, 50.0, 0)).collect();
         discs.extend([disc(20.0, 90.0, 1), disc(21.0, 90.0, 1), disc(20.5, 91.0, 2), disc(5.0, 10.0, 3)]);
         assert_eq!(busiest_spot(&discs, [30.0, 120.0], 10.0), Some([20.0, 90.0]));
