@@ -454,7 +454,8 @@ fn riser_snapshot_draws_a_run_directory() {
 
     // Two runs side by side (here the run and its own checkpoint): one image, both named.
     let row = dir.join("row.svg");
-    let args = ["snapshot", run_arg, checkpoint.to_str().unwrap(), "--colour", "agglomerate", "--out", row.to_str().unwrap()];
+    let args =
+        ["snapshot", run_arg, checkpoint.to_str().unwrap(), "--colour", "agglomerate", "--out", row.to_str().unwrap()];
     let (ok, stdout, stderr) = common::riser(&args);
     assert!(ok, "riser snapshot of two runs failed: {stderr}");
     assert_eq!(stdout.matches("checkpoint ").count(), 2, "{stdout}");
@@ -462,7 +463,8 @@ fn riser_snapshot_draws_a_run_directory() {
     assert_eq!(svg.matches("W = 30 d, t = 0.002 s").count(), 2, "each panel is captioned");
     let (ok, _, stderr) = common::riser(&["snapshot", run_arg, run_arg]);
     assert!(!ok && stderr.contains("give it with --out"), "{stderr}");
-    let (ok, _, stderr) = common::riser(&["snapshot", run_arg, run_arg, "--out", row.to_str().unwrap(), "--scene", scene]);
+    let (ok, _, stderr) =
+        common::riser(&["snapshot", run_arg, run_arg, "--out", row.to_str().unwrap(), "--scene", scene]);
     assert!(!ok && stderr.contains("names one run's scene"), "{stderr}");
 
     // Errors name what is wrong.

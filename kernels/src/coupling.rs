@@ -770,12 +770,7 @@ mod tests {
     #[test]
     fn a_slot_list_with_a_slot_twice_stops_the_deposit() {
         let grid = PeriodicGrid { nx: 4, ny: 4, nz: 4, dx: 1e-3 };
-        let coupling = Coupling {
-            grid,
-            scheme: Scheme::ParticleInCell,
-            drag: DragLaw::Hkl,
-            gas: GAS,
-        };
+        let coupling = Coupling { grid, scheme: Scheme::ParticleInCell, drag: DragLaw::Hkl, gas: GAS };
         let vel: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; grid.len()]);
         let mut p = Particles::with_capacity(3);
         // Id 1 in the first cell, 0 in a middle one, 2 in the last. With slot 0 twice and

@@ -346,7 +346,10 @@ impl Picture {
             ),
             SnapshotColour::Agglomerate => {
                 let fraction = if n == 0 { 0.0 } else { self.members as f64 / n as f64 };
-                format!("slab: {n} particles, {} in {} agglomerates (A = {fraction:.3})", self.members, self.agglomerates)
+                format!(
+                    "slab: {n} particles, {} in {} agglomerates (A = {fraction:.3})",
+                    self.members, self.agglomerates
+                )
             }
         };
         notes.draw(&Text::new(text, (KEY_LEFT, 10), font(16.0)))?;
@@ -812,7 +815,10 @@ fn load(path: &Path, scene: Option<&Path>, bond_time: f64) -> Result<Loaded, Fig
         (Some(p), _) => p.to_path_buf(),
         (None, Some(dir)) => dir.scene_file(),
         (None, None) => {
-            return Err(invalid(format!("no {SCENE_FILE} beside {}: pass --scene with the run's scene", path.display())))
+            return Err(invalid(format!(
+                "no {SCENE_FILE} beside {}: pass --scene with the run's scene",
+                path.display()
+            )))
         }
     };
     let scene = Scene::load(&scene_path).map_err(|e| invalid(format!("{}: {e}", scene_path.display())))?;
@@ -854,7 +860,13 @@ fn load(path: &Path, scene: Option<&Path>, bond_time: f64) -> Result<Loaded, Fig
         particles,
         labels,
         scene,
-        drawn: DrawnCheckpoint { checkpoint: checkpoint.path().to_path_buf(), step: meta.step, time, particles: n, agglomerates },
+        drawn: DrawnCheckpoint {
+            checkpoint: checkpoint.path().to_path_buf(),
+            step: meta.step,
+            time,
+            particles: n,
+            agglomerates,
+        },
         default_image: folder.join(format!("snapshot-{}.png", meta.step)),
     })
 }
