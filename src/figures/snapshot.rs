@@ -71,6 +71,12 @@ impl SnapshotOptions {
             time: None,
         }
     }
+
+    /// The defaults for `scene` with `colour`, a slab `thickness_d` diameters thick and
+    /// the simulated `time` in the title.
+    fn slab(scene: &Scene, colour: SnapshotColour, thickness_d: f64, time: Option<f64>) -> Self {
+        Self { colour, thickness: thickness_d * scene.diameter, time, ..Self::for_scene(scene) }
+    }
 }
 
 /// Nearest periodic image of a separation on an edge of length `l`: in [−l/2, l/2).
@@ -699,10 +705,7 @@ fn row(panels: &[RowPanel<'_>], colour: SnapshotColour, thickness_d: f64) -> Res
     let mut pictures = Vec::with_capacity(panels.len());
     let mut captions = Vec::with_capacity(panels.len());
     for panel in panels {
-        let mut options = SnapshotOptions::for_scene(panel.scene);
-        options.colour = colour;
-        options.thickness = thickness_d * panel.scene.diameter;
-        options.time = panel.time;
+        let options = SnapshotOptions::slab(panel.scene, colour, thickness_d, panel.time);
         let picture = picture(panel.particles, panel.labels, panel.scene, &options)?;
         let sig = |v: f64| significant(v, 3);
         let name = if panel.scene.name.is_empty() { "riser".to_string() } else { panel.scene.name.clone() };
@@ -912,10 +915,7 @@ pub fn snapshot_checkpoints(request: &SnapshotRequest) -> Result<SnapshotDone, F
         .collect::<Result<Vec<_>, _>>()?;
     let image = request.out.clone().unwrap_or_else(|| loaded[0].default_image.clone());
     if let [one] = loaded.as_slice() {
-        let mut options = SnapshotOptions::for_scene(&one.scene);
-        options.colour = request.colour;
-        options.thickness = t * one.scene.diameter;
-        options.time = Some(one.drawn.time);
+        let options = SnapshotOptions::slab(&one.scene, request.colour, t, Some(one.drawn.time));
         draw_snapshot(&one.particles, &one.labels, &one.scene, &options, &image)?;
     } else {
         let panels: Vec<RowPanel<'_>> = loaded
