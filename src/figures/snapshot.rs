@@ -211,6 +211,8 @@ const MAIN_PLOT: f64 = 1400.0;
 const INSET_PLOT: u32 = 480;
 const INSET_CAPTION: u32 = 36;
 const LEGEND: u32 = 190;
+/// The colour key at the top of a legend [px]; its notes go below.
+const KEY_HEIGHT: u32 = LEGEND - 60;
 
 impl Picture {
     fn main_plot(&self) -> (u32, u32) {
@@ -219,6 +221,15 @@ impl Picture {
 
     fn left_width(&self) -> u32 {
         self.main_plot().0 + Y_LABELS + 2 * MARGIN
+    }
+
+    /// The slab's fraction of particles in agglomerates (0 for an empty slab).
+    fn slab_fraction(&self) -> f64 {
+        if self.discs.is_empty() {
+            0.0
+        } else {
+            self.members as f64 / self.discs.len() as f64
+        }
     }
 
     fn right_width(&self) -> u32 {
@@ -342,7 +353,7 @@ impl Picture {
     }
 
     fn draw_legend<DB: DrawingBackend>(&self, panel: &DrawingArea<DB, Shift>) -> Result<(), DrawFail> {
-        let (key, notes) = panel.split_vertically(LEGEND - 60);
+        let (key, notes) = panel.split_vertically(KEY_HEIGHT);
         draw_key(&key, self.colour, self.limit)?;
         let n = self.discs.len();
         let text = match self.colour {
@@ -351,7 +362,7 @@ impl Picture {
                 significant(self.limit, 3)
             ),
             SnapshotColour::Agglomerate => {
-                let fraction = if n == 0 { 0.0 } else { self.members as f64 / n as f64 };
+                let fraction = self.slab_fraction();
                 format!(
                     "slab: {n} particles, {} in {} agglomerates (A = {fraction:.3})",
                     self.members, self.agglomerates
@@ -629,7 +640,7 @@ struct Row {
 /// The captions above each slab of a row [px].
 const ROW_CAPTION: u32 = 78;
 /// The key under a row [px].
-const ROW_KEY: u32 = LEGEND - 60 + 40;
+const ROW_KEY: u32 = KEY_HEIGHT + 40;
 /// The key's width [px], as the single picture's legend.
 const KEY_WIDTH: u32 = INSET_PLOT + Y_LABELS + 2 * MARGIN;
 
@@ -668,7 +679,7 @@ impl Figure for Row {
             }
             picture.draw_main(&plot)?;
         }
-        let (key, notes) = key.split_vertically(LEGEND - 60);
+        let (key, notes) = key.split_vertically(KEY_HEIGHT);
         draw_key(&key.split_horizontally(KEY_WIDTH).0, self.colour, self.limit)?;
         let text = match self.colour {
             SnapshotColour::Velocity => format!(
@@ -716,7 +727,7 @@ fn row(panels: &[RowPanel<'_>], colour: SnapshotColour, thickness_d: f64) -> Res
         let n = picture.discs.len();
         let counts = match colour {
             SnapshotColour::Agglomerate => {
-                format!("A = {:.3} ({n} in slab)", if n == 0 { 0.0 } else { picture.members as f64 / n as f64 })
+                format!("A = {:.3} ({n} in slab)", picture.slab_fraction())
             }
             SnapshotColour::Velocity => format!("{n} in slab"),
         };
