@@ -20,4 +20,4 @@ fi
 $riser snapshot "$dir" --colour agglomerate --out "results/paper/figures/slices/${name}_t${until}s.png"
 keep=results/paper/slices/$name
 sh results/collect.sh "$dir" "$keep" --checkpoint
-rm -f "$keep/timeseries.csv" "$keep/impacts.csv" "$keep/fluctuations.csv"
+rm -f "$keep/timeseries.csv" "$keep/impacts.csv" "$keep/fluctuations.csv" "$keep/analyze.txt"
