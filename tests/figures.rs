@@ -703,5 +703,12 @@ fn analyze_writes_the_family_table_as_csv() {
         assert!((value("Eq. 1 <A>") / m.predicted_a - 1.0).abs() < 1e-8);
         assert!(value("Eq. 1 <A> stderr") > 0.0 && value("psi_b stderr") > 0.0);
         assert_eq!(value("W [d]"), 30.0);
+        // The pdfs' shapes, per direction, are the report's.
+        for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+            let shape = report.fluctuations.shape(axis).unwrap();
+            let near = |column: &str, x: f64| (value(&format!("{column} c_{name}")) - x).abs() <= 1e-8 * x.abs();
+            assert!(near("skewness", shape.skewness) && near("flatness", shape.flatness), "{row:?}");
+            assert!(near("exponent", shape.exponent.unwrap()), "{row:?}");
+        }
     }
 }

@@ -45,7 +45,7 @@ fn analyze_reads_back_the_runs_own_histograms_and_averages() {
 
     let (ok, table, err) = riser(&["analyze", dir.to_str().unwrap(), "--out", dir.join("fig").to_str().unwrap()]);
     assert!(ok, "{err}");
-    for line in ["<D>", "<A>", "<T_y> [m²/s²]", "psi_a", "Eq. 1 <A>", "figure"] {
+    for line in ["<D>", "<A>", "<T_y> [m²/s²]", "pdf of c_y", "psi_a", "Eq. 1 <A>", "figure"] {
         assert!(table.contains(line), "analyze prints {line}:\n{table}");
     }
 }

@@ -6,6 +6,7 @@
 //! contact lists are rebuilt from the contact history on restore, so a resumed run
 //! continues every histogram exactly.
 
+use crate::analysis::fits::PdfShape;
 use crate::analysis::{self, Agglomerates, ImpactHistogram, VelocityMoments};
 use crate::scene::DiagnosticsSpec;
 use crate::sim::history::PairKey;
@@ -98,6 +99,14 @@ impl FluctuationHistogram {
         let total = self.samples(axis);
         let norm = if total == 0 { 0.0 } else { 1.0 / (total as f64 * self.width()) };
         self.counts[axis].iter().map(|&c| c as f64 * norm).collect()
+    }
+
+    /// The shape of direction `axis`'s pdf (skewness, flatness, stretched-exponential
+    /// exponents) from its bins; the few fluctuations beyond ±`range` are left out.
+    #[must_use]
+    pub fn shape(&self, axis: usize) -> Option<PdfShape> {
+        let centres: Vec<f64> = (0..self.bins()).map(|k| self.centre(k)).collect();
+        PdfShape::of(&centres, &self.density(axis))
     }
 }
 

@@ -146,7 +146,8 @@ pub enum Command {
         json: bool,
     },
     /// Time-averaged diagnostics of runs over their steady window (D, A, a, T_i, <v_i>,
-    /// psi_a, psi_b and the paper's Eq. 1), as a table and as figures (PNG and SVG).
+    /// the fluctuation pdfs' shapes, psi_a, psi_b and the paper's Eq. 1), as a table and
+    /// as figures (PNG and SVG).
     Analyze {
         /// Run directories written by `riser run` (finished or still running).
         #[arg(required = true)]

@@ -2,6 +2,7 @@
 //! steady window, pooled histograms and the Eq. 1 prediction, read from a run directory.
 
 use crate::analysis::diagnostics::{FluctuationHistogram, ImpactSet};
+use crate::analysis::fits::PdfShape;
 use crate::analysis::formulas::agglomeration_speed;
 use crate::analysis::{self, PsiModel};
 use crate::run::{FLUCTUATIONS_FILE, IMPACTS_FILE};
@@ -332,6 +333,20 @@ fn shown(a: Average) -> String {
     }
 }
 
+/// A pdf's shape for the table: c_i = v'_i/√T_i against the Gaussian's 0, 3 and 2.
+fn shape_shown(shape: Option<PdfShape>) -> String {
+    let Some(s) = shape else { return "no fluctuations in the window".into() };
+    let exponent = |b: Option<f64>| b.map_or("none".to_string(), |b| format!("{b:.2}"));
+    format!(
+        "skewness {:+.3}, flatness {:.2}, exponent {} (whole pdf), {} (|c| >= {}) [Gaussian 0, 3, 2]",
+        s.skewness,
+        s.flatness,
+        exponent(s.exponent),
+        exponent(s.tail_exponent),
+        PdfShape::TAIL_FROM
+    )
+}
+
 /// The table `riser analyze` prints: one block per run.
 #[must_use]
 pub fn table(runs: &[RunReport]) -> String {
@@ -351,6 +366,9 @@ pub fn table(runs: &[RunReport]) -> String {
         }
         for (i, axis) in ["x", "y", "z"].iter().enumerate() {
             out.push_str(&format!("  <v_{axis}> [m/s]       {}\n", shown(r.velocity[i])));
+        }
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            out.push_str(&format!("  pdf of c_{axis}          {}\n", shape_shown(r.fluctuations.shape(i))));
         }
         let all = &r.impacts.all;
         out.push_str(&format!(
@@ -416,6 +434,16 @@ pub const FAMILY_COLUMNS: [&str; 13] = [
     "impacts",
 ];
 
+/// The pdf-shape columns of the family CSV, one set per direction (`skewness c_x` ...).
+pub const SHAPE_COLUMNS: [&str; 4] = ["skewness", "flatness", "exponent", "tail exponent"];
+
+/// A pdf's shape in [`SHAPE_COLUMNS`] order (NaN where undefined).
+fn shape_row(shape: Option<PdfShape>) -> [f64; 4] {
+    shape.map_or([f64::NAN; 4], |s| {
+        [s.skewness, s.flatness, s.exponent.unwrap_or(f64::NAN), s.tail_exponent.unwrap_or(f64::NAN)]
+    })
+}
+
 /// A run's family-table values, in [`FAMILY_COLUMNS`] order (NaN where undefined).
 fn family_row(r: &RunReport) -> [Average; 13] {
     let none = Average { mean: f64::NAN, stderr: f64::NAN };
@@ -468,7 +496,8 @@ pub fn family_table(runs: &[RunReport]) -> String {
 }
 
 /// The family table as CSV: `run,dir,W_d,Bo`, then each column of [`FAMILY_COLUMNS`] with
-/// its standard error (`<name> stderr`, empty where none applies).
+/// its standard error (`<name> stderr`, empty where none applies), then the fluctuation
+/// pdfs' shapes ([`SHAPE_COLUMNS`] for c_x, c_y, c_z; no errors: the pdfs are pooled).
 pub fn family_csv(runs: &[RunReport], path: &Path) -> Result<(), ReportError> {
     let io = |error: std::io::Error| ReportError::Io { path: path.to_path_buf(), error };
     let mut w = csv::Writer::from_path(path).map_err(|e| io(e.into()))?;
@@ -476,6 +505,9 @@ pub fn family_csv(runs: &[RunReport], path: &Path) -> Result<(), ReportError> {
     for name in FAMILY_COLUMNS {
         header.push(name.to_owned());
         header.push(format!("{name} stderr"));
+    }
+    for axis in ["x", "y", "z"] {
+        header.extend(SHAPE_COLUMNS.map(|name| format!("{name} c_{axis}")));
     }
     w.write_record(&header).map_err(|e| io(e.into()))?;
     let number = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.9e}") };
@@ -485,6 +517,9 @@ pub fn family_csv(runs: &[RunReport], path: &Path) -> Result<(), ReportError> {
             record.push(number(value.mean));
             record.push(number(value.stderr));
         }
+        for axis in 0..3 {
+            record.extend(shape_row(r.fluctuations.shape(axis)).map(number));
+        }
         w.write_record(&record).map_err(|e| io(e.into()))?;
     }
     w.flush().map_err(io)
@@ -492,13 +527,19 @@ pub fn family_csv(runs: &[RunReport], path: &Path) -> Result<(), ReportError> {
 
 /// Runs as JSON for `riser analyze --json`: per run its window, every time average with
 /// its block-averaging standard error (`{"mean", "stderr"}`, null where undefined), the
-/// window's collisions and the Eq. 1 model (ψ and Eq. 1 with binomial errors from the
-/// impact counts; the tagged variant without errors).
+/// window's collisions, the fluctuation pdfs' shapes and the Eq. 1 model (ψ and Eq. 1
+/// with binomial errors from the impact counts; the tagged variant without errors).
 #[must_use]
 pub fn json(runs: &[RunReport]) -> serde_json::Value {
     use serde_json::json;
     let value = |a: Average| json!({ "mean": a.mean, "stderr": a.stderr });
     let axes = |a: &[Average; 3]| json!({ "x": value(a[0]), "y": value(a[1]), "z": value(a[2]) });
+    let shape = |s: Option<PdfShape>| {
+        s.map(|s| {
+            json!({ "skewness": s.skewness, "flatness": s.flatness, "exponent": s.exponent,
+                    "tail_exponent": s.tail_exponent, "tail_from": PdfShape::TAIL_FROM })
+        })
+    };
     let reports: Vec<serde_json::Value> = runs
         .iter()
         .map(|r| {
@@ -520,6 +561,11 @@ pub fn json(runs: &[RunReport]) -> serde_json::Value {
                 "a": value(r.mean_size),
                 "granular_temperature_m2_s2": axes(&r.temperature),
                 "mean_velocity_m_s": axes(&r.velocity),
+                "fluctuation_pdf": {
+                    "x": shape(r.fluctuations.shape(0)),
+                    "y": shape(r.fluctuations.shape(1)),
+                    "z": shape(r.fluctuations.shape(2)),
+                },
                 "collisions": {
                     "all": r.impacts.all.count(),
                     "singlet_singlet": r.impacts.singlet_singlet.count(),

@@ -179,6 +179,15 @@ def check_tables(folder):
             check(math.isnan(stderr), f"family.csv {column} stderr {stderr}, analyze --json null")
         else:
             close(stderr, want, 1e-9, f"family.csv {column} stderr against analyze --json")
+    for axis in "xyz":
+        shape = report[0]["fluctuation_pdf"][axis]
+        for column, key in [("skewness", "skewness"), ("flatness", "flatness"), ("exponent", "exponent")]:
+            value = family[f"{column} c_{axis}"].iloc[0]
+            want = None if shape is None else shape[key]
+            if want is None:  # no fluctuations, or no exponent: null in JSON, empty in CSV
+                check(math.isnan(value), f"family.csv {column} c_{axis} {value}, analyze --json null")
+            else:
+                close(value, want, 1e-9, f"family.csv {column} c_{axis} against analyze --json")
     trade = pd.read_csv(folder / "tradeoff.csv")
     for column in ["knob", "setting", "measure", "value", "relative_cost"]:
         check(column in trade.columns, f"tradeoff.csv: no {column!r} in {list(trade.columns)}")
