@@ -368,7 +368,7 @@ pub fn table(runs: &[RunReport]) -> String {
             out.push_str(&format!("  <v_{axis}> [m/s]       {}\n", shown(r.velocity[i])));
         }
         for (i, axis) in ["x", "y", "z"].iter().enumerate() {
-            out.push_str(&format!("  pdf of c_{axis}          {}\n", shape_shown(r.fluctuations.shape(i))));
+            out.push_str(&format!("  pdf of c_{axis}        {}\n", shape_shown(r.fluctuations.shape(i))));
         }
         let all = &r.impacts.all;
         out.push_str(&format!(
