@@ -24,18 +24,23 @@ fn weighted_line(samples: &[(f64, f64, f64)]) -> Option<(f64, f64, f64)> {
     slope.is_finite().then_some((intercept, slope, residual))
 }
 
-/// (|c|^β, ln f, f) of the bins with |c| ≥ `from` and a positive finite density: ln f =
-/// ln A₁ − |c|^β/A₂^β is linear in u = |c|^β. Each bin is weighted by its density: for
-/// histogram counts n the scatter of ln n is about 1/√n, so weights ∝ n (∝ f for equal
-/// bins) are the Poisson maximum-likelihood choice, and nearly empty tail bins do not
-/// dominate.
-fn log_density_samples(centres: &[f64], density: &[f64], beta: f64, from: f64) -> Vec<(f64, f64, f64)> {
+/// (|c|, ln f, f) of the bins with |c| ≥ `from` and a positive finite density. Each bin is
+/// weighted by its density: for histogram counts n the scatter of ln n is about 1/√n, so
+/// weights ∝ n (∝ f for equal bins) are the Poisson maximum-likelihood choice, and nearly
+/// empty tail bins do not dominate.
+fn log_density_bins(centres: &[f64], density: &[f64], from: f64) -> Vec<(f64, f64, f64)> {
     centres
         .iter()
         .zip(density)
         .filter(|(c, f)| c.is_finite() && c.abs() >= from && f.is_finite() && **f > 0.0)
-        .map(|(&c, &f)| (c.abs().powf(beta), f.ln(), f))
+        .map(|(&c, &f)| (c.abs(), f.ln(), f))
         .collect()
+}
+
+/// The weighted line of ln f on u = |c|^β through `bins`: ln f = ln A₁ − |c|^β/A₂^β.
+fn line_in_power(bins: &[(f64, f64, f64)], beta: f64) -> Option<(f64, f64, f64)> {
+    let samples: Vec<(f64, f64, f64)> = bins.iter().map(|&(c, y, w)| (c.powf(beta), y, w)).collect();
+    weighted_line(&samples)
 }
 
 /// Fits A₁ exp(−|c/A₂|^{3/2}) to a pdf sampled at `centres`: returns (A₁, A₂). A
@@ -43,7 +48,7 @@ fn log_density_samples(centres: &[f64], density: &[f64], beta: f64, from: f64) -
 /// distinct |c|, or when ln f does not fall with |c| (no finite A₂).
 #[must_use]
 pub fn fit_stretched_exponential(centres: &[f64], density: &[f64]) -> Option<(f64, f64)> {
-    let (intercept, slope, _) = weighted_line(&log_density_samples(centres, density, 1.5, 0.0))?;
+    let (intercept, slope, _) = line_in_power(&log_density_bins(centres, density, 0.0), 1.5)?;
     if slope >= 0.0 {
         return None;
     }
@@ -52,7 +57,7 @@ pub fn fit_stretched_exponential(centres: &[f64], density: &[f64]) -> Option<(f6
     (a1.is_finite() && a2.is_finite() && a1 > 0.0 && a2 > 0.0).then_some((a1, a2))
 }
 
-/// The exponents β searched by [`fit_exponent`]: 0.50 to 3.00 in steps of 0.01.
+/// The exponents β searched by [`fit_exponent`], in hundredths: 0.50 to 3.00.
 const EXPONENTS: std::ops::RangeInclusive<u32> = 50..=300;
 
 /// The exponent β of A₁ exp(−|c/A₂|^β) fitted to a pdf over the bins with |c| ≥ `from`
@@ -63,25 +68,18 @@ const EXPONENTS: std::ops::RangeInclusive<u32> = 50..=300;
 /// of the range (the pdf is no stretched exponential there).
 #[must_use]
 pub fn fit_exponent(centres: &[f64], density: &[f64], from: f64) -> Option<f64> {
-    if log_density_samples(centres, density, 1.0, from).len() < 3 {
+    let bins = log_density_bins(centres, density, from);
+    if bins.len() < 3 {
         return None;
     }
-    let fit = |hundredths: u32| {
-        let beta = f64::from(hundredths) / 100.0;
-        weighted_line(&log_density_samples(centres, density, beta, from))
+    let residual = |hundredths: u32| {
+        line_in_power(&bins, f64::from(hundredths) / 100.0)
             .filter(|&(_, slope, residual)| slope < 0.0 && residual.is_finite())
-            .map(|(_, _, residual)| residual)
+            .map(|(_, _, residual)| (hundredths, residual))
     };
-    let mut best: Option<(u32, f64)> = None;
-    for hundredths in EXPONENTS {
-        if let Some(residual) = fit(hundredths) {
-            if best.is_none_or(|(_, r)| residual < r) {
-                best = Some((hundredths, residual));
-            }
-        }
-    }
-    let (hundredths, _) = best?;
-    (hundredths != *EXPONENTS.start() && hundredths != *EXPONENTS.end()).then(|| f64::from(hundredths) / 100.0)
+    // The first of equal minima, as a strict `<` scan would keep.
+    let (best, _) = EXPONENTS.filter_map(residual).min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (best != *EXPONENTS.start() && best != *EXPONENTS.end()).then(|| f64::from(best) / 100.0)
 }
 
 /// A pdf's shape beside the Gaussian's: the standardised third and fourth moments, and
