@@ -75,6 +75,12 @@ fn single(sim: &mut Simulation, steps: usize) -> Bits {
 /// Steps `full` on `count` ranks and gathers the state on rank 0, which it returns
 /// with the bits and the whole-system rebuilds and migration traffic.
 fn decomposed(full: &Simulation, count: usize, steps: usize) -> (Simulation, Bits, u64, u64) {
+    let (shown, bits, rebuilds, migrated, _) = decomposed_forwarding(full, count, steps);
+    (shown, bits, rebuilds, migrated)
+}
+
+/// [`decomposed`], and the held gas accelerations the ranks forwarded to owners.
+fn decomposed_forwarding(full: &Simulation, count: usize, steps: usize) -> (Simulation, Bits, u64, u64, u64) {
     std::thread::scope(|s| {
         let handles: Vec<_> = Threads::group(count)
             .into_iter()
@@ -90,15 +96,16 @@ fn decomposed(full: &Simulation, count: usize, steps: usize) -> (Simulation, Bit
                     }
                     let is_root = rank.comm().rank() == 0;
                     rank.gather(is_root.then_some(&mut shown));
-                    (shown, events, rank.rebuilds, rank.words_sent[1])
+                    (shown, events, rank.rebuilds, rank.words_sent[1], rank.held_forwarded)
                 })
             })
             .collect();
         let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
         let migrated: u64 = results.iter().map(|r| r.3).sum();
-        let (shown, events, rebuilds, _) = results.swap_remove(0);
+        let forwarded: u64 = results.iter().map(|r| r.4).sum();
+        let (shown, events, rebuilds, _, _) = results.swap_remove(0);
         let b = bits(&shown, events);
-        (shown, b, rebuilds, migrated)
+        (shown, b, rebuilds, migrated, forwarded)
     })
 }
 
@@ -152,7 +159,7 @@ fn a_state_gathered_from_two_ranks_continues_on_three_and_on_one() {
 fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
     let mut scene = Scene::parse(riser::DEFAULT_SCENE).unwrap();
     scene.granular_temperature = Some(0.05f64.powi(2));
-    // (The built-in scene steps multi-rate, which the ranks do not do yet.)
+    // Multi-rate off: every sub-step steps every grain (multi-rate is tested below).
     scene.multirate = false;
     let full = Simulation::new(scene).unwrap();
     let steps = 30;
@@ -168,17 +175,20 @@ fn coupled_steps_are_the_single_process_bits_for_two_and_three_ranks() {
             .collect();
         (fields.collect::<Vec<_>>(), ledger, held)
     };
-    // Particle-in-cell, whose gas step the ranks spread by z-planes, and the trilinear
-    // scheme, whose gas step every rank takes whole.
+    // Particle-in-cell, whose gas step the ranks spread by z-planes (and their particles'
+    // slabs with it), and the trilinear scheme, whose gas step every rank takes whole.
     let mut trilinear = full.scene().clone();
     trilinear.gas.as_mut().unwrap().coupling = riser_kernels::coupling::Scheme::LinearHat;
-    for full in [full.clone(), Simulation::new(trilinear).unwrap()] {
+    for (spread, full) in [(true, full.clone()), (false, Simulation::new(trilinear).unwrap())] {
         let mut one = full.clone();
         let reference = single(&mut one, steps);
         for count in [2, 3] {
-            let (shown, got, _, _) = decomposed(&full, count, steps);
+            let (shown, got, _, _, forwarded) = decomposed_forwarding(&full, count, steps);
             assert!(got == reference, "{count} ranks: particles differ from one process");
             assert!(gas_bits(&shown) == gas_bits(&one), "{count} ranks: gas differs from one process");
+            // Grains drift out of their slabs between rebuilds: the rank of the planes
+            // they reach computes their gas forces and sends them to the owner.
+            assert_eq!(forwarded > 0, spread, "{count} ranks: {forwarded} held forces forwarded");
         }
     }
 }

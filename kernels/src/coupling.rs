@@ -734,6 +734,23 @@ mod tests {
         assert!((x - 1.0).abs() < 1e-12, "{x}");
     }
 
+    /// A rank's slab of planes is the cells particle-in-cell puts its particles in: the
+    /// plane of a height is the k of its cell, at the planes' edges and the box's too.
+    #[test]
+    fn plane_of_is_the_cell_s_plane() {
+        let grid = PeriodicGrid { nx: 3, ny: 4, nz: 7, dx: 0.1 };
+        let top = grid.nz as f64 * grid.dx;
+        let edges = (0..=grid.nz).map(|k| k as f64 * grid.dx);
+        let heights: Vec<f64> = edges
+            .flat_map(|z| [z, z * (1.0 - f64::EPSILON), z * (1.0 + f64::EPSILON), z + 1e-300])
+            .chain([-1e-17, 0.05, top * (1.0 - 1e-16), top, top * 1.5])
+            .collect();
+        for z in heights {
+            let k = grid.cell(cell_of(&grid, [0.15, 0.25, z]))[2];
+            assert_eq!(grid.plane_of(z), k, "z = {z:e}");
+        }
+    }
+
     /// The cell-centre velocity and gradient read the periodic neighbours that modular
     /// index arithmetic names, on every cell, also on axes of one and two cells.
     #[test]

@@ -26,6 +26,20 @@ use riser_kernels::Particles;
 use std::ops::Range;
 use std::time::{Duration, Instant};
 
+/// Columns of [`GasPhase::particle_sums`] per plane: momentum (3), magnitude, mass.
+const PARTICLE_SUMS: usize = 5;
+
+/// The particles' sums a fluid step's momentum ledger compares.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ParticleSums {
+    /// Σ m v [kg m/s].
+    pub momentum: [f64; 3],
+    /// Σ m (|v_x| + |v_y| + |v_z|) [kg m/s]: the momentum's round-off scale.
+    pub magnitude: f64,
+    /// Σ m [kg].
+    pub mass: f64,
+}
+
 /// Why a fluid step failed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum GasError {
@@ -180,9 +194,9 @@ pub struct GasPhase {
     momentum_now: Option<[f64; 3]>,
     /// The gas mass of the state as it stands, when known (as `momentum_now`).
     mass_now: Option<f64>,
-    /// Scratch of a spread step: ε's row sums and the held forces of every particle.
+    /// Scratch: ε's row sums (a spread step), the ledger's particle sums by plane.
     mass_rows: Vec<f64>,
-    held_values: Vec<f64>,
+    plane_sums: Vec<f64>,
 }
 
 impl Clone for GasPhase {
@@ -205,7 +219,7 @@ impl Clone for GasPhase {
             momentum_now: self.momentum_now,
             mass_now: self.mass_now,
             mass_rows: Vec::new(),
-            held_values: Vec::new(),
+            plane_sums: Vec::new(),
         }
     }
 }
@@ -258,7 +272,7 @@ impl GasPhase {
             momentum_now: None,
             mass_now: None,
             mass_rows: Vec::new(),
-            held_values: Vec::new(),
+            plane_sums: Vec::new(),
         })
     }
 
@@ -283,13 +297,14 @@ impl GasPhase {
         self.advance_spread(p, slots, dt, &mut Alone, None)
     }
 
-    /// [`GasPhase::advance`] spread over processes, each with the whole system `p`
-    /// (the same on all): where [`GasPhase::spread_planes`] allows, each deposits into,
-    /// advances and holds the gas forces of the particles in its own z-planes, swapping
-    /// halo planes between the passes, and the held accelerations are then shared, so
-    /// every process ends with all of them; the fields are then valid on its planes and
-    /// their halo only. Otherwise each takes the whole step and holds the gas forces of
-    /// the particles `held` (all when `None`). The same bits as one process either way.
+    /// [`GasPhase::advance`] spread over processes: where [`GasPhase::spread_planes`]
+    /// allows, each deposits into, advances and holds the gas forces of the particles in
+    /// its own z-planes (`p` must hold every particle there), swapping halo planes
+    /// between the passes; the fields are then valid on its planes and their halo only,
+    /// and the other particles of `p` keep their held accelerations (the caller takes
+    /// them from the processes whose planes hold them). Otherwise each takes the whole
+    /// step with the whole system `p` and holds the gas forces of the particles `held`
+    /// (all when `None`). The same bits as one process either way.
     pub fn advance_spread(
         &mut self,
         p: &mut Particles,
@@ -348,7 +363,17 @@ impl GasPhase {
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
         match planes {
-            Some(planes) => self.hold_over(p, &planes, spread, &own_packing),
+            Some(planes) => {
+                let own = &planes[spread.rank()];
+                let own = self.scratch.slots_in_cells(own.start * plane_cells..own.end * plane_cells);
+                coupling.hold_gas_forces_of(
+                    &self.flow.held_fields(&self.state),
+                    p,
+                    &self.scratch,
+                    &own_packing,
+                    Some(own),
+                );
+            }
             None => {
                 coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing, held)
             }
@@ -413,38 +438,37 @@ impl GasPhase {
         pairwise_sum(&self.mass_rows) * g.dx.powi(3) * self.spec.density
     }
 
-    /// The held gas forces of a spread step: each process those of the particles in its
-    /// own planes, then shared, so every process holds all of them.
-    fn hold_over(
-        &mut self,
-        p: &mut Particles,
-        planes: &[Range<usize>],
-        spread: &mut dyn Spread,
-        own_packing: &Packing,
-    ) {
-        let plane_cells = self.grid.nx * self.grid.ny;
-        // The particles of each process's planes, in cell order (the deposit's grouping:
-        // the held forces then read the fields in order): process r's are `parts[r]`.
-        let mut parts = Vec::with_capacity(planes.len());
-        let mut at = 0;
-        for own in planes {
-            let n = self.scratch.slots_in_cells(own.start * plane_cells..own.end * plane_cells).len();
-            parts.push(at..at + n);
-            at += n;
-        }
-        let order = self.scratch.slots_in_cells(0..self.grid.len());
-        let own = &order[parts[spread.rank()].clone()];
-        self.coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, own_packing, Some(own));
-        self.held_values.resize(3 * p.len(), 0.0);
-        for (i, &k) in order.iter().enumerate().take(parts[spread.rank()].end).skip(parts[spread.rank()].start) {
+    /// The momentum ledger's particle sums over `slots` of `p` (in id order). Each is
+    /// summed per z-plane of the grid in id order and the planes folded by the fixed tree,
+    /// so processes spreading the step ([`GasPhase::spread_planes`]) each sum the
+    /// particles of their own planes and share the planes' sums, to the same bits.
+    pub fn particle_sums(&mut self, p: &Particles, slots: &[u32], spread: &mut dyn Spread) -> ParticleSums {
+        let g = self.grid;
+        let planes = self.spread_planes(spread.size());
+        let own = planes.as_ref().map_or(0..g.nz, |p| p[spread.rank()].clone());
+        self.plane_sums.clear();
+        self.plane_sums.resize(PARTICLE_SUMS * g.nz, 0.0);
+        let mut columns = self.plane_sums.chunks_exact_mut(g.nz);
+        let mut columns: [&mut [f64]; PARTICLE_SUMS] = std::array::from_fn(|_| columns.next().expect("a column"));
+        for &k in slots {
             let k = k as usize;
-            self.held_values[3 * i..3 * i + 3].copy_from_slice(&[p.ax[k], p.ay[k], p.az[k]]);
+            let plane = g.plane_of(p.z[k]);
+            if !own.contains(&plane) {
+                continue;
+            }
+            let (m, [vx, vy, vz]) = (1.0 / p.inv_mass[k], [p.vx[k], p.vy[k], p.vz[k]]);
+            let [px, py, pz, magnitude, mass] = &mut columns;
+            px[plane] += m * vx;
+            py[plane] += m * vy;
+            pz[plane] += m * vz;
+            magnitude[plane] += (vx.abs() + vy.abs() + vz.abs()) * m;
+            mass[plane] += m;
         }
-        spread.share(&mut [&mut self.held_values], 3, &parts);
-        for (i, &k) in order.iter().enumerate() {
-            let k = k as usize;
-            [p.ax[k], p.ay[k], p.az[k]] = [0, 1, 2].map(|a| self.held_values[3 * i + a]);
+        if let Some(planes) = &planes {
+            spread.share(&mut columns, 1, planes);
         }
+        let [px, py, pz, magnitude, mass] = columns.map(|c| pairwise_sum(c));
+        ParticleSums { momentum: [px, py, pz], magnitude, mass }
     }
 
     /// Pressure-solve iterations of the last fluid step (both solves of the exact

@@ -434,29 +434,43 @@ impl Simulation {
         self.end_interval(self.scene.dt)?;
         let slots = self.slots_by_id().into_owned();
         let gas = self.gas.as_mut().expect("restored above");
-        plan.close_ledger(gas, &self.particles, &slots, self.bx.volume());
+        plan.close_ledger(gas, &self.particles, &slots, self.bx.volume(), &mut Alone);
         Ok(())
     }
 
-    /// A fluid step's gas advance on `whole` (the whole system, particles in id order),
-    /// as each rank of a distributed run does it alike: the plan of its sub-steps.
-    /// The gas advance is spread over the ranks by `spread`, and each holds the gas
-    /// forces of the particles `held` of `whole`.
+    /// A fluid step's gas advance on `whole` (the whole system; `slots` in id order),
+    /// as each rank of a distributed run whose gas step is not spread takes it: the plan
+    /// of its sub-steps. Each rank holds the gas forces of the particles `held` of `whole`.
     pub(crate) fn advance_gas_on(
         &mut self,
         whole: &mut Particles,
         slots: &[u32],
-        spread: &mut dyn Spread,
         held: &[u32],
     ) -> Result<FluidPlan, SimError> {
         let gas = self.gas.as_mut().expect("a scene with gas");
-        FluidPlan::advance(gas, &self.scene, whole, slots, spread, Some(held))
+        FluidPlan::advance(gas, &self.scene, whole, slots, &mut Alone, Some(held))
     }
 
     /// A fluid step's momentum ledger from `whole` after its sub-steps.
     pub(crate) fn close_ledger_on(&mut self, plan: &FluidPlan, whole: &Particles, slots: &[u32]) {
         let volume = self.bx.volume();
-        plan.close_ledger(self.gas.as_mut().expect("a scene with gas"), whole, slots, volume);
+        plan.close_ledger(self.gas.as_mut().expect("a scene with gas"), whole, slots, volume, &mut Alone);
+    }
+
+    /// A fluid step's gas advance spread over the ranks by `spread`, on this rank's
+    /// particles (`slots` in id order), which hold every particle of its planes: the
+    /// plan of its sub-steps. This rank holds the gas forces of the particles in its
+    /// planes ([`GasPhase::advance_spread`]).
+    pub(crate) fn advance_gas_spread(&mut self, slots: &[u32], spread: &mut dyn Spread) -> Result<FluidPlan, SimError> {
+        let gas = self.gas.as_mut().expect("a scene with gas");
+        FluidPlan::advance(gas, &self.scene, &mut self.particles, slots, spread, None)
+    }
+
+    /// A spread fluid step's momentum ledger after its sub-steps, as
+    /// [`Simulation::advance_gas_spread`].
+    pub(crate) fn close_ledger_spread(&mut self, plan: &FluidPlan, slots: &[u32], spread: &mut dyn Spread) {
+        let volume = self.bx.volume();
+        plan.close_ledger(self.gas.as_mut().expect("a scene with gas"), &self.particles, slots, volume, spread);
     }
 
     /// Forgets the last step's events (a rank of a distributed run, at a step's start).
@@ -827,7 +841,10 @@ impl FluidPlan {
         held: Option<&[u32]>,
     ) -> Result<Self, SimError> {
         let dt_fluid = gas.spec.dt;
-        let before = Self::total_momentum(gas, p, slots);
+        let sums = gas.particle_sums(p, slots, spread);
+        let q = gas.momentum();
+        let before =
+            ([0, 1, 2].map(|a| sums.momentum[a] + q[a]), sums.magnitude + q.iter().map(|v| v.abs()).sum::<f64>());
         gas.advance_spread(p, slots, dt_fluid, spread, held).map_err(SimError::Gas)?;
         let substeps = ((dt_fluid / scene.dt) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
         let gravity = scene.gravity.unwrap_or([0.0; 3]);
@@ -835,8 +852,7 @@ impl FluidPlan {
             dt_fluid,
             substeps,
             before,
-            // In id order, so the sum does not depend on storage order.
-            particle_mass: slots.iter().map(|&k| 1.0 / p.inv_mass[k as usize]).sum(),
+            particle_mass: sums.mass,
             gravity,
             weight: gas.weight(gravity),
             mean_gradient: gas.state.mean_gradient,
@@ -857,24 +873,10 @@ impl FluidPlan {
         }
     }
 
-    /// Gas + particle momentum and the sum of magnitudes of both (the round-off scale).
-    fn total_momentum(gas: &GasPhase, p: &Particles, slots: &[u32]) -> ([f64; 3], f64) {
-        let m = p.momentum_in_order(slots);
-        let q = gas.momentum();
-        let scale = slots
-            .iter()
-            .map(|&k| {
-                let k = k as usize;
-                (p.vx[k].abs() + p.vy[k].abs() + p.vz[k].abs()) / p.inv_mass[k]
-            })
-            .sum::<f64>()
-            + q.iter().map(|v| v.abs()).sum::<f64>();
-        ([m[0] + q[0], m[1] + q[1], m[2] + q[2]], scale)
-    }
-
-    /// The step's momentum ledger into `gas.ledger`, from `p` after the sub-steps.
-    fn close_ledger(&self, gas: &mut GasPhase, p: &Particles, slots: &[u32], box_volume: f64) {
-        let m = p.momentum_in_order(slots);
+    /// The step's momentum ledger into `gas.ledger`, from `p` after the sub-steps (its
+    /// `slots` in id order; with processes spreading the step, as [`FluidPlan::advance`]).
+    fn close_ledger(&self, gas: &mut GasPhase, p: &Particles, slots: &[u32], box_volume: f64, spread: &mut dyn Spread) {
+        let m = gas.particle_sums(p, slots, spread).momentum;
         let q = gas.momentum_kept();
         let after = [m[0] + q[0], m[1] + q[1], m[2] + q[2]];
         let (g, dt) = (self.mean_gradient, self.dt_fluid);

@@ -1,5 +1,6 @@
-//! One rank of a distributed run: domain decomposition of the periodic box into slabs
-//! along y (the tall axis of the paper's W x 4W x W box), bitwise equal to one process.
+//! One rank of a distributed run: domain decomposition of the periodic box into slabs,
+//! bitwise equal to one process ([`Slabs`]: along y, the tall axis of the paper's
+//! W x 4W x W box, or, when the ranks spread the gas step, along z at its planes).
 //!
 //! Each rank owns the particles whose centre lies in its slab and holds, as ghosts,
 //! every particle within the pair reach (cutoff + skin) of the slab. It steps the same
@@ -23,29 +24,30 @@
 //! During an interval the owners send the sub-stepped ghosts' states from the compact
 //! system, and free flight needs no message until the interval's end.
 //!
-//! The gas is cut differently, into slabs of z-planes (whole blocks of z-planes, sized
-//! so the ranks' slabs are as even as blocks allow: `Blocks::for_processes`): with
-//! `[gas]`, every rank holds the whole system's particles at each fluid step's start
-//! (all-gathered after the previous one), deposits those in its planes, takes its
-//! planes of every pass and of the pressure FFT (its z lines on a share
-//! of the y rows, with two transposes), swaps halo planes with its neighbours between
-//! the passes, and holds the gas forces of the particles in its planes; the held
-//! accelerations are then shared. Each rank's gas fields are valid on its planes and
-//! their halo; rank 0 gathers them for the outputs. Where the gas step cannot be spread
-//! (the exact projection, trilinear coupling, odd ny) every rank takes it whole.
+//! The gas step is spread over the ranks in slabs of z-planes (whole blocks of z-planes,
+//! sized so the ranks' slabs are as even as blocks allow: `Blocks::for_processes`), and
+//! then the particles' slabs are those planes: a rank's own particles and ghosts hold
+//! every particle of its planes (a particle leaves its slab by at most half the skin
+//! between rebuilds, and the ghosts reach a pair reach beyond it). Each rank deposits
+//! those, takes its planes of every pass and of the pressure FFT (its z lines on a
+//! share of the y rows, with two transposes), swaps halo planes with its neighbours
+//! between the passes, and holds the gas forces of the particles in its planes; those
+//! of another rank's particles go to their owner, which sends its ghosts' on. The
+//! momentum ledger sums the particles per plane. Each rank's gas fields are valid on its
+//! planes and their halo; rank 0 gathers them for the outputs. Where the gas step cannot
+//! be spread (the exact projection, trilinear coupling, odd ny) the slabs are along y,
+//! and every rank takes the gas step whole on the whole system, all-gathered after each
+//! fluid step.
 
 use super::comm::{text_words, words_text, Comm, Timed};
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
-use super::{Clock, SimError, Simulation};
+use super::{Clock, FluidPlan, SimError, Simulation};
 use riser_kernels::coupling::cell_of;
 use riser_kernels::gas::blocks::{Complex, Spread};
 use riser_kernels::gas::flow::GasState;
 use riser_kernels::gas::grid::PeriodicGrid;
 use riser_kernels::Particles;
 use std::ops::Range;
-
-/// The decomposed axis.
-pub const AXIS: usize = 1;
 
 /// Bits of the word the ranks OR together after every step.
 const REBUILD: u64 = 1;
@@ -63,11 +65,14 @@ pub struct Rank {
     sim: Simulation,
     /// Particles in the whole system (ids 0..count).
     count: usize,
-    box_length: f64,
+    slabs: Slabs,
     /// Ghosts are the particles within this distance of a slab [m].
     ghost_width: f64,
     /// By id: whether this rank owns the particle.
     owned: Vec<bool>,
+    /// This rank's particles' ids (owned and ghosts), rising, and their slots.
+    local_ids: Vec<u64>,
+    local_slots: Vec<u32>,
     /// Ids this rank sends to each rank after every step, and ids it receives.
     send_ids: Vec<Vec<u64>>,
     receive_ids: Vec<Vec<u64>>,
@@ -90,13 +95,18 @@ pub struct Rank {
     /// The optional columns every particle message carries (even from a rank that
     /// holds no particle).
     layout: Layout,
-    /// With gas, the whole system as every rank holds it for the gas step
+    /// With gas not spread, the whole system as every rank holds it for the gas step
     /// (all-gathered after each fluid step).
     whole: Option<WholeSystem>,
+    /// The spread gas step's message buffers ([`GasSpread`]).
+    gas_words: [Vec<u64>; 2],
     /// Whole-system rebuilds (each one a migration).
     pub rebuilds: u64,
     /// Words sent to other ranks by ghost updates and by migrations, since the start.
     pub words_sent: [u64; 2],
+    /// Held gas accelerations this rank's particles took from the rank of the planes
+    /// they had drifted into (a spread gas step), since the start.
+    pub held_forwarded: u64,
 }
 
 impl Rank {
@@ -108,12 +118,24 @@ impl Rank {
         let collisions = if comm.rank() == 0 { history.collisions } else { 0 };
         let count = full.particles().len();
         let size = comm.size();
+        let planes = full.gas().and_then(|gas| gas.spread_planes(size).map(|planes| (gas.grid, planes)));
+        let length = |axis: usize| full.periodic_box().length[axis];
+        let slabs = match planes {
+            Some((grid, planes)) => Slabs::planes(grid, &planes, length(2)),
+            None => Slabs::Even { length: length(1), size },
+        };
+        let whole = match (&slabs, full.gas()) {
+            (Slabs::Even { .. }, Some(gas)) => Some(WholeSystem::new(full.particles(), &gas.grid)),
+            _ => None,
+        };
         let mut rank = Self {
             sim: full.clone(),
             count,
-            box_length: full.periodic_box().length[AXIS],
+            slabs,
             ghost_width: full.pair_reach() * (1.0 + 1e-9),
             owned: vec![false; count],
+            local_ids: Vec::new(),
+            local_slots: Vec::new(),
             send_ids: vec![Vec::new(); size],
             receive_ids: vec![Vec::new(); size],
             send_slots: vec![Vec::new(); size],
@@ -130,13 +152,15 @@ impl Rank {
                 held: full.gas().is_some(),
                 multirate: full.scene().multirate,
             },
-            whole: full.gas().map(|gas| WholeSystem::new(full.particles(), &gas.grid)),
+            whole,
+            gas_words: [Vec::new(), Vec::new()],
             rebuilds: 0,
             words_sent: [0; 2],
+            held_forwarded: 0,
             comm: Timed::new(comm),
         };
         let p = full.particles();
-        let mine: Vec<u32> = (0..count as u32).filter(|&k| rank.slab_of(p.y[k as usize]) == rank.comm.rank()).collect();
+        let mine: Vec<u32> = (0..count as u32).filter(|&k| rank.slab_of(p, k as usize) == rank.comm.rank()).collect();
         let mut owned = Particles::with_capacity(mine.len());
         p.gather_into(&mine, &mut owned);
         rank.sim.defer_wake();
@@ -190,20 +214,9 @@ impl Rank {
         self.owned_slots().len()
     }
 
-    /// The slab holding coordinate `y`.
-    fn slab_of(&self, y: f64) -> usize {
-        let size = self.comm.size();
-        ((y / self.box_length * size as f64).floor().max(0.0) as usize).min(size - 1)
-    }
-
-    /// Distance from `y` to slab `r` across the periodic axis [m].
-    fn distance_to_slab(&self, y: f64, r: usize) -> f64 {
-        if self.slab_of(y) == r {
-            return 0.0;
-        }
-        let (l, size) = (self.box_length, self.comm.size() as f64);
-        let (low, high) = (r as f64 * l / size, (r + 1) as f64 * l / size);
-        (low - y).rem_euclid(l).min((y - high).rem_euclid(l))
+    /// The slab holding particle `k` of `p`.
+    fn slab_of(&self, p: &Particles, k: usize) -> usize {
+        self.slabs.of(self.slabs.coordinate(p, k))
     }
 
     fn owned_slots(&self) -> Vec<u32> {
@@ -219,7 +232,7 @@ impl Rank {
         self.events.clear();
         self.interrupted = false;
         let dt = self.sim.scene().dt;
-        if self.whole.is_some() {
+        if self.layout.held {
             return self.fluid_step(interrupt);
         }
         if !self.layout.multirate {
@@ -314,61 +327,111 @@ impl Rank {
         (self.send_stepped, self.receive_stepped) = (send, receive);
     }
 
-    /// A fluid step: every rank holds the whole system, and the ranks share the gas step
-    /// out by z-planes ([`GasPhase::advance_spread`] over [`GasSpread`]: the halo planes
-    /// and the pressure solve's transposes between them), or where it cannot be spread
-    /// each takes it whole and holds the gas forces of its own particles and ghosts. Each
-    /// then steps the DEM sub-steps over its slab and shares its particles again for the
-    /// ledger and the next deposit.
+    /// A fluid step: the gas step (spread over the ranks' planes, or taken whole by
+    /// every rank), the DEM sub-steps over each rank's slab, and the step's momentum
+    /// ledger (with the whole system, after sharing its particles again for the ledger and
+    /// the next gas step).
     fn fluid_step(&mut self, interrupt: bool) -> Result<(), SimError> {
-        let mut system = self.whole.take().expect("a scene with gas");
-        let WholeSystem { particles: whole, slots, messages, .. } = &mut system;
-        // Where the gas step is not spread, this rank holds the gas forces of its own
-        // particles and ghosts, in storage order so they stream the whole system's columns.
-        let spread_out = self.sim.gas().is_some_and(|g| g.spread_planes(self.comm.size()).is_some());
-        let mut held: Vec<u32> = if spread_out {
-            Vec::new()
-        } else {
-            self.sim.particles().id.iter().map(|&id| slots[id as usize]).collect()
-        };
-        held.sort_unstable();
-        let mut spread = GasSpread { comm: &self.comm, words: messages };
-        let plan = self.sim.advance_gas_on(whole, slots, &mut spread, &held);
-        let plan = match plan {
-            Ok(plan) => plan,
-            Err(e) => {
-                // Every rank computed the same gas step, so every rank stops here.
-                self.whole = Some(system);
-                return Err(e);
-            }
-        };
-        let local = self.sim.particles_mut();
-        for k in 0..local.len() {
-            let slot = slots[local.id[k] as usize] as usize;
-            (local.ax[k], local.ay[k], local.az[k]) = (whole.ax[slot], whole.ay[slot], whole.az[slot]);
-        }
+        let plan = if self.whole.is_some() { self.gas_step_whole() } else { self.gas_step_spread() }?;
         let dt = self.sim.scene().dt;
         if self.layout.multirate {
             self.begin_interval(plan.dt_fluid(), dt);
         }
-        let mut stepped = Ok(());
         for k in 0..plan.substeps {
-            stepped = self.dem_step(plan.substep(k, dt), interrupt);
-            if stepped.is_err() {
-                break;
+            self.dem_step(plan.substep(k, dt), interrupt)?;
+        }
+        if self.layout.multirate {
+            self.end_interval(dt, interrupt)?;
+        }
+        match self.whole.as_mut() {
+            Some(system) => {
+                system.pack_records(self.sim.particles(), &self.owned);
+                self.comm.all_gather_into(&system.sent, &mut system.gathered);
+                system.refresh(&self.sim.gas().expect("a scene with gas").grid);
+                self.sim.close_ledger_on(&plan, &system.particles, &system.slots);
+            }
+            None => {
+                self.find_local_slots();
+                let mut spread = GasSpread { comm: &self.comm, words: &mut self.gas_words };
+                self.sim.close_ledger_spread(&plan, &self.local_slots, &mut spread);
             }
         }
-        if stepped.is_ok() && self.layout.multirate {
-            stepped = self.end_interval(dt, interrupt);
+        Ok(())
+    }
+
+    /// The gas step taken whole by every rank on the whole system: each holds the gas
+    /// forces of its own particles and ghosts. (Every rank computes the same step, so
+    /// every rank stops at the same one.)
+    fn gas_step_whole(&mut self) -> Result<FluidPlan, SimError> {
+        let system = self.whole.as_mut().expect("a whole system");
+        // In storage order, so they stream the whole system's columns.
+        let mut held: Vec<u32> = self.sim.particles().id.iter().map(|&id| system.slots[id as usize]).collect();
+        held.sort_unstable();
+        let plan = self.sim.advance_gas_on(&mut system.particles, &system.slots, &held)?;
+        let (whole, local) = (&system.particles, self.sim.particles_mut());
+        for k in 0..local.len() {
+            let slot = system.slots[local.id[k] as usize] as usize;
+            (local.ax[k], local.ay[k], local.az[k]) = (whole.ax[slot], whole.ay[slot], whole.az[slot]);
         }
-        if stepped.is_ok() {
-            system.pack_records(self.sim.particles(), &self.owned);
-            self.comm.all_gather_into(&system.sent, &mut system.gathered);
-            system.refresh(&self.sim.gas().expect("a scene with gas").grid);
-            self.sim.close_ledger_on(&plan, &system.particles, &system.slots);
+        Ok(plan)
+    }
+
+    /// The gas step spread over the ranks' planes ([`GasSpread`]), on each rank's own
+    /// particles and ghosts, then the held gas forces forwarded ([`Rank::forward_held`]).
+    fn gas_step_spread(&mut self) -> Result<FluidPlan, SimError> {
+        self.find_local_slots();
+        let mut spread = GasSpread { comm: &self.comm, words: &mut self.gas_words };
+        let plan = self.sim.advance_gas_spread(&self.local_slots, &mut spread)?;
+        self.forward_held();
+        Ok(plan)
+    }
+
+    /// This rank's particles' slots, in id order, into `local_slots`.
+    fn find_local_slots(&mut self) {
+        let slot_of = self.sim.slots_by_id();
+        self.local_slots.clear();
+        self.local_slots.extend(self.local_ids.iter().map(|&id| slot_of[id as usize]));
+    }
+
+    /// After a spread gas step each rank holds the gas forces of the particles in its
+    /// planes. Those of ghosts go to their owners, which then send every ghost's to the
+    /// ranks holding it: each particle's held acceleration is, wherever it is held, the
+    /// one the rank of its plane computed.
+    fn forward_held(&mut self) {
+        let (me, slabs) = (self.comm.rank(), &self.slabs);
+        let held = |p: &Particles, k: u32| [p.ax[k as usize], p.ay[k as usize], p.az[k as usize]].map(f64::to_bits);
+        let p = self.sim.particles();
+        // Each ghost of this rank's planes, by its index in the list its owner sends.
+        let to_owners: Vec<Vec<u64>> = self
+            .receive_slots
+            .iter()
+            .map(|slots| {
+                let here = slots.iter().enumerate().filter(|&(_, &k)| slabs.of(slabs.coordinate(p, k as usize)) == me);
+                here.flat_map(|(index, &k)| std::iter::once(index as u64).chain(held(p, k))).collect()
+            })
+            .collect();
+        let to_owners_sent = self.sent_elsewhere(&to_owners);
+        let from_ghosts = self.comm.exchange(to_owners);
+        let p = self.sim.particles_mut();
+        for (slots, words) in self.send_slots.iter().zip(&from_ghosts) {
+            for w in words.chunks_exact(4) {
+                self.held_forwarded += 1;
+                let k = slots[w[0] as usize] as usize;
+                [p.ax[k], p.ay[k], p.az[k]] = [1, 2, 3].map(|i| f64::from_bits(w[i]));
+            }
         }
-        self.whole = Some(system);
-        stepped
+        let p = self.sim.particles();
+        let to_holders: Vec<Vec<u64>> =
+            self.send_slots.iter().map(|slots| slots.iter().flat_map(|&k| held(p, k)).collect()).collect();
+        self.words_sent[0] += to_owners_sent + self.sent_elsewhere(&to_holders);
+        let from_owners = self.comm.exchange(to_holders);
+        let p = self.sim.particles_mut();
+        for (slots, words) in self.receive_slots.iter().zip(&from_owners) {
+            for (&k, w) in slots.iter().zip(words.chunks_exact(3)) {
+                let k = k as usize;
+                [p.ax[k], p.ay[k], p.az[k]] = [0, 1, 2].map(|i| f64::from_bits(w[i]));
+            }
+        }
     }
 
     /// One DEM step of `dt` on every rank: the step, then the word every rank ORs
@@ -536,7 +599,7 @@ impl Rank {
         let p = self.sim.particles();
         let mut outgoing = vec![Vec::new(); self.comm.size()];
         for k in self.owned_slots() {
-            self.pack(&mut outgoing[self.slab_of(p.y[k as usize])], p, k as usize);
+            self.pack(&mut outgoing[self.slab_of(p, k as usize)], p, k as usize);
         }
         self.words_sent[1] += self.sent_elsewhere(&outgoing) + shared.iter().map(|w| w.len() as u64).sum::<u64>();
         let received = self.comm.exchange(outgoing);
@@ -559,7 +622,7 @@ impl Rank {
         self.send_ids.iter_mut().for_each(Vec::clear);
         for k in 0..owned.len() {
             for r in (0..size).filter(|&r| r != me) {
-                if self.distance_to_slab(owned.y[k], r) < self.ghost_width {
+                if self.slabs.distance(self.slabs.coordinate(&owned, k), r) < self.ghost_width {
                     self.pack(&mut outgoing[r], &owned, k);
                     self.send_ids[r].push(owned.id[k]);
                 }
@@ -579,6 +642,8 @@ impl Rank {
         }
         let mut present = vec![false; self.count];
         local.id.iter().for_each(|&id| present[id as usize] = true);
+        self.local_ids.clear();
+        self.local_ids.extend((0..self.count as u64).filter(|&id| present[id as usize]));
         let both = |a: u64, b: u64| present[a as usize] && present[b as usize];
         let mut history = ContactHistory::restored(
             shared.iter().filter(|(key, _)| both(key.0, key.1)).map(|(&key, &record)| (key, record)),
@@ -719,6 +784,61 @@ fn push_record(words: &mut Vec<u64>, record: &ContactRecord) {
 
 fn push_strain(words: &mut Vec<u64>, strain: &Strain) {
     words.extend(strain.shear.iter().chain(&strain.roll).map(|c| c.to_bits()));
+}
+
+/// How the periodic box is cut into the ranks' slabs.
+enum Slabs {
+    /// Slabs of equal width along y, the tall axis: scenes without gas, and those whose
+    /// gas step every rank takes whole.
+    Even { length: f64, size: usize },
+    /// Slabs along z at the spread gas step's planes, so that a rank's particles are
+    /// those its planes deposit: each plane's rank, and each rank's [low, high) heights.
+    Planes { grid: PeriodicGrid, owner: Vec<usize>, bounds: Vec<(f64, f64)>, length: f64 },
+}
+
+impl Slabs {
+    /// The slabs of the spread gas step's `planes` (each rank's) in a box `length` tall.
+    fn planes(grid: PeriodicGrid, planes: &[Range<usize>], length: f64) -> Self {
+        let mut owner = vec![0; grid.nz];
+        for (r, own) in planes.iter().enumerate() {
+            owner[own.clone()].fill(r);
+        }
+        // The last plane's slab reaches the box's top, whatever nz·dx rounds to.
+        let height = |k: usize| if k == grid.nz { length } else { k as f64 * grid.dx };
+        let bounds = planes.iter().map(|own| (height(own.start), height(own.end))).collect();
+        Self::Planes { grid, owner, bounds, length }
+    }
+
+    /// Particle `k`'s coordinate along the cut axis.
+    fn coordinate(&self, p: &Particles, k: usize) -> f64 {
+        match self {
+            Self::Even { .. } => p.y[k],
+            Self::Planes { .. } => p.z[k],
+        }
+    }
+
+    /// The slab holding `at` (a coordinate along the cut axis).
+    fn of(&self, at: f64) -> usize {
+        match self {
+            Self::Even { length, size } => ((at / length * *size as f64).floor().max(0.0) as usize).min(size - 1),
+            Self::Planes { grid, owner, .. } => owner[grid.plane_of(at)],
+        }
+    }
+
+    /// Distance from `at` to slab `r` across the periodic axis [m].
+    fn distance(&self, at: f64, r: usize) -> f64 {
+        if self.of(at) == r {
+            return 0.0;
+        }
+        let (low, high, l) = match self {
+            Self::Even { length, size } => {
+                let (l, n) = (*length, *size as f64);
+                (r as f64 * l / n, (r + 1) as f64 * l / n, l)
+            }
+            Self::Planes { bounds, length, .. } => (bounds[r].0, bounds[r].1, *length),
+        };
+        (low - at).rem_euclid(l).min((at - high).rem_euclid(l))
+    }
 }
 
 /// The optional columns of a particle message: spin (friction), the held gas
@@ -971,8 +1091,6 @@ struct WholeSystem {
     gathered: Vec<u64>,
     /// The local slot of each of this system's slots' particles, when owned here.
     by_slot: Vec<u32>,
-    /// The gas step's message buffers ([`GasSpread`]).
-    messages: [Vec<u64>; 2],
     /// The re-sort's scratch: each slot's cell, the cell starts, the old slot of each
     /// new one, and a column.
     cell: Vec<u32>,
@@ -999,7 +1117,6 @@ impl WholeSystem {
             sent: Vec::new(),
             gathered: Vec::new(),
             by_slot: Vec::new(),
-            messages: [Vec::new(), Vec::new()],
             cell: Vec::new(),
             cell_start: Vec::new(),
             order: Vec::new(),

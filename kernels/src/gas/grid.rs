@@ -64,6 +64,14 @@ impl PeriodicGrid {
         [index % self.nx, (index / self.nx) % self.ny, index / (self.nx * self.ny)]
     }
 
+    /// The z-plane holding height `z` in the periodic box: the k of
+    /// [`crate::coupling::cell_of`] (beyond the last plane, the last; below 0, the first).
+    #[inline(always)]
+    #[must_use]
+    pub fn plane_of(&self, z: f64) -> usize {
+        ((z / self.dx) as usize).min(self.nz - 1)
+    }
+
     /// Which axes have more than one cell (the others carry no coupling).
     #[must_use]
     pub fn active_axes(&self) -> [bool; 3] {
