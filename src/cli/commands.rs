@@ -182,7 +182,7 @@ pub fn run(
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
     let ranks = riser::sim::comm::world();
     if let Some(comm) = ranks.as_ref().filter(|c| c.rank() == 0) {
-        eprintln!("riser run: {} ranks, slabs along y", comm.size());
+        eprintln!("riser run: {} ranks", comm.size());
     }
     if speaks() {
         eprintln!(

@@ -260,8 +260,10 @@ mod over_mpi {
             let mut counts = vec![0 as Count; self.size()];
             self.world.all_gather_into(&count, &mut counts[..]);
             let at = offsets(&counts);
-            into.clear();
-            into.resize(counts.iter().map(|&c| c as usize).sum(), 0);
+            // Truncated or grown, not cleared: what MPI overwrites need not be zeroed first.
+            let total = counts.iter().map(|&c| c as usize).sum();
+            into.truncate(total);
+            into.resize(total, 0);
             let mut receive = PartitionMut::new(&mut into[..], &counts[..], &at[..]);
             self.world.all_gather_varcount_into(words, &mut receive);
             counts

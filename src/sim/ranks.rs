@@ -99,7 +99,7 @@ pub struct Rank {
     /// (all-gathered after each fluid step).
     whole: Option<WholeSystem>,
     /// The spread gas step's message buffers ([`GasSpread`]).
-    gas_words: [Vec<u64>; 2],
+    gas_words: [Vec<u64>; 3],
     /// Whole-system rebuilds (each one a migration).
     pub rebuilds: u64,
     /// Words sent to other ranks by ghost updates and by migrations, since the start.
@@ -153,7 +153,7 @@ impl Rank {
                 multirate: full.scene().multirate,
             },
             whole,
-            gas_words: [Vec::new(), Vec::new()],
+            gas_words: [Vec::new(), Vec::new(), Vec::new()],
             rebuilds: 0,
             words_sent: [0; 2],
             held_forwarded: 0,
@@ -200,6 +200,15 @@ impl Rank {
     #[must_use]
     pub fn interrupted(&self) -> bool {
         self.interrupted
+    }
+
+    /// How the box is cut, in words: "along y", or "of the gas's z-planes".
+    #[must_use]
+    pub fn slabs(&self) -> &'static str {
+        match self.slabs {
+            Slabs::Even { .. } => "along y",
+            Slabs::Planes { .. } => "of the gas's z-planes",
+        }
     }
 
     /// Particles in the whole system.
@@ -961,46 +970,51 @@ impl Reader<'_> {
 /// The gas step's exchanges between the ranks ([`Spread`]), as words.
 struct GasSpread<'a> {
     comm: &'a dyn Comm,
-    /// The outgoing and incoming words, kept between calls and fluid steps: a fresh
-    /// buffer of a few hundred kB is mapped anew and faulted in at every message (at
-    /// 0.5 MB, ten times the transfer itself here).
-    words: &'a mut [Vec<u64>; 2],
+    /// The outgoing words, those a swap receives and those a share gathers, kept between
+    /// calls and fluid steps: a fresh buffer of a few hundred kB is mapped anew and
+    /// faulted in at every message (at 0.5 MB, ten times the transfer itself here).
+    words: &'a mut [Vec<u64>; 3],
 }
 
 impl GasSpread<'_> {
-    /// [`Spread::swap`] of items of `width` words, written by `put` and read by `take`:
-    /// one flat message each way, packed from and unpacked into the runs directly.
+    /// [`Spread::swap`] of items of `width` words, each run written by `put` and read
+    /// by `take`: one flat message each way, packed from and unpacked into the runs
+    /// directly. The incoming buffer only grows (MPI overwrites what it receives):
+    /// shrinking and growing it again re-zeroed up to half a megabyte at every swap.
     fn swap_items<T>(
         &mut self,
         fields: &mut [&mut [T]],
         send: &[Vec<Range<usize>>],
         receive: &[Vec<Range<usize>>],
         width: usize,
-        put: impl Fn(&T, &mut Vec<u64>),
-        take: impl Fn(&[u64]) -> T,
+        put: impl Fn(&[T], &mut Vec<u64>),
+        take: impl Fn(&[u64], &mut [T]),
     ) {
         let count =
             |runs: &Vec<Range<usize>>| fields.len() * width * runs.iter().map(ExactSizeIterator::len).sum::<usize>();
         let send_counts: Vec<usize> = send.iter().map(count).collect();
         let receive_counts: Vec<usize> = receive.iter().map(count).collect();
-        let [outgoing, incoming] = &mut *self.words;
+        let [outgoing, incoming, _] = &mut *self.words;
         outgoing.clear();
         for runs in send {
             for field in fields.iter() {
                 for run in runs {
-                    field[run.clone()].iter().for_each(|x| put(x, outgoing));
+                    put(&field[run.clone()], outgoing);
                 }
             }
         }
-        incoming.resize(receive_counts.iter().sum(), 0);
-        self.comm.exchange_known(outgoing, &send_counts, incoming, &receive_counts);
-        let mut words = incoming.chunks_exact(width);
+        let received = receive_counts.iter().sum();
+        if incoming.len() < received {
+            incoming.resize(received, 0);
+        }
+        self.comm.exchange_known(outgoing, &send_counts, &mut incoming[..received], &receive_counts);
+        let mut at = 0;
         for runs in receive {
             for field in fields.iter_mut() {
                 for run in runs {
-                    for (x, w) in field[run.clone()].iter_mut().zip(&mut words) {
-                        *x = take(w);
-                    }
+                    let words = run.len() * width;
+                    take(&incoming[at..at + words], &mut field[run.clone()]);
+                    at += words;
                 }
             }
         }
@@ -1019,7 +1033,7 @@ impl Spread for GasSpread<'_> {
     fn share(&mut self, fields: &mut [&mut [f64]], unit: usize, parts: &[Range<usize>]) {
         let rank = self.comm.rank();
         let cut = |r: usize, len: usize| (parts[r].start * unit).min(len)..(parts[r].end * unit).min(len);
-        let [mine, all] = &mut *self.words;
+        let [mine, _, all] = &mut *self.words;
         mine.clear();
         for field in fields.iter() {
             mine.extend(field[cut(rank, field.len())].iter().map(|x| x.to_bits()));
@@ -1043,12 +1057,23 @@ impl Spread for GasSpread<'_> {
     }
 
     fn swap(&mut self, fields: &mut [&mut [f64]], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
-        self.swap_items(fields, send, receive, 1, |x, w| w.push(x.to_bits()), |w| f64::from_bits(w[0]));
+        let put = |run: &[f64], words: &mut Vec<u64>| words.extend(run.iter().map(|x| x.to_bits()));
+        let take = |words: &[u64], run: &mut [f64]| {
+            run.iter_mut().zip(words).for_each(|(x, &w)| *x = f64::from_bits(w));
+        };
+        self.swap_items(fields, send, receive, 1, put, take);
     }
 
     fn swap_complex(&mut self, field: &mut [Complex<f64>], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
-        let put = |x: &Complex<f64>, w: &mut Vec<u64>| w.extend([x.re.to_bits(), x.im.to_bits()]);
-        let take = |w: &[u64]| Complex::new(f64::from_bits(w[0]), f64::from_bits(w[1]));
+        let put = |run: &[Complex<f64>], words: &mut Vec<u64>| {
+            words.reserve(2 * run.len());
+            run.iter().for_each(|x| words.extend([x.re.to_bits(), x.im.to_bits()]));
+        };
+        let take = |words: &[u64], run: &mut [Complex<f64>]| {
+            for (x, w) in run.iter_mut().zip(words.chunks_exact(2)) {
+                *x = Complex::new(f64::from_bits(w[0]), f64::from_bits(w[1]));
+            }
+        };
         self.swap_items(&mut [field], send, receive, 2, put, take);
     }
 

@@ -29,6 +29,8 @@ pub struct BenchReport {
 #[derive(Clone, Copy, Debug)]
 pub struct RanksReport {
     pub ranks: usize,
+    /// How the box is cut ([`Rank::slabs`]).
+    pub slabs: &'static str,
     /// Particles rank 0 owns, and holds with its ghosts.
     pub owned: usize,
     pub local: usize,
@@ -51,6 +53,7 @@ pub fn bench_ranks(rank: &mut Rank, warmup: u64, steps: u64) -> Result<BenchRepo
     Ok(BenchReport {
         ranks: Some(RanksReport {
             ranks: rank.comm().size(),
+            slabs: rank.slabs(),
             owned: rank.owned_count(),
             local: sim.particles().len(),
             communication,
@@ -123,9 +126,9 @@ impl std::fmt::Display for BenchReport {
             let per_step = |w: u64| 8.0 * w as f64 / self.steps.max(1) as f64;
             writeln!(
                 f,
-                "ranks                {} (slabs along y; rank 0 owns {} and holds {} with its ghosts; its stage \
+                "ranks                {} (slabs {}; rank 0 owns {} and holds {} with its ghosts; its stage \
                  timers below)",
-                r.ranks, r.owned, r.local
+                r.ranks, r.slabs, r.owned, r.local
             )?;
             writeln!(
                 f,
