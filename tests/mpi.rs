@@ -105,9 +105,10 @@ fn checkpoints_resume_across_rank_counts() {
 }
 
 /// The built-in CFD-DEM scene as it is (multi-rate stepping on) and with multi-rate
-/// off: the gas step and its ledger, and so every product, are the single process's.
+/// off, on 2 and 3 ranks (the particles' slabs at the gas planes): the gas step and its
+/// ledger, and so every product, are the single process's.
 #[test]
-fn coupled_runs_are_the_single_process_bytes_on_two_ranks() {
+fn coupled_runs_are_the_single_process_bytes_on_two_and_three_ranks() {
     let dir = common::scratch_dir("mpi-coupled");
     let off = riser::DEFAULT_SCENE.replace("[time]", "[time]\nmultirate = false");
     assert_ne!(off, riser::DEFAULT_SCENE);
@@ -117,8 +118,10 @@ fn coupled_runs_are_the_single_process_bytes_on_two_ranks() {
         let scene = scene.display().to_string();
         let out = |n: usize| dir.join(format!("{name}{n}")).display().to_string();
         riser_on(0, &["run", &scene, "--out", &out(0), "--until", "0.001"]);
-        riser_on(2, &["run", &scene, "--out", &out(2), "--until", "0.001"]);
-        assert!(products(Path::new(&out(2))) == products(Path::new(&out(0))), "{name}: 2 ranks differ");
+        for ranks in [2, 3] {
+            riser_on(ranks, &["run", &scene, "--out", &out(ranks), "--until", "0.001"]);
+            assert!(products(Path::new(&out(ranks))) == products(Path::new(&out(0))), "{name}: {ranks} ranks differ");
+        }
     }
 }
 
