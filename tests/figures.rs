@@ -460,7 +460,9 @@ fn riser_snapshot_draws_a_run_directory() {
     assert!(ok, "riser snapshot of two runs failed: {stderr}");
     assert_eq!(stdout.matches("checkpoint ").count(), 2, "{stdout}");
     let svg = String::from_utf8(read(&row)).unwrap();
-    assert_eq!(svg.matches("W = 30 d, t = 0.002 s").count(), 2, "each panel is captioned");
+    for line in ["W = 30 d", "t = 0.002 s"] {
+        assert_eq!(svg.matches(line).count(), 2, "each panel is captioned: {line}");
+    }
     let (ok, _, stderr) = common::riser(&["snapshot", run_arg, run_arg]);
     assert!(!ok && stderr.contains("give it with --out"), "{stderr}");
     let (ok, _, stderr) =

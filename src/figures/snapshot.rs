@@ -257,10 +257,12 @@ fn mask_outside<DB: DrawingBackend, CT: CoordTranslate>(
 }
 
 macro_rules! frame_mesh {
-    ($chart:expr, $x:expr, $y:expr) => {
+    ($chart:expr, $x:expr, $y:expr, $width:expr) => {
         $chart
             .configure_mesh()
             .disable_mesh()
+            // About a tick per 60 px, so a narrow box of a row keeps its labels apart.
+            .x_labels(($width as usize / 60).clamp(3, 10))
             .x_desc($x)
             .y_desc($y)
             .axis_desc_style(font(19.0))
@@ -300,7 +302,7 @@ impl Picture {
             }
         }
         mask_outside(panel, chart.plotting_area())?;
-        frame_mesh!(chart, "x/d [-]", "y/d [-] (up)");
+        frame_mesh!(chart, "x/d [-]", "y/d [-] (up)", pw);
         let frame = BLACK.stroke_width(1);
         chart.draw_series(std::iter::once(Rectangle::new([(0.0, 0.0), (lx, ly)], frame)))?;
         if !self.marks_inset {
@@ -346,7 +348,8 @@ impl Picture {
             chart.draw_series(std::iter::once(Circle::new(p, r, BLACK.mix(0.7).stroke_width(1))))?;
         }
         mask_outside(&body, chart.plotting_area())?;
-        frame_mesh!(chart, "x/d [-]", "y/d [-]");
+        let width = chart.plotting_area().dim_in_pixel().0;
+        frame_mesh!(chart, "x/d [-]", "y/d [-]", width);
         let frame = BLACK.stroke_width(2);
         chart.draw_series(std::iter::once(Rectangle::new([(cx - half, cy - half), (cx + half, cy + half)], frame)))?;
         Ok(())
@@ -630,15 +633,15 @@ pub struct RowPanel<'a> {
 /// under one colour key, so the box widths compare as in the paper's Fig. 3d.
 struct Row {
     pictures: Vec<Picture>,
-    /// One caption of three short lines per picture.
-    captions: Vec<[String; 3]>,
+    /// One caption of short lines per picture (a narrow box's panel is narrow).
+    captions: Vec<[String; 5]>,
     colour: SnapshotColour,
     limit: f64,
     thickness_d: f64,
 }
 
 /// The captions above each slab of a row [px].
-const ROW_CAPTION: u32 = 78;
+const ROW_CAPTION: u32 = 126;
 /// The key under a row [px].
 const ROW_KEY: u32 = KEY_HEIGHT + 40;
 /// The key's width [px], as the single picture's legend.
@@ -720,19 +723,15 @@ fn row(panels: &[RowPanel<'_>], colour: SnapshotColour, thickness_d: f64) -> Res
         let picture = picture(panel.particles, panel.labels, panel.scene, &options)?;
         let sig = |v: f64| significant(v, 3);
         let name = if panel.scene.name.is_empty() { "riser".to_string() } else { panel.scene.name.clone() };
-        let mut size = format!("W = {} d", sig(picture.box_xy[0]));
-        if let Some(t) = panel.time {
-            size.push_str(&format!(", t = {} s", sig(t)));
-        }
+        let size = format!("W = {} d", sig(picture.box_xy[0]));
+        let time = panel.time.map_or(String::new(), |t| format!("t = {} s", sig(t)));
         let n = picture.discs.len();
-        let counts = match colour {
-            SnapshotColour::Agglomerate => {
-                format!("A = {:.3} ({n} in slab)", picture.slab_fraction())
-            }
-            SnapshotColour::Velocity => format!("{n} in slab"),
+        let fraction = match colour {
+            SnapshotColour::Agglomerate => format!("A = {:.3}", picture.slab_fraction()),
+            SnapshotColour::Velocity => String::new(),
         };
         pictures.push(picture);
-        captions.push([name, size, counts]);
+        captions.push([name, size, time, fraction, format!("{n} in slab")]);
     }
     // One scale for all: the largest box edge of the row gets the single picture's size.
     let largest = pictures.iter().map(|p| p.box_xy[0].max(p.box_xy[1])).fold(0.0, f64::max);
@@ -989,7 +988,7 @@ mod tests {
         let fastest_slow = row.pictures[0].discs.iter().max_by(|a, b| a.vy.total_cmp(&b.vy)).unwrap();
         assert_eq!(fastest_slow.colour, cool_warm(fastest_slow.vy / row.limit));
         assert_ne!(fastest_slow.colour, cool_warm(1.0), "0.1 m/s does not saturate a 0.5 m/s range");
-        assert_eq!(row.captions[1][1], "W = 90 d, t = 3 s");
+        assert_eq!([&row.captions[1][1], &row.captions[1][2]], ["W = 90 d", "t = 3 s"]);
         let (width, _) = row.size();
         assert_eq!(width, row.pictures[0].left_width() + row.pictures[1].left_width());
         assert!(matches!(super::row(&[], SnapshotColour::Velocity, 20.0), Err(FigureError::Invalid(_))));
