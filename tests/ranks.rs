@@ -1,6 +1,7 @@
-//! Domain decomposition (`riser::sim::ranks`): slabs along y with ghosts and migration
-//! give the single process's bits for any rank count, here with ranks as threads of one
-//! process (the MPI build's tests, `tests/mpi.rs`, run the same engine under mpirun).
+//! Domain decomposition (`riser::sim::ranks`): slabs (along y, or along z at a spread gas
+//! step's planes) with ghosts and migration give the single process's bits for any rank
+//! count, here with ranks as threads of one process (the MPI build's tests, `tests/mpi.rs`,
+//! run the same engine under mpirun).
 
 mod common;
 
