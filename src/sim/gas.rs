@@ -326,8 +326,15 @@ impl GasPhase {
         // This process's cells' packing: its held forces take the floored path where its
         // own cells are floored (with the pressure shares it computed); the other path
         // gives the same bits where no cell is (a share of exactly 1).
-        let own_packing =
-            coupling.deposit_cells(&self.state.vel, p, slots, dt, &mut self.exchange, &mut self.scratch, own_cells);
+        let own_packing = coupling.deposit_cells(
+            &self.state.vel,
+            p,
+            slots,
+            dt,
+            &mut self.exchange,
+            &mut self.scratch,
+            own_cells.clone(),
+        );
         self.packing = own_packing;
         if planes.is_some() {
             self.packing = self.packing_over(spread);
@@ -362,22 +369,10 @@ impl GasPhase {
         }
         // The fields the gas's drag and pressure forces acted with (for the split
         // projection u* and p'^n, G^n; see riser_kernels::gas::flow), so the ledger closes.
-        match planes {
-            Some(planes) => {
-                let own = &planes[spread.rank()];
-                let own = self.scratch.slots_in_cells(own.start * plane_cells..own.end * plane_cells);
-                coupling.hold_gas_forces_of(
-                    &self.flow.held_fields(&self.state),
-                    p,
-                    &self.scratch,
-                    &own_packing,
-                    Some(own),
-                );
-            }
-            None => {
-                coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, &self.packing, held)
-            }
-        }
+        // Spread, the particles of this process's planes (the caller takes the others');
+        // not spread, its own packing is the whole one.
+        let only = own_cells.map(|cells| self.scratch.slots_in_cells(cells)).or(held);
+        coupling.hold_gas_forces_of(&self.flow.held_fields(&self.state), p, &self.scratch, &own_packing, only);
         let t = &mut self.timers;
         t.deposit += deposited - start;
         t.flow += report.timers;
