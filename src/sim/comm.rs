@@ -6,6 +6,7 @@
 //! the decomposition use, with no MPI installed), and, with the cargo feature `mpi`,
 //! `Mpi` over an MPI world (`mpirun -np N riser run SCENE`).
 
+use std::ops::Range;
 use std::sync::{Arc, Condvar, Mutex};
 
 /// A group of ranks that exchange words. Every rank calls each method in the same
@@ -38,6 +39,19 @@ pub trait Comm {
             receive[at..at + n].copy_from_slice(words);
             at += n;
         }
+    }
+
+    /// Halo planes in place: in each of `fields` (in order), the runs `send[r]` go to
+    /// rank r, and what rank r sent fills the runs `receive[r]`, in the order both sides
+    /// list them. No run goes to or comes from this rank, and the received runs overlap
+    /// neither each other nor a sent one (a rank sends what it computed and receives
+    /// what it did not). Packed into words here; MPI sends the runs from and into the
+    /// fields themselves.
+    fn swap_in_place(&self, fields: &mut [&mut [f64]], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
+        let put = |run: &[f64], words: &mut Vec<u64>| words.extend(run.iter().map(|x| x.to_bits()));
+        let take =
+            |words: &[u64], run: &mut [f64]| run.iter_mut().zip(words).for_each(|(x, &w)| *x = f64::from_bits(w));
+        swap_packed(self, fields, send, receive, 1, put, take, &mut Vec::new(), &mut Vec::new());
     }
 
     /// The bitwise OR of every rank's `word`.
@@ -76,6 +90,96 @@ pub trait Comm {
         let outgoing = if self.rank() == 0 { vec![words; self.size()] } else { vec![Vec::new(); self.size()] };
         self.exchange(outgoing).swap_remove(0)
     }
+}
+
+/// A swap of runs of `fields` ([`Comm::swap_in_place`]) as one flat message each way,
+/// items of `width` words, each run written by `put` and read by `take`, through the
+/// buffers `outgoing` and `incoming` kept by the caller. The incoming buffer only
+/// grows (the exchange overwrites what it receives): shrinking and growing it again
+/// re-zeroed up to half a megabyte at every swap.
+#[allow(clippy::too_many_arguments)]
+pub fn swap_packed<C: Comm + ?Sized, T>(
+    comm: &C,
+    fields: &mut [&mut [T]],
+    send: &[Vec<Range<usize>>],
+    receive: &[Vec<Range<usize>>],
+    width: usize,
+    put: impl Fn(&[T], &mut Vec<u64>),
+    take: impl Fn(&[u64], &mut [T]),
+    outgoing: &mut Vec<u64>,
+    incoming: &mut Vec<u64>,
+) {
+    let count =
+        |runs: &Vec<Range<usize>>| fields.len() * width * runs.iter().map(ExactSizeIterator::len).sum::<usize>();
+    let send_counts: Vec<usize> = send.iter().map(count).collect();
+    let receive_counts: Vec<usize> = receive.iter().map(count).collect();
+    outgoing.clear();
+    for runs in send {
+        for field in fields.iter() {
+            for run in runs {
+                put(&field[run.clone()], outgoing);
+            }
+        }
+    }
+    let received = receive_counts.iter().sum();
+    if incoming.len() < received {
+        incoming.resize(received, 0);
+    }
+    comm.exchange_known(outgoing, &send_counts, &mut incoming[..received], &receive_counts);
+    let mut at = 0;
+    for runs in receive {
+        for field in fields.iter_mut() {
+            for run in runs {
+                let words = run.len() * width;
+                take(&incoming[at..at + words], &mut field[run.clone()]);
+                at += words;
+            }
+        }
+    }
+}
+
+/// The pieces of `field` a swap sends and fills ([`Comm::swap_in_place`]): each run of
+/// `send` as (rank, values) and each of `receive` as (rank, values to fill), both in
+/// list order (rank by rank, each rank's runs in order).
+///
+/// # Panics
+/// If a received run overlaps another or a sent one, or lies outside the field.
+pub fn carve<'a>(
+    field: &'a mut [f64],
+    send: &[Vec<Range<usize>>],
+    receive: &[Vec<Range<usize>>],
+) -> (Vec<(usize, &'a [f64])>, Vec<(usize, &'a mut [f64])>) {
+    let listed = |runs: &[Vec<Range<usize>>]| -> Vec<(usize, Range<usize>)> {
+        runs.iter().enumerate().flat_map(|(r, runs)| runs.iter().map(move |run| (r, run.clone()))).collect()
+    };
+    let mut received: Vec<(usize, usize, Range<usize>)> =
+        listed(receive).into_iter().enumerate().map(|(order, (r, run))| (order, r, run)).collect();
+    received.sort_by_key(|(_, _, run)| run.start);
+    // The field cut at the received runs: the gaps between them are shared (what is sent
+    // lies in them), the runs themselves exclusive.
+    let (mut rest, mut offset) = (field, 0);
+    let mut gaps: Vec<(usize, &'a [f64])> = Vec::with_capacity(received.len() + 1);
+    let mut filled: Vec<(usize, usize, &'a mut [f64])> = Vec::with_capacity(received.len());
+    for (order, r, run) in received {
+        assert!(run.start >= offset, "carve: received run {run:?} overlaps another");
+        let (gap, tail) = rest.split_at_mut(run.start - offset);
+        let (piece, tail) = tail.split_at_mut(run.len());
+        gaps.push((offset, gap));
+        filled.push((order, r, piece));
+        (rest, offset) = (tail, run.end);
+    }
+    gaps.push((offset, rest));
+    let sent = listed(send)
+        .into_iter()
+        .map(|(r, run)| {
+            let at = gaps.partition_point(|&(start, _)| start <= run.start) - 1;
+            let (start, gap) = gaps[at];
+            assert!(run.end <= start + gap.len(), "carve: sent run {run:?} overlaps a received one");
+            (r, &gap[run.start - start..run.end - start])
+        })
+        .collect();
+    filled.sort_by_key(|&(order, _, _)| order);
+    (sent, filled.into_iter().map(|(_, r, piece)| (r, piece)).collect())
 }
 
 /// Text as words (its length first), for messages such as a stop's reason or a path.
@@ -226,12 +330,13 @@ pub fn world() -> Option<Box<dyn Comm>> {
 
 #[cfg(feature = "mpi")]
 mod over_mpi {
-    use super::Comm;
+    use super::{carve, Comm};
     use mpi::collective::SystemOperation;
     use mpi::datatype::{Partition, PartitionMut};
     use mpi::topology::SimpleCommunicator;
     use mpi::traits::*;
     use mpi::Count;
+    use std::ops::Range;
 
     /// Starts MPI when an MPI launcher started this process (`mpirun`), for calls
     /// from one thread at a time (the run's driver thread, not `main`'s); keep the
@@ -327,6 +432,29 @@ mod over_mpi {
             self.world.all_to_all_varcount_into(&send, &mut receive);
         }
 
+        fn swap_in_place(&self, fields: &mut [&mut [f64]], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
+            let me = self.rank();
+            assert!(send[me].is_empty() && receive[me].is_empty(), "swap_in_place: no run to or from this rank");
+            let runs = |lists: &[Vec<Range<usize>>]| lists.iter().map(Vec::len).sum::<usize>();
+            let requests = fields.len() * (runs(send) + runs(receive));
+            let carved: Vec<_> = fields.iter_mut().map(|field| carve(field, send, receive)).collect();
+            mpi::request::multiple_scope(requests, |scope, requests| {
+                // One tag per field: the runs between two ranks match in the order posted.
+                for (tag, (sent, filled)) in carved.into_iter().enumerate() {
+                    let tag = tag as mpi::Tag;
+                    for (r, piece) in filled {
+                        let from = self.world.process_at_rank(r as mpi::Rank);
+                        requests.add(from.immediate_receive_into_with_tag(scope, piece, tag));
+                    }
+                    for (r, piece) in sent {
+                        requests
+                            .add(self.world.process_at_rank(r as mpi::Rank).immediate_send_with_tag(scope, piece, tag));
+                    }
+                }
+                requests.wait_all(&mut Vec::new());
+            });
+        }
+
         fn or(&self, word: u64) -> u64 {
             let mut all = 0u64;
             self.world.all_reduce_into(&word, &mut all, SystemOperation::bitwise_or());
@@ -398,6 +526,63 @@ mod tests {
             c.or(2)
         });
         assert!(outcomes.iter().all(Result::is_err), "every rank ends, and none passes");
+    }
+
+    /// A swap's pieces are the runs it names, sent and received in list order, at the
+    /// field's two ends (the periodic seam's halo planes) as well as inside it.
+    #[test]
+    fn carve_cuts_the_runs_named() {
+        let mut field: Vec<f64> = (0..20).map(f64::from).collect();
+        // Rank 1 of 3 owns 4..16: it sends its first and last planes (of 2 values),
+        // and receives 0..2 and 18..20 from rank 0 (listed seam-first), 16..18 from rank 2.
+        let send = vec![vec![4..6, 14..16], vec![], vec![14..16, 12..14]];
+        let receive = vec![vec![18..20, 0..2], vec![], vec![16..18]];
+        let (sent, filled) = carve(&mut field, &send, &receive);
+        let sent: Vec<(usize, Vec<f64>)> = sent.into_iter().map(|(r, s)| (r, s.to_vec())).collect();
+        let expected: Vec<(usize, Vec<f64>)> =
+            vec![(0, vec![4.0, 5.0]), (0, vec![14.0, 15.0]), (2, vec![14.0, 15.0]), (2, vec![12.0, 13.0])];
+        assert_eq!(sent, expected);
+        let ranks: Vec<usize> = filled.iter().map(|(r, _)| *r).collect();
+        assert_eq!(ranks, [0, 0, 2]);
+        for (n, (_, piece)) in filled.into_iter().enumerate() {
+            piece.fill(-1.0 - n as f64);
+        }
+        assert_eq!(&field[..2], [-2.0, -2.0], "the second run from rank 0");
+        assert_eq!(&field[16..], [-3.0, -3.0, -1.0, -1.0], "rank 2's run, then rank 0's first");
+        assert_eq!(field[2..16], (2..16).map(f64::from).collect::<Vec<_>>()[..], "the rest untouched");
+        // A swap that would fill what it sends is refused.
+        let mut field = vec![0.0; 8];
+        let refused = std::panic::catch_unwind(move || {
+            carve(&mut field, &[vec![2..4]], &[vec![3..5]]);
+        });
+        assert!(refused.is_err(), "a sent run overlapping a received one");
+    }
+
+    /// [`Comm::swap_in_place`] delivers each rank's runs into the others' fields.
+    #[test]
+    fn threads_swap_runs_in_place() {
+        let fields: Vec<_> = on_ranks(2, |c| {
+            let r = c.rank();
+            // Rank r owns 5r..5r+5 of a periodic line of 10, with one halo value a side.
+            let mut a: Vec<f64> = (0..10).map(|i| if i / 5 == r { i as f64 } else { f64::NAN }).collect();
+            let mut b: Vec<f64> = a.iter().map(|x| -x).collect();
+            let (first, last) = (5 * r, 5 * r + 4);
+            let mut send = vec![Vec::new(); 2];
+            send[1 - r] = vec![first..first + 1, last..last + 1];
+            let mut receive = vec![Vec::new(); 2];
+            receive[1 - r] = vec![(last + 1) % 10..(last + 1) % 10 + 1, (first + 9) % 10..(first + 9) % 10 + 1];
+            c.swap_in_place(&mut [&mut a, &mut b], &send, &receive);
+            (a, b)
+        })
+        .into_iter()
+        .map(Result::unwrap)
+        .collect();
+        let (a0, b0) = &fields[0];
+        assert_eq!((a0[5], a0[9]), (5.0, 9.0), "rank 1's first and last values, each where it belongs");
+        assert_eq!((b0[5], b0[9]), (-5.0, -9.0), "each field its own");
+        assert!(a0[6..9].iter().all(|x| x.is_nan()), "nothing else received");
+        let (a1, _) = &fields[1];
+        assert_eq!((a1[4], a1[0]), (4.0, 0.0));
     }
 
     /// Each pattern delivers what was sent, from and to the right ranks.
@@ -479,6 +664,12 @@ impl Comm for Timed {
         let me = self.rank();
         let words = send_counts.iter().enumerate().filter(|(r, _)| *r != me).map(|(_, &n)| n as u64).sum();
         self.timed(words, |c| c.exchange_known(send, send_counts, receive, receive_counts));
+    }
+    fn swap_in_place(&self, fields: &mut [&mut [f64]], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
+        let me = self.rank();
+        let runs = send.iter().enumerate().filter(|(r, _)| *r != me).flat_map(|(_, runs)| runs);
+        let words = fields.len() as u64 * runs.map(|run| run.len() as u64).sum::<u64>();
+        self.timed(words, |c| c.swap_in_place(fields, send, receive));
     }
     fn or(&self, word: u64) -> u64 {
         self.timed(self.size() as u64 - 1, |c| c.or(word))

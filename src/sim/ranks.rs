@@ -39,7 +39,7 @@
 //! and every rank takes the gas step whole on the whole system, all-gathered after each
 //! fluid step.
 
-use super::comm::{text_words, words_text, Comm, Timed};
+use super::comm::{swap_packed, text_words, words_text, Comm, Timed};
 use super::history::{ContactHistory, ContactRecord, EndedContact, StepEvents, Strain};
 use super::{Clock, FluidPlan, SimError, Simulation};
 use riser_kernels::coupling::cell_of;
@@ -967,58 +967,14 @@ impl Reader<'_> {
     }
 }
 
-/// The gas step's exchanges between the ranks ([`Spread`]), as words.
+/// The gas step's exchanges between the ranks ([`Spread`]): halo planes in place
+/// ([`Comm::swap_in_place`]), the rest as words.
 struct GasSpread<'a> {
     comm: &'a dyn Comm,
-    /// The outgoing words, those a swap receives and those a share gathers, kept between
-    /// calls and fluid steps: a fresh buffer of a few hundred kB is mapped anew and
-    /// faulted in at every message (at 0.5 MB, ten times the transfer itself here).
+    /// The outgoing words, those a transpose receives and those a share gathers, kept
+    /// between calls and fluid steps: a fresh buffer of a few hundred kB is mapped anew
+    /// and faulted in at every message (at 0.5 MB, ten times the transfer itself here).
     words: &'a mut [Vec<u64>; 3],
-}
-
-impl GasSpread<'_> {
-    /// [`Spread::swap`] of items of `width` words, each run written by `put` and read
-    /// by `take`: one flat message each way, packed from and unpacked into the runs
-    /// directly. The incoming buffer only grows (MPI overwrites what it receives):
-    /// shrinking and growing it again re-zeroed up to half a megabyte at every swap.
-    fn swap_items<T>(
-        &mut self,
-        fields: &mut [&mut [T]],
-        send: &[Vec<Range<usize>>],
-        receive: &[Vec<Range<usize>>],
-        width: usize,
-        put: impl Fn(&[T], &mut Vec<u64>),
-        take: impl Fn(&[u64], &mut [T]),
-    ) {
-        let count =
-            |runs: &Vec<Range<usize>>| fields.len() * width * runs.iter().map(ExactSizeIterator::len).sum::<usize>();
-        let send_counts: Vec<usize> = send.iter().map(count).collect();
-        let receive_counts: Vec<usize> = receive.iter().map(count).collect();
-        let [outgoing, incoming, _] = &mut *self.words;
-        outgoing.clear();
-        for runs in send {
-            for field in fields.iter() {
-                for run in runs {
-                    put(&field[run.clone()], outgoing);
-                }
-            }
-        }
-        let received = receive_counts.iter().sum();
-        if incoming.len() < received {
-            incoming.resize(received, 0);
-        }
-        self.comm.exchange_known(outgoing, &send_counts, &mut incoming[..received], &receive_counts);
-        let mut at = 0;
-        for runs in receive {
-            for field in fields.iter_mut() {
-                for run in runs {
-                    let words = run.len() * width;
-                    take(&incoming[at..at + words], &mut field[run.clone()]);
-                    at += words;
-                }
-            }
-        }
-    }
 }
 
 impl Spread for GasSpread<'_> {
@@ -1057,11 +1013,7 @@ impl Spread for GasSpread<'_> {
     }
 
     fn swap(&mut self, fields: &mut [&mut [f64]], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
-        let put = |run: &[f64], words: &mut Vec<u64>| words.extend(run.iter().map(|x| x.to_bits()));
-        let take = |words: &[u64], run: &mut [f64]| {
-            run.iter_mut().zip(words).for_each(|(x, &w)| *x = f64::from_bits(w));
-        };
-        self.swap_items(fields, send, receive, 1, put, take);
+        self.comm.swap_in_place(fields, send, receive);
     }
 
     fn swap_complex(&mut self, field: &mut [Complex<f64>], send: &[Vec<Range<usize>>], receive: &[Vec<Range<usize>>]) {
@@ -1074,7 +1026,8 @@ impl Spread for GasSpread<'_> {
                 *x = Complex::new(f64::from_bits(w[0]), f64::from_bits(w[1]));
             }
         };
-        self.swap_items(&mut [field], send, receive, 2, put, take);
+        let [outgoing, incoming, _] = &mut *self.words;
+        swap_packed(self.comm, &mut [field], send, receive, 2, put, take, outgoing, incoming);
     }
 
     fn max(&mut self, values: &mut [f64]) {

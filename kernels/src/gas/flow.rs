@@ -901,29 +901,36 @@ impl Flow {
         let vel = [&state.vel[0][..], &state.vel[1][..], &state.vel[2][..]];
         let inv_h = 1.0 / g.dx;
         let own = self.block_parts[spread.rank()].clone();
+        let plane_cells = g.nx * g.ny;
+        let divergence_plane = |k: usize, out: &mut [f64]| {
+            for j in 0..g.ny {
+                let around = Around::new(&g, j, k);
+                let out = &mut out[j * g.nx..(j + 1) * g.nx];
+                let (u, v, w) = (around.row(vel[0], 0, 0), around.row(vel[1], 0, 0), around.row(vel[2], 0, 0));
+                let (vm, wm) = (around.row(vel[1], -1, 0), around.row(vel[2], 0, -1));
+                for i in 0..g.nx {
+                    let um = if i == 0 { u[g.nx - 1] } else { u[i - 1] };
+                    out[i] = ((u[i] - um) + (v[i] - vm[i]) + (w[i] - wm[i])) * inv_h;
+                }
+            }
+        };
         for_block_range(
             own.clone(),
             [b.cells()],
             [self.divergence.as_mut_slice()],
             &mut self.scratch,
             &|block, [out], _| {
-                for q in 0..out.len() / (g.nx * g.ny) {
-                    let k = block * b.planes + q;
-                    for j in 0..g.ny {
-                        let around = Around::new(&g, j, k);
-                        let at = (q * g.ny + j) * g.nx;
-                        let (u, v, w) = (around.row(vel[0], 0, 0), around.row(vel[1], 0, 0), around.row(vel[2], 0, 0));
-                        let (vm, wm) = (around.row(vel[1], -1, 0), around.row(vel[2], 0, -1));
-                        for i in 0..g.nx {
-                            let um = if i == 0 { u[g.nx - 1] } else { u[i - 1] };
-                            out[at + i] = ((u[i] - um) + (v[i] - vm[i]) + (w[i] - wm[i])) * inv_h;
-                        }
-                    }
+                for (q, plane) in out.chunks_exact_mut(plane_cells).enumerate() {
+                    divergence_plane(block * b.planes + q, plane);
                 }
             },
             &|(), ()| (),
         );
-        spread.swap(&mut [&mut self.divergence], &self.near.0, &self.near.1);
+        // Its halo planes too, rather than swapped: plane k reads the velocity of k - 1,
+        // within the velocity's wider halo, and the same formula gives the same bits.
+        for run in self.near.1.iter().flatten() {
+            divergence_plane(run.start / plane_cells, &mut self.divergence[run.clone()]);
+        }
         let inputs = Inputs {
             g,
             vel: &state.vel,
