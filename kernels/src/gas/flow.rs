@@ -926,8 +926,8 @@ impl Flow {
             },
             &|(), ()| (),
         );
-        // Its halo planes too, rather than swapped: plane k reads the velocity of k - 1,
-        // within the velocity's wider halo, and the same formula gives the same bits.
+        // Its halo planes (a run each) too, rather than swapped: plane k reads the velocity
+        // of k - 1, within the velocity's wider halo, and the same formula gives the same bits.
         for run in self.near.1.iter().flatten() {
             divergence_plane(run.start / plane_cells, &mut self.divergence[run.clone()]);
         }
