@@ -1,0 +1,55 @@
+#!/usr/bin/env python3
+"""Is <D> linear in W (the paper's Fig. 2a)? A weighted straight line through the size
+family (size/family.csv), with W = 30 and 40 d replaced by their seed means
+(seeds/w30_seeds.csv, seeds/w40_seeds.csv: the mean of the seeds' <D>, error their spread
+over sqrt(n)). Prints slope, chi-squared and residuals over several ranges of W.
+Standard library only. Run from results/paper/: python3 fit_d.py"""
+import csv
+import math
+import statistics
+
+
+def read(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def chi2_survival(x, dof):
+    """Q(dof/2, x/2), the chance of a chi-squared at least x (series for P)."""
+    a, z = dof / 2, x / 2
+    term = total = 1 / a
+    n = 0
+    while term > 1e-15 * total:
+        n += 1
+        term *= z / (a + n)
+        total += term
+    return 1 - total * math.exp(-z + a * math.log(z) - math.lgamma(a))
+
+
+def line(points, label):
+    w = [1 / e**2 for _, _, e in points]
+    s, sx = sum(w), sum(wi * x for wi, (x, _, _) in zip(w, points))
+    sy = sum(wi * y for wi, (_, y, _) in zip(w, points))
+    sxx = sum(wi * x * x for wi, (x, _, _) in zip(w, points))
+    sxy = sum(wi * x * y for wi, (x, y, _) in zip(w, points))
+    det = s * sxx - sx * sx
+    slope, intercept = (s * sxy - sx * sy) / det, (sxx * sy - sx * sxy) / det
+    residuals = [(y - intercept - slope * x) / e for x, y, e in points]
+    chi2, dof = sum(r * r for r in residuals), len(points) - 2
+    print(
+        f"{label}: slope {slope:.5f} ± {math.sqrt(s / det):.5f} per d, chi2 {chi2:.1f} "
+        f"for {dof} dof, p = {chi2_survival(chi2, dof):.3f}; residuals (errors) "
+        + " ".join(f"{r:+.1f}" for r in residuals)
+    )
+
+
+members = {float(r["W [d]"]): (float(r["<D>"]), float(r["<D> stderr"])) for r in read("size/family.csv")}
+for width, path in ((30.0, "seeds/w30_seeds.csv"), (40.0, "seeds/w40_seeds.csv")):
+    d = [float(r["<D>"]) for r in read(path)]
+    members[width] = (statistics.mean(d), statistics.stdev(d) / math.sqrt(len(d)))
+    print(f"W = {width:.0f} d: {len(d)} seeds, <D> {members[width][0]:.4f} ± {members[width][1]:.4f}")
+points = sorted((w, d, e) for w, (d, e) in members.items())
+line(points, f"{points[0][0]:.0f}-{points[-1][0]:.0f} d")
+line([(w, d, e * (2.6 if w >= 50 else 1)) for w, d, e in points], "the same, errors at W >= 50 d x2.6")
+line([p for p in points if p[0] >= 40], "40 d and up")
+line([p for p in points if p[0] >= 50], "50 d and up")
