@@ -26,30 +26,44 @@ def chi2_survival(x, dof):
     return 1 - total * math.exp(-z + a * math.log(z) - math.lgamma(a))
 
 
+class Line:
+    """The weighted least-squares line through (x, y, error) points."""
+
+    def __init__(self, points):
+        w = [1 / e**2 for _, _, e in points]
+        self.s, self.sx = sum(w), sum(wi * x for wi, (x, _, _) in zip(w, points))
+        sy = sum(wi * y for wi, (_, y, _) in zip(w, points))
+        self.sxx = sum(wi * x * x for wi, (x, _, _) in zip(w, points))
+        sxy = sum(wi * x * y for wi, (x, y, _) in zip(w, points))
+        self.det = self.s * self.sxx - self.sx * self.sx
+        self.slope = (self.s * sxy - self.sx * sy) / self.det
+        self.intercept = (self.sxx * sy - self.sx * sxy) / self.det
+
+    def at(self, x):
+        """The line's value at x and its standard error."""
+        spread = math.sqrt((self.sxx - 2 * x * self.sx + x * x * self.s) / self.det)
+        return self.intercept + self.slope * x, spread
+
+
 def line(points, label):
-    w = [1 / e**2 for _, _, e in points]
-    s, sx = sum(w), sum(wi * x for wi, (x, _, _) in zip(w, points))
-    sy = sum(wi * y for wi, (_, y, _) in zip(w, points))
-    sxx = sum(wi * x * x for wi, (x, _, _) in zip(w, points))
-    sxy = sum(wi * x * y for wi, (x, y, _) in zip(w, points))
-    det = s * sxx - sx * sx
-    slope, intercept = (s * sxy - sx * sy) / det, (sxx * sy - sx * sxy) / det
-    residuals = [(y - intercept - slope * x) / e for x, y, e in points]
+    fit = Line(points)
+    residuals = [(y - fit.at(x)[0]) / e for x, y, e in points]
     chi2, dof = sum(r * r for r in residuals), len(points) - 2
     print(
-        f"{label}: slope {slope:.5f} ± {math.sqrt(s / det):.5f} per d, chi2 {chi2:.1f} "
+        f"{label}: slope {fit.slope:.5f} ± {math.sqrt(fit.s / fit.det):.5f} per d, chi2 {chi2:.1f} "
         f"for {dof} dof, p = {chi2_survival(chi2, dof):.3f}; residuals (errors) "
         + " ".join(f"{r:+.1f}" for r in residuals)
     )
 
 
-members = {float(r["W [d]"]): (float(r["<D>"]), float(r["<D> stderr"])) for r in read("size/family.csv")}
-for width, path in ((30.0, "seeds/w30_seeds.csv"), (40.0, "seeds/w40_seeds.csv")):
-    d = [float(r["<D>"]) for r in read(path)]
-    members[width] = (statistics.mean(d), statistics.stdev(d) / math.sqrt(len(d)))
-    print(f"W = {width:.0f} d: {len(d)} seeds, <D> {members[width][0]:.4f} ± {members[width][1]:.4f}")
-points = sorted((w, d, e) for w, (d, e) in members.items())
-line(points, f"{points[0][0]:.0f}-{points[-1][0]:.0f} d")
-line([(w, d, e * (2.6 if w >= 50 else 1)) for w, d, e in points], "the same, errors at W >= 50 d x2.6")
-line([p for p in points if p[0] >= 40], "40 d and up")
-line([p for p in points if p[0] >= 50], "50 d and up")
+if __name__ == "__main__":
+    members = {float(r["W [d]"]): (float(r["<D>"]), float(r["<D> stderr"])) for r in read("size/family.csv")}
+    for width, path in ((30.0, "seeds/w30_seeds.csv"), (40.0, "seeds/w40_seeds.csv")):
+        d = [float(r["<D>"]) for r in read(path)]
+        members[width] = (statistics.mean(d), statistics.stdev(d) / math.sqrt(len(d)))
+        print(f"W = {width:.0f} d: {len(d)} seeds, <D> {members[width][0]:.4f} ± {members[width][1]:.4f}")
+    points = sorted((w, d, e) for w, (d, e) in members.items())
+    line(points, f"{points[0][0]:.0f}-{points[-1][0]:.0f} d")
+    line([(w, d, e * (2.6 if w >= 50 else 1)) for w, d, e in points], "the same, errors at W >= 50 d x2.6")
+    line([p for p in points if p[0] >= 40], "40 d and up")
+    line([p for p in points if p[0] >= 50], "50 d and up")
