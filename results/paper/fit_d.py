@@ -6,6 +6,7 @@ over sqrt(n)). Prints slope, chi-squared and residuals over several ranges of W.
 Standard library only. Run from results/paper/: python3 fit_d.py"""
 import csv
 import math
+import os
 import statistics
 
 
@@ -56,13 +57,21 @@ def line(points, label):
     )
 
 
-if __name__ == "__main__":
-    members = {float(r["W [d]"]): (float(r["<D>"]), float(r["<D> stderr"])) for r in read("size/family.csv")}
+def members(here=os.path.dirname(os.path.abspath(__file__))):
+    """<D> and its error by W over 1-4 s: size/family.csv, with W = 30 and 40 d as their seed means."""
+    by_width = {
+        float(r["W [d]"]): (float(r["<D>"]), float(r["<D> stderr"]))
+        for r in read(os.path.join(here, "size/family.csv"))
+    }
     for width, path in ((30.0, "seeds/w30_seeds.csv"), (40.0, "seeds/w40_seeds.csv")):
-        d = [float(r["<D>"]) for r in read(path)]
-        members[width] = (statistics.mean(d), statistics.stdev(d) / math.sqrt(len(d)))
-        print(f"W = {width:.0f} d: {len(d)} seeds, <D> {members[width][0]:.4f} ± {members[width][1]:.4f}")
-    points = sorted((w, d, e) for w, (d, e) in members.items())
+        d = [float(r["<D>"]) for r in read(os.path.join(here, path))]
+        by_width[width] = (statistics.mean(d), statistics.stdev(d) / math.sqrt(len(d)))
+        print(f"W = {width:.0f} d: {len(d)} seeds, <D> {by_width[width][0]:.4f} ± {by_width[width][1]:.4f}")
+    return by_width
+
+
+if __name__ == "__main__":
+    points = sorted((w, d, e) for w, (d, e) in members().items())
     line(points, f"{points[0][0]:.0f}-{points[-1][0]:.0f} d")
     line([(w, d, e * (2.6 if w >= 50 else 1)) for w, d, e in points], "the same, errors at W >= 50 d x2.6")
     line([p for p in points if p[0] >= 40], "40 d and up")
