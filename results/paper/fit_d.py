@@ -3,7 +3,7 @@
 family (size/family.csv), with W = 30 and 40 d replaced by their seed means
 (seeds/w30_seeds.csv, seeds/w40_seeds.csv: the mean of the seeds' <D>, error their spread
 over sqrt(n)). Prints slope, chi-squared and residuals over several ranges of W.
-Standard library only. Run from results/paper/: python3 fit_d.py"""
+Standard library only: python3 results/paper/fit_d.py (from any folder)"""
 import csv
 import math
 import os
@@ -57,21 +57,32 @@ def line(points, label):
     )
 
 
-def members(here=os.path.dirname(os.path.abspath(__file__))):
-    """<D> and its error by W over 1-4 s: size/family.csv, with W = 30 and 40 d as their seed means."""
+HERE = os.path.dirname(os.path.abspath(__file__))
+SEEDS = {30.0: "seeds/w30_seeds.csv", 40.0: "seeds/w40_seeds.csv"}
+
+
+def seed_values(width):
+    """The <D> of each seed at `width` (results/paper/seeds/)."""
+    return [float(r["<D>"]) for r in read(os.path.join(HERE, SEEDS[width]))]
+
+
+def members():
+    """(<D>, its error) by W over 1-4 s: size/family.csv, with W = 30 and 40 d as their seed means."""
     by_width = {
         float(r["W [d]"]): (float(r["<D>"]), float(r["<D> stderr"]))
-        for r in read(os.path.join(here, "size/family.csv"))
+        for r in read(os.path.join(HERE, "size/family.csv"))
     }
-    for width, path in ((30.0, "seeds/w30_seeds.csv"), (40.0, "seeds/w40_seeds.csv")):
-        d = [float(r["<D>"]) for r in read(os.path.join(here, path))]
+    for width in SEEDS:
+        d = seed_values(width)
         by_width[width] = (statistics.mean(d), statistics.stdev(d) / math.sqrt(len(d)))
-        print(f"W = {width:.0f} d: {len(d)} seeds, <D> {by_width[width][0]:.4f} ± {by_width[width][1]:.4f}")
     return by_width
 
 
 if __name__ == "__main__":
-    points = sorted((w, d, e) for w, (d, e) in members().items())
+    size = members()
+    for width in SEEDS:
+        print(f"W = {width:.0f} d: {len(seed_values(width))} seeds, <D> {size[width][0]:.4f} ± {size[width][1]:.4f}")
+    points = sorted((w, d, e) for w, (d, e) in size.items())
     line(points, f"{points[0][0]:.0f}-{points[-1][0]:.0f} d")
     line([(w, d, e * (2.6 if w >= 50 else 1)) for w, d, e in points], "the same, errors at W >= 50 d x2.6")
     line([p for p in points if p[0] >= 40], "40 d and up")

@@ -6,8 +6,8 @@ compared on the same snapshots over 1-2 s. Reads the size runs' timeseries.csv (
 and w<W>_l5_D.csv (5 d bins: time and D, taken from the rerun's timeseries.csv). Errors:
 10 blocks of 0.1 s. Then, at each bin side, where does W = 30 d fall against a weighted
 line through the wider boxes, and how far does correcting its 1-4 s seed mean for the bins
-move it (fit_d.py's line)? Standard library only. Run from results/paper/bins/:
-python3 compare_bins.py"""
+move it (fit_d.py's line)? Standard library only:
+python3 results/paper/bins/compare_bins.py (from any folder)"""
 import csv
 import glob
 import math
@@ -16,7 +16,8 @@ import re
 import statistics
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, ".."))
 from fit_d import Line, members  # noqa: E402
 
 START, END, BLOCK = 1.0, 2.0, 0.1
@@ -43,12 +44,12 @@ def mean_error(values):
     return statistics.mean(values), statistics.stdev(values) / math.sqrt(len(values))
 
 
-widths = sorted(int(re.search(r"w(\d+)_l5_D", p).group(1)) for p in glob.glob("w*_l5_D.csv"))
+widths = sorted(int(re.search(r"w(\d+)_l5_D", p).group(1)) for p in glob.glob(os.path.join(HERE, "w*_l5_D.csv")))
 at = {10: {}, 5: {}}
 ratio = {}
 for width in widths:
-    coarse = d_series(f"../size/paper_w{width}/timeseries.csv")
-    fine = d_series(f"w{width}_l5_D.csv")
+    coarse = d_series(os.path.join(HERE, f"../size/paper_w{width}/timeseries.csv"))
+    fine = d_series(os.path.join(HERE, f"w{width}_l5_D.csv"))
     times = sorted(set(coarse) & set(fine))
     b10, b5 = block_means(coarse, times), block_means(fine, times)
     at[10][width], at[5][width] = mean_error(b10), mean_error(b5)
